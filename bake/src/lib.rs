@@ -1,0 +1,6 @@
+//! quaver-bake: everything offline. It turns a scene into a portrait blob that the
+//! run-time player (`quaver`) loads, and plays portraits back through that player to
+//! measure them.
+
+pub mod aligned;
+pub mod pack;

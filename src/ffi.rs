@@ -1,0 +1,420 @@
+//! The C ABI: the contract in DESIGN.md, exported unmangled and mirrored by
+//! `include/quaver.h` (cbindgen). Every function checks its pointers, returns a
+//! `qv_status`, writes outputs only on success, and never panics or allocates.
+#![allow(non_camel_case_types)]
+
+use core::ffi::{c_char, c_void, CStr};
+use core::mem::{align_of, size_of};
+use core::ptr;
+use core::slice;
+
+use crate::format;
+use crate::player::{reconstruct, Player, PlayerState};
+use crate::portrait::Portrait;
+use crate::status::{qv_status, QvResult, Status};
+
+/// Required alignment of the portrait bytes passed to `qv_portrait_open`.
+pub const QV_PORTRAIT_ALIGNMENT: usize = 16;
+/// Required alignment of the memory passed to `qv_player_init`.
+pub const QV_PLAYER_ALIGNMENT: usize = 16;
+
+/// A validated portrait: the caller's bytes themselves, never written.
+pub struct qv_portrait {
+    _bytes: [u8; 0],
+}
+
+/// A player living in caller-provided memory.
+pub struct qv_player {
+    _memory: [u8; 0],
+}
+
+/// Counts and parameters of a portrait.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct qv_portrait_info {
+    /// Render vertices reconstructed by `qv_player_positions`.
+    pub vertex_count: u32,
+    /// r: reduced coordinates per state.
+    pub reduced_dim: u32,
+    pub excitation_count: u32,
+    pub force_count: u32,
+    /// IRFs of all excitations and continuations together.
+    pub irf_count: u32,
+    /// Bake time step between stored samples, seconds.
+    pub sample_dt: f32,
+    /// Velocity weight τ_c of the lookup distance, seconds.
+    pub tau_c: f32,
+    /// Mismatch blend rate λ, per second.
+    pub lambda: f32,
+    /// 0 f32, 1 f16, 2 16-bit fixed point.
+    pub trajectory_encoding: u32,
+    /// 1 when the portrait stores velocity samples (cubic interpolation).
+    pub has_velocities: u32,
+    /// 1 when the portrait stores excitation names.
+    pub has_names: u32,
+}
+
+/// Where a player is, for debugging and for skipping work at rest.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct qv_player_state {
+    /// Force currently applied.
+    pub force: u32,
+    /// IRF being played; UINT32_MAX at rest.
+    pub irf: u32,
+    /// Seconds since that IRF (or rest) began.
+    pub local_time: f32,
+    /// 1 while nothing plays and the body follows its rest state.
+    pub at_rest: u32,
+}
+
+/// What the caller's player memory holds, before the float buffer.
+#[repr(C)]
+struct PlayerMemory {
+    magic: u64,
+    portrait: Portrait<'static>,
+    state: PlayerState,
+}
+
+const PLAYER_MAGIC: u64 = u64::from_le_bytes(*b"qvPLAYR1");
+const FLOATS_OFFSET: usize = size_of::<PlayerMemory>().next_multiple_of(QV_PLAYER_ALIGNMENT);
+const _: () = assert!(align_of::<PlayerMemory>() <= QV_PLAYER_ALIGNMENT);
+
+fn status_of(result: QvResult<()>) -> qv_status {
+    match result {
+        Ok(()) => qv_status::QV_OK,
+        Err(status) => status,
+    }
+}
+
+/// Rebuilds the view of a portrait that `qv_portrait_open` returned.
+///
+/// # Safety
+/// `p` is NULL or came from `qv_portrait_open`, and its bytes are alive and unchanged.
+unsafe fn portrait<'a>(p: *const qv_portrait) -> QvResult<Portrait<'a>> {
+    if p.is_null() {
+        return Err(Status::QV_ERROR_NULL_POINTER);
+    }
+    // SAFETY: an opened portrait is at least a header long and states its own size.
+    let head = unsafe { slice::from_raw_parts(p.cast::<u8>(), format::HEADER_SIZE) };
+    let size = usize::try_from(Portrait::stated_size(head)?).map_err(|_| Status::QV_ERROR_MALFORMED)?;
+    // SAFETY: qv_portrait_open checked that the caller's buffer is exactly `size` bytes.
+    let bytes = unsafe { slice::from_raw_parts(p.cast::<u8>(), size) };
+    Portrait::reopen(bytes)
+}
+
+/// # Safety
+/// `out` is NULL or valid for writes of `count` elements.
+unsafe fn out_slice<'a, T>(out: *mut T, len: usize, count: usize) -> QvResult<&'a mut [T]> {
+    if out.is_null() {
+        return Err(Status::QV_ERROR_NULL_POINTER);
+    }
+    if len < count {
+        return Err(Status::QV_ERROR_BUFFER_TOO_SMALL);
+    }
+    if (out as usize) % align_of::<T>() != 0 {
+        return Err(Status::QV_ERROR_MISALIGNED);
+    }
+    // SAFETY: the caller guarantees `len` writable elements, and count ≤ len.
+    Ok(unsafe { slice::from_raw_parts_mut(out, count) })
+}
+
+/// The parts of an initialised player.
+///
+/// # Safety
+/// `player` is NULL or came from `qv_player_init` on memory still alive, and no other
+/// thread uses it mutably at the same time.
+unsafe fn player_parts<'a>(player: *const qv_player) -> QvResult<(&'a PlayerMemory, &'a [f32])> {
+    if player.is_null() {
+        return Err(Status::QV_ERROR_NULL_POINTER);
+    }
+    if (player as usize) % QV_PLAYER_ALIGNMENT != 0 {
+        return Err(Status::QV_ERROR_MISALIGNED);
+    }
+    // SAFETY: init wrote a PlayerMemory at this aligned address.
+    let memory = unsafe { &*player.cast::<PlayerMemory>() };
+    if memory.magic != PLAYER_MAGIC {
+        return Err(Status::QV_ERROR_BAD_PLAYER);
+    }
+    let floats = Player::buffer_len(&memory.portrait);
+    // SAFETY: init checked that the memory holds FLOATS_OFFSET + floats × 4 bytes.
+    let buffer = unsafe { slice::from_raw_parts(player.cast::<u8>().add(FLOATS_OFFSET).cast::<f32>(), floats) };
+    Ok((memory, buffer))
+}
+
+/// Runs `f` on a mutable player and stores its new state on success.
+///
+/// # Safety
+/// As `player_parts`, and no other thread uses the player at all during the call.
+unsafe fn with_player(player: *mut qv_player, f: impl FnOnce(&mut Player<'_, '_>) -> QvResult<()>) -> qv_status {
+    // SAFETY: forwarded contract; the shared borrow ends before the mutable one starts.
+    let (portrait, state, floats) = match unsafe { player_parts(player) } {
+        Ok((memory, buffer)) => (memory.portrait, memory.state, buffer.len()),
+        Err(status) => return status,
+    };
+    // SAFETY: exclusive use per the contract; the buffer lies inside the player memory.
+    let buffer = unsafe { slice::from_raw_parts_mut(player.cast::<u8>().add(FLOATS_OFFSET).cast::<f32>(), floats) };
+    let mut p = match Player::resume(portrait, state, buffer) {
+        Ok(p) => p,
+        Err(status) => return status,
+    };
+    let result = f(&mut p);
+    if result.is_ok() {
+        let new_state = p.state();
+        // SAFETY: as above; `p` no longer borrows the header.
+        unsafe { (*player.cast::<PlayerMemory>()).state = new_state };
+    }
+    status_of(result)
+}
+
+/// Library version, (major << 22) | (minor << 12) | patch.
+#[no_mangle]
+pub extern "C" fn qv_version() -> u32 {
+    crate::VERSION
+}
+
+/// Static description of a status; never NULL. Any integer is safe, unknown values
+/// give "unknown status".
+#[no_mangle]
+pub extern "C" fn qv_status_str(status: qv_status_value) -> *const c_char {
+    Status::describe(status).as_ptr().cast()
+}
+
+/// A status as it crosses the ABI from C: a plain integer, so any value is defined.
+pub type qv_status_value = u32;
+
+/// Validates a portrait in place. Safe on untrusted bytes: checks magic, version, exact
+/// length, CRC-32C checksum, every section's bounds and alignment, every count, index
+/// and float. `data` must start on a QV_PORTRAIT_ALIGNMENT boundary and stay alive and
+/// unchanged while the portrait or any of its players is in use; it is never written.
+/// On QV_OK, `*out` is the handle (no memory is allocated; nothing to close).
+/// Returns QV_ERROR_CHECKSUM if any byte after the header was altered.
+///
+/// # Safety
+/// `data` is NULL or readable for `size` bytes; `out` is NULL or writable.
+#[no_mangle]
+pub unsafe extern "C" fn qv_portrait_open(data: *const c_void, size: usize, out: *mut *const qv_portrait) -> qv_status {
+    if data.is_null() || out.is_null() {
+        return qv_status::QV_ERROR_NULL_POINTER;
+    }
+    // SAFETY: the caller guarantees `size` readable bytes at `data`.
+    let bytes = unsafe { slice::from_raw_parts(data.cast::<u8>(), size) };
+    match Portrait::open(bytes) {
+        Ok(_) => {
+            // SAFETY: `out` is non-null and writable per the contract.
+            unsafe { out.write(data.cast()) };
+            qv_status::QV_OK
+        }
+        Err(status) => status,
+    }
+}
+
+/// Counts and parameters of a portrait.
+///
+/// # Safety
+/// `p` is NULL or an open portrait; `out` is NULL or writable.
+#[no_mangle]
+pub unsafe extern "C" fn qv_portrait_get_info(p: *const qv_portrait, out: *mut qv_portrait_info) -> qv_status {
+    // SAFETY: forwarded contract.
+    let result = unsafe { portrait(p) }.and_then(|p| {
+        let dst = unsafe { out_slice(out, 1, 1) }?;
+        let m = p.meta();
+        dst[0] = qv_portrait_info {
+            vertex_count: m.vertex_count,
+            reduced_dim: m.reduced_dim,
+            excitation_count: m.excitation_count,
+            force_count: m.force_count,
+            irf_count: m.irf_count,
+            sample_dt: m.sample_dt_s,
+            tau_c: m.tau_c_s,
+            lambda: m.lambda_per_s,
+            trajectory_encoding: m.encoding as u32,
+            has_velocities: p.has_velocities() as u32,
+            has_names: p.name(0).is_some() as u32,
+        };
+        Ok(())
+    });
+    status_of(result)
+}
+
+/// Copies the rest positions (xyz per vertex, 3 × vertex_count floats) into `xyz`.
+/// Returns QV_ERROR_BUFFER_TOO_SMALL when xyz_len < 3 × vertex_count.
+///
+/// # Safety
+/// `p` is NULL or an open portrait; `xyz` is NULL or writable for `xyz_len` floats.
+#[no_mangle]
+pub unsafe extern "C" fn qv_portrait_rest_positions(p: *const qv_portrait, xyz: *mut f32, xyz_len: usize) -> qv_status {
+    // SAFETY: forwarded contract.
+    let result = unsafe { portrait(p) }.and_then(|p| {
+        let rest = p.rest_positions();
+        unsafe { out_slice(xyz, xyz_len, rest.len()) }?.copy_from_slice(rest);
+        Ok(())
+    });
+    status_of(result)
+}
+
+/// Index of the excitation called `name` (NUL-terminated UTF-8).
+/// Returns QV_ERROR_MISSING_SECTION when the portrait stores no names,
+/// QV_ERROR_NOT_FOUND when none matches.
+///
+/// # Safety
+/// `p` is NULL or an open portrait; `name` is NULL or NUL-terminated; `out_index` is
+/// NULL or writable.
+#[no_mangle]
+pub unsafe extern "C" fn qv_portrait_find_excitation(p: *const qv_portrait, name: *const c_char, out_index: *mut u32) -> qv_status {
+    if name.is_null() {
+        return qv_status::QV_ERROR_NULL_POINTER;
+    }
+    // SAFETY: forwarded contract.
+    let result = unsafe { portrait(p) }.and_then(|p| {
+        let wanted = unsafe { CStr::from_ptr(name) }.to_bytes();
+        let index = p.find_excitation(wanted)?;
+        unsafe { out_slice(out_index, 1, 1) }?[0] = index;
+        Ok(())
+    });
+    status_of(result)
+}
+
+/// Bytes of memory a player of this portrait needs (aligned to QV_PLAYER_ALIGNMENT).
+/// 0 when `p` is NULL.
+///
+/// # Safety
+/// `p` is NULL or an open portrait.
+#[no_mangle]
+pub unsafe extern "C" fn qv_player_memory_size(p: *const qv_portrait) -> usize {
+    // SAFETY: forwarded contract.
+    match unsafe { portrait(p) } {
+        Ok(p) => FLOATS_OFFSET + Player::buffer_len(&p) * size_of::<f32>(),
+        Err(_) => 0,
+    }
+}
+
+/// Creates a player at rest in caller memory: `memory` must be aligned to
+/// QV_PLAYER_ALIGNMENT and hold qv_player_memory_size(p) bytes. Nothing is allocated;
+/// the player needs no destruction. Its memory may be copied (memcpy) to snapshot and
+/// later restore the player's whole state.
+///
+/// # Safety
+/// `p` is NULL or an open portrait; `memory` is NULL or writable for `memory_size`
+/// bytes; `out` is NULL or writable.
+#[no_mangle]
+pub unsafe extern "C" fn qv_player_init(p: *const qv_portrait, memory: *mut c_void, memory_size: usize, out: *mut *mut qv_player) -> qv_status {
+    if memory.is_null() || out.is_null() {
+        return qv_status::QV_ERROR_NULL_POINTER;
+    }
+    // SAFETY: forwarded contract.
+    let portrait = match unsafe { portrait(p) } {
+        Ok(p) => p,
+        Err(status) => return status,
+    };
+    if (memory as usize) % QV_PLAYER_ALIGNMENT != 0 {
+        return qv_status::QV_ERROR_MISALIGNED;
+    }
+    let floats = Player::buffer_len(&portrait);
+    if memory_size < FLOATS_OFFSET + floats * size_of::<f32>() {
+        return qv_status::QV_ERROR_BUFFER_TOO_SMALL;
+    }
+    // SAFETY: the memory is writable, aligned and large enough for header and buffer.
+    let buffer = unsafe { slice::from_raw_parts_mut(memory.cast::<u8>().add(FLOATS_OFFSET).cast::<f32>(), floats) };
+    let state = match Player::new(portrait, buffer) {
+        Ok(p) => p.state(),
+        Err(status) => return status,
+    };
+    let header = PlayerMemory { magic: PLAYER_MAGIC, portrait, state };
+    // SAFETY: as above; `out` is writable per the contract.
+    unsafe {
+        ptr::write(memory.cast::<PlayerMemory>(), header);
+        out.write(memory.cast());
+    }
+    qv_status::QV_OK
+}
+
+/// Back to rest under force 0, as just after init.
+///
+/// # Safety
+/// `player` is NULL or an initialised player, used by no other thread meanwhile.
+#[no_mangle]
+pub unsafe extern "C" fn qv_player_reset(player: *mut qv_player) -> qv_status {
+    // SAFETY: forwarded contract.
+    unsafe { with_player(player, |p| p.reset()) }
+}
+
+/// Applies excitation `excitation` (an index below excitation_count): plays its IRF
+/// whose start state is nearest the current state. QV_ERROR_OUT_OF_RANGE for a bad index.
+///
+/// # Safety
+/// `player` is NULL or an initialised player, used by no other thread meanwhile.
+#[no_mangle]
+pub unsafe extern "C" fn qv_player_excite(player: *mut qv_player, excitation: u32) -> qv_status {
+    // SAFETY: forwarded contract.
+    unsafe { with_player(player, |p| p.excite(excitation)) }
+}
+
+/// Advances by `dt` seconds: any finite dt ≥ 0, in bounded work however large.
+/// QV_ERROR_NOT_FINITE for NaN or infinity, QV_ERROR_OUT_OF_RANGE for dt < 0.
+///
+/// # Safety
+/// `player` is NULL or an initialised player, used by no other thread meanwhile.
+#[no_mangle]
+pub unsafe extern "C" fn qv_player_advance(player: *mut qv_player, dt: f32) -> qv_status {
+    // SAFETY: forwarded contract.
+    unsafe { with_player(player, |p| p.advance(dt)) }
+}
+
+/// Copies the reduced coordinates q (reduced_dim floats) into `q`.
+///
+/// # Safety
+/// `player` is NULL or an initialised player not being mutated meanwhile; `q` is NULL
+/// or writable for `q_len` floats.
+#[no_mangle]
+pub unsafe extern "C" fn qv_player_reduced_state(player: *const qv_player, q: *mut f32, q_len: usize) -> qv_status {
+    // SAFETY: forwarded contract.
+    let result = unsafe { player_parts(player) }.and_then(|(memory, buffer)| {
+        let r = memory.portrait.reduced_dim();
+        let current = buffer.get(2 * r..3 * r).ok_or(Status::QV_ERROR_BAD_PLAYER)?;
+        unsafe { out_slice(q, q_len, r) }?.copy_from_slice(current);
+        Ok(())
+    });
+    status_of(result)
+}
+
+/// Writes positions p = p_rest + U q of vertices [first_vertex, first_vertex +
+/// vertex_count) into `xyz` (3 floats per vertex). Threads may call this concurrently
+/// on one player for disjoint ranges. QV_ERROR_OUT_OF_RANGE for a range past the mesh.
+///
+/// # Safety
+/// `player` is NULL or an initialised player not being mutated meanwhile; `xyz` is NULL
+/// or writable for `xyz_len` floats.
+#[no_mangle]
+pub unsafe extern "C" fn qv_player_positions(player: *const qv_player, first_vertex: u32, vertex_count: u32, xyz: *mut f32, xyz_len: usize) -> qv_status {
+    // SAFETY: forwarded contract.
+    let result = unsafe { player_parts(player) }.and_then(|(memory, buffer)| {
+        let r = memory.portrait.reduced_dim();
+        let q = buffer.get(2 * r..3 * r).ok_or(Status::QV_ERROR_BAD_PLAYER)?;
+        let count = (vertex_count as usize).checked_mul(3).ok_or(Status::QV_ERROR_OUT_OF_RANGE)?;
+        let out = unsafe { out_slice(xyz, xyz_len, count) }?;
+        reconstruct(&memory.portrait, q, first_vertex, vertex_count, out)
+    });
+    status_of(result)
+}
+
+/// Where the player is: force, IRF, local time, whether at rest.
+///
+/// # Safety
+/// `player` is NULL or an initialised player not being mutated meanwhile; `out` is NULL
+/// or writable.
+#[no_mangle]
+pub unsafe extern "C" fn qv_player_get_state(player: *const qv_player, out: *mut qv_player_state) -> qv_status {
+    // SAFETY: forwarded contract.
+    let result = unsafe { player_parts(player) }.and_then(|(memory, _)| {
+        let st = memory.state;
+        unsafe { out_slice(out, 1, 1) }?[0] = qv_player_state {
+            force: st.force(),
+            irf: st.irf().unwrap_or(u32::MAX),
+            local_time: st.local_time_s(),
+            at_rest: st.irf().is_none() as u32,
+        };
+        Ok(())
+    });
+    status_of(result)
+}

@@ -1,0 +1,46 @@
+//! quaver: the run-time player for precomputed interactive deformable dynamics
+//! (James & Fatahalian, "Precomputing Interactive Dynamic Deformable Scenes", 2003).
+//!
+//! A portrait blob (`.qvp`, docs/FORMAT.md) is validated once by [`Portrait::open`];
+//! any number of [`Player`]s then play it back in caller-owned memory. The crate is
+//! `#![no_std]` without `alloc`, so the compiler proves that playback cannot allocate.
+//! The C ABI (`include/quaver.h`) lives in [`ffi`].
+#![no_std]
+#![deny(unsafe_op_in_unsafe_fn)]
+
+#[cfg(target_endian = "big")]
+compile_error!("portraits are little-endian and read in place; big-endian targets are not supported");
+
+// The std feature (and the unit-test harness) link std only for its panic runtime, so the
+// rlib can sit in std programs; nothing here names std.
+#[cfg(any(test, feature = "std"))]
+extern crate std;
+
+mod bytes;
+pub mod crc32c;
+pub mod ffi;
+pub mod format;
+pub mod lookup;
+pub mod player;
+pub mod portrait;
+mod status;
+
+pub use format::Encoding;
+pub use player::{reconstruct, Player, PlayerState};
+pub use portrait::{Excitation, Irf, Meta, Portrait};
+pub use status::{qv_status, QvResult, Status};
+
+/// Library version: (major << 22) | (minor << 12) | patch.
+pub const VERSION: u32 = (0 << 22) | (1 << 12);
+
+#[cfg(not(any(test, feature = "std")))]
+#[panic_handler]
+fn panic(_: &core::panic::PanicInfo<'_>) -> ! {
+    // Unreachable by design (no unwrap, no unchecked indexing on any path); if it ever
+    // happens, stop the process rather than unwind into C.
+    extern "C" {
+        fn abort() -> !;
+    }
+    // SAFETY: abort() from the C runtime every host links; it takes no arguments.
+    unsafe { abort() }
+}

@@ -1,0 +1,340 @@
+//! The run-time state machine of one scene instance: excite, advance, reconstruct.
+//! It lives in memory the caller provides (`Player::FLOATS_PER_DIM` floats per reduced
+//! dimension) and never allocates; every failure leaves the state as it was.
+
+use crate::lookup;
+use crate::portrait::Portrait;
+use crate::status::{QvResult, Status};
+
+/// Marks "no IRF": the body follows its rest state R_k (plus a decaying mismatch).
+const REST: u32 = u32::MAX;
+
+/// At most this many IRF-to-continuation hops per `advance`; a step that would need more
+/// (a game paused for many IRF durations) settles the body at rest, so work stays bounded.
+pub const MAX_HOPS_PER_ADVANCE: u32 = 16;
+
+/// Time since the last transition stops growing here (e^(−λτ) is long zero by then).
+const TAU_CAP_S: f32 = 1.0e6;
+
+/// Bookkeeping of a player, apart from its float buffers.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PlayerState {
+    force: u32,
+    irf: u32,
+    tau_s: f32,
+    duration_s: f32,
+}
+
+impl PlayerState {
+    /// At rest under force 0, as after `reset`.
+    pub const INITIAL: Self = Self { force: 0, irf: REST, tau_s: 0.0, duration_s: 0.0 };
+
+    /// The force currently applied.
+    pub fn force(&self) -> u32 {
+        self.force
+    }
+
+    /// The IRF being played, or `None` at rest.
+    pub fn irf(&self) -> Option<u32> {
+        (self.irf != REST).then_some(self.irf)
+    }
+
+    /// Seconds since the current IRF (or rest) began.
+    pub fn local_time_s(&self) -> f32 {
+        self.tau_s
+    }
+}
+
+/// A player over a portrait and a caller-owned float buffer.
+pub struct Player<'p, 'b> {
+    portrait: Portrait<'p>,
+    state: PlayerState,
+    buffer: &'b mut [f32],
+}
+
+impl<'p, 'b> Player<'p, 'b> {
+    /// Floats of buffer a player needs per reduced dimension: the mismatch δ (2r), the
+    /// current state (2r) and interpolation scratch (4r).
+    pub const FLOATS_PER_DIM: usize = 8;
+
+    /// Buffer length, in floats, that `new` needs for this portrait.
+    pub fn buffer_len(portrait: &Portrait<'_>) -> usize {
+        Self::FLOATS_PER_DIM * portrait.reduced_dim()
+    }
+
+    /// A player at rest under force 0. Fails with `BUFFER_TOO_SMALL` for a short buffer.
+    pub fn new(portrait: Portrait<'p>, buffer: &'b mut [f32]) -> QvResult<Self> {
+        let mut player = Self::resume(portrait, PlayerState::INITIAL, buffer)?;
+        player.reset()?;
+        Ok(player)
+    }
+
+    /// Rebuilds a player from its parts (the C ABI keeps them in the caller's memory).
+    /// The buffer must be the one the state was produced with.
+    pub fn resume(portrait: Portrait<'p>, state: PlayerState, buffer: &'b mut [f32]) -> QvResult<Self> {
+        let need = Self::buffer_len(&portrait);
+        let buffer = buffer.get_mut(..need).ok_or(Status::QV_ERROR_BUFFER_TOO_SMALL)?;
+        Ok(Self { portrait, state, buffer })
+    }
+
+    pub fn state(&self) -> PlayerState {
+        self.state
+    }
+
+    pub fn portrait(&self) -> &Portrait<'p> {
+        &self.portrait
+    }
+
+    /// Back to rest under force 0, no mismatch.
+    pub fn reset(&mut self) -> QvResult<()> {
+        self.state = PlayerState::INITIAL;
+        self.buffer.fill(0.0);
+        self.refresh()
+    }
+
+    /// Reduced coordinates q of the current state.
+    pub fn reduced_state(&self) -> &[f32] {
+        let r = self.portrait.reduced_dim();
+        self.buffer.get(2 * r..3 * r).unwrap_or(&[])
+    }
+
+    /// Reduced velocities q̇ of the current state.
+    pub fn reduced_velocity(&self) -> &[f32] {
+        let r = self.portrait.reduced_dim();
+        self.buffer.get(3 * r..4 * r).unwrap_or(&[])
+    }
+
+    /// True while the body follows its rest state (nothing playing).
+    pub fn is_at_rest(&self) -> bool {
+        self.state.irf == REST
+    }
+
+    /// Applies excitation `index`: plays its IRF whose start state is nearest the current
+    /// state, blending the mismatch away at rate λ.
+    pub fn excite(&mut self, index: u32) -> QvResult<()> {
+        let ex = self.portrait.excitation(index).ok_or(Status::QV_ERROR_OUT_OF_RANGE)?;
+        self.enter_nearest(ex.irf_first, ex.irf_count, ex.force)?;
+        self.refresh()
+    }
+
+    /// Advances time by `dt_s` seconds (any finite dt ≥ 0, also far from the bake's dt).
+    pub fn advance(&mut self, dt_s: f32) -> QvResult<()> {
+        if !dt_s.is_finite() {
+            return Err(Status::QV_ERROR_NOT_FINITE);
+        }
+        if dt_s < 0.0 {
+            return Err(Status::QV_ERROR_OUT_OF_RANGE);
+        }
+        let saved = self.state;
+        let result = self.advance_unchecked(dt_s);
+        if result.is_err() {
+            // Only reachable on bytes that `Portrait::open` did not accept.
+            self.state = saved;
+        }
+        result
+    }
+
+    fn advance_unchecked(&mut self, dt_s: f32) -> QvResult<()> {
+        self.state.tau_s += dt_s;
+        let mut hops = 0;
+        while self.state.irf != REST && self.state.tau_s >= self.state.duration_s {
+            if hops == MAX_HOPS_PER_ADVANCE {
+                self.settle();
+                break;
+            }
+            hops += 1;
+            // The state at the end of this IRF decides what plays next.
+            let tau_left = self.state.tau_s - self.state.duration_s;
+            self.state.tau_s = self.state.duration_s;
+            self.refresh()?;
+            self.continue_from_current()?;
+            self.state.tau_s = tau_left;
+        }
+        if self.state.irf == REST {
+            self.state.tau_s = self.state.tau_s.min(TAU_CAP_S);
+        }
+        self.refresh()
+    }
+
+    /// The current IRF ended: pick the nearest continuation of the current force, or
+    /// come to rest when close enough to R_k (or when the force has no continuations).
+    fn continue_from_current(&mut self) -> QvResult<()> {
+        let force = self.state.force;
+        let (first, count) = self.portrait.continuations(force).ok_or(Status::QV_ERROR_MALFORMED)?;
+        if count == 0 || self.rest_distance()? <= self.portrait.meta().rest_tolerance {
+            return self.enter_rest();
+        }
+        self.enter_nearest(first, count, force)
+    }
+
+    fn rest_distance(&self) -> QvResult<f32> {
+        let r = self.portrait.reduced_dim();
+        let rest = self.portrait.force_rest(self.state.force).ok_or(Status::QV_ERROR_MALFORMED)?;
+        let current = self.current();
+        let (q, v) = current.split_at(r.min(current.len()));
+        let dq: f32 = q.iter().zip(rest).map(|(a, b)| (a - b) * (a - b)).sum();
+        let dv: f32 = v.iter().map(|a| a * a).sum();
+        let tau_c = self.portrait.meta().tau_c_s;
+        Ok(libm::sqrtf(dq + tau_c * tau_c * dv))
+    }
+
+    /// Starts the IRF of `[first, first + count)` nearest the current state.
+    fn enter_nearest(&mut self, first: u32, count: u32, force: u32) -> QvResult<()> {
+        let portrait = self.portrait;
+        let r = portrait.reduced_dim();
+        let starts = portrait.start_states(first, count).ok_or(Status::QV_ERROR_MALFORMED)?;
+        let (delta, rest) = self.buffer.split_at_mut(2 * r);
+        let current = rest.get(..2 * r).ok_or(Status::QV_ERROR_MALFORMED)?;
+        let tau_c = portrait.meta().tau_c_s;
+        let (offset, _) = lookup::nearest(starts, current, tau_c).ok_or(Status::QV_ERROR_MALFORMED)?;
+        let j = first.checked_add(offset).ok_or(Status::QV_ERROR_MALFORMED)?;
+        let irf = portrait.irf(j).ok_or(Status::QV_ERROR_MALFORMED)?;
+        let start = portrait.start_states(j, 1).ok_or(Status::QV_ERROR_MALFORMED)?;
+        for ((d, &c), &s) in delta.iter_mut().zip(current).zip(start) {
+            *d = clamp_mismatch(c - s);
+        }
+        self.state = PlayerState {
+            force,
+            irf: j,
+            tau_s: 0.0,
+            duration_s: irf.sample_count.saturating_sub(1) as f32 * portrait.meta().sample_dt_s,
+        };
+        Ok(())
+    }
+
+    /// Follows R_k from now on, keeping the current mismatch to it.
+    fn enter_rest(&mut self) -> QvResult<()> {
+        let r = self.portrait.reduced_dim();
+        let rest = self.portrait.force_rest(self.state.force).ok_or(Status::QV_ERROR_MALFORMED)?;
+        let (delta, current) = self.buffer.split_at_mut(2 * r);
+        let (dq, dv) = delta.split_at_mut(r);
+        let (cq, cv) = current.split_at(r);
+        for ((d, &c), &p) in dq.iter_mut().zip(cq).zip(rest) {
+            *d = clamp_mismatch(c - p);
+        }
+        for (d, &c) in dv.iter_mut().zip(cv) {
+            *d = clamp_mismatch(c);
+        }
+        self.state = PlayerState { force: self.state.force, irf: REST, tau_s: 0.0, duration_s: 0.0 };
+        Ok(())
+    }
+
+    /// Snaps to R_k with no mismatch (after `MAX_HOPS_PER_ADVANCE` hops in one step).
+    fn settle(&mut self) {
+        let r = self.portrait.reduced_dim();
+        if let Some(delta) = self.buffer.get_mut(..2 * r) {
+            delta.fill(0.0);
+        }
+        self.state = PlayerState { force: self.state.force, irf: REST, tau_s: 0.0, duration_s: 0.0 };
+    }
+
+    fn current(&self) -> &[f32] {
+        let r = self.portrait.reduced_dim();
+        self.buffer.get(2 * r..4 * r).unwrap_or(&[])
+    }
+
+    /// current = ξ_j(τ) + δ·e^(−λτ). Buffer layout: δ (2r), current (2r), scratch (4r).
+    fn refresh(&mut self) -> QvResult<()> {
+        let portrait = self.portrait;
+        let r = portrait.reduced_dim();
+        let (delta, tail) = self.buffer.split_at_mut(2 * r);
+        let (current, scratch) = tail.split_at_mut(2 * r);
+        let (q, v) = current.split_at_mut(r);
+        let st = self.state;
+        if st.irf == REST {
+            let rest = portrait.force_rest(st.force).ok_or(Status::QV_ERROR_MALFORMED)?;
+            q.copy_from_slice(rest.get(..r).ok_or(Status::QV_ERROR_MALFORMED)?);
+            v.fill(0.0);
+        } else {
+            interpolate(&portrait, st.irf, st.tau_s, q, v, scratch)?;
+        }
+        let fade = libm::expf(-portrait.meta().lambda_per_s * st.tau_s);
+        for (c, &d) in current.iter_mut().zip(delta.iter()) {
+            *c += d * fade;
+        }
+        Ok(())
+    }
+
+    /// Positions p = p_rest + U q of `count` vertices from `first`, xyz interleaved.
+    pub fn positions(&self, first: u32, count: u32, xyz: &mut [f32]) -> QvResult<()> {
+        reconstruct(&self.portrait, self.reduced_state(), first, count, xyz)
+    }
+}
+
+/// Positions p = p_rest + U q for a vertex range, from any reduced state `q`.
+/// `xyz` must hold at least `3 * count` floats; it is written only on success.
+pub fn reconstruct(portrait: &Portrait<'_>, q: &[f32], first: u32, count: u32, xyz: &mut [f32]) -> QvResult<()> {
+    let r = portrait.reduced_dim();
+    let end = first.checked_add(count).ok_or(Status::QV_ERROR_OUT_OF_RANGE)?;
+    if end > portrait.meta().vertex_count || q.len() < r {
+        return Err(Status::QV_ERROR_OUT_OF_RANGE);
+    }
+    let n = count as usize;
+    let out = xyz.get_mut(..3 * n).ok_or(Status::QV_ERROR_BUFFER_TOO_SMALL)?;
+    let rest = portrait.rest_positions().get(3 * first as usize..3 * end as usize).ok_or(Status::QV_ERROR_MALFORMED)?;
+    let basis = portrait.basis_rows(first as usize, n).ok_or(Status::QV_ERROR_MALFORMED)?;
+    let q = q.get(..r).ok_or(Status::QV_ERROR_OUT_OF_RANGE)?;
+    for ((p, p0), rows) in out.chunks_exact_mut(3).zip(rest.chunks_exact(3)).zip(basis.chunks_exact(3 * r)) {
+        let (mut x, mut y, mut z) = (p0[0], p0[1], p0[2]);
+        for (u, &qi) in rows.chunks_exact(3).zip(q) {
+            x += u[0] * qi;
+            y += u[1] * qi;
+            z += u[2] * qi;
+        }
+        p[0] = x;
+        p[1] = y;
+        p[2] = z;
+    }
+    Ok(())
+}
+
+/// ξ_j(τ): q and q̇ of IRF `j` at local time τ, between stored samples. Cubic Hermite
+/// when the portrait stores velocities, linear in q (and piecewise-constant q̇) otherwise.
+fn interpolate(portrait: &Portrait<'_>, j: u32, tau_s: f32, q: &mut [f32], v: &mut [f32], scratch: &mut [f32]) -> QvResult<()> {
+    let malformed = Status::QV_ERROR_MALFORMED;
+    let irf = portrait.irf(j).ok_or(malformed)?;
+    let r = q.len();
+    let h = portrait.meta().sample_dt_s;
+    let last = irf.sample_count.checked_sub(2).ok_or(malformed)?;
+    let s = (tau_s / h).max(0.0);
+    let i = (s as u32).min(last); // `as` saturates: huge τ lands on the last interval
+    let u = (s - i as f32).clamp(0.0, 1.0);
+    let (q0, rest) = scratch.split_at_mut(r);
+    let (q1, rest) = rest.split_at_mut(r);
+    let (v0, rest) = rest.split_at_mut(r);
+    let v1 = rest.get_mut(..r).ok_or(malformed)?;
+    if !(portrait.sample(j, i, false, q0) && portrait.sample(j, i + 1, false, q1)) {
+        return Err(malformed);
+    }
+    if cfg!(feature = "velocities") && portrait.has_velocities() {
+        if !(portrait.sample(j, i, true, v0) && portrait.sample(j, i + 1, true, v1)) {
+            return Err(malformed);
+        }
+        let (u2, u3) = (u * u, u * u * u);
+        let (h00, h10, h01, h11) = (2.0 * u3 - 3.0 * u2 + 1.0, u3 - 2.0 * u2 + u, 3.0 * u2 - 2.0 * u3, u3 - u2);
+        let (d00, d10, d01, d11) = ((6.0 * u2 - 6.0 * u) / h, 3.0 * u2 - 4.0 * u + 1.0, (6.0 * u - 6.0 * u2) / h, 3.0 * u2 - 2.0 * u);
+        for k in 0..r {
+            let (a, b, va, vb) = (q0[k], q1[k], v0[k], v1[k]);
+            q[k] = h00 * a + h10 * h * va + h01 * b + h11 * h * vb;
+            v[k] = d00 * a + d10 * va + d01 * b + d11 * vb;
+        }
+    } else {
+        for k in 0..r {
+            let (a, b) = (q0[k], q1[k]);
+            q[k] = a + u * (b - a);
+            v[k] = (b - a) / h;
+        }
+    }
+    Ok(())
+}
+
+/// Keeps a mismatch finite whatever sequence of calls produced it (repeated impulses
+/// with λ = 0 add momentum without bound); far beyond any physical state.
+fn clamp_mismatch(x: f32) -> f32 {
+    const LIMIT: f32 = 1.0e18;
+    if x.is_nan() {
+        0.0
+    } else {
+        x.clamp(-LIMIT, LIMIT)
+    }
+}
