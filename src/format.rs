@@ -15,10 +15,16 @@ pub const SECTION_ENTRY_SIZE: usize = 32;
 pub const SECTION_ALIGNMENT: usize = 16;
 /// Upper bound on the number of sections, so validation work is bounded.
 pub const MAX_SECTIONS: u32 = 64;
-/// Checksum algorithm id 1: CRC-32C (Castagnoli) over bytes [32, total_size).
+/// Checksum algorithm id 1: CRC-32C (Castagnoli) of every byte of the portrait except
+/// the four checksum bytes themselves: bytes [0, 28) followed by [32, total_size).
 pub const CHECKSUM_CRC32C: u32 = 1;
-/// Byte offset where the checksummed range starts.
-pub const CHECKSUM_START: usize = 32;
+
+/// The portrait checksum (algorithm `CHECKSUM_CRC32C`); `None` if shorter than a header.
+pub fn portrait_checksum(bytes: &[u8]) -> Option<u32> {
+    let before = bytes.get(..header::CHECKSUM)?;
+    let after = bytes.get(header::CHECKSUM + 4..)?;
+    Some(crate::crc32c::update(crate::crc32c::checksum(before), after))
+}
 
 /// Section flag bit: a reader that does not know this tag must refuse the portrait.
 pub const FLAG_REQUIRED: u32 = 1;

@@ -16,12 +16,18 @@ compile_error!("portraits are little-endian and read in place; big-endian target
 #[cfg(any(test, feature = "std"))]
 extern crate std;
 
+/// cbindgen:ignore
 mod bytes;
+/// cbindgen:ignore
 pub mod crc32c;
 pub mod ffi;
+/// cbindgen:ignore
 pub mod format;
+/// cbindgen:ignore
 pub mod lookup;
+/// cbindgen:ignore
 pub mod player;
+/// cbindgen:ignore
 pub mod portrait;
 mod status;
 
@@ -31,6 +37,7 @@ pub use portrait::{Excitation, Irf, Meta, Portrait};
 pub use status::{qv_status, QvResult, Status};
 
 /// Library version: (major << 22) | (minor << 12) | patch.
+/// cbindgen:ignore
 pub const VERSION: u32 = (0 << 22) | (1 << 12);
 
 #[cfg(not(any(test, feature = "std")))]

@@ -2,7 +2,6 @@
 //! checks every byte once; afterwards every accessor is a bounds-checked slice read.
 
 use crate::bytes::{f16_to_f32, f32_at, f32s, u16_at, u16s, u32_at, u32s, u64_at};
-use crate::crc32c;
 use crate::format::{self, header, limits, meta, tag, Encoding, RECORD_SIZE};
 use crate::status::{QvResult, Status};
 
@@ -484,8 +483,7 @@ fn check_header(bytes: &[u8], depth: Depth) -> QvResult<()> {
         return Err(MALFORMED);
     }
     if depth == Depth::Full {
-        let covered = bytes.get(format::CHECKSUM_START..).ok_or(MALFORMED)?;
-        if crc32c::checksum(covered) != u32_at(bytes, header::CHECKSUM)? {
+        if format::portrait_checksum(bytes).ok_or(MALFORMED)? != u32_at(bytes, header::CHECKSUM)? {
             return Err(Status::QV_ERROR_CHECKSUM);
         }
     }

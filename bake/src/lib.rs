@@ -4,3 +4,4 @@
 
 pub mod aligned;
 pub mod pack;
+pub mod synthetic;

@@ -320,7 +320,7 @@ fn assemble(sections: &[Section]) -> Vec<u8> {
 /// Recomputes the checksum of a portrait in place (tests use it to build files that are
 /// structurally bad but pass the checksum).
 pub fn seal(bytes: &mut [u8]) {
-    let crc = quaver::crc32c::checksum(&bytes[format::CHECKSUM_START..]);
+    let crc = format::portrait_checksum(bytes).expect("a portrait is longer than its header");
     bytes[header::CHECKSUM..header::CHECKSUM + 4].copy_from_slice(&crc.to_le_bytes());
 }
 

@@ -1,0 +1,173 @@
+//! A small analytic phase portrait, for tests, benchmarks and fuzzing seeds: r uncoupled
+//! damped oscillators (exact solutions, no simulator), a random basis, two forces and a
+//! few velocity-kick excitations, with continuation chains until near rest.
+
+use crate::pack::{Entry, ExcitationData, ForceData, IrfData, PortraitData};
+
+/// Shape of a synthetic portrait.
+#[derive(Clone, Copy, Debug)]
+pub struct SyntheticSpec {
+    pub vertices: usize,
+    pub reduced_dim: usize,
+    pub excitations: usize,
+    /// IRFs per excitation (start states drawn along random trajectories).
+    pub irfs_per_excitation: usize,
+    /// Samples per excitation IRF (continuations use the same length).
+    pub samples: usize,
+    pub sample_dt_s: f32,
+    pub seed: u64,
+}
+
+impl Default for SyntheticSpec {
+    fn default() -> Self {
+        Self { vertices: 40, reduced_dim: 6, excitations: 3, irfs_per_excitation: 8, samples: 31, sample_dt_s: 1.0 / 60.0, seed: 1 }
+    }
+}
+
+/// SplitMix64: tiny, deterministic on every platform.
+pub struct SplitMix(pub u64);
+
+impl SplitMix {
+    pub fn next_u64(&mut self) -> u64 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^ (z >> 31)
+    }
+
+    /// Uniform in [0, 1).
+    pub fn unit(&mut self) -> f64 {
+        (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64
+    }
+
+    /// Uniform in [lo, hi).
+    pub fn range(&mut self, lo: f64, hi: f64) -> f64 {
+        lo + (hi - lo) * self.unit()
+    }
+}
+
+/// The oscillators: q̈_i = −ω_i²(q_i − c_i) − 2ζω_i q̇_i, with c the force's rest state.
+pub struct Oscillators {
+    pub omega: Vec<f64>,
+    pub zeta: f64,
+}
+
+impl Oscillators {
+    /// Exact state after `t` seconds from (q, v), relative to rest `c`.
+    pub fn evolve(&self, q: &[f64], v: &[f64], c: &[f64], t: f64) -> (Vec<f64>, Vec<f64>) {
+        let mut qo = Vec::with_capacity(q.len());
+        let mut vo = Vec::with_capacity(q.len());
+        for i in 0..q.len() {
+            let w = self.omega[i];
+            let z = self.zeta;
+            let wd = w * (1.0 - z * z).sqrt();
+            let x0 = q[i] - c[i];
+            let v0 = v[i];
+            let decay = (-z * w * t).exp();
+            let (s, co) = (wd * t).sin_cos();
+            let a = x0;
+            let b = (v0 + z * w * x0) / wd;
+            let x = decay * (a * co + b * s);
+            let xv = decay * ((-z * w) * (a * co + b * s) + (-a * wd * s + b * wd * co));
+            qo.push(x + c[i]);
+            vo.push(xv);
+        }
+        (qo, vo)
+    }
+}
+
+/// The synthetic system behind a portrait, so tests can compare playback to the truth.
+pub struct SyntheticSystem {
+    pub oscillators: Oscillators,
+    /// Velocity kick of each excitation (r values).
+    pub kicks: Vec<Vec<f64>>,
+    /// Force each excitation switches to.
+    pub excitation_force: Vec<u32>,
+    /// Rest state of each force (r values).
+    pub rest: Vec<Vec<f64>>,
+}
+
+fn f32s(v: &[f64]) -> Vec<f32> {
+    v.iter().map(|&x| x as f32).collect()
+}
+
+/// Builds a portrait and the system it tabulates.
+pub fn synthetic(spec: &SyntheticSpec) -> (PortraitData, SyntheticSystem) {
+    let mut rng = SplitMix(spec.seed);
+    let r = spec.reduced_dim;
+    let oscillators = Oscillators { omega: (0..r).map(|i| 6.0 + 5.0 * i as f64).collect(), zeta: 0.08 };
+    let rest: Vec<Vec<f64>> = vec![vec![0.0; r], (0..r).map(|i| 0.3 / (1.0 + i as f64)).collect()];
+    let kicks: Vec<Vec<f64>> = (0..spec.excitations).map(|_| (0..r).map(|_| rng.range(-2.0, 2.0)).collect()).collect();
+    let excitation_force: Vec<u32> = (0..spec.excitations).map(|e| (e % 2) as u32).collect();
+    let system = SyntheticSystem { oscillators, kicks, excitation_force, rest };
+
+    let dt = spec.sample_dt_s as f64;
+    let duration = dt * (spec.samples - 1) as f64;
+    let record = |q0: &[f64], v0: &[f64], kick: &[f64], force: usize| -> (Vec<f32>, Vec<f32>, Vec<f64>, Vec<f64>) {
+        let v_after: Vec<f64> = v0.iter().zip(kick).map(|(v, k)| v + k).collect();
+        let (mut q, mut v) = (Vec::new(), Vec::new());
+        for s in 0..spec.samples {
+            let (qs, vs) = system.oscillators.evolve(q0, &v_after, &system.rest[force], s as f64 * dt);
+            q.extend(f32s(&qs));
+            v.extend(f32s(&vs));
+        }
+        let (qe, ve) = system.oscillators.evolve(q0, &v_after, &system.rest[force], duration);
+        (q, v, qe, ve)
+    };
+
+    let mut irfs = Vec::new();
+    let zero = vec![0.0; r];
+    for e in 0..spec.excitations {
+        let force = system.excitation_force[e] as usize;
+        for n in 0..spec.irfs_per_excitation {
+            // Start states: rest of force 0 first, then random states along the flow.
+            let (q0, v0) = if n == 0 {
+                (zero.clone(), zero.clone())
+            } else {
+                let q: Vec<f64> = (0..r).map(|_| rng.range(-0.3, 0.3)).collect();
+                let v: Vec<f64> = (0..r).map(|_| rng.range(-1.5, 1.5)).collect();
+                (q, v)
+            };
+            let (q, qdot, mut qe, mut ve) = record(&q0, &v0, &system.kicks[e], force);
+            let start = f32s(&q0).into_iter().chain(f32s(&v0)).collect();
+            irfs.push(IrfData { entry: Entry::Excitation(e as u32), start, q, qdot });
+            // Continuation chain until near rest.
+            for _ in 0..8 {
+                let dist: f64 = qe.iter().zip(&system.rest[force]).map(|(a, b)| (a - b) * (a - b)).sum::<f64>()
+                    + ve.iter().map(|v| v * v * 0.01).sum::<f64>();
+                if dist.sqrt() < 1e-3 {
+                    break;
+                }
+                let (q, qdot, qn, vn) = record(&qe, &ve, &zero, force);
+                let start = f32s(&qe).into_iter().chain(f32s(&ve)).collect();
+                irfs.push(IrfData { entry: Entry::Continuation(force as u32), start, q, qdot });
+                qe = qn;
+                ve = vn;
+            }
+        }
+    }
+
+    let basis: Vec<f32> = (0..spec.vertices * r * 3).map(|_| rng.range(-0.1, 0.1) as f32).collect();
+    let rest_positions: Vec<f32> = (0..spec.vertices).flat_map(|v| [v as f32 * 0.05, 0.0, 0.0]).collect();
+    let names = ["poke", "push", "tap", "slap", "shove", "nudge"];
+    let data = PortraitData {
+        reduced_dim: r,
+        rest_positions,
+        basis,
+        sample_dt_s: spec.sample_dt_s,
+        tau_c_s: 0.1,
+        lambda_per_s: 8.0,
+        rest_tolerance: 1e-3,
+        forces: system.rest.iter().map(|c| ForceData { rest_q: f32s(c) }).collect(),
+        excitations: (0..spec.excitations)
+            .map(|e| ExcitationData {
+                name: format!("{}{}", names[e % names.len()], e / names.len()),
+                force: system.excitation_force[e],
+                duration_s: duration as f32,
+            })
+            .collect(),
+        irfs,
+    };
+    (data, system)
+}
