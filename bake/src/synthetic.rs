@@ -96,7 +96,7 @@ fn f32s(v: &[f64]) -> Vec<f32> {
 pub fn synthetic(spec: &SyntheticSpec) -> (PortraitData, SyntheticSystem) {
     let mut rng = SplitMix(spec.seed);
     let r = spec.reduced_dim;
-    let oscillators = Oscillators { omega: (0..r).map(|i| 6.0 + 5.0 * i as f64).collect(), zeta: 0.08 };
+    let oscillators = Oscillators { omega: (0..r).map(|i| 6.0 + 5.0 * i as f64).collect(), zeta: 0.15 };
     let rest: Vec<Vec<f64>> = vec![vec![0.0; r], (0..r).map(|i| 0.3 / (1.0 + i as f64)).collect()];
     let kicks: Vec<Vec<f64>> = (0..spec.excitations).map(|_| (0..r).map(|_| rng.range(-2.0, 2.0)).collect()).collect();
     let excitation_force: Vec<u32> = (0..spec.excitations).map(|e| (e % 2) as u32).collect();
@@ -133,7 +133,7 @@ pub fn synthetic(spec: &SyntheticSpec) -> (PortraitData, SyntheticSystem) {
             let start = f32s(&q0).into_iter().chain(f32s(&v0)).collect();
             irfs.push(IrfData { entry: Entry::Excitation(e as u32), start, q, qdot });
             // Continuation chain until near rest.
-            for _ in 0..8 {
+            for _ in 0..40 {
                 let dist: f64 = qe.iter().zip(&system.rest[force]).map(|(a, b)| (a - b) * (a - b)).sum::<f64>()
                     + ve.iter().map(|v| v * v * 0.01).sum::<f64>();
                 if dist.sqrt() < 1e-3 {
