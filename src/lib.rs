@@ -51,3 +51,9 @@ fn panic(_: &core::panic::PanicInfo<'_>) -> ! {
     // SAFETY: abort() from the C runtime every host links; it takes no arguments.
     unsafe { abort() }
 }
+
+/// The precompiled `core` refers to this symbol from its unwind tables even though the
+/// shipped library is built with `panic = "abort"` and never unwinds; it is never called.
+#[cfg(not(any(test, feature = "std")))]
+#[no_mangle]
+extern "C" fn rust_eh_personality() {}

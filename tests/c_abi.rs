@@ -1,0 +1,175 @@
+//! The C ABI as a C program sees it: the header compiles as C99 and C++17 with every
+//! warning an error; C playback through `libquaver.a` is bit-identical to the Rust player;
+//! the same under AddressSanitizer and UBSan; zero allocations; and the shipped archive
+//! contains neither std nor an allocator.
+//!
+//! The library under test is built exactly as it ships (`cargo build --release -p
+//! quaver`), in its own target directory, so the baker's std feature cannot leak in.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::sync::OnceLock;
+
+use quaver::{Player, Portrait};
+use quaver_bake::aligned::AlignedBytes;
+use quaver_bake::pack::{self, PackOptions};
+use quaver_bake::synthetic::{synthetic, SyntheticSpec};
+
+const ROOT: &str = env!("CARGO_MANIFEST_DIR");
+
+struct Shipped {
+    dir: PathBuf,
+    archive: PathBuf,
+    portrait: PathBuf,
+    /// A few kilobytes: small enough to try every prefix under ASan in seconds.
+    small_portrait: PathBuf,
+}
+
+fn shipped() -> &'static Shipped {
+    static SHIPPED: OnceLock<Shipped> = OnceLock::new();
+    SHIPPED.get_or_init(|| {
+        let target = Path::new(ROOT).join("target/shipped");
+        let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
+        let status = Command::new(cargo)
+            .args(["build", "--release", "-p", "quaver", "--target-dir"])
+            .arg(&target)
+            .current_dir(ROOT)
+            .env_remove("RUSTFLAGS")
+            .status()
+            .expect("run cargo");
+        assert!(status.success(), "cargo build --release -p quaver failed");
+        let dir = target.join("c-tests");
+        std::fs::create_dir_all(&dir).unwrap();
+        let portrait = dir.join("synthetic.qvp");
+        std::fs::write(&portrait, portrait_bytes()).unwrap();
+        let small_portrait = dir.join("small.qvp");
+        let spec = SyntheticSpec { vertices: 8, reduced_dim: 2, irfs_per_excitation: 2, samples: 4, ..Default::default() };
+        std::fs::write(&small_portrait, pack::write(&synthetic(&spec).0, PackOptions::default()).unwrap()).unwrap();
+        Shipped { dir, archive: target.join("release/libquaver.a"), portrait, small_portrait }
+    })
+}
+
+fn portrait_bytes() -> Vec<u8> {
+    pack::write(&synthetic(&SyntheticSpec::default()).0, PackOptions::default()).unwrap()
+}
+
+fn cc() -> String {
+    std::env::var("CC").unwrap_or_else(|_| "cc".into())
+}
+
+fn cxx() -> String {
+    std::env::var("CXX").unwrap_or_else(|_| "c++".into())
+}
+
+const STRICT: [&str; 4] = ["-Wall", "-Wextra", "-Wpedantic", "-Werror"];
+
+/// Compiles tests/c/qv_test.c against the shipped archive with extra flags.
+fn build_qv_test(name: &str, extra: &[&str]) -> PathBuf {
+    let s = shipped();
+    let exe = s.dir.join(name);
+    let mut cmd = Command::new(cc());
+    cmd.args(["-std=c99", "-D_POSIX_C_SOURCE=200112L", "-D_ISOC11_SOURCE", "-O1", "-g"])
+        .args(STRICT)
+        .arg(format!("-I{ROOT}/include"))
+        .args(extra)
+        .arg(format!("{ROOT}/tests/c/qv_test.c"))
+        .arg(&s.archive)
+        .arg("-o")
+        .arg(&exe);
+    run(&mut cmd);
+    exe
+}
+
+fn run(cmd: &mut Command) -> String {
+    let out = cmd.output().unwrap_or_else(|e| panic!("cannot run {cmd:?}: {e}"));
+    assert!(
+        out.status.success(),
+        "{cmd:?} failed:\n{}\n{}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8(out.stdout).unwrap()
+}
+
+#[test]
+fn header_compiles_as_c99_and_cpp17_without_warnings() {
+    let s = shipped();
+    let src = format!("{ROOT}/tests/c/header_check.c");
+    run(Command::new(cc()).args(["-std=c99"]).args(STRICT).arg(format!("-I{ROOT}/include")).args(["-c", &src, "-o"]).arg(s.dir.join("h99.o")));
+    run(Command::new(cxx()).args(["-std=c++17", "-x", "c++"]).args(STRICT).arg(format!("-I{ROOT}/include")).args(["-c", &src, "-o"]).arg(s.dir.join("h17.o")));
+}
+
+const SCRIPT: &str = "p e0 a0.016666668 p a0.016666668 p a0.05 p e1 a0.001 p a0.3 p e2 e2 a0 p a0.1 p a1.5 p e0 a0.0123 p a100 p";
+
+/// The same script through the Rust player, in qv_test's output format.
+fn rust_script_output() -> String {
+    let bytes = AlignedBytes::new(&portrait_bytes());
+    let portrait = Portrait::open(&bytes).unwrap();
+    let vertices = portrait.meta().vertex_count;
+    let mut buffer = vec![0.0; Player::buffer_len(&portrait)];
+    let mut player = Player::new(portrait, &mut buffer).unwrap();
+    let mut xyz = vec![0.0f32; 3 * vertices as usize];
+    let mut out = String::new();
+    for token in SCRIPT.split_whitespace() {
+        let (op, arg) = token.split_at(1);
+        match op {
+            "e" => player.excite(arg.parse().unwrap()).unwrap(),
+            "a" => player.advance(arg.parse().unwrap()).unwrap(),
+            _ => {
+                player.positions(0, vertices, &mut xyz).unwrap();
+                out.extend(xyz.iter().map(|x| format!("{:08x}", x.to_bits())));
+                out.push('\n');
+            }
+        }
+    }
+    out
+}
+
+#[test]
+fn c_playback_is_bit_identical_to_the_rust_player() {
+    let exe = build_qv_test("qv_test", &[]);
+    let c_output = run(Command::new(&exe).arg("script").arg(&shipped().portrait).arg(SCRIPT));
+    let rust_output = rust_script_output();
+    assert_eq!(c_output.lines().count(), SCRIPT.matches('p').count());
+    assert!(c_output == rust_output, "C and Rust playback differ");
+    run(Command::new(&exe).arg("errors").arg(&shipped().portrait));
+}
+
+#[test]
+fn c_abi_is_clean_under_address_and_undefined_behaviour_sanitizers() {
+    let exe = build_qv_test("qv_test_asan", &["-fsanitize=address,undefined", "-fno-sanitize-recover=all", "-fno-omit-frame-pointer"]);
+    let portrait = &shipped().portrait;
+    let asan = [("ASAN_OPTIONS", "detect_leaks=1:abort_on_error=1"), ("UBSAN_OPTIONS", "print_stacktrace=1:halt_on_error=1")];
+    run(Command::new(&exe).arg("errors").arg(portrait).envs(asan));
+    let out = run(Command::new(&exe).arg("prefixes").arg(&shipped().small_portrait).envs(asan));
+    assert!(out.contains("truncated prefixes rejected"));
+    let c_output = run(Command::new(&exe).arg("script").arg(portrait).arg(SCRIPT).envs(asan));
+    assert!(c_output == rust_script_output());
+}
+
+#[test]
+fn no_allocation_from_portrait_open_on() {
+    let wrap = "-Wl,--wrap=malloc,--wrap=calloc,--wrap=realloc,--wrap=free";
+    let exe = build_qv_test("qv_test_noalloc", &["-DQV_WRAP_ALLOC", wrap]);
+    let out = run(Command::new(&exe).arg("noalloc").arg(&shipped().portrait));
+    assert!(out.contains("0 allocations"), "{out}");
+}
+
+/// Symbols the shipped archive needs from outside: only a handful of libc functions.
+#[test]
+fn shipped_archive_contains_no_std_and_no_allocator() {
+    let archive = &shipped().archive;
+    let out = Command::new("nm").args(["-C", "--defined-only"]).arg(archive).output().expect("nm");
+    let defined = String::from_utf8_lossy(&out.stdout);
+    for forbidden in ["std::", "__rust_alloc", "__rust_dealloc", "alloc::alloc"] {
+        assert!(!defined.contains(forbidden), "shipped libquaver.a defines {forbidden}: std or alloc leaked in");
+    }
+    let out = Command::new("nm").args(["-u"]).arg(archive).output().expect("nm");
+    let undefined = String::from_utf8_lossy(&out.stdout);
+    for forbidden in ["malloc", "calloc", "realloc", "free", "posix_memalign", "aligned_alloc", "pthread"] {
+        assert!(
+            !undefined.lines().any(|l| l.trim_start().trim_start_matches("U ").trim() == forbidden),
+            "shipped libquaver.a calls {forbidden}"
+        );
+    }
+}
