@@ -1,1 +1,104 @@
-fn main() {}
+//! Run-time costs of the player: `advance`, `excite` (the nearest-start lookup) across
+//! library sizes and reduced dimensions, and `positions` next to a plain copy of the same
+//! number of basis bytes, in the same run.
+//!
+//!     cargo bench -p quaver --bench player
+
+use std::hint::black_box;
+use std::time::Duration;
+
+use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
+use quaver::{Player, Portrait};
+use quaver_bake::aligned::AlignedBytes;
+use quaver_bake::pack::{self, Entry, ExcitationData, ForceData, IrfData, PackOptions, PortraitData};
+use quaver_bake::synthetic::{synthetic, SplitMix, SyntheticSpec};
+
+/// One excitation with `irfs` random start states at dimension `r`, `vertices` vertices.
+fn portrait(irfs: usize, r: usize, vertices: usize) -> AlignedBytes {
+    let mut rng = SplitMix(9);
+    let mut random = |n: usize| -> Vec<f32> { (0..n).map(|_| rng.range(-1.0, 1.0) as f32).collect() };
+    let mut list: Vec<IrfData> = (0..irfs)
+        .map(|_| IrfData { entry: Entry::Excitation(0), start: random(2 * r), q: random(4 * r), qdot: random(4 * r) })
+        .collect();
+    list.push(IrfData { entry: Entry::Continuation(0), start: random(2 * r), q: random(4 * r), qdot: random(4 * r) });
+    let data = PortraitData {
+        reduced_dim: r,
+        rest_positions: random(3 * vertices),
+        basis: random(3 * vertices * r),
+        sample_dt_s: 1.0 / 60.0,
+        tau_c_s: 0.1,
+        lambda_per_s: 8.0,
+        rest_tolerance: 1e-3,
+        forces: vec![ForceData { rest_q: vec![0.0; r] }],
+        excitations: vec![ExcitationData { name: "hit".into(), force: 0, duration_s: 0.05 }],
+        irfs: list,
+    };
+    AlignedBytes::new(&pack::write(&data, PackOptions::default()).unwrap())
+}
+
+fn configure(c: &mut Criterion) -> Criterion {
+    std::mem::take(c).warm_up_time(Duration::from_millis(300)).measurement_time(Duration::from_secs(1)).sample_size(20)
+}
+
+fn advance(c: &mut Criterion) {
+    let bytes = AlignedBytes::new(&pack::write(&synthetic(&SyntheticSpec::default()).0, PackOptions::default()).unwrap());
+    let p = Portrait::open(&bytes).unwrap();
+    let mut buffer = vec![0.0; Player::buffer_len(&p)];
+    let mut player = Player::new(p, &mut buffer).unwrap();
+    let mut frame = 0u32;
+    c.bench_function("advance/r6_cubic_dt1_60", |b| {
+        b.iter(|| {
+            frame = frame.wrapping_add(1);
+            if frame % 30 == 0 {
+                player.excite(frame / 30 % 3).unwrap();
+            }
+            player.advance(black_box(1.0 / 60.0)).unwrap();
+        })
+    });
+}
+
+fn excite(c: &mut Criterion) {
+    let mut group = c.benchmark_group("excite");
+    for r in [8usize, 32, 64] {
+        for irfs in [64usize, 1024, 16384] {
+            let bytes = portrait(irfs, r, 8);
+            let p = Portrait::open(&bytes).unwrap();
+            let mut buffer = vec![0.0; Player::buffer_len(&p)];
+            let mut player = Player::new(p, &mut buffer).unwrap();
+            group.bench_with_input(BenchmarkId::new(format!("r{r}"), irfs), &irfs, |b, _| {
+                b.iter(|| {
+                    player.excite(black_box(0)).unwrap();
+                    player.advance(0.01).unwrap(); // move the state so lookups differ
+                })
+            });
+        }
+    }
+    group.finish();
+}
+
+fn positions(c: &mut Criterion) {
+    let r = 32;
+    let mut group = c.benchmark_group("positions_r32");
+    for vertices in [1_000usize, 10_000, 100_000] {
+        let bytes = portrait(1, r, vertices);
+        let p = Portrait::open(&bytes).unwrap();
+        let mut buffer = vec![0.0; Player::buffer_len(&p)];
+        let mut player = Player::new(p, &mut buffer).unwrap();
+        player.excite(0).unwrap();
+        let mut xyz = vec![0.0f32; 3 * vertices];
+        let basis_bytes = (vertices * r * 3 * 4) as u64;
+        group.throughput(Throughput::Bytes(basis_bytes));
+        group.bench_with_input(BenchmarkId::new("positions", vertices), &vertices, |b, _| {
+            b.iter(|| player.positions(0, vertices as u32, black_box(&mut xyz)).unwrap())
+        });
+        let source = p.basis();
+        let mut copy = vec![0.0f32; source.len()];
+        group.bench_with_input(BenchmarkId::new("copy_same_bytes", vertices), &vertices, |b, _| {
+            b.iter(|| black_box(&mut copy).copy_from_slice(black_box(source)))
+        });
+    }
+    group.finish();
+}
+
+criterion_group! { name = benches; config = configure(&mut Criterion::default()); targets = advance, excite, positions }
+criterion_main!(benches);

@@ -3,5 +3,6 @@
 //! measure them.
 
 pub mod aligned;
+pub mod inspect;
 pub mod pack;
 pub mod synthetic;

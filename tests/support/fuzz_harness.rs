@@ -1,0 +1,76 @@
+//! One fuzz case, shared by the cargo-fuzz target (fuzz/) and the corpus replay test
+//! (tests/fuzz_corpus.rs): bytes → `qv_portrait_open` → a call sequence on a player.
+//!
+//! Input layout: byte 0 = flags (bit 0: reseal the checksum, so mutations reach the
+//! structural checks), byte 1 = n, bytes 2..2+n = the call script, the rest = portrait.
+
+use quaver::ffi::*;
+use quaver::format;
+use quaver::qv_status;
+
+/// 16-byte aligned copy of `bytes` (the player requires the alignment).
+fn aligned(bytes: &[u8]) -> Vec<u128> {
+    let mut words = vec![0u128; bytes.len().div_ceil(16).max(1)];
+    // SAFETY: u128 words own at least bytes.len() bytes; u8 has no alignment needs.
+    let dst = unsafe { std::slice::from_raw_parts_mut(words.as_mut_ptr().cast::<u8>(), bytes.len()) };
+    dst.copy_from_slice(bytes);
+    words
+}
+
+pub fn run_case(data: &[u8]) {
+    if data.len() < 2 {
+        return;
+    }
+    let (flags, n) = (data[0], data[1] as usize);
+    let Some(script) = data.get(2..2 + n) else { return };
+    let mut portrait = data[2 + n..].to_vec();
+    if flags & 1 != 0 {
+        if let Some(crc) = format::portrait_checksum(&portrait) {
+            portrait[format::header::CHECKSUM..format::header::CHECKSUM + 4].copy_from_slice(&crc.to_le_bytes());
+        }
+    }
+    let words = aligned(&portrait);
+    let mut handle = std::ptr::null();
+    // SAFETY: `words` holds portrait.len() readable bytes.
+    let status = unsafe { qv_portrait_open(words.as_ptr().cast(), portrait.len(), &mut handle) };
+    if status != qv_status::QV_OK {
+        assert!(handle.is_null(), "output written on failure");
+        return;
+    }
+    play(handle, script);
+}
+
+fn play(p: *const qv_portrait, script: &[u8]) {
+    let mut info = qv_portrait_info::default();
+    // SAFETY: `p` is an open portrait; all buffers below are sized as passed.
+    unsafe {
+        assert_eq!(qv_portrait_get_info(p, &mut info), qv_status::QV_OK);
+        let size = qv_player_memory_size(p);
+        assert!(size > 0);
+        let mut memory = vec![0u128; size.div_ceil(16)];
+        let mut player = std::ptr::null_mut();
+        assert_eq!(qv_player_init(p, memory.as_mut_ptr().cast(), size, &mut player), qv_status::QV_OK);
+        let mut xyz = vec![0.0f32; 3 * info.vertex_count as usize];
+        let mut q = vec![0.0f32; info.reduced_dim as usize];
+        for op in script.chunks(2) {
+            let (kind, arg) = (op[0], op.get(1).copied().unwrap_or(0));
+            let status = match kind % 6 {
+                0 => qv_player_excite(player, arg as u32 % (info.excitation_count + 1)),
+                1 => qv_player_advance(player, arg as f32 / 255.0 * 0.2),
+                2 => qv_player_advance(player, [f32::NAN, -1.0, f32::INFINITY, 1e30, 0.0][arg as usize % 5]),
+                3 => {
+                    let first = arg as u32 % (info.vertex_count + 1);
+                    let count = info.vertex_count - first;
+                    let s = qv_player_positions(player, first, count, xyz.as_mut_ptr(), xyz.len());
+                    assert!(xyz.iter().all(|x| x.is_finite()), "non-finite position");
+                    s
+                }
+                4 => qv_player_reduced_state(player, q.as_mut_ptr(), q.len()),
+                _ => qv_player_reset(player),
+            };
+            assert!((status as u32) < 15, "unknown status");
+        }
+        assert_eq!(qv_player_positions(player, 0, info.vertex_count, xyz.as_mut_ptr(), xyz.len()), qv_status::QV_OK);
+        assert!(xyz.iter().all(|x| x.is_finite()), "non-finite position");
+    }
+}
