@@ -52,8 +52,28 @@ fn panic(_: &core::panic::PanicInfo<'_>) -> ! {
     unsafe { abort() }
 }
 
-/// The precompiled `core` refers to this symbol from its unwind tables even though the
-/// shipped library is built with `panic = "abort"` and never unwinds; it is never called.
-#[cfg(not(any(test, feature = "std")))]
-#[no_mangle]
-extern "C" fn rust_eh_personality() {}
+// The precompiled `core` names `rust_eh_personality` in its unwind tables even though the
+// shipped library is built with `panic = "abort"` and never unwinds (fat LTO would drop
+// the reference, but Cargo does not apply LTO to a package that also builds an rlib).
+// A *weak* definition satisfies the linker without clashing with the real one when an
+// engine also links another Rust library that has std. It is never called.
+#[cfg(all(not(any(test, feature = "std")), target_os = "linux", any(target_arch = "x86_64", target_arch = "aarch64", target_arch = "x86")))]
+core::arch::global_asm!(
+    ".pushsection .text.rust_eh_personality,\"ax\",@progbits",
+    ".weak rust_eh_personality",
+    ".type rust_eh_personality,@function",
+    "rust_eh_personality:",
+    "ret",
+    ".popsection",
+);
+#[cfg(all(not(any(test, feature = "std")), target_os = "android", any(target_arch = "x86_64", target_arch = "aarch64", target_arch = "x86")))]
+core::arch::global_asm!(
+    ".pushsection .text.rust_eh_personality,\"ax\",@progbits",
+    ".weak rust_eh_personality",
+    ".type rust_eh_personality,@function",
+    "rust_eh_personality:",
+    "ret",
+    ".popsection",
+);
+#[cfg(all(not(any(test, feature = "std")), target_vendor = "apple"))]
+core::arch::global_asm!(".globl _rust_eh_personality", ".weak_definition _rust_eh_personality", "_rust_eh_personality:", "ret");

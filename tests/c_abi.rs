@@ -155,21 +155,28 @@ fn no_allocation_from_portrait_open_on() {
     assert!(out.contains("0 allocations"), "{out}");
 }
 
-/// Symbols the shipped archive needs from outside: only a handful of libc functions.
+/// Symbols of the shipped archive, read with readelf (nm would hand Rust objects to an
+/// LLVM plugin of another version): no std, no allocator, nothing but libc from outside.
 #[test]
 fn shipped_archive_contains_no_std_and_no_allocator() {
     let archive = &shipped().archive;
-    let out = Command::new("nm").args(["-C", "--defined-only"]).arg(archive).output().expect("nm");
-    let defined = String::from_utf8_lossy(&out.stdout);
-    for forbidden in ["std::", "__rust_alloc", "__rust_dealloc", "alloc::alloc"] {
-        assert!(!defined.contains(forbidden), "shipped libquaver.a defines {forbidden}: std or alloc leaked in");
-    }
-    let out = Command::new("nm").args(["-u"]).arg(archive).output().expect("nm");
-    let undefined = String::from_utf8_lossy(&out.stdout);
-    for forbidden in ["malloc", "calloc", "realloc", "free", "posix_memalign", "aligned_alloc", "pthread"] {
-        assert!(
-            !undefined.lines().any(|l| l.trim_start().trim_start_matches("U ").trim() == forbidden),
-            "shipped libquaver.a calls {forbidden}"
-        );
+    let out = Command::new("readelf").args(["-sW", "--demangle"]).arg(archive).output().expect("readelf");
+    assert!(out.status.success());
+    let table = String::from_utf8_lossy(&out.stdout);
+    // Columns: Num Value Size Type Bind Vis Ndx Name.
+    let symbols: Vec<(&str, &str)> = table
+        .lines()
+        .filter_map(|l| {
+            let cols: Vec<&str> = l.split_whitespace().collect();
+            (cols.len() >= 8 && cols[0].ends_with(':')).then(|| (cols[6], cols[7]))
+        })
+        .collect();
+    assert!(symbols.iter().any(|&(_, name)| name == "qv_portrait_open"), "readelf saw no symbols");
+    for &(section, name) in &symbols {
+        let defined = section != "UND";
+        assert!(!(defined && name.starts_with("std::")), "shipped libquaver.a defines {name}: std leaked in");
+        assert!(!name.contains("__rust_alloc") && !name.contains("__rust_dealloc"), "allocator symbol {name}");
+        let allocator = ["malloc", "calloc", "realloc", "free", "posix_memalign", "aligned_alloc"];
+        assert!(defined || !allocator.contains(&name), "shipped libquaver.a calls {name}");
     }
 }

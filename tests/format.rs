@@ -45,9 +45,11 @@ fn reader_sees_what_the_writer_wrote() {
             let ex = p.excitation(x).unwrap();
             let originals: Vec<_> = data.irfs.iter().filter(|i| i.entry == pack::Entry::Excitation(x)).collect();
             assert_eq!(ex.irf_count as usize, originals.len());
-            for (n, original) in originals.iter().enumerate() {
-                let j = ex.irf_first + n as u32;
-                assert_eq!(p.start_states(j, 1).unwrap(), &original.start[..]);
+            for original in &originals {
+                // The writer orders each entry's IRFs by start q₀; find this one by its start.
+                let j = (ex.irf_first..ex.irf_first + ex.irf_count)
+                    .find(|&j| p.start_states(j, 1).unwrap() == &original.start[..])
+                    .expect("every IRF is stored");
                 for (s, want) in original.q.chunks_exact(r).enumerate() {
                     assert!(p.sample(j, s as u32, false, &mut row));
                     for (got, want) in row.iter().zip(want) {
@@ -180,6 +182,8 @@ fn structurally_bad_files_with_a_correct_checksum_are_malformed() {
     assert_eq!(open_edited(|b| { let (o, _) = section(b, "META"); put_u32(b, o, u32::MAX); }), MALFORMED);
     // A name table whose offsets go backwards.
     assert_eq!(open_edited(|b| { let (o, _) = section(b, "NAME"); put_u32(b, o + 4, 100); }), MALFORMED);
+    // Start states out of the q₀ order the lookup flag promises.
+    assert_eq!(open_edited(|b| { let (o, _) = section(b, "STRT"); put_u32(b, o, 100.0f32.to_bits()); }), MALFORMED);
     // The same tag twice.
     assert_eq!(open_edited(|b| { let at = format::HEADER_SIZE + format::SECTION_ENTRY_SIZE; b[at..at + 4].copy_from_slice(b"META"); }), MALFORMED);
     // Extra bytes after the stated end.
