@@ -5,4 +5,5 @@
 pub mod aligned;
 pub mod inspect;
 pub mod pack;
+pub mod sim;
 pub mod synthetic;

@@ -1,0 +1,532 @@
+//! Backward Euler on the incremental potential, solved by Newton with a backtracking
+//! line search (Armijo, plus exact ray casts so no vertex crosses an obstacle):
+//!
+//!   E(x) = |x − x̃|²_M / 2h² + Ψ(x) + B(x) − fᵀx + |x − xₙ|²_D / 2h,   x̃ = xₙ + h vₙ,
+//!
+//! with Rayleigh damping D = αM + βK(xₙ) frozen over the step. Its minimiser satisfies
+//! M(vₙ₊₁ − vₙ)/h = f − ∇Ψ − ∇B − D vₙ₊₁, with vₙ₊₁ = (x − xₙ)/h.
+
+use nalgebra::Vector3;
+
+use super::elements::{all_terms, elastic_energy, elements, lumped_mass, Element};
+use super::material::Material;
+use super::mesh::TetMesh;
+use super::obstacle::{Barrier, Obstacle};
+use super::sparse::Pattern;
+use super::{SimError, Simulator};
+
+/// A region of the rest shape (for fixed vertices, impulses and force fields).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Region {
+    All,
+    Box { min: Vector3<f64>, max: Vector3<f64> },
+    Sphere { center: Vector3<f64>, radius: f64 },
+}
+
+impl Region {
+    pub fn contains(&self, p: &Vector3<f64>) -> bool {
+        match self {
+            Region::All => true,
+            Region::Box { min, max } => (0..3).all(|a| p[a] >= min[a] && p[a] <= max[a]),
+            Region::Sphere { center, radius } => (p - center).norm() <= *radius,
+        }
+    }
+}
+
+/// A persistent force field: an acceleration (N/kg) on the vertices of a region.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ForceField {
+    pub region: Region,
+    pub acceleration_m_s2: Vector3<f64>,
+}
+
+/// Everything about a simulation except the mesh.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SimConfig {
+    pub material: Material,
+    pub density_kg_m3: f64,
+    pub dt_s: f64,
+    pub gravity_m_s2: Vector3<f64>,
+    /// Rayleigh damping: α (1/s) on mass, β (s) on stiffness.
+    pub mass_damping_per_s: f64,
+    pub stiffness_damping_s: f64,
+    /// Vertices in any of these regions (of the rest shape) do not move.
+    pub fixed: Vec<Region>,
+    pub obstacles: Vec<Obstacle>,
+    /// Barrier activation distance d̂; 0 picks 1e-3 of the bounding-box diagonal.
+    pub contact_distance_m: f64,
+    /// Force fields 1..=n (index 0 means none).
+    pub forces: Vec<ForceField>,
+    /// Newton stops when no vertex moves more than this in an iteration; 0 picks 1e-7 of
+    /// the bounding-box diagonal.
+    pub tolerance_m: f64,
+    pub max_newton_iterations: usize,
+}
+
+impl SimConfig {
+    pub fn new(material: Material, density_kg_m3: f64, dt_s: f64) -> Self {
+        Self {
+            material,
+            density_kg_m3,
+            dt_s,
+            gravity_m_s2: Vector3::new(0.0, 0.0, -9.81),
+            mass_damping_per_s: 0.0,
+            stiffness_damping_s: 0.0,
+            fixed: Vec::new(),
+            obstacles: Vec::new(),
+            contact_distance_m: 0.0,
+            forces: Vec::new(),
+            tolerance_m: 0.0,
+            max_newton_iterations: 60,
+        }
+    }
+}
+
+/// What one step cost and did.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct StepReport {
+    pub newton_iterations: usize,
+    pub line_search_halvings: usize,
+    /// Factorisations that needed a diagonal shift before they succeeded.
+    pub regularised_factorizations: usize,
+    /// Newton directions replaced by a gradient step because no factorisation succeeded.
+    pub gradient_fallbacks: usize,
+}
+
+/// The FEM simulator.
+pub struct FemSimulator {
+    pub config: SimConfig,
+    mesh: TetMesh,
+    elements: Vec<Element>,
+    mass: Vec<f64>,
+    dof_of: Vec<Option<usize>>,
+    pattern: Pattern,
+    barrier: Barrier,
+    tolerance_m: f64,
+    force: usize,
+    x: Vec<Vector3<f64>>,
+    v: Vec<Vector3<f64>>,
+}
+
+/// Objective pieces that stay fixed during one step.
+struct StepTerms {
+    inertia_weight: f64,
+    target: Vec<Vector3<f64>>,
+    start: Vec<Vector3<f64>>,
+    external: Vec<Vector3<f64>>,
+    /// β K(xₙ)/h values on the pattern (empty without stiffness damping).
+    damping_stiffness: Vec<f64>,
+    damping_mass_weight: f64,
+}
+
+impl FemSimulator {
+    pub fn new(mesh: TetMesh, config: SimConfig) -> Result<Self, String> {
+        mesh.validate()?;
+        if !(config.dt_s > 0.0 && config.dt_s.is_finite()) {
+            return Err(format!("time step must be positive and finite, got {} s", config.dt_s));
+        }
+        if !(config.density_kg_m3 > 0.0 && config.density_kg_m3.is_finite()) {
+            return Err(format!("density must be positive, got {} kg/m³", config.density_kg_m3));
+        }
+        let elements = elements(&mesh);
+        let mass = lumped_mass(&mesh, &elements, config.density_kg_m3);
+        let mut dofs = 0;
+        let dof_of: Vec<Option<usize>> = mesh
+            .positions
+            .iter()
+            .map(|p| {
+                if config.fixed.iter().any(|r| r.contains(p)) {
+                    None
+                } else {
+                    dofs += 3;
+                    Some(dofs - 3)
+                }
+            })
+            .collect();
+        if dofs == 0 {
+            return Err("every vertex is fixed: nothing can move".into());
+        }
+        for (i, o) in config.obstacles.iter().enumerate() {
+            if let Some(p) = mesh.positions.iter().find(|p| o.distance(p).0 <= 0.0) {
+                return Err(format!("obstacle {i} contains rest vertex at ({:.3}, {:.3}, {:.3}); the body must start outside", p.x, p.y, p.z));
+            }
+        }
+        let diagonal = mesh.bounding_box_diagonal();
+        let d_hat = if config.contact_distance_m > 0.0 { config.contact_distance_m } else { 1e-3 * diagonal };
+        // Resting equilibrium d ≈ κ d̂²/g: κ = 0.1 g/d̂ settles at a tenth of d̂.
+        let g = config.gravity_m_s2.norm().max(9.81);
+        let barrier = Barrier { d_hat_m: d_hat, stiffness_per_s2: 0.1 * g / d_hat };
+        let tolerance_m = if config.tolerance_m > 0.0 { config.tolerance_m } else { 1e-7 * diagonal };
+        let pattern = Pattern::new(&mesh.tets, &dof_of, dofs);
+        let x = mesh.positions.clone();
+        let v = vec![Vector3::zeros(); x.len()];
+        Ok(Self { config, mesh, elements, mass, dof_of, pattern, barrier, tolerance_m, force: 0, x, v })
+    }
+
+    pub fn mesh(&self) -> &TetMesh {
+        &self.mesh
+    }
+
+    pub fn elements(&self) -> &[Element] {
+        &self.elements
+    }
+
+    pub fn free_dofs(&self) -> usize {
+        self.pattern.dofs
+    }
+
+    pub fn pattern_nonzeros(&self) -> usize {
+        self.pattern.nonzeros()
+    }
+
+    pub fn barrier(&self) -> Barrier {
+        self.barrier
+    }
+
+    /// Kinetic plus elastic energy (J), without gravity or barrier.
+    pub fn mechanical_energy(&self) -> f64 {
+        let kinetic: f64 = self.v.iter().zip(&self.mass).map(|(v, m)| 0.5 * m * v.norm_squared()).sum();
+        kinetic + elastic_energy(&self.elements, &self.config.material, &self.x)
+    }
+
+    fn external_forces(&self) -> Vec<Vector3<f64>> {
+        let field = self.force.checked_sub(1).and_then(|k| self.config.forces.get(k));
+        self.mesh
+            .positions
+            .iter()
+            .zip(&self.mass)
+            .map(|(p, &m)| {
+                let mut a = self.config.gravity_m_s2;
+                if let Some(f) = field {
+                    if f.region.contains(p) {
+                        a += f.acceleration_m_s2;
+                    }
+                }
+                a * m
+            })
+            .collect()
+    }
+
+    /// Static equilibrium under the current force field (no inertia, no damping), from
+    /// the current positions. Used for rest states and validation.
+    pub fn solve_static(&mut self) -> Result<StepReport, SimError> {
+        let terms = StepTerms {
+            inertia_weight: 0.0,
+            target: self.x.clone(),
+            start: self.x.clone(),
+            external: self.external_forces(),
+            damping_stiffness: Vec::new(),
+            damping_mass_weight: 0.0,
+        };
+        let x0 = self.x.clone();
+        let max = self.config.max_newton_iterations.max(200);
+        let (x, report) = self.minimize(x0, &terms, max)?;
+        self.x = x;
+        self.v.iter_mut().for_each(|v| *v = Vector3::zeros());
+        Ok(report)
+    }
+
+    fn step_terms(&self) -> StepTerms {
+        let h = self.config.dt_s;
+        let target = self.x.iter().zip(&self.v).map(|(x, v)| x + v * h).collect();
+        let damping_stiffness = if self.config.stiffness_damping_s > 0.0 {
+            let mut values = vec![0.0; self.pattern.nonzeros()];
+            let terms = all_terms(&self.elements, &self.config.material, &self.x, true);
+            let w = self.config.stiffness_damping_s / h;
+            for (t, scatter) in terms.iter().zip(&self.pattern.scatter) {
+                for &(i, j, at) in scatter {
+                    values[at as usize] += w * t.hessian[(i as usize, j as usize)];
+                }
+            }
+            values
+        } else {
+            Vec::new()
+        };
+        StepTerms {
+            inertia_weight: 1.0 / (h * h),
+            target,
+            start: self.x.clone(),
+            external: self.external_forces(),
+            damping_stiffness,
+            damping_mass_weight: self.config.mass_damping_per_s / h,
+        }
+    }
+
+    /// E(x); infinite when a vertex is inside an obstacle.
+    fn objective(&self, x: &[Vector3<f64>], t: &StepTerms) -> f64 {
+        let mut e = elastic_energy(&self.elements, &self.config.material, x);
+        for (i, xi) in x.iter().enumerate() {
+            let m = self.mass[i];
+            e += 0.5 * t.inertia_weight * m * (xi - t.target[i]).norm_squared();
+            e += 0.5 * t.damping_mass_weight * m * (xi - t.start[i]).norm_squared();
+            e -= t.external[i].dot(xi);
+            for o in &self.config.obstacles {
+                let (d, _) = o.distance(xi);
+                if d < self.barrier.d_hat_m {
+                    e += m * self.barrier.stiffness_per_s2 * self.barrier.value(d);
+                }
+            }
+        }
+        if !t.damping_stiffness.is_empty() {
+            let dx = self.free_vector(&x.iter().zip(&t.start).map(|(a, b)| a - b).collect::<Vec<_>>());
+            e += 0.5 * self.symmetric_product(&t.damping_stiffness, &dx);
+        }
+        e
+    }
+
+    /// Gathers per-vertex vectors into a free-DOF vector.
+    fn free_vector(&self, per_vertex: &[Vector3<f64>]) -> Vec<f64> {
+        let mut out = vec![0.0; self.pattern.dofs];
+        for (v, d) in self.dof_of.iter().enumerate() {
+            if let Some(d) = d {
+                out[*d..*d + 3].copy_from_slice(per_vertex[v].as_slice());
+            }
+        }
+        out
+    }
+
+    /// yᵀ A y for the lower-triangle-stored symmetric A.
+    fn symmetric_product(&self, values: &[f64], y: &[f64]) -> f64 {
+        let mut sum = 0.0;
+        for col in 0..self.pattern.dofs {
+            for at in self.pattern.col_ptr[col]..self.pattern.col_ptr[col + 1] {
+                let row = self.pattern.row_idx[at];
+                let w = if row == col { 1.0 } else { 2.0 };
+                sum += w * values[at] * y[row] * y[col];
+            }
+        }
+        sum
+    }
+
+    /// Gradient (free DOFs) and Hessian values of E at x.
+    fn assemble(&self, x: &[Vector3<f64>], t: &StepTerms) -> (Vec<f64>, Vec<f64>) {
+        let mut gradient = vec![0.0; self.pattern.dofs];
+        let mut values = if t.damping_stiffness.is_empty() { vec![0.0; self.pattern.nonzeros()] } else { t.damping_stiffness.clone() };
+        let terms = all_terms(&self.elements, &self.config.material, x, true);
+        for ((e, term), scatter) in self.elements.iter().zip(&terms).zip(&self.pattern.scatter) {
+            for (k, &v) in e.vertices.iter().enumerate() {
+                if let Some(d) = self.dof_of[v] {
+                    for i in 0..3 {
+                        gradient[d + i] += term.gradient[3 * k + i];
+                    }
+                }
+            }
+            for &(i, j, at) in scatter {
+                values[at as usize] += term.hessian[(i as usize, j as usize)];
+            }
+        }
+        if !t.damping_stiffness.is_empty() {
+            // + β K(xₙ)/h (x − xₙ), using the stored lower triangle.
+            let dx = self.free_vector(&x.iter().zip(&t.start).map(|(a, b)| a - b).collect::<Vec<_>>());
+            for col in 0..self.pattern.dofs {
+                for at in self.pattern.col_ptr[col]..self.pattern.col_ptr[col + 1] {
+                    let row = self.pattern.row_idx[at];
+                    gradient[row] += t.damping_stiffness[at] * dx[col];
+                    if row != col {
+                        gradient[col] += t.damping_stiffness[at] * dx[row];
+                    }
+                }
+            }
+        }
+        for (v, d) in self.dof_of.iter().enumerate() {
+            let Some(d) = *d else { continue };
+            let m = self.mass[v];
+            let w = t.inertia_weight + t.damping_mass_weight;
+            let mut g = (x[v] - t.target[v]) * (m * t.inertia_weight) + (x[v] - t.start[v]) * (m * t.damping_mass_weight) - t.external[v];
+            let mut h = nalgebra::Matrix3::<f64>::identity() * (m * w);
+            for o in &self.config.obstacles {
+                if let Some((_, bg, bh)) = self.barrier.vertex_terms(o, &x[v], m) {
+                    g += bg;
+                    h += bh;
+                }
+            }
+            for i in 0..3 {
+                gradient[d + i] += g[i];
+                for j in 0..=i {
+                    // Lower triangle of the diagonal block: row d+i ≥ column d+j.
+                    let at = self.pattern.col_ptr[d + j] + (i - j);
+                    values[at] += h[(i, j)];
+                }
+            }
+        }
+        (gradient, values)
+    }
+
+    /// Newton direction −H⁻¹g, with regularisation and a gradient fallback.
+    fn direction(&mut self, gradient: &[f64], values: &mut [f64], report: &mut StepReport) -> Vec<f64> {
+        let mut rhs: Vec<f64> = gradient.iter().map(|g| -g).collect();
+        let scale = self.pattern.diagonal.iter().map(|&at| values[at].abs()).fold(0.0, f64::max).max(1e-300);
+        let mut shift = 0.0;
+        for attempt in 0..6 {
+            if attempt > 0 {
+                let next = scale * 1e-10 * 100f64.powi(attempt - 1);
+                for &at in &self.pattern.diagonal {
+                    values[at] += next - shift;
+                }
+                shift = next;
+                report.regularised_factorizations += 1;
+            }
+            if let Ok(factor) = self.pattern.factorize(values) {
+                factor.solve_in_place(&mut rhs);
+                if rhs.iter().all(|x| x.is_finite()) {
+                    return rhs;
+                }
+                rhs = gradient.iter().map(|g| -g).collect();
+            }
+        }
+        report.gradient_fallbacks += 1;
+        gradient.iter().zip(&self.pattern.diagonal).map(|(g, &at)| -g / values[at].abs().max(1e-300)).collect()
+    }
+
+    /// Largest step fraction (≤ 1) that keeps every vertex outside every obstacle.
+    fn feasible_fraction(&self, x: &[Vector3<f64>], dx: &[Vector3<f64>]) -> f64 {
+        let mut alpha: f64 = 1.0;
+        for (xi, di) in x.iter().zip(dx) {
+            for o in &self.config.obstacles {
+                if let Some(t) = o.first_contact(xi, di) {
+                    alpha = alpha.min(0.8 * t);
+                }
+            }
+        }
+        alpha
+    }
+
+    fn minimize(&mut self, mut x: Vec<Vector3<f64>>, t: &StepTerms, max_iterations: usize) -> Result<(Vec<Vector3<f64>>, StepReport), SimError> {
+        let mut report = StepReport::default();
+        let mut energy = self.objective(&x, t);
+        if !energy.is_finite() {
+            return Err(SimError::NotFinite("the starting state (a vertex inside an obstacle?)"));
+        }
+        let mut last_step = f64::INFINITY;
+        for iteration in 1..=max_iterations {
+            report.newton_iterations = iteration;
+            let (gradient, mut values) = self.assemble(&x, t);
+            if gradient.iter().chain(&values).any(|g| !g.is_finite()) {
+                return Err(SimError::NotFinite("forces or stiffness"));
+            }
+            let d = self.direction(&gradient, &mut values, &mut report);
+            let mut dx = vec![Vector3::zeros(); x.len()];
+            for (v, dof) in self.dof_of.iter().enumerate() {
+                if let Some(k) = dof {
+                    dx[v] = Vector3::new(d[*k], d[k + 1], d[k + 2]);
+                }
+            }
+            let step_m = dx.iter().map(|d| d.norm()).fold(0.0, f64::max);
+            if step_m <= self.tolerance_m {
+                return Ok((x, report));
+            }
+            let slope: f64 = gradient.iter().zip(&d).map(|(g, d)| g * d).sum();
+            let mut alpha = self.feasible_fraction(&x, &dx);
+            let mut accepted = None;
+            for _ in 0..40 {
+                let trial: Vec<Vector3<f64>> = x.iter().zip(&dx).map(|(a, b)| a + b * alpha).collect();
+                let e = self.objective(&trial, t);
+                if e.is_finite() && e <= energy + 1e-4 * alpha * slope.min(0.0) + 1e-12 * energy.abs() {
+                    accepted = Some((trial, e));
+                    break;
+                }
+                alpha *= 0.5;
+                report.line_search_halvings += 1;
+            }
+            let Some((trial, e)) = accepted else {
+                // No decrease possible at this precision: converged as far as f64 allows.
+                if step_m * alpha <= 1e3 * self.tolerance_m {
+                    return Ok((x, report));
+                }
+                return Err(SimError::NoConvergence { iterations: iteration, step_m, tolerance_m: self.tolerance_m });
+            };
+            x = trial;
+            energy = e;
+            last_step = step_m * alpha;
+            if last_step <= self.tolerance_m {
+                return Ok((x, report));
+            }
+        }
+        Err(SimError::NoConvergence { iterations: max_iterations, step_m: last_step, tolerance_m: self.tolerance_m })
+    }
+}
+
+impl Simulator for FemSimulator {
+    fn vertex_count(&self) -> usize {
+        self.x.len()
+    }
+    fn rest_positions(&self) -> &[Vector3<f64>] {
+        &self.mesh.positions
+    }
+    fn positions(&self) -> &[Vector3<f64>] {
+        &self.x
+    }
+    fn velocities(&self) -> &[Vector3<f64>] {
+        &self.v
+    }
+    fn masses(&self) -> &[f64] {
+        &self.mass
+    }
+    fn dt_s(&self) -> f64 {
+        self.config.dt_s
+    }
+
+    fn set_state(&mut self, positions: &[Vector3<f64>], velocities: &[Vector3<f64>]) -> Result<(), SimError> {
+        let n = self.x.len();
+        if positions.len() != n || velocities.len() != n {
+            return Err(SimError::InvalidInput(format!("state needs {n} positions and velocities")));
+        }
+        if positions.iter().chain(velocities).any(|p| !p.iter().all(|c| c.is_finite())) {
+            return Err(SimError::NotFinite("the new state"));
+        }
+        self.x = positions.to_vec();
+        self.v = velocities.to_vec();
+        for (v, d) in self.dof_of.iter().enumerate() {
+            if d.is_none() {
+                self.x[v] = self.mesh.positions[v];
+                self.v[v] = Vector3::zeros();
+            }
+        }
+        Ok(())
+    }
+
+    fn apply_impulse(&mut self, impulse: &[Vector3<f64>]) -> Result<(), SimError> {
+        if impulse.len() != self.x.len() {
+            return Err(SimError::InvalidInput(format!("impulse has {} vectors for {} vertices", impulse.len(), self.x.len())));
+        }
+        if impulse.iter().any(|i| !i.iter().all(|c| c.is_finite())) {
+            return Err(SimError::NotFinite("the impulse"));
+        }
+        for (v, i) in impulse.iter().enumerate() {
+            if self.dof_of[v].is_some() {
+                self.v[v] += i / self.mass[v];
+            }
+        }
+        Ok(())
+    }
+
+    fn set_force(&mut self, force: usize) -> Result<(), SimError> {
+        if force > self.config.forces.len() {
+            return Err(SimError::InvalidInput(format!("force {force} does not exist ({} defined)", self.config.forces.len())));
+        }
+        self.force = force;
+        Ok(())
+    }
+
+    fn step(&mut self) -> Result<StepReport, SimError> {
+        let terms = self.step_terms();
+        let h = self.config.dt_s;
+        // Start Newton from the inertial prediction when it is outside every obstacle.
+        let predicted: Vec<Vector3<f64>> = terms.target.clone();
+        let start = if self.objective(&predicted, &terms).is_finite() { predicted } else { self.x.clone() };
+        let start = start
+            .into_iter()
+            .enumerate()
+            .map(|(v, p)| if self.dof_of[v].is_some() { p } else { self.mesh.positions[v] })
+            .collect();
+        let max = self.config.max_newton_iterations;
+        let (x, report) = self.minimize(start, &terms, max)?;
+        let v: Vec<Vector3<f64>> = x.iter().zip(&self.x).map(|(a, b)| (a - b) / h).collect();
+        if x.iter().chain(&v).any(|p| !p.iter().all(|c| c.is_finite())) {
+            return Err(SimError::NotFinite("the new state"));
+        }
+        self.x = x;
+        self.v = v;
+        Ok(report)
+    }
+}

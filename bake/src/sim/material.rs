@@ -1,0 +1,202 @@
+//! Hyperelastic energy densities Ψ(F) with their first Piola stress P = ∂Ψ/∂F and a
+//! positive semi-definite approximation of ∂²Ψ/∂F² (9×9, column-major vec(F)).
+
+use nalgebra::{Matrix3, SMatrix, SymmetricEigen, Vector3};
+
+pub type Matrix9 = SMatrix<f64, 9, 9>;
+
+/// Constitutive model of the body.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Model {
+    /// Stable Neo-Hookean (Smith, de Goes, Kim 2018): rest-stable, defined for inverted
+    /// elements, matches linear elasticity with the given Lamé parameters at small strain.
+    StableNeoHookean,
+    /// Corotational linear elasticity: ‖F − R‖² with R from the polar decomposition
+    /// (inversion-aware); its Hessian is taken with R held fixed (PSD by construction).
+    Corotational,
+}
+
+/// Material: model and Lamé parameters (Pa), from Young's modulus and Poisson's ratio.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Material {
+    pub model: Model,
+    pub mu_pa: f64,
+    pub lambda_pa: f64,
+}
+
+impl Material {
+    /// `youngs_modulus_pa` > 0 and 0 ≤ `poisson_ratio` < 0.5.
+    pub fn new(model: Model, youngs_modulus_pa: f64, poisson_ratio: f64) -> Result<Self, String> {
+        if !(youngs_modulus_pa > 0.0 && youngs_modulus_pa.is_finite()) {
+            return Err(format!("Young's modulus must be positive and finite, got {youngs_modulus_pa} Pa"));
+        }
+        if !(0.0..0.5).contains(&poisson_ratio) {
+            return Err(format!("Poisson's ratio must be in [0, 0.5), got {poisson_ratio}"));
+        }
+        let e = youngs_modulus_pa;
+        let nu = poisson_ratio;
+        Ok(Self { model, mu_pa: e / (2.0 * (1.0 + nu)), lambda_pa: e * nu / ((1.0 + nu) * (1.0 - 2.0 * nu)) })
+    }
+
+    /// Energy density Ψ(F) in J/m³.
+    pub fn energy(&self, f: &Matrix3<f64>) -> f64 {
+        match self.model {
+            Model::StableNeoHookean => {
+                let (mu, lam) = (self.mu_pa, self.lambda_pa + self.mu_pa);
+                let j = f.determinant();
+                0.5 * mu * (f.norm_squared() - 3.0) - mu * (j - 1.0) + 0.5 * lam * (j - 1.0) * (j - 1.0)
+            }
+            Model::Corotational => {
+                let r = rotation(f);
+                let s = r.transpose() * f;
+                self.mu_pa * (f - r).norm_squared() + 0.5 * self.lambda_pa * (s.trace() - 3.0).powi(2)
+            }
+        }
+    }
+
+    /// First Piola–Kirchhoff stress P(F) in Pa.
+    pub fn stress(&self, f: &Matrix3<f64>) -> Matrix3<f64> {
+        match self.model {
+            Model::StableNeoHookean => {
+                let (mu, lam) = (self.mu_pa, self.lambda_pa + self.mu_pa);
+                let j = f.determinant();
+                f * mu + cofactor(f) * (lam * (j - 1.0) - mu)
+            }
+            Model::Corotational => {
+                let r = rotation(f);
+                let s = r.transpose() * f;
+                (f - r) * (2.0 * self.mu_pa) + r * (self.lambda_pa * (s.trace() - 3.0))
+            }
+        }
+    }
+
+    /// PSD-projected ∂²Ψ/∂F², acting on column-major vec(F).
+    pub fn hessian(&self, f: &Matrix3<f64>) -> Matrix9 {
+        match self.model {
+            Model::StableNeoHookean => {
+                let (mu, lam) = (self.mu_pa, self.lambda_pa + self.mu_pa);
+                let j = f.determinant();
+                let g = vec9(&cofactor(f));
+                let mut h = Matrix9::identity() * mu + g * g.transpose() * lam;
+                h += determinant_hessian(f) * (lam * (j - 1.0) - mu);
+                project_psd(h)
+            }
+            Model::Corotational => {
+                let r = vec9(&rotation(f));
+                Matrix9::identity() * (2.0 * self.mu_pa) + r * r.transpose() * self.lambda_pa
+            }
+        }
+    }
+}
+
+/// Column-major vec of a 3×3 matrix.
+pub fn vec9(m: &Matrix3<f64>) -> SMatrix<f64, 9, 1> {
+    SMatrix::<f64, 9, 1>::from_column_slice(m.as_slice())
+}
+
+/// ∂J/∂F: the cofactor matrix, columns f1×f2, f2×f0, f0×f1.
+fn cofactor(f: &Matrix3<f64>) -> Matrix3<f64> {
+    let (f0, f1, f2) = (f.column(0).into_owned(), f.column(1).into_owned(), f.column(2).into_owned());
+    Matrix3::from_columns(&[f1.cross(&f2), f2.cross(&f0), f0.cross(&f1)])
+}
+
+fn hat(v: &Vector3<f64>) -> Matrix3<f64> {
+    Matrix3::new(0.0, -v.z, v.y, v.z, 0.0, -v.x, -v.y, v.x, 0.0)
+}
+
+/// ∂²J/∂F² in column blocks: block (i, j) = ∂²J/∂f_i∂f_j.
+fn determinant_hessian(f: &Matrix3<f64>) -> Matrix9 {
+    let col = |i: usize| f.column(i).into_owned();
+    let mut h = Matrix9::zeros();
+    let mut put = |i: usize, j: usize, m: Matrix3<f64>| h.fixed_view_mut::<3, 3>(3 * i, 3 * j).copy_from(&m);
+    put(0, 1, -hat(&col(2)));
+    put(0, 2, hat(&col(1)));
+    put(1, 0, hat(&col(2)));
+    put(1, 2, -hat(&col(0)));
+    put(2, 0, -hat(&col(1)));
+    put(2, 1, hat(&col(0)));
+    h
+}
+
+/// Clamps negative eigenvalues of a symmetric matrix to zero.
+fn project_psd(h: Matrix9) -> Matrix9 {
+    let h = (h + h.transpose()) * 0.5;
+    let eig = SymmetricEigen::new(h);
+    if eig.eigenvalues.iter().all(|&l| l >= 0.0) {
+        return h;
+    }
+    let clamped = eig.eigenvalues.map(|l| l.max(0.0));
+    &eig.eigenvectors * SMatrix::<f64, 9, 9>::from_diagonal(&clamped) * eig.eigenvectors.transpose()
+}
+
+/// Rotation of the polar decomposition F = R S, with reflections removed (for inverted
+/// elements the smallest singular direction is flipped, as in Irving et al. 2004).
+pub fn rotation(f: &Matrix3<f64>) -> Matrix3<f64> {
+    let svd = f.svd(true, true);
+    let (Some(mut u), Some(v_t)) = (svd.u, svd.v_t) else { return Matrix3::identity() };
+    let mut r = u * v_t;
+    if r.determinant() < 0.0 {
+        // Flip the column of U belonging to the smallest singular value.
+        let smallest = (0..3).min_by(|&a, &b| svd.singular_values[a].total_cmp(&svd.singular_values[b])).unwrap_or(2);
+        let flipped = -u.column(smallest);
+        u.set_column(smallest, &flipped);
+        r = u * v_t;
+    }
+    r
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn sample_f() -> Matrix3<f64> {
+        Matrix3::new(1.1, 0.2, -0.1, 0.05, 0.9, 0.3, -0.2, 0.1, 1.2)
+    }
+
+    /// P must be the derivative of Ψ (central differences).
+    #[test]
+    fn stress_is_the_energy_gradient() {
+        for model in [Model::StableNeoHookean, Model::Corotational] {
+            let m = Material::new(model, 1e5, 0.3).unwrap();
+            for f in [sample_f(), -sample_f(), Matrix3::identity()] {
+                let p = m.stress(&f);
+                for k in 0..9 {
+                    let mut df = Matrix3::zeros();
+                    df.as_mut_slice()[k] = 1e-6;
+                    let numeric = (m.energy(&(f + df)) - m.energy(&(f - df))) / 2e-6;
+                    assert!((numeric - p.as_slice()[k]).abs() < 1e-3 * (1.0 + p.norm()), "{model:?} k={k}");
+                }
+            }
+        }
+    }
+
+    /// Where Ψ is convex, the projected Hessian is the exact one.
+    #[test]
+    fn neo_hookean_hessian_is_the_stress_derivative_near_rest() {
+        let m = Material::new(Model::StableNeoHookean, 1e5, 0.3).unwrap();
+        let f = Matrix3::identity() + (sample_f() - Matrix3::identity()) * 0.05;
+        let h = m.hessian(&f);
+        for k in 0..9 {
+            let mut df = Matrix3::zeros();
+            df.as_mut_slice()[k] = 1e-6;
+            let numeric = (m.stress(&(f + df)) - m.stress(&(f - df))) / 2e-6;
+            for i in 0..9 {
+                assert!((numeric.as_slice()[i] - h[(i, k)]).abs() < 1e-3 * h.norm());
+            }
+        }
+    }
+
+    #[test]
+    fn rest_is_stress_free_and_small_strain_matches_hookes_law() {
+        for model in [Model::StableNeoHookean, Model::Corotational] {
+            let m = Material::new(model, 2e5, 0.25).unwrap();
+            assert!(m.stress(&Matrix3::identity()).norm() < 1e-9);
+            // Uniaxial small stretch with lateral strain free: σ_xx = E ε when ν-contraction is applied.
+            let eps = 1e-6;
+            let f = Matrix3::from_diagonal(&Vector3::new(1.0 + eps, 1.0 - 0.25 * eps, 1.0 - 0.25 * eps));
+            let p = m.stress(&f);
+            assert!((p[(0, 0)] / eps - 2e5).abs() < 2e5 * 1e-4, "{model:?}: {}", p[(0, 0)] / eps);
+            assert!(p[(1, 1)].abs() < 2e5 * eps * 1e-3);
+        }
+    }
+}

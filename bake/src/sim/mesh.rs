@@ -1,0 +1,161 @@
+//! Tetrahedral meshes: storage, element quality, and the conforming voxel-lattice
+//! tetrahedralisation that the procedural generators and surface embedding share.
+
+use nalgebra::{Matrix3, Vector3};
+
+/// A tetrahedral mesh in metres. Tets are vertex indices with positive orientation.
+#[derive(Clone, Debug, PartialEq)]
+pub struct TetMesh {
+    pub positions: Vec<Vector3<f64>>,
+    pub tets: Vec<[usize; 4]>,
+}
+
+/// Edge matrix [x1 − x0, x2 − x0, x3 − x0] of a tet.
+pub fn edge_matrix(p: &[Vector3<f64>], t: &[usize; 4]) -> Matrix3<f64> {
+    Matrix3::from_columns(&[p[t[1]] - p[t[0]], p[t[2]] - p[t[0]], p[t[3]] - p[t[0]]])
+}
+
+impl TetMesh {
+    /// Signed volume of tet `i` (positive for valid orientation).
+    pub fn volume(&self, i: usize) -> f64 {
+        edge_matrix(&self.positions, &self.tets[i]).determinant() / 6.0
+    }
+
+    /// Checks indices, orientation and degeneracy; names the first bad tet.
+    pub fn validate(&self) -> Result<(), String> {
+        if self.tets.is_empty() {
+            return Err("mesh has no tetrahedra".into());
+        }
+        let n = self.positions.len();
+        let scale = self.bounding_box_diagonal().max(1e-300);
+        for (i, t) in self.tets.iter().enumerate() {
+            if let Some(&v) = t.iter().find(|&&v| v >= n) {
+                return Err(format!("tet {i} refers to vertex {v}, but there are {n} vertices"));
+            }
+            let v = self.volume(i);
+            if !(v > 1e-12 * scale * scale * scale) {
+                return Err(format!("tet {i} is inverted or degenerate (volume {v:e} m³)"));
+            }
+        }
+        if self.positions.iter().any(|p| !p.iter().all(|c| c.is_finite())) {
+            return Err("a vertex position is not finite".into());
+        }
+        Ok(())
+    }
+
+    /// Makes every tet positively oriented (swaps two vertices of negative ones).
+    pub fn orient(&mut self) {
+        for i in 0..self.tets.len() {
+            if self.volume(i) < 0.0 {
+                self.tets[i].swap(2, 3);
+            }
+        }
+    }
+
+    pub fn bounding_box(&self) -> (Vector3<f64>, Vector3<f64>) {
+        let mut lo = Vector3::repeat(f64::INFINITY);
+        let mut hi = Vector3::repeat(f64::NEG_INFINITY);
+        for p in &self.positions {
+            lo = lo.inf(p);
+            hi = hi.sup(p);
+        }
+        (lo, hi)
+    }
+
+    pub fn bounding_box_diagonal(&self) -> f64 {
+        let (lo, hi) = self.bounding_box();
+        (hi - lo).norm()
+    }
+
+    /// Drops vertices no tet uses, renumbering the rest in order.
+    pub fn compact(&mut self) {
+        let mut used = vec![usize::MAX; self.positions.len()];
+        let mut positions = Vec::new();
+        for t in &mut self.tets {
+            for v in t.iter_mut() {
+                if used[*v] == usize::MAX {
+                    used[*v] = positions.len();
+                    positions.push(self.positions[*v]);
+                }
+                *v = used[*v];
+            }
+        }
+        self.positions = positions;
+    }
+}
+
+/// A box of voxels, each in or out, turned into a conforming tet mesh: every cube is cut
+/// into six tets along its main diagonal (Kuhn/Freudenthal), so neighbouring cubes share
+/// faces exactly.
+pub struct Lattice {
+    pub origin: Vector3<f64>,
+    pub cell: f64,
+    pub dims: [usize; 3],
+}
+
+impl Lattice {
+    /// Smallest lattice of cubes of edge `cell` covering [lo, hi].
+    pub fn covering(lo: Vector3<f64>, hi: Vector3<f64>, cell: f64) -> Self {
+        let extent = hi - lo;
+        let dims = [0, 1, 2].map(|a| ((extent[a] / cell).ceil() as usize).max(1));
+        Self { origin: lo, cell, dims }
+    }
+
+    pub fn cell_center(&self, c: [usize; 3]) -> Vector3<f64> {
+        self.origin + Vector3::new(c[0] as f64 + 0.5, c[1] as f64 + 0.5, c[2] as f64 + 0.5) * self.cell
+    }
+
+    /// Tet mesh of the cells for which `inside(cell)` is true.
+    pub fn tetrahedralize(&self, inside: impl Fn([usize; 3]) -> bool) -> TetMesh {
+        let [nx, ny, nz] = self.dims;
+        let node = |i: usize, j: usize, k: usize| i + (nx + 1) * (j + (ny + 1) * k);
+        let mut positions = Vec::with_capacity((nx + 1) * (ny + 1) * (nz + 1));
+        for k in 0..=nz {
+            for j in 0..=ny {
+                for i in 0..=nx {
+                    positions.push(self.origin + Vector3::new(i as f64, j as f64, k as f64) * self.cell);
+                }
+            }
+        }
+        // The six paths from corner (0,0,0) to (1,1,1) through the cube's edges.
+        const PATHS: [[usize; 3]; 6] = [[0, 1, 2], [0, 2, 1], [1, 0, 2], [1, 2, 0], [2, 0, 1], [2, 1, 0]];
+        let mut tets = Vec::new();
+        for k in 0..nz {
+            for j in 0..ny {
+                for i in 0..nx {
+                    if !inside([i, j, k]) {
+                        continue;
+                    }
+                    for path in PATHS {
+                        let mut c = [i, j, k];
+                        let mut t = [node(c[0], c[1], c[2]); 4];
+                        for (step, &axis) in path.iter().enumerate() {
+                            c[axis] += 1;
+                            t[step + 1] = node(c[0], c[1], c[2]);
+                        }
+                        tets.push(t);
+                    }
+                }
+            }
+        }
+        let mut mesh = TetMesh { positions, tets };
+        mesh.orient();
+        mesh.compact();
+        mesh
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn lattice_tets_fill_the_cells_exactly() {
+        let lattice = Lattice { origin: Vector3::zeros(), cell: 0.5, dims: [3, 2, 2] };
+        let mesh = lattice.tetrahedralize(|_| true);
+        mesh.validate().unwrap();
+        let volume: f64 = (0..mesh.tets.len()).map(|i| mesh.volume(i)).sum();
+        assert!((volume - 1.5 * 1.0 * 1.0).abs() < 1e-12);
+        assert_eq!(mesh.positions.len(), 4 * 3 * 3);
+    }
+}

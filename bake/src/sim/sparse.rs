@@ -1,0 +1,119 @@
+//! The Newton system's sparsity: lower-triangular CSC over free degrees of freedom, fixed
+//! for a mesh, with a precomputed scatter table per element and a faer Cholesky whose
+//! symbolic analysis is done once and reused by every factorisation.
+
+use faer::linalg::solvers::Solve;
+use faer::sparse::linalg::solvers::{Llt, SymbolicLlt};
+use faer::sparse::{SparseColMatRef, SymbolicSparseColMatRef};
+use faer::{MatMut, Side};
+
+/// Lower triangle (row ≥ column) of a symmetric matrix over the free DOFs.
+pub struct Pattern {
+    pub dofs: usize,
+    pub col_ptr: Vec<usize>,
+    pub row_idx: Vec<usize>,
+    /// Per element: value index of each (row DOF, column DOF) of its 12×12 block that lies
+    /// in the lower triangle and on free DOFs, as (local row, local column, value index).
+    pub scatter: Vec<Vec<(u8, u8, u32)>>,
+    /// Value index of each free DOF's diagonal entry.
+    pub diagonal: Vec<usize>,
+    symbolic: Option<SymbolicLlt<usize>>,
+}
+
+impl Pattern {
+    /// `dof_of[v]` is vertex v's first DOF (3 consecutive) or `None` when fixed.
+    pub fn new(elements: &[[usize; 4]], dof_of: &[Option<usize>], dofs: usize) -> Self {
+        let vertex_dofs = dofs / 3;
+        let mut neighbours: Vec<Vec<usize>> = vec![Vec::new(); vertex_dofs];
+        for t in elements {
+            for &a in t {
+                for &b in t {
+                    if let (Some(da), Some(db)) = (dof_of[a], dof_of[b]) {
+                        if db >= da {
+                            neighbours[da / 3].push(db / 3);
+                        }
+                    }
+                }
+            }
+        }
+        for (a, n) in neighbours.iter_mut().enumerate() {
+            n.push(a);
+            n.sort_unstable();
+            n.dedup();
+        }
+        let mut col_ptr = vec![0usize];
+        let mut row_idx = Vec::new();
+        for (a, n) in neighbours.iter().enumerate() {
+            for ca in 0..3 {
+                let col = 3 * a + ca;
+                for &b in n {
+                    for cb in 0..3 {
+                        let row = 3 * b + cb;
+                        if row >= col {
+                            row_idx.push(row);
+                        }
+                    }
+                }
+                col_ptr.push(row_idx.len());
+            }
+        }
+        let find = |row: usize, col: usize| -> usize {
+            let (start, end) = (col_ptr[col], col_ptr[col + 1]);
+            start + row_idx[start..end].binary_search(&row).expect("entry in pattern")
+        };
+        let diagonal = (0..dofs).map(|d| find(d, d)).collect();
+        let scatter = elements
+            .iter()
+            .map(|t| {
+                let mut s = Vec::new();
+                for (k, &a) in t.iter().enumerate() {
+                    for (l, &b) in t.iter().enumerate() {
+                        let (Some(da), Some(db)) = (dof_of[a], dof_of[b]) else { continue };
+                        for i in 0..3 {
+                            for j in 0..3 {
+                                let (row, col) = (da + i, db + j);
+                                if row >= col {
+                                    s.push(((3 * k + i) as u8, (3 * l + j) as u8, find(row, col) as u32));
+                                }
+                            }
+                        }
+                    }
+                }
+                s
+            })
+            .collect();
+        Self { dofs, col_ptr, row_idx, scatter, diagonal, symbolic: None }
+    }
+
+    pub fn nonzeros(&self) -> usize {
+        self.row_idx.len()
+    }
+
+    fn symbolic_ref(&self) -> SymbolicSparseColMatRef<'_, usize> {
+        SymbolicSparseColMatRef::new_checked(self.dofs, self.dofs, &self.col_ptr, None, &self.row_idx)
+    }
+
+    /// Cholesky factorisation of the matrix with these `values`; the symbolic analysis
+    /// (fill-reducing ordering, elimination tree) is computed on first use and reused.
+    pub fn factorize(&mut self, values: &[f64]) -> Result<Factor, String> {
+        if self.symbolic.is_none() {
+            let symbolic = SymbolicLlt::try_new(self.symbolic_ref(), Side::Lower).map_err(|e| format!("symbolic Cholesky: {e:?}"))?;
+            self.symbolic = Some(symbolic);
+        }
+        let symbolic = self.symbolic.clone().expect("set above");
+        let matrix = SparseColMatRef::new(self.symbolic_ref(), values);
+        Llt::try_new_with_symbolic(symbolic, matrix, Side::Lower).map(Factor).map_err(|e| format!("{e:?}"))
+    }
+}
+
+/// A numeric Cholesky factor.
+pub struct Factor(Llt<usize, f64>);
+
+impl Factor {
+    /// Solves A x = b in place.
+    pub fn solve_in_place(&self, b: &mut [f64]) {
+        let n = b.len();
+        let rhs = MatMut::from_column_major_slice_mut(b, n, 1);
+        self.0.solve_in_place(rhs);
+    }
+}
