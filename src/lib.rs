@@ -11,10 +11,13 @@
 #[cfg(target_endian = "big")]
 compile_error!("portraits are little-endian and read in place; big-endian targets are not supported");
 
-// The std feature (and the unit-test harness) link std only for its panic runtime, so the
-// rlib can sit in std programs; nothing here names std.
-#[cfg(any(test, feature = "std"))]
+// Builds that unwind (debug, tests) or sit inside std programs (the `std` feature) link
+// std for its panic runtime only: `as _` binds no name, so no code here can use std or
+// alloc in any configuration. The shipped release build (panic = "abort") links neither.
+#[cfg(test)]
 extern crate std;
+#[cfg(all(not(test), any(feature = "std", panic = "unwind")))]
+extern crate std as _;
 
 /// cbindgen:ignore
 mod bytes;
@@ -40,7 +43,7 @@ pub use status::{qv_status, QvResult, Status};
 /// cbindgen:ignore
 pub const VERSION: u32 = (0 << 22) | (1 << 12);
 
-#[cfg(not(any(test, feature = "std")))]
+#[cfg(not(any(test, feature = "std", panic = "unwind")))]
 #[panic_handler]
 fn panic(_: &core::panic::PanicInfo<'_>) -> ! {
     // Unreachable by design (no unwrap, no unchecked indexing on any path); if it ever
@@ -57,7 +60,7 @@ fn panic(_: &core::panic::PanicInfo<'_>) -> ! {
 // the reference, but Cargo does not apply LTO to a package that also builds an rlib).
 // A *weak* definition satisfies the linker without clashing with the real one when an
 // engine also links another Rust library that has std. It is never called.
-#[cfg(all(not(any(test, feature = "std")), target_os = "linux", any(target_arch = "x86_64", target_arch = "aarch64", target_arch = "x86")))]
+#[cfg(all(not(any(test, feature = "std", panic = "unwind")), target_os = "linux", any(target_arch = "x86_64", target_arch = "aarch64", target_arch = "x86")))]
 core::arch::global_asm!(
     ".pushsection .text.rust_eh_personality,\"ax\",@progbits",
     ".weak rust_eh_personality",
@@ -66,7 +69,7 @@ core::arch::global_asm!(
     "ret",
     ".popsection",
 );
-#[cfg(all(not(any(test, feature = "std")), target_os = "android", any(target_arch = "x86_64", target_arch = "aarch64", target_arch = "x86")))]
+#[cfg(all(not(any(test, feature = "std", panic = "unwind")), target_os = "android", any(target_arch = "x86_64", target_arch = "aarch64", target_arch = "x86")))]
 core::arch::global_asm!(
     ".pushsection .text.rust_eh_personality,\"ax\",@progbits",
     ".weak rust_eh_personality",
@@ -75,5 +78,5 @@ core::arch::global_asm!(
     "ret",
     ".popsection",
 );
-#[cfg(all(not(any(test, feature = "std")), target_vendor = "apple"))]
+#[cfg(all(not(any(test, feature = "std", panic = "unwind")), target_vendor = "apple"))]
 core::arch::global_asm!(".globl _rust_eh_personality", ".weak_definition _rust_eh_personality", "_rust_eh_personality:", "ret");

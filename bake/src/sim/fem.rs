@@ -226,6 +226,41 @@ impl FemSimulator {
         Ok(report)
     }
 
+    /// Lowest natural frequency (Hz) of the system linearised at the current state, by
+    /// inverse iteration on K u = ω² M u (fixed vertices removed).
+    pub fn lowest_natural_frequency_hz(&mut self, iterations: usize) -> Result<f64, SimError> {
+        let terms = StepTerms {
+            inertia_weight: 0.0,
+            target: self.x.clone(),
+            start: self.x.clone(),
+            external: vec![Vector3::zeros(); self.x.len()],
+            damping_stiffness: Vec::new(),
+            damping_mass_weight: 0.0,
+        };
+        let (_, values) = self.assemble(&self.x.clone(), &terms);
+        let factor = self.pattern.factorize(&values).map_err(SimError::Solver)?;
+        let mut mass = vec![0.0; self.pattern.dofs];
+        for (v, d) in self.dof_of.iter().enumerate() {
+            if let Some(d) = d {
+                mass[*d..*d + 3].fill(self.mass[v]);
+            }
+        }
+        // Start from a smooth, deterministic vector (not orthogonal to the lowest mode).
+        let mut u: Vec<f64> = (0..self.pattern.dofs).map(|i| 1.0 + (i % 7) as f64 * 0.1).collect();
+        let mut omega2 = 0.0;
+        for _ in 0..iterations {
+            let mut y: Vec<f64> = u.iter().zip(&mass).map(|(u, m)| u * m).collect();
+            factor.solve_in_place(&mut y);
+            let norm = y.iter().zip(&mass).map(|(y, m)| y * y * m).sum::<f64>().sqrt();
+            // Rayleigh quotient uᵀMu / uᵀM y  =  ω² for the iterate.
+            let num: f64 = u.iter().zip(&mass).map(|(u, m)| u * u * m).sum();
+            let den: f64 = u.iter().zip(&y).zip(&mass).map(|((u, y), m)| u * y * m).sum();
+            omega2 = num / den;
+            u = y.iter().map(|y| y / norm).collect();
+        }
+        Ok(omega2.sqrt() / (2.0 * std::f64::consts::PI))
+    }
+
     fn step_terms(&self) -> StepTerms {
         let h = self.config.dt_s;
         let target = self.x.iter().zip(&self.v).map(|(x, v)| x + v * h).collect();

@@ -4,6 +4,7 @@
 
 pub mod elements;
 pub mod fem;
+pub mod generate;
 pub mod material;
 pub mod mesh;
 pub mod obstacle;

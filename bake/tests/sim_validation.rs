@@ -1,0 +1,149 @@
+//! The simulator against physics: beam theory, analytic frequencies, energy behaviour,
+//! the patch test, and resting contact.
+
+use nalgebra::{Matrix3, Vector3};
+use quaver_bake::sim::fem::Region;
+use quaver_bake::sim::generate::beam;
+use quaver_bake::sim::material::{Material, Model};
+use quaver_bake::sim::mesh::{Lattice, TetMesh};
+use quaver_bake::sim::obstacle::Obstacle;
+use quaver_bake::sim::{FemSimulator, SimConfig, Simulator};
+
+const E: f64 = 3e8;
+const RHO: f64 = 1000.0;
+const G: f64 = 9.81;
+const L: f64 = 1.0;
+const H: f64 = 0.1;
+
+fn cantilever(cells_through: usize, model: Model) -> FemSimulator {
+    let mesh = beam(L, H, H, cells_through);
+    let mut config = SimConfig::new(Material::new(model, E, 0.0).unwrap(), RHO, 1e-3);
+    config.fixed = vec![Region::Box { min: Vector3::repeat(-1.0), max: Vector3::new(1e-9, 1.0, 1.0) }];
+    FemSimulator::new(mesh, config).unwrap()
+}
+
+fn tip_deflection(sim: &FemSimulator) -> f64 {
+    // Mean z displacement of the vertices at the free end.
+    let rest = sim.rest_positions();
+    let tip: Vec<usize> = (0..rest.len()).filter(|&i| rest[i].x > L - 1e-9).collect();
+    tip.iter().map(|&i| sim.positions()[i].z - rest[i].z).sum::<f64>() / tip.len() as f64
+}
+
+/// Euler–Bernoulli: δ = qL⁴ / 8EI with q = ρgA, I = h⁴/12.
+fn euler_bernoulli_tip() -> f64 {
+    let q = RHO * G * H * H;
+    let i = H.powi(4) / 12.0;
+    q * L.powi(4) / (8.0 * E * i)
+}
+
+#[test]
+fn cantilever_tip_deflection_matches_euler_bernoulli() {
+    let expected = euler_bernoulli_tip();
+    let mut errors = Vec::new();
+    for cells in [2, 4, 8] {
+        let mut sim = cantilever(cells, Model::StableNeoHookean);
+        sim.solve_static().unwrap();
+        let tip = -tip_deflection(&sim);
+        errors.push((tip - expected).abs() / expected);
+        println!("{cells} cells through: tip {tip:.5e} m vs Euler–Bernoulli {expected:.5e} m ({:+.2}%)", 100.0 * (tip / expected - 1.0));
+    }
+    // Linear tets are too stiff in bending; refinement must approach the beam theory.
+    assert!(errors[2] < errors[1] && errors[1] < errors[0], "no convergence under refinement: {errors:?}");
+    assert!(errors[2] < 0.05, "refined mesh is {:.1}% off Euler–Bernoulli", 100.0 * errors[2]);
+}
+
+#[test]
+fn cantilever_first_frequency_matches_the_analytic_value() {
+    // f₁ = (1.8751²/2π) √(EI/ρA) / L².
+    let i = H.powi(4) / 12.0;
+    let analytic = 1.875_104_f64.powi(2) / (2.0 * std::f64::consts::PI) * (E * i / (RHO * H * H)).sqrt() / (L * L);
+    let mut sim = cantilever(8, Model::StableNeoHookean);
+    let f = sim.lowest_natural_frequency_hz(60).unwrap();
+    println!("first natural frequency {f:.4} Hz vs analytic {analytic:.4} Hz ({:+.2}%)", 100.0 * (f / analytic - 1.0));
+    assert!((f / analytic - 1.0).abs() < 0.04, "f1 = {f} Hz, analytic {analytic} Hz");
+}
+
+#[test]
+fn without_damping_or_gravity_energy_after_an_impulse_never_grows() {
+    for model in [Model::StableNeoHookean, Model::Corotational] {
+        let mesh = beam(0.5, 0.1, 0.1, 2);
+        let mut config = SimConfig::new(Material::new(model, 1e5, 0.3).unwrap(), RHO, 1.0 / 200.0);
+        config.gravity_m_s2 = Vector3::zeros();
+        config.fixed = vec![Region::Box { min: Vector3::repeat(-1.0), max: Vector3::new(1e-9, 1.0, 1.0) }];
+        let mut sim = FemSimulator::new(mesh, config).unwrap();
+        let impulse: Vec<Vector3<f64>> = sim.rest_positions().iter().zip(sim.masses()).map(|(p, m)| Vector3::new(0.0, 0.0, 1.0) * (*m * p.x)).collect();
+        sim.apply_impulse(&impulse).unwrap();
+        let e0 = sim.mechanical_energy();
+        let mut previous = e0;
+        for step in 0..400 {
+            sim.step().unwrap();
+            let e = sim.mechanical_energy();
+            assert!(e.is_finite());
+            // Backward Euler dissipates: energy may only fall (within Newton's tolerance).
+            assert!(e <= previous * (1.0 + 1e-6) + 1e-12, "{model:?}: energy rose at step {step}: {previous} → {e}");
+            previous = e;
+        }
+        println!("{model:?}: energy after 400 steps of 5 ms: {:.1}% of the initial {e0:.4e} J", 100.0 * previous / e0);
+        assert!(previous > 0.0);
+    }
+}
+
+#[test]
+fn patch_test_uniform_stretch_gives_uniform_stress_and_no_interior_force() {
+    // An irregular mesh: a lattice with interior vertices displaced.
+    let lattice = Lattice { origin: Vector3::zeros(), cell: 0.25, dims: [4, 4, 4] };
+    let mut mesh: TetMesh = lattice.tetrahedralize(|_| true);
+    let interior = |p: &Vector3<f64>| (0..3).all(|a| p[a] > 1e-9 && p[a] < 1.0 - 1e-9);
+    for (i, p) in mesh.positions.iter_mut().enumerate() {
+        if interior(p) {
+            *p += Vector3::new(((i * 7) % 5) as f64 - 2.0, ((i * 3) % 5) as f64 - 2.0, ((i * 11) % 5) as f64 - 2.0) * 0.015;
+        }
+    }
+    mesh.validate().unwrap();
+    for model in [Model::StableNeoHookean, Model::Corotational] {
+        let material = Material::new(model, 1e6, 0.3).unwrap();
+        let sim = FemSimulator::new(mesh.clone(), SimConfig::new(material, RHO, 0.01)).unwrap();
+        let a = Matrix3::new(1.2, 0.1, 0.0, 0.0, 0.9, 0.05, 0.0, 0.0, 1.1);
+        let x: Vec<Vector3<f64>> = mesh.positions.iter().map(|p| a * p).collect();
+        let stresses: Vec<Matrix3<f64>> = sim.elements().iter().map(|e| e.stress(&material, &x)).collect();
+        let reference = stresses[0];
+        assert!(stresses.iter().all(|s| (s - reference).norm() <= 1e-9 * reference.norm()), "{model:?}: stress not uniform");
+        // Interior vertices feel no net elastic force.
+        let mut force = vec![Vector3::zeros(); x.len()];
+        for e in sim.elements() {
+            let t = e.terms(&material, &x, false);
+            for (k, &v) in e.vertices.iter().enumerate() {
+                force[v] += Vector3::new(t.gradient[3 * k], t.gradient[3 * k + 1], t.gradient[3 * k + 2]);
+            }
+        }
+        let scale = reference.norm() * 0.25 * 0.25;
+        for (p, f) in mesh.positions.iter().zip(&force) {
+            if interior(p) {
+                assert!(f.norm() <= 1e-9 * scale, "{model:?}: interior force {f}");
+            }
+        }
+    }
+}
+
+#[test]
+fn a_dropped_cube_comes_to_rest_outside_the_plane() {
+    let lattice = Lattice { origin: Vector3::new(-0.1, -0.1, 0.05), cell: 0.2 / 3.0, dims: [3, 3, 3] };
+    let mesh = lattice.tetrahedralize(|_| true);
+    let mut config = SimConfig::new(Material::new(Model::StableNeoHookean, 1e5, 0.3).unwrap(), RHO, 1.0 / 100.0);
+    config.obstacles = vec![Obstacle::Plane { point: Vector3::zeros(), normal: Vector3::z() }];
+    config.mass_damping_per_s = 2.0;
+    let mut sim = FemSimulator::new(mesh, config).unwrap();
+    let d_hat = sim.barrier().d_hat_m;
+    let mut lowest = f64::INFINITY;
+    for _ in 0..300 {
+        sim.step().unwrap();
+        let z = sim.positions().iter().map(|p| p.z).fold(f64::INFINITY, f64::min);
+        lowest = lowest.min(z);
+        assert!(z > 0.0, "a vertex went through the plane: z = {z}");
+    }
+    let z = sim.positions().iter().map(|p| p.z).fold(f64::INFINITY, f64::min);
+    let speed = sim.velocities().iter().map(|v| v.norm()).fold(0.0, f64::max);
+    println!("cube at rest: lowest vertex {z:.3e} m above the plane (d̂ = {d_hat:.3e} m), max speed {speed:.2e} m/s, deepest {lowest:.3e} m");
+    assert!(z > 0.0 && z < d_hat, "resting gap {z} m is not within the barrier band (0, {d_hat})");
+    assert!(speed < 1e-2, "still moving at {speed} m/s");
+}
