@@ -11,8 +11,9 @@ pub enum Model {
     /// Stable Neo-Hookean (Smith, de Goes, Kim 2018): rest-stable, defined for inverted
     /// elements, matches linear elasticity with the given Lamé parameters at small strain.
     StableNeoHookean,
-    /// Corotational linear elasticity: ‖F − R‖² with R from the polar decomposition
-    /// (inversion-aware); its Hessian is taken with R held fixed (PSD by construction).
+    /// Corotational linear elasticity: μ‖F − R‖² + λ/2 tr(RᵀF − I)² with R from the
+    /// inversion-aware polar decomposition; exact Hessian through the SVD's twist modes
+    /// (Smith et al. 2019), negative eigenvalues clamped.
     Corotational,
 }
 
@@ -81,12 +82,32 @@ impl Material {
                 h += determinant_hessian(f) * (lam * (j - 1.0) - mu);
                 project_psd(h)
             }
-            Model::Corotational => {
-                let r = vec9(&rotation(f));
-                Matrix9::identity() * (2.0 * self.mu_pa) + r * r.transpose() * self.lambda_pa
-            }
+            Model::Corotational => corotational_hessian(f, self.mu_pa, self.lambda_pa),
         }
     }
+}
+
+/// H = 2μI + λ r rᵀ + (λ(tr S − 3) − 2μ) ∂R/∂F, with ∂R/∂F = Σ 2/(σᵢ+σⱼ) tᵢⱼtᵢⱼᵀ over the
+/// three twist modes tᵢⱼ = vec(U (eᵢeⱼᵀ − eⱼeᵢᵀ) Vᵀ)/√2 (orthogonal to r = vec R). Each twist
+/// eigenvalue is clamped at zero; the others (2μ, and 2μ + 3λ along r) are positive.
+fn corotational_hessian(f: &Matrix3<f64>, mu: f64, lambda: f64) -> Matrix9 {
+    let Some((u, sigma, v)) = rotation_svd(f) else {
+        return Matrix9::identity() * (2.0 * mu);
+    };
+    let r = u * v.transpose();
+    let rv = vec9(&r);
+    let trace_s = sigma.sum();
+    let mut h = Matrix9::identity() * (2.0 * mu) + rv * rv.transpose() * lambda;
+    for (i, j) in [(0, 1), (0, 2), (1, 2)] {
+        let mut twist = Matrix3::zeros();
+        twist[(i, j)] = std::f64::consts::FRAC_1_SQRT_2;
+        twist[(j, i)] = -std::f64::consts::FRAC_1_SQRT_2;
+        let t = vec9(&(u * twist * v.transpose()));
+        let s = sigma[i] + sigma[j];
+        let eigenvalue = if s.abs() < 1e-12 { 0.0 } else { 2.0 * mu + (lambda * (trace_s - 3.0) - 2.0 * mu) * 2.0 / s };
+        h += t * t.transpose() * (eigenvalue.max(0.0) - 2.0 * mu);
+    }
+    h
 }
 
 /// Column-major vec of a 3×3 matrix.
@@ -129,20 +150,30 @@ fn project_psd(h: Matrix9) -> Matrix9 {
     &eig.eigenvectors * SMatrix::<f64, 9, 9>::from_diagonal(&clamped) * eig.eigenvectors.transpose()
 }
 
-/// Rotation of the polar decomposition F = R S, with reflections removed (for inverted
-/// elements the smallest singular direction is flipped, as in Irving et al. 2004).
-pub fn rotation(f: &Matrix3<f64>) -> Matrix3<f64> {
+/// Rotation-variant SVD F = U Σ Vᵀ with U, V proper rotations: for an inverted element
+/// the smallest singular value turns negative instead (Irving et al. 2004).
+fn rotation_svd(f: &Matrix3<f64>) -> Option<(Matrix3<f64>, Vector3<f64>, Matrix3<f64>)> {
     let svd = f.svd(true, true);
-    let (Some(mut u), Some(v_t)) = (svd.u, svd.v_t) else { return Matrix3::identity() };
-    let mut r = u * v_t;
-    if r.determinant() < 0.0 {
-        // Flip the column of U belonging to the smallest singular value.
-        let smallest = (0..3).min_by(|&a, &b| svd.singular_values[a].total_cmp(&svd.singular_values[b])).unwrap_or(2);
-        let flipped = -u.column(smallest);
-        u.set_column(smallest, &flipped);
-        r = u * v_t;
+    let (mut u, v_t) = (svd.u?, svd.v_t?);
+    let mut v = v_t.transpose();
+    let mut sigma = svd.singular_values;
+    let smallest = (0..3).min_by(|&a, &b| sigma[a].total_cmp(&sigma[b])).unwrap_or(2);
+    if u.determinant() < 0.0 {
+        let c = -u.column(smallest);
+        u.set_column(smallest, &c);
+        sigma[smallest] = -sigma[smallest];
     }
-    r
+    if v.determinant() < 0.0 {
+        let c = -v.column(smallest);
+        v.set_column(smallest, &c);
+        sigma[smallest] = -sigma[smallest];
+    }
+    Some((u, sigma, v))
+}
+
+/// Rotation of the polar decomposition F = R S, reflections removed.
+pub fn rotation(f: &Matrix3<f64>) -> Matrix3<f64> {
+    rotation_svd(f).map_or_else(Matrix3::identity, |(u, _, v)| u * v.transpose())
 }
 
 #[cfg(test)]
@@ -172,16 +203,18 @@ mod tests {
 
     /// Where Ψ is convex, the projected Hessian is the exact one.
     #[test]
-    fn neo_hookean_hessian_is_the_stress_derivative_near_rest() {
-        let m = Material::new(Model::StableNeoHookean, 1e5, 0.3).unwrap();
-        let f = Matrix3::identity() + (sample_f() - Matrix3::identity()) * 0.05;
-        let h = m.hessian(&f);
-        for k in 0..9 {
-            let mut df = Matrix3::zeros();
-            df.as_mut_slice()[k] = 1e-6;
-            let numeric = (m.stress(&(f + df)) - m.stress(&(f - df))) / 2e-6;
-            for i in 0..9 {
-                assert!((numeric.as_slice()[i] - h[(i, k)]).abs() < 1e-3 * h.norm());
+    fn hessian_is_the_stress_derivative_near_rest() {
+        for model in [Model::StableNeoHookean, Model::Corotational] {
+            let m = Material::new(model, 1e5, 0.3).unwrap();
+            let f = Matrix3::identity() + (sample_f() - Matrix3::identity()) * 0.05;
+            let h = m.hessian(&f);
+            for k in 0..9 {
+                let mut df = Matrix3::zeros();
+                df.as_mut_slice()[k] = 1e-6;
+                let numeric = (m.stress(&(f + df)) - m.stress(&(f - df))) / 2e-6;
+                for i in 0..9 {
+                    assert!((numeric.as_slice()[i] - h[(i, k)]).abs() < 1e-4 * h.norm(), "{model:?} ({i}, {k})");
+                }
             }
         }
     }
