@@ -14,9 +14,10 @@ use quaver_bake::pack::{self, Entry, ExcitationData, ForceData, IrfData, PackOpt
 use quaver_bake::synthetic::{synthetic, SplitMix, SyntheticSpec};
 
 /// One excitation with `irfs` random start states at dimension `r`, `vertices` vertices.
+/// Coordinate i has spread 1/(1 + i), as PCA coordinates' variances decay.
 fn portrait(irfs: usize, r: usize, vertices: usize) -> AlignedBytes {
     let mut rng = SplitMix(9);
-    let mut random = |n: usize| -> Vec<f32> { (0..n).map(|_| rng.range(-1.0, 1.0) as f32).collect() };
+    let mut random = |n: usize| -> Vec<f32> { (0..n).map(|k| (rng.range(-1.0, 1.0) / (1 + k % r) as f64) as f32).collect() };
     let mut list: Vec<IrfData> = (0..irfs)
         .map(|_| IrfData { entry: Entry::Excitation(0), start: random(2 * r), q: random(4 * r), qdot: random(4 * r) })
         .collect();

@@ -86,13 +86,8 @@ pub mod meta {
     pub const LAMBDA_PER_S: usize = 32;
     pub const REST_TOLERANCE: usize = 36;
     pub const ENCODING: usize = 40;
-    /// u32 bit set; see `LOOKUP_SORTED_BY_Q0`.
-    pub const LOOKUP_FLAGS: usize = 44;
-    /// Bytes [48, 64) are reserved: written as zero, ignored by readers.
-    pub const RESERVED: usize = 48;
-    /// Lookup flag bit 0: within every excitation's and force's range, IRFs ascend in
-    /// q₀ of their start state, so the player may search outward from the query's q₀.
-    pub const LOOKUP_SORTED_BY_Q0: u32 = 1;
+    /// Bytes [44, 64) are reserved: written as zero, ignored by readers.
+    pub const RESERVED: usize = 44;
 }
 
 /// Size in bytes of one record of the `FORC`, `EXCI` and `IRFT` tables (four u32 each).

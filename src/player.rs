@@ -186,8 +186,7 @@ impl<'p, 'b> Player<'p, 'b> {
         let (delta, rest) = self.buffer.split_at_mut(2 * r);
         let current = rest.get(..2 * r).ok_or(Status::QV_ERROR_MALFORMED)?;
         let tau_c = portrait.meta().tau_c_s;
-        let sorted = portrait.meta().sorted_by_q0;
-        let (offset, _) = lookup::nearest(starts, current, tau_c, sorted).ok_or(Status::QV_ERROR_MALFORMED)?;
+        let (offset, _) = lookup::nearest(starts, current, tau_c).ok_or(Status::QV_ERROR_MALFORMED)?;
         let j = first.checked_add(offset).ok_or(Status::QV_ERROR_MALFORMED)?;
         let irf = portrait.irf(j).ok_or(Status::QV_ERROR_MALFORMED)?;
         let start = portrait.start_states(j, 1).ok_or(Status::QV_ERROR_MALFORMED)?;

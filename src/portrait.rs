@@ -36,8 +36,6 @@ pub struct Meta {
     /// The player stops once d(x, rest) falls below this (reduced units).
     pub rest_tolerance: f32,
     pub encoding: Encoding,
-    /// Each palette entry's IRFs ascend in start q₀ (`format::meta::LOOKUP_SORTED_BY_Q0`).
-    pub sorted_by_q0: bool,
 }
 
 /// Stored trajectory values of one kind (positions q or velocities q̇).
@@ -268,22 +266,12 @@ impl<'a> Portrait<'a> {
         Ok(())
     }
 
-    /// Every IRF in `[first, first + count)` must belong to palette entry `entry`, and
-    /// ascend in start q₀ when the portrait says so.
+    /// Every IRF in `[first, first + count)` must belong to palette entry `entry`.
     fn check_entry(&self, first: u32, count: u32, entry: u32) -> QvResult<()> {
         (first..first + count).try_for_each(|j| match self.irf(j) {
             Some(irf) if irf.entry == entry => Ok(()),
             _ => Err(MALFORMED),
-        })?;
-        if self.meta.sorted_by_q0 && count > 0 {
-            let width = 2 * self.reduced_dim();
-            let starts = self.start_states(first, count).ok_or(MALFORMED)?;
-            let q0 = starts.iter().step_by(width);
-            if q0.clone().zip(q0.skip(1)).any(|(a, b)| a > b) {
-                return Err(MALFORMED);
-            }
-        }
-        Ok(())
+        })
     }
 
     fn check_names(&self) -> QvResult<()> {
@@ -570,10 +558,6 @@ fn read_meta(b: &[u8]) -> QvResult<Meta> {
     let u = |at| u32_at(b, at);
     let f = |at| f32_at(b, at);
     let encoding = Encoding::from_u32(u(meta::ENCODING)?).ok_or(MALFORMED)?;
-    let lookup_flags = u(meta::LOOKUP_FLAGS)?;
-    if lookup_flags & !meta::LOOKUP_SORTED_BY_Q0 != 0 {
-        return Err(Status::QV_ERROR_UNSUPPORTED_FEATURE);
-    }
     if encoding != Encoding::F32 && !cfg!(feature = "quantized") {
         return Err(Status::QV_ERROR_UNSUPPORTED_FEATURE);
     }
@@ -589,7 +573,6 @@ fn read_meta(b: &[u8]) -> QvResult<Meta> {
         lambda_per_s: f(meta::LAMBDA_PER_S)?,
         rest_tolerance: f(meta::REST_TOLERANCE)?,
         encoding,
-        sorted_by_q0: lookup_flags & meta::LOOKUP_SORTED_BY_Q0 != 0,
     };
     let counts_ok = (1..=limits::MAX_VERTICES).contains(&m.vertex_count)
         && (1..=limits::MAX_REDUCED_DIM).contains(&m.reduced_dim)

@@ -182,8 +182,6 @@ fn structurally_bad_files_with_a_correct_checksum_are_malformed() {
     assert_eq!(open_edited(|b| { let (o, _) = section(b, "META"); put_u32(b, o, u32::MAX); }), MALFORMED);
     // A name table whose offsets go backwards.
     assert_eq!(open_edited(|b| { let (o, _) = section(b, "NAME"); put_u32(b, o + 4, 100); }), MALFORMED);
-    // Start states out of the q₀ order the lookup flag promises.
-    assert_eq!(open_edited(|b| { let (o, _) = section(b, "STRT"); put_u32(b, o, 100.0f32.to_bits()); }), MALFORMED);
     // The same tag twice.
     assert_eq!(open_edited(|b| { let at = format::HEADER_SIZE + format::SECTION_ENTRY_SIZE; b[at..at + 4].copy_from_slice(b"META"); }), MALFORMED);
     // Extra bytes after the stated end.

@@ -158,12 +158,7 @@ pub fn write(data: &PortraitData, options: PackOptions) -> Result<Vec<u8>, PackE
     data.check()?;
     let r = data.reduced_dim;
     let mut order: Vec<usize> = (0..data.irfs.len()).collect();
-    // Grouped by palette entry, ascending in start q₀ within each (the player's lookup
-    // walks outward from the query's q₀); stable, so equal keys keep the bake's order.
-    order.sort_by(|&a, &b| {
-        let (x, y) = (&data.irfs[a], &data.irfs[b]);
-        x.entry.cmp(&y.entry).then(x.start[0].total_cmp(&y.start[0]))
-    });
+    order.sort_by_key(|&j| data.irfs[j].entry); // stable: keeps the bake's order per entry
     let irfs: Vec<&IrfData> = order.iter().map(|&j| &data.irfs[j]).collect();
     let first_of = |entry: Entry| irfs.iter().position(|i| i.entry == entry).unwrap_or(0) as u32;
     let count_of = |entry: Entry| irfs.iter().filter(|i| i.entry == entry).count() as u32;
@@ -183,7 +178,6 @@ pub fn write(data: &PortraitData, options: PackOptions) -> Result<Vec<u8>, PackE
     put(&mut meta_bytes, meta::LAMBDA_PER_S, data.lambda_per_s.to_bits());
     put(&mut meta_bytes, meta::REST_TOLERANCE, data.rest_tolerance.to_bits());
     put(&mut meta_bytes, meta::ENCODING, options.encoding as u32);
-    put(&mut meta_bytes, meta::LOOKUP_FLAGS, meta::LOOKUP_SORTED_BY_Q0);
 
     let mut forces = Vec::new();
     for k in 0..data.forces.len() as u32 {

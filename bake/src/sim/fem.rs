@@ -265,6 +265,19 @@ impl FemSimulator {
         Ok(omega2.sqrt() / (2.0 * std::f64::consts::PI))
     }
 
+    /// Seconds one numeric Cholesky factorisation of this step's Newton matrix takes
+    /// (symbolic analysis excluded, as in every step): the floor of a Newton iteration.
+    pub fn time_factorization(&mut self, repeats: usize) -> Result<f64, SimError> {
+        let terms = self.step_terms();
+        let (_, values) = self.assemble(&self.x.clone(), &terms);
+        self.pattern.factorize(&values).map_err(SimError::Solver)?; // symbolic, once
+        let start = std::time::Instant::now();
+        for _ in 0..repeats.max(1) {
+            self.pattern.factorize(&values).map_err(SimError::Solver)?;
+        }
+        Ok(start.elapsed().as_secs_f64() / repeats.max(1) as f64)
+    }
+
     fn step_terms(&self) -> StepTerms {
         let h = self.config.dt_s;
         let target = self.x.iter().zip(&self.v).map(|(x, v)| x + v * h).collect();
