@@ -107,6 +107,11 @@ impl Lattice {
 
     /// Tet mesh of the cells for which `inside(cell)` is true.
     pub fn tetrahedralize(&self, inside: impl Fn([usize; 3]) -> bool) -> TetMesh {
+        self.tetrahedralize_with_cells(inside).0
+    }
+
+    /// As `tetrahedralize`, also giving the lattice cell of every tet.
+    pub fn tetrahedralize_with_cells(&self, inside: impl Fn([usize; 3]) -> bool) -> (TetMesh, Vec<[usize; 3]>) {
         let [nx, ny, nz] = self.dims;
         let node = |i: usize, j: usize, k: usize| i + (nx + 1) * (j + (ny + 1) * k);
         let mut positions = Vec::with_capacity((nx + 1) * (ny + 1) * (nz + 1));
@@ -120,6 +125,7 @@ impl Lattice {
         // The six paths from corner (0,0,0) to (1,1,1) through the cube's edges.
         const PATHS: [[usize; 3]; 6] = [[0, 1, 2], [0, 2, 1], [1, 0, 2], [1, 2, 0], [2, 0, 1], [2, 1, 0]];
         let mut tets = Vec::new();
+        let mut cells = Vec::new();
         for k in 0..nz {
             for j in 0..ny {
                 for i in 0..nx {
@@ -134,6 +140,7 @@ impl Lattice {
                             t[step + 1] = node(c[0], c[1], c[2]);
                         }
                         tets.push(t);
+                        cells.push([i, j, k]);
                     }
                 }
             }
@@ -141,7 +148,7 @@ impl Lattice {
         let mut mesh = TetMesh { positions, tets };
         mesh.orient();
         mesh.compact();
-        mesh
+        (mesh, cells)
     }
 }
 

@@ -6,6 +6,7 @@ pub mod elements;
 pub mod fem;
 pub mod generate;
 pub mod material;
+pub mod meshio;
 pub mod mesh;
 pub mod obstacle;
 pub mod sparse;
