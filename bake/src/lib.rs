@@ -3,7 +3,11 @@
 //! measure them.
 
 pub mod aligned;
+pub mod bake;
 pub mod inspect;
 pub mod pack;
+pub mod reduce;
+pub mod sample;
+pub mod scene;
 pub mod sim;
 pub mod synthetic;

@@ -6,8 +6,8 @@ use std::process::ExitCode;
 use clap::{Parser, Subcommand};
 use quaver::{Player, Portrait};
 use quaver_bake::aligned::AlignedBytes;
-use quaver_bake::pack::{self, PackOptions};
-use quaver_bake::synthetic::{synthetic, SyntheticSpec};
+use quaver_bake::bake::BakeOptions;
+use quaver_bake::scene::Scene;
 
 #[derive(Parser)]
 #[command(name = "quaver", version, about = "Bake, inspect and evaluate quaver portraits")]
@@ -18,6 +18,18 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
+    /// Bake a scene file into a portrait (resumes from OUT.qvp.bake/ checkpoints).
+    Bake {
+        scene: PathBuf,
+        #[arg(short, long)]
+        out: PathBuf,
+        /// Sample only shard I of N (I/N): checkpoints, no portrait. Merge by baking
+        /// again without --shard once all shards' checkpoints are in OUT.qvp.bake/.
+        #[arg(long, value_parser = parse_shard)]
+        shard: Option<(usize, usize)>,
+        #[arg(long)]
+        quiet: bool,
+    },
     /// Show a portrait's sections and their bytes, counts and parameters.
     Inspect { portrait: PathBuf },
     /// Build the built-in demo portrait into DIR, play it back and summarise.
@@ -30,6 +42,7 @@ enum Command {
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
+        Command::Bake { scene, out, shard, quiet } => bake(&scene, &out, shard, quiet),
         Command::Inspect { portrait } => inspect(&portrait),
         Command::Demo { out } => demo(&out),
     };
@@ -40,6 +53,26 @@ fn main() -> ExitCode {
             ExitCode::FAILURE
         }
     }
+}
+
+fn parse_shard(text: &str) -> Result<(usize, usize), String> {
+    let (i, n) = text.split_once('/').ok_or("expected I/N, e.g. 0/4")?;
+    let (i, n): (usize, usize) = (i.parse().map_err(|_| "I is not a number")?, n.parse().map_err(|_| "N is not a number")?);
+    if n == 0 || i >= n {
+        return Err(format!("shard {i}/{n}: need 0 <= I < N"));
+    }
+    Ok((i, n))
+}
+
+fn bake(scene_path: &Path, out: &Path, shard: Option<(usize, usize)>, quiet: bool) -> Result<(), String> {
+    let (scene, text) = Scene::load(scene_path)?;
+    let base = scene_path.parent().unwrap_or(Path::new("."));
+    let report = quaver_bake::bake::bake(&scene, &text, base, out, BakeOptions { shard, quiet })?;
+    print!("{}", report.to_text());
+    if !report.shard_only {
+        println!("wrote {}", out.display());
+    }
+    Ok(())
 }
 
 fn load(path: &Path) -> Result<AlignedBytes, String> {
@@ -54,25 +87,25 @@ fn inspect(path: &Path) -> Result<(), String> {
     Ok(())
 }
 
+/// The demo scene file, built in so that `quaver demo` needs no files.
+const DEMO_SCENE: &str = include_str!("../scenes/demo.toml");
+
 fn demo(out: &Path) -> Result<(), String> {
     std::fs::create_dir_all(out).map_err(|e| format!("{}: {e}", out.display()))?;
-    // Until the FEM bake pipeline lands, the demo portrait tabulates an analytic system
-    // (damped oscillators in a random basis), so the player path can be seen end to end.
-    println!("demo scene: analytic damped oscillators (the FEM demo scene comes with the bake pipeline)");
-    let spec = SyntheticSpec::default();
-    let (data, _) = synthetic(&spec);
-    let bytes = pack::write(&data, PackOptions::default()).map_err(|e| e.to_string())?;
-    let path = out.join("demo.qvp");
-    std::fs::write(&path, &bytes).map_err(|e| format!("{}: {e}", path.display()))?;
-    println!("wrote {} ({} bytes)", path.display(), bytes.len());
-    let aligned = AlignedBytes::new(&bytes);
-    let portrait = Portrait::open(&aligned).map_err(|s| s.to_string())?;
-    print!("{}", quaver_bake::inspect::describe(&portrait));
+    let scene_path = out.join("demo.toml");
+    std::fs::write(&scene_path, DEMO_SCENE).map_err(|e| format!("{}: {e}", scene_path.display()))?;
+    let scene = Scene::parse(DEMO_SCENE, &scene_path)?;
+    let portrait_path = out.join("demo.qvp");
+    println!("demo: baking {} (a soft plant swaying into a ball) ...", scene_path.display());
+    let report = quaver_bake::bake::bake(&scene, DEMO_SCENE, out, &portrait_path, BakeOptions::default())?;
+    print!("{}", report.to_text());
+    let bytes = load(&portrait_path)?;
+    let portrait = Portrait::open(&bytes).map_err(|s| format!("{}: {s}", portrait_path.display()))?;
     let mut buffer = vec![0.0; Player::buffer_len(&portrait)];
     let mut player = Player::new(portrait, &mut buffer).map_err(|s| s.to_string())?;
     let vertices = portrait.meta().vertex_count;
     let mut xyz = vec![0.0f32; 3 * vertices as usize];
-    let frames = 600;
+    let frames = 600u32;
     let mut peak: f32 = 0.0;
     let start = std::time::Instant::now();
     for frame in 0..frames {
@@ -81,13 +114,13 @@ fn demo(out: &Path) -> Result<(), String> {
         }
         player.advance(1.0 / 60.0).map_err(|s| s.to_string())?;
         player.positions(0, vertices, &mut xyz).map_err(|s| s.to_string())?;
-        let rest = portrait.rest_positions();
-        peak = xyz.iter().zip(rest).fold(peak, |m, (p, r)| m.max((p - r).abs()));
+        peak = xyz.iter().zip(portrait.rest_positions()).fold(peak, |m, (p, r)| m.max((p - r).abs()));
     }
     let per_frame = start.elapsed().as_secs_f64() / frames as f64;
     println!(
-        "played {frames} frames at 60 Hz: largest displacement {peak:.4}, {:.2} us per frame (advance + {vertices} vertices)",
+        "played {frames} frames at 60 Hz through the player: largest displacement {peak:.3} m, {:.2} us per frame (advance + {vertices} vertices)",
         per_frame * 1e6
     );
+    println!("portrait: {}", portrait_path.display());
     Ok(())
 }

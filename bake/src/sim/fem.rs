@@ -93,7 +93,8 @@ pub struct StepReport {
     pub gradient_fallbacks: usize,
 }
 
-/// The FEM simulator.
+/// The FEM simulator. Cloning shares the symbolic factorisation.
+#[derive(Clone)]
 pub struct FemSimulator {
     pub config: SimConfig,
     mesh: TetMesh,

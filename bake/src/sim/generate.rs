@@ -59,10 +59,12 @@ pub fn stems_mesh(stems: &[Stem], cell_m: f64) -> TetMesh {
         }
     }
     let lattice = Lattice::covering(lo, hi, cell_m);
-    lattice.tetrahedralize(|c| {
+    let mut mesh = lattice.tetrahedralize(|c| {
         let p = lattice.cell_center(c);
         stems.iter().any(|s| distance_to_segment(&p, s) <= s.radius_m)
-    })
+    });
+    mesh.keep_largest_component();
+    mesh
 }
 
 /// The plant: trunk and branches, clamped at its base (z ≤ cell) by the caller.

@@ -67,6 +67,35 @@ impl TetMesh {
         (hi - lo).norm()
     }
 
+    /// Keeps only the largest face-or-vertex-connected piece (voxelised thin parts can
+    /// come apart; a floating piece would make the static problem singular).
+    pub fn keep_largest_component(&mut self) {
+        let n = self.positions.len();
+        let mut parent: Vec<usize> = (0..n).collect();
+        fn find(p: &mut [usize], mut x: usize) -> usize {
+            while p[x] != x {
+                p[x] = p[p[x]];
+                x = p[x];
+            }
+            x
+        }
+        for t in &self.tets {
+            for &v in &t[1..] {
+                let (a, b) = (find(&mut parent, t[0]), find(&mut parent, v));
+                if a != b {
+                    parent[a.max(b)] = a.min(b);
+                }
+            }
+        }
+        let mut count = vec![0usize; n];
+        for t in &self.tets {
+            count[find(&mut parent, t[0])] += 1;
+        }
+        let Some(biggest) = (0..n).max_by_key(|&i| (count[i], usize::MAX - i)) else { return };
+        self.tets.retain(|t| find(&mut parent, t[0]) == biggest);
+        self.compact();
+    }
+
     /// Drops vertices no tet uses, renumbering the rest in order.
     pub fn compact(&mut self) {
         let mut used = vec![usize::MAX; self.positions.len()];

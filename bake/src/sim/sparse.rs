@@ -8,6 +8,7 @@ use faer::sparse::{SparseColMatRef, SymbolicSparseColMatRef};
 use faer::{MatMut, Side};
 
 /// Lower triangle (row ≥ column) of a symmetric matrix over the free DOFs.
+#[derive(Clone)]
 pub struct Pattern {
     pub dofs: usize,
     pub col_ptr: Vec<usize>,

@@ -1,0 +1,379 @@
+//! The bake pipeline: scene → rest states → sampled phase portrait → mass-PCA basis →
+//! tabulated, quantised IRFs → portrait blob, with a report of what each stage cost.
+
+use std::path::Path;
+use std::time::Instant;
+
+use indicatif::{ProgressBar, ProgressStyle};
+use nalgebra::Vector3;
+use quaver::{Encoding, Portrait};
+use rayon::prelude::*;
+
+use crate::aligned::AlignedBytes;
+use crate::pack::{self, Entry, ExcitationData, ForceData, IrfData, PackOptions, PortraitData};
+use crate::reduce::{mass_pca, Basis, Snapshots};
+use crate::sample::{Checkpoints, RecordedIrf, Sampler};
+use crate::scene::{EncodingSpec, Scene};
+use crate::sim::Simulator;
+
+/// How to run a bake.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct BakeOptions {
+    /// Run only walks w with w % n == i, checkpoint them, and stop (`--shard i/n`).
+    pub shard: Option<(usize, usize)>,
+    pub quiet: bool,
+}
+
+/// What a bake did, stage by stage.
+#[derive(Clone, Debug, Default)]
+pub struct BakeReport {
+    pub tets: usize,
+    pub render_vertices: usize,
+    pub seconds_setup: f64,
+    pub seconds_sampling: f64,
+    pub seconds_reduction: f64,
+    pub seconds_tabulation: f64,
+    pub walks_run: usize,
+    pub walks_resumed: usize,
+    pub simulated_steps: usize,
+    pub excitation_irfs: usize,
+    pub continuation_irfs: usize,
+    pub r: usize,
+    pub captured: Vec<f64>,
+    pub tau_c_s: f32,
+    pub lambda_per_s: f32,
+    /// Largest decoding error of each encoding, relative to the RMS of q.
+    pub quantisation: Vec<(Encoding, f64)>,
+    /// Per excitation: (name, mean, max) distance of held-out start states to the nearest
+    /// IRF start, relative to the RMS start-state norm.
+    pub coverage: Vec<(String, f64, f64)>,
+    pub sections: Vec<(String, u64)>,
+    pub portrait_bytes: usize,
+    /// True when only a shard was sampled (no portrait written).
+    pub shard_only: bool,
+}
+
+fn bar(quiet: bool, len: u64, message: &str) -> ProgressBar {
+    if quiet {
+        return ProgressBar::hidden();
+    }
+    let b = ProgressBar::new(len);
+    b.set_style(ProgressStyle::with_template("{msg:>12} [{bar:30}] {pos}/{len} {elapsed_precise} ETA {eta}").unwrap_or_else(|_| ProgressStyle::default_bar()));
+    b.set_message(message.to_string());
+    b
+}
+
+struct AllSamples<'a> {
+    irfs: &'a [RecordedIrf],
+    extra: &'a [Vec<f32>],
+    dimension: usize,
+}
+
+impl Snapshots for AllSamples<'_> {
+    fn dimension(&self) -> usize {
+        self.dimension
+    }
+    fn for_each(&self, visit: &mut dyn FnMut(usize, &[f32])) {
+        let mut s = 0;
+        for u in self.extra {
+            visit(s, u);
+            s += 1;
+        }
+        for irf in self.irfs {
+            for u in irf.u.chunks_exact(self.dimension) {
+                visit(s, u);
+                s += 1;
+            }
+        }
+    }
+}
+
+fn walk_seed(seed: u64, walk: usize) -> u64 {
+    seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ (walk as u64 + 1).wrapping_mul(0xD1B5_4A32_D192_ED03)
+}
+
+/// Bakes `scene` into `output` (or, with a shard, only its walks' checkpoints).
+pub fn bake(scene: &Scene, scene_text: &str, base_dir: &Path, output: &Path, options: BakeOptions) -> Result<BakeReport, String> {
+    let mut report = BakeReport::default();
+    let t0 = Instant::now();
+    let built = scene.build(base_dir)?;
+    let sim = built.simulator;
+    let n_vertices = sim.vertex_count();
+    report.tets = sim.mesh().tets.len();
+    // Rest state of every force: static equilibrium from the rest shape.
+    let mut rest_states = Vec::new();
+    for k in 0..=scene.forces.len() {
+        let mut s = sim.clone();
+        s.set_force(k).map_err(|e| e.to_string())?;
+        s.solve_static().map_err(|e| format!("rest state of force {k}: {e}"))?;
+        rest_states.push(s.positions().to_vec());
+    }
+    report.seconds_setup = t0.elapsed().as_secs_f64();
+
+    // Sampling, resumable walk by walk.
+    let t1 = Instant::now();
+    let checkpoints = Checkpoints::new(output, scene_text);
+    let sampler = Sampler { scene, simulator: &sim, excitation_force: &built.excitation_force, rest_states: &rest_states };
+    let walks: Vec<usize> = (0..scene.sampling.walks).filter(|w| options.shard.is_none_or(|(i, n)| w % n == i)).collect();
+    let done: Vec<Option<(Vec<RecordedIrf>, usize)>> = walks.iter().map(|&w| checkpoints.load(w)).collect();
+    report.walks_resumed = done.iter().filter(|d| d.is_some()).count();
+    let hits = scene.sampling.hits_per_walk as u64;
+    let progress = bar(options.quiet, walks.len() as u64 * hits, "sampling");
+    progress.inc(report.walks_resumed as u64 * hits);
+    let results: Vec<Result<(Vec<RecordedIrf>, usize), String>> = walks
+        .par_iter()
+        .zip(done)
+        .map(|(&w, done)| {
+            if let Some(d) = done {
+                return Ok(d);
+            }
+            let (irfs, steps) = sampler.walk(walk_seed(scene.sampling.seed, w), |n| progress.inc(n as u64)).map_err(|e| format!("walk {w}: {e}"))?;
+            checkpoints.store(w, &irfs, steps).map_err(|e| format!("checkpoint {}: {e}", checkpoints.dir.display()))?;
+            Ok((irfs, steps))
+        })
+        .collect();
+    progress.finish_and_clear();
+    let mut irfs = Vec::new();
+    for r in results {
+        let (w, steps) = r?;
+        report.simulated_steps += steps;
+        irfs.extend(w);
+    }
+    report.walks_run = walks.len() - report.walks_resumed;
+    report.seconds_sampling = t1.elapsed().as_secs_f64();
+    if options.shard.is_some() {
+        report.shard_only = true;
+        return Ok(report);
+    }
+    let missing: Vec<usize> = (0..scene.sampling.walks).filter(|&w| !walks.contains(&w)).collect();
+    if !missing.is_empty() {
+        return Err(format!("walks {missing:?} are missing"));
+    }
+
+    // Reduction: mass-weighted PCA of all sampled displacements and the rest states.
+    let t2 = Instant::now();
+    let rest = sim.rest_positions().to_vec();
+    let flatten = |x: &[Vector3<f64>]| -> Vec<f32> { x.iter().zip(&rest).flat_map(|(a, b)| { let d = a - b; [d.x as f32, d.y as f32, d.z as f32] }).collect() };
+    let rest_u: Vec<Vec<f32>> = rest_states.iter().map(|x| flatten(x)).collect();
+    let mass: Vec<f64> = sim.masses().iter().flat_map(|&m| [m, m, m]).collect();
+    let snapshots = AllSamples { irfs: &irfs, extra: &rest_u, dimension: 3 * n_vertices };
+    let basis = mass_pca(&snapshots, &mass, scene.reduction.max_r, scene.reduction.energy_tolerance, scene.reduction.power_iterations, scene.sampling.seed);
+    report.r = basis.rank();
+    report.captured = basis.captured.clone();
+    report.seconds_reduction = t2.elapsed().as_secs_f64();
+
+    // Tabulation.
+    let t3 = Instant::now();
+    let data = tabulate(scene, &sim, &built.embedding, &basis, &mass, &irfs, &rest_u, &mut report);
+    let options_for = |encoding| PackOptions { encoding, velocities: scene.output.velocities, names: scene.output.names };
+    for encoding in [Encoding::F32, Encoding::F16, Encoding::Fixed16] {
+        let bytes = pack::write(&data, options_for(encoding)).map_err(|e| e.to_string())?;
+        report.quantisation.push((encoding, quantisation_error(&data, &bytes)));
+    }
+    let chosen = match scene.output.encoding {
+        EncodingSpec::F32 => Encoding::F32,
+        EncodingSpec::F16 => Encoding::F16,
+        EncodingSpec::Fixed16 => Encoding::Fixed16,
+    };
+    let bytes = pack::write(&data, options_for(chosen)).map_err(|e| e.to_string())?;
+    report.coverage = coverage(scene, &sampler, &basis, &mass, &data, scene.sampling.coverage_walks)?;
+    report.sections = pack::section_table(&bytes).into_iter().map(|(tag, _, _, size)| (tag, size)).collect();
+    report.portrait_bytes = bytes.len();
+    let tmp = output.with_extension("qvp.tmp");
+    std::fs::write(&tmp, &bytes).and_then(|_| std::fs::rename(&tmp, output)).map_err(|e| format!("{}: {e}", output.display()))?;
+    report.seconds_tabulation = t3.elapsed().as_secs_f64();
+    Ok(report)
+}
+
+#[allow(clippy::too_many_arguments)]
+fn tabulate(
+    scene: &Scene,
+    sim: &crate::sim::FemSimulator,
+    embedding: &Option<crate::sim::meshio::Embedding>,
+    basis: &Basis,
+    mass: &[f64],
+    irfs: &[RecordedIrf],
+    rest_u: &[Vec<f32>],
+    report: &mut BakeReport,
+) -> PortraitData {
+    let r = basis.rank();
+    let rest = sim.rest_positions();
+    // Render vertices: the tet vertices, or the surface carried barycentrically.
+    let (rest_positions, render_basis): (Vec<f32>, Vec<f32>) = match embedding {
+        None => (
+            rest.iter().flat_map(|p| [p.x as f32, p.y as f32, p.z as f32]).collect(),
+            (0..rest.len()).flat_map(|v| (0..r).flat_map(move |i| (0..3).map(move |a| basis.modes[i][3 * v + a] as f32))).collect(),
+        ),
+        Some(e) => {
+            let tets = &sim.mesh().tets;
+            let carried = e.apply(sim.mesh(), rest);
+            let positions = carried.iter().flat_map(|p| [p.x as f32, p.y as f32, p.z as f32]).collect();
+            let mut u = Vec::with_capacity(e.tet.len() * r * 3);
+            for (t, w) in e.tet.iter().zip(&e.weights) {
+                for mode in &basis.modes {
+                    for a in 0..3 {
+                        u.push(tets[*t].iter().zip(w).map(|(&v, wi)| wi * mode[3 * v + a]).sum::<f64>() as f32);
+                    }
+                }
+            }
+            (positions, u)
+        }
+    };
+    report.render_vertices = rest_positions.len() / 3;
+    let dim = 3 * rest.len();
+    let rest_q: Vec<Vec<f32>> = rest_u.iter().map(|u| basis.project(mass, u)).collect();
+    let mut sum_q2 = 0.0f64;
+    let mut sum_v2 = 0.0f64;
+    let projected: Vec<IrfData> = irfs
+        .par_iter()
+        .map(|irf| {
+            let q: Vec<f32> = irf.u.chunks_exact(dim).flat_map(|u| basis.project(mass, u)).collect();
+            let qdot: Vec<f32> = irf.v.chunks_exact(dim).flat_map(|v| basis.project(mass, v)).collect();
+            let mut start = basis.project(mass, &irf.start_u);
+            start.extend(basis.project(mass, &irf.start_v));
+            IrfData { entry: irf.entry, start, q, qdot }
+        })
+        .collect();
+    for irf in &projected {
+        // Motion about the rest state of the force the IRF plays under.
+        let force = match irf.entry {
+            Entry::Excitation(e) => force_of(scene, e as usize) as usize,
+            Entry::Continuation(k) => k as usize,
+        };
+        sum_q2 += irf.q.chunks_exact(r).flat_map(|row| row.iter().zip(&rest_q[force]).map(|(a, b)| ((a - b) as f64).powi(2))).sum::<f64>();
+        sum_v2 += irf.qdot.iter().map(|x| (*x as f64).powi(2)).sum::<f64>();
+    }
+    report.excitation_irfs = projected.iter().filter(|i| matches!(i.entry, Entry::Excitation(_))).count();
+    report.continuation_irfs = projected.len() - report.excitation_irfs;
+    // τ_c = RMS|q| / RMS|q̇| ≈ 1/ω of the dominant motion, so positions and velocities
+    // weigh alike in the lookup; λ = 1/(π τ_c) halves a mismatch in about a third of
+    // that motion's period, fast enough to stay on the IRF, slow enough not to pop.
+    let tau_c = (sum_q2 / sum_v2.max(1e-300)).sqrt().clamp(1e-4, 1e3) as f32;
+    let lambda = (1.0 / (std::f32::consts::PI * tau_c)).min(1e6);
+    report.tau_c_s = tau_c;
+    report.lambda_per_s = lambda;
+    let total_mass: f64 = mass.iter().sum::<f64>() / 3.0;
+    let rest_tolerance = (2.0 * total_mass.sqrt() * scene.sampling.rest_fraction * sim.mesh().bounding_box_diagonal()) as f32;
+    PortraitData {
+        reduced_dim: r,
+        rest_positions,
+        basis: render_basis,
+        sample_dt_s: (sim.dt_s() * scene.sampling.sample_every as f64) as f32,
+        tau_c_s: tau_c,
+        lambda_per_s: lambda,
+        rest_tolerance,
+        forces: rest_q.into_iter().map(|rest_q| ForceData { rest_q }).collect(),
+        excitations: scene
+            .excitations
+            .iter()
+            .enumerate()
+            .map(|(i, e)| ExcitationData { name: e.name.clone(), force: force_of(scene, i), duration_s: e.duration_s as f32 })
+            .collect(),
+        irfs: projected,
+    }
+}
+
+fn force_of(scene: &Scene, excitation: usize) -> u32 {
+    let name = &scene.excitations[excitation].force;
+    if name.is_empty() {
+        0
+    } else {
+        1 + scene.forces.iter().position(|f| &f.name == name).unwrap_or(0) as u32
+    }
+}
+
+/// Largest |decoded − stored| over all trajectory values, relative to RMS q.
+fn quantisation_error(data: &PortraitData, bytes: &[u8]) -> f64 {
+    let aligned = AlignedBytes::new(bytes);
+    let Ok(p) = Portrait::open(&aligned) else { return f64::NAN };
+    let r = data.reduced_dim;
+    let mut row = vec![0.0f32; r];
+    let (mut worst, mut sum2, mut count) = (0.0f64, 0.0f64, 0usize);
+    // The writer orders IRFs by palette entry, stably: the same order here.
+    let mut order: Vec<usize> = (0..data.irfs.len()).collect();
+    order.sort_by_key(|&j| data.irfs[j].entry);
+    for (k, &j) in order.iter().enumerate() {
+        let (k, irf) = (k as u32, &data.irfs[j]);
+        for (s, want) in irf.q.chunks_exact(r).enumerate() {
+            if p.sample(k, s as u32, false, &mut row) {
+                for (a, b) in row.iter().zip(want) {
+                    worst = worst.max((a - b).abs() as f64);
+                    sum2 += (*b as f64).powi(2);
+                    count += 1;
+                }
+            }
+        }
+    }
+    worst / (sum2 / count.max(1) as f64).sqrt().max(1e-300)
+}
+
+/// Held-out walks (seeds apart from the bake's): how far their start states are from the
+/// nearest IRF start of the same excitation.
+fn coverage(scene: &Scene, sampler: &Sampler<'_>, basis: &Basis, mass: &[f64], data: &PortraitData, walks: usize) -> Result<Vec<(String, f64, f64)>, String> {
+    let r = basis.rank();
+    let tau_c2 = (data.tau_c_s as f64).powi(2);
+    let metric = |a: &[f32], b: &[f32]| -> f64 {
+        (0..2 * r).map(|i| (a[i] as f64 - b[i] as f64).powi(2) * if i < r { 1.0 } else { tau_c2 }).sum::<f64>().sqrt()
+    };
+    let norm = {
+        let starts: Vec<&Vec<f32>> = data.irfs.iter().map(|i| &i.start).collect();
+        let zero = vec![0.0f32; 2 * r];
+        (starts.iter().map(|s| metric(s, &zero).powi(2)).sum::<f64>() / starts.len().max(1) as f64).sqrt().max(1e-300)
+    };
+    let held_out: Vec<RecordedIrf> = (0..walks)
+        .into_par_iter()
+        .map(|w| sampler.walk(walk_seed(scene.sampling.seed ^ 0x5EED_C0FF_EE00_0001, w), |_| {}).map(|(irfs, _)| irfs).map_err(|e| e.to_string()))
+        .collect::<Result<Vec<_>, _>>()?
+        .into_iter()
+        .flatten()
+        .collect();
+    let mut out = Vec::new();
+    for (e, spec) in scene.excitations.iter().enumerate() {
+        let library: Vec<&IrfData> = data.irfs.iter().filter(|i| i.entry == Entry::Excitation(e as u32)).collect();
+        let distances: Vec<f64> = held_out
+            .iter()
+            .filter(|h| h.entry == Entry::Excitation(e as u32))
+            .map(|h| {
+                let mut x = basis.project(mass, &h.start_u);
+                x.extend(basis.project(mass, &h.start_v));
+                library.iter().map(|l| metric(&x, &l.start)).fold(f64::INFINITY, f64::min) / norm
+            })
+            .collect();
+        if !distances.is_empty() {
+            let mean = distances.iter().sum::<f64>() / distances.len() as f64;
+            out.push((spec.name.clone(), mean, distances.iter().copied().fold(0.0, f64::max)));
+        }
+    }
+    Ok(out)
+}
+
+impl BakeReport {
+    /// The report as Markdown-ish text for the terminal and for files.
+    pub fn to_text(&self) -> String {
+        use std::fmt::Write;
+        let mut s = String::new();
+        let _ = writeln!(s, "mesh: {} tets, {} render vertices", self.tets, self.render_vertices);
+        let _ = writeln!(
+            s,
+            "time: setup {:.1} s, sampling {:.1} s ({} walks run, {} resumed, {} steps), reduction {:.1} s, tabulation {:.1} s",
+            self.seconds_setup, self.seconds_sampling, self.walks_run, self.walks_resumed, self.simulated_steps, self.seconds_reduction, self.seconds_tabulation
+        );
+        if self.shard_only {
+            let _ = writeln!(s, "shard sampled; run the bake without --shard once every shard is done to merge");
+            return s;
+        }
+        let _ = writeln!(s, "IRFs: {} excitation, {} continuation", self.excitation_irfs, self.continuation_irfs);
+        let captured: Vec<String> = self.captured.iter().take(self.r + 3).enumerate().map(|(i, c)| format!("r={}: {:.5}", i + 1, c)).collect();
+        let _ = writeln!(s, "reduction: r = {}; captured energy {}", self.r, captured.join(", "));
+        let _ = writeln!(s, "lookup: tau_c {:.4} s, lambda {:.3} /s", self.tau_c_s, self.lambda_per_s);
+        for (e, err) in &self.quantisation {
+            let _ = writeln!(s, "quantisation {e:?}: max error {:.2e} of RMS q", err);
+        }
+        for (name, mean, max) in &self.coverage {
+            let _ = writeln!(s, "coverage {name}: held-out start to nearest IRF start, mean {:.3}, max {:.3} (of RMS state)", mean, max);
+        }
+        let sections: Vec<String> = self.sections.iter().map(|(t, b)| format!("{t} {b}")).collect();
+        let _ = writeln!(s, "portrait: {} bytes ({})", self.portrait_bytes, sections.join(", "));
+        s
+    }
+}

@@ -1,0 +1,193 @@
+//! Mass-weighted PCA of displacement snapshots by a randomised range finder (Halko,
+//! Martinsson, Tropp 2011) that only streams snapshots: memory is O(3V · k), never a dense
+//! 3V × S snapshot matrix, so 20k vertices × 100k snapshots fit in a few hundred MB.
+
+use faer::{Mat, Side};
+
+use crate::synthetic::SplitMix;
+
+/// The reduced basis and what it captures.
+pub struct Basis {
+    /// r columns Φ (3V each) with Φᵀ M Φ = I: q = Φᵀ M u, u ≈ Φ q.
+    pub modes: Vec<Vec<f64>>,
+    /// Captured fraction of the mass-weighted displacement energy for r = 1, 2, ….
+    pub captured: Vec<f64>,
+    /// Singular values (√ of each mode's energy).
+    pub singular_values: Vec<f64>,
+}
+
+/// Streams the snapshots (each a 3V displacement) to `visit`, in a fixed order.
+pub trait Snapshots {
+    fn dimension(&self) -> usize;
+    fn for_each(&self, visit: &mut dyn FnMut(usize, &[f32]));
+}
+
+/// Orthonormal basis of the columns of `y` (thin QR).
+fn orthonormalize(y: &Mat<f64>) -> Mat<f64> {
+    y.qr().compute_thin_Q()
+}
+
+/// PCA of `snapshots` weighted by the per-DOF `mass` (3V). `rank` columns are estimated
+/// with `oversample` extra and `power` power iterations; `tolerance` picks r (smallest r
+/// missing at most that fraction of energy), capped at `max_r`.
+pub fn mass_pca(snapshots: &dyn Snapshots, mass: &[f64], max_r: usize, tolerance: f64, power: usize, seed: u64) -> Basis {
+    let n = snapshots.dimension();
+    let sqrt_m: Vec<f64> = mass.iter().map(|m| m.sqrt()).collect();
+    let l = (max_r + 8).min(n);
+    // Y = A Ω with A = √M · [u_1 … u_S] and Ω Gaussian, one column of Aᵀ at a time.
+    let mut y = Mat::<f64>::zeros(n, l);
+    let mut total_energy = 0.0;
+    snapshots.for_each(&mut |s, u| {
+        let mut rng = SplitMix(seed ^ (s as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15));
+        let omega: Vec<f64> = (0..l).map(|_| gaussian(&mut rng)).collect();
+        for i in 0..n {
+            let a = sqrt_m[i] * u[i] as f64;
+            total_energy += a * a;
+            if a != 0.0 {
+                for (j, w) in omega.iter().enumerate() {
+                    y[(i, j)] += a * w;
+                }
+            }
+        }
+    });
+    let mut q = orthonormalize(&y);
+    for _ in 0..power {
+        // Y = A (Aᵀ Q), streamed: Y += a_s (a_sᵀ Q).
+        let mut next = Mat::<f64>::zeros(n, l);
+        snapshots.for_each(&mut |_, u| {
+            let mut z = vec![0.0; l];
+            for i in 0..n {
+                let a = sqrt_m[i] * u[i] as f64;
+                if a != 0.0 {
+                    for (j, zj) in z.iter_mut().enumerate() {
+                        *zj += a * q[(i, j)];
+                    }
+                }
+            }
+            for i in 0..n {
+                let a = sqrt_m[i] * u[i] as f64;
+                if a != 0.0 {
+                    for (j, zj) in z.iter().enumerate() {
+                        next[(i, j)] += a * zj;
+                    }
+                }
+            }
+        });
+        q = orthonormalize(&next);
+    }
+    // B Bᵀ with B = Qᵀ A (l × l), then its eigenvectors rotate Q onto the principal axes.
+    let mut bbt = Mat::<f64>::zeros(l, l);
+    snapshots.for_each(&mut |_, u| {
+        let mut b = vec![0.0; l];
+        for i in 0..n {
+            let a = sqrt_m[i] * u[i] as f64;
+            if a != 0.0 {
+                for (j, bj) in b.iter_mut().enumerate() {
+                    *bj += a * q[(i, j)];
+                }
+            }
+        }
+        for j in 0..l {
+            for k in 0..l {
+                bbt[(j, k)] += b[j] * b[k];
+            }
+        }
+    });
+    let eig = bbt.self_adjoint_eigen(Side::Lower).expect("symmetric eigen of a small PSD matrix");
+    let (w, s) = (eig.U(), eig.S());
+    // Eigenvalues ascend: take them from the top.
+    let order: Vec<usize> = (0..l).rev().collect();
+    let energies: Vec<f64> = order.iter().map(|&j| s[j].max(0.0)).collect();
+    let total = total_energy.max(1e-300);
+    let mut captured = Vec::new();
+    let mut sum = 0.0;
+    for e in &energies {
+        sum += e;
+        captured.push((sum / total).min(1.0));
+    }
+    let r = captured.iter().position(|&c| c >= 1.0 - tolerance).map_or(max_r, |i| i + 1).min(max_r).max(1);
+    let modes = order[..r]
+        .iter()
+        .map(|&j| {
+            // Φ = M^(-1/2) Q w_j: M-orthonormal columns.
+            (0..n)
+                .map(|i| {
+                    let mut x = 0.0;
+                    for k in 0..l {
+                        x += q[(i, k)] * w[(k, j)];
+                    }
+                    if sqrt_m[i] > 0.0 { x / sqrt_m[i] } else { 0.0 }
+                })
+                .collect()
+        })
+        .collect();
+    Basis { modes, captured: captured.into_iter().take(max_r).collect(), singular_values: energies.iter().map(|e| e.sqrt()).collect() }
+}
+
+/// Standard normal by Box–Muller (deterministic from the stream).
+fn gaussian(rng: &mut SplitMix) -> f64 {
+    let u1 = rng.unit().max(1e-300);
+    let u2 = rng.unit();
+    (-2.0 * u1.ln()).sqrt() * (2.0 * std::f64::consts::PI * u2).cos()
+}
+
+impl Basis {
+    pub fn rank(&self) -> usize {
+        self.modes.len()
+    }
+
+    /// q = Φᵀ M u for a 3V displacement (or velocity) `u`.
+    pub fn project(&self, mass: &[f64], u: &[f32]) -> Vec<f32> {
+        self.modes.iter().map(|phi| phi.iter().zip(mass).zip(u).map(|((p, m), x)| p * m * *x as f64).sum::<f64>() as f32).collect()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    struct InMemory(Vec<Vec<f32>>);
+
+    impl Snapshots for InMemory {
+        fn dimension(&self) -> usize {
+            self.0[0].len()
+        }
+        fn for_each(&self, visit: &mut dyn FnMut(usize, &[f32])) {
+            for (s, u) in self.0.iter().enumerate() {
+                visit(s, u);
+            }
+        }
+    }
+
+    #[test]
+    fn recovers_a_known_low_rank_subspace_in_the_mass_metric() {
+        // Snapshots in the span of two fixed vectors, with unequal masses.
+        let n = 30;
+        let a: Vec<f32> = (0..n).map(|i| (i as f32 * 0.3).sin()).collect();
+        let b: Vec<f32> = (0..n).map(|i| (i as f32 * 0.7).cos()).collect();
+        let mut rng = SplitMix(4);
+        let snaps: Vec<Vec<f32>> = (0..200)
+            .map(|_| {
+                let (x, y) = (rng.range(-1.0, 1.0) as f32, rng.range(-0.2, 0.2) as f32);
+                a.iter().zip(&b).map(|(p, q)| x * p + y * q).collect()
+            })
+            .collect();
+        let mass: Vec<f64> = (0..n).map(|i| 1.0 + (i % 3) as f64).collect();
+        let basis = mass_pca(&InMemory(snaps.clone()), &mass, 6, 1e-6, 2, 1);
+        assert_eq!(basis.rank(), 2, "captured {:?}", basis.captured);
+        // M-orthonormal, and every snapshot reconstructs exactly.
+        for (i, p) in basis.modes.iter().enumerate() {
+            for (j, q) in basis.modes.iter().enumerate() {
+                let dot: f64 = p.iter().zip(q).zip(&mass).map(|((x, y), m)| x * y * m).sum();
+                assert!((dot - if i == j { 1.0 } else { 0.0 }).abs() < 1e-9);
+            }
+        }
+        for u in &snaps {
+            let q = basis.project(&mass, u);
+            for (k, x) in u.iter().enumerate() {
+                let back: f64 = basis.modes.iter().zip(&q).map(|(phi, qi)| phi[k] * *qi as f64).sum();
+                assert!((back - *x as f64).abs() < 1e-5);
+            }
+        }
+    }
+}

@@ -1,0 +1,233 @@
+//! Phase-portrait sampling: random walks through the palette that never wait for rest,
+//! each hit followed by a chain of continuation IRFs until the body is near rest. Walks
+//! are independent (seeded by scene seed and walk index), run in parallel, and are
+//! checkpointed one file each, so an interrupted bake resumes and shards merge.
+
+use std::io::{Read, Write};
+use std::path::{Path, PathBuf};
+
+use nalgebra::Vector3;
+
+use crate::pack::Entry;
+use crate::scene::Scene;
+use crate::sim::{FemSimulator, SimError, Simulator};
+use crate::synthetic::SplitMix;
+
+/// One recorded IRF, in displacements from the rest shape (tet vertices, metres).
+#[derive(Clone, Debug, PartialEq)]
+pub struct RecordedIrf {
+    pub entry: Entry,
+    /// Displacement and velocity just before the impulse, 3 per vertex.
+    pub start_u: Vec<f32>,
+    pub start_v: Vec<f32>,
+    /// Displacements and velocities at each sample (3V floats per sample).
+    pub u: Vec<f32>,
+    pub v: Vec<f32>,
+}
+
+impl RecordedIrf {
+    pub fn samples(&self, vertices: usize) -> usize {
+        self.u.len() / (3 * vertices)
+    }
+}
+
+/// What sampling needs besides the scene.
+pub struct Sampler<'a> {
+    pub scene: &'a Scene,
+    pub simulator: &'a FemSimulator,
+    pub excitation_force: &'a [usize],
+    /// Rest positions of each force (index 0 = no force).
+    pub rest_states: &'a [Vec<Vector3<f64>>],
+}
+
+fn flatten(x: &[Vector3<f64>], reference: &[Vector3<f64>]) -> Vec<f32> {
+    x.iter().zip(reference).flat_map(|(a, b)| { let d = a - b; [d.x as f32, d.y as f32, d.z as f32] }).collect()
+}
+
+fn flatten_v(v: &[Vector3<f64>]) -> Vec<f32> {
+    v.iter().flat_map(|d| [d.x as f32, d.y as f32, d.z as f32]).collect()
+}
+
+impl Sampler<'_> {
+    fn steps_per_sample(&self) -> usize {
+        self.scene.sampling.sample_every
+    }
+
+    /// Records `duration_s` of motion from the simulator's current state.
+    fn record(&self, sim: &mut FemSimulator, entry: Entry, duration_s: f64, start_u: Vec<f32>, start_v: Vec<f32>) -> Result<(RecordedIrf, usize), SimError> {
+        let rest = sim.rest_positions().to_vec();
+        let every = self.steps_per_sample();
+        let intervals = ((duration_s / (sim.dt_s() * every as f64)).round() as usize).max(1);
+        let mut u = flatten(sim.positions(), &rest);
+        let mut v = flatten_v(sim.velocities());
+        let mut steps = 0;
+        for _ in 0..intervals {
+            for _ in 0..every {
+                sim.step()?;
+                steps += 1;
+            }
+            u.extend(flatten(sim.positions(), &rest));
+            v.extend(flatten_v(sim.velocities()));
+        }
+        Ok((RecordedIrf { entry, start_u, start_v, u, v }, steps))
+    }
+
+    fn near_rest(&self, sim: &FemSimulator, force: usize) -> bool {
+        let tolerance = self.scene.sampling.rest_fraction * sim.mesh().bounding_box_diagonal();
+        let rest = &self.rest_states[force];
+        sim.positions().iter().zip(rest).all(|(x, r)| (x - r).norm() < tolerance) && sim.velocities().iter().all(|v| v.norm() < tolerance)
+    }
+
+    fn impulse(&self, sim: &FemSimulator, excitation: usize) -> Vec<Vector3<f64>> {
+        let e = &self.scene.excitations[excitation];
+        let region = e.region.region();
+        let dv = Vector3::new(e.delta_velocity_m_s[0], e.delta_velocity_m_s[1], e.delta_velocity_m_s[2]);
+        sim.rest_positions().iter().zip(sim.masses()).map(|(p, &m)| if region.contains(p) { dv * m } else { Vector3::zeros() }).collect()
+    }
+
+    /// One walk: from rest under no force, `hits_per_walk` random excitations, each next
+    /// one at a random gap into the previous IRF; a continuation chain after every IRF.
+    pub fn walk(&self, seed: u64, mut progress: impl FnMut(usize)) -> Result<(Vec<RecordedIrf>, usize), SimError> {
+        let mut rng = SplitMix(seed);
+        let mut sim = self.simulator.clone();
+        sim.set_state(&self.rest_states[0], &vec![Vector3::zeros(); sim.vertex_count()])?;
+        sim.set_force(0)?;
+        let rest = sim.rest_positions().to_vec();
+        let mut irfs = Vec::new();
+        let mut steps = 0;
+        let continuation_s = self.scene.sampling.continuation_s;
+        for _ in 0..self.scene.sampling.hits_per_walk {
+            let e = (rng.next_u64() % self.scene.excitations.len() as u64) as usize;
+            let force = self.excitation_force[e];
+            let start_u = flatten(sim.positions(), &rest);
+            let start_v = flatten_v(sim.velocities());
+            sim.apply_impulse(&self.impulse(&sim, e))?;
+            sim.set_force(force)?;
+            let duration = self.scene.excitations[e].duration_s;
+            let (irf, n) = self.record(&mut sim, Entry::Excitation(e as u32), duration, start_u, start_v)?;
+            steps += n;
+            // Continuation chain from the IRF's end until near rest.
+            let mut chain = 0;
+            while chain < self.scene.sampling.max_chain && !self.near_rest(&sim, force) {
+                let su = flatten(sim.positions(), &rest);
+                let sv = flatten_v(sim.velocities());
+                let (c, n) = self.record(&mut sim, Entry::Continuation(force as u32), continuation_s, su, sv)?;
+                steps += n;
+                irfs.push(c);
+                chain += 1;
+            }
+            // The next hit lands at a random gap into this IRF: rewind to that sample.
+            let samples = irf.samples(sim.vertex_count());
+            let min_gap = ((self.scene.sampling.min_gap_fraction * (samples - 1) as f64).round() as usize).max(1);
+            let gap = min_gap + (rng.next_u64() as usize) % (samples - min_gap).max(1);
+            let gap = gap.min(samples - 1);
+            let at = |data: &[f32], s: usize| -> Vec<Vector3<f64>> {
+                data[s * 3 * rest.len()..(s + 1) * 3 * rest.len()].chunks_exact(3).map(|c| Vector3::new(c[0] as f64, c[1] as f64, c[2] as f64)).collect()
+            };
+            let x: Vec<Vector3<f64>> = at(&irf.u, gap).iter().zip(&rest).map(|(d, r)| r + d).collect();
+            let v = at(&irf.v, gap);
+            sim.set_state(&x, &v)?;
+            irfs.push(irf);
+            progress(1);
+        }
+        Ok((irfs, steps))
+    }
+}
+
+/// A checkpoint directory beside the output: one file per finished walk.
+pub struct Checkpoints {
+    pub dir: PathBuf,
+    /// Hash of the scene text: checkpoints of another scene are never reused.
+    pub scene_hash: u64,
+}
+
+const WALK_MAGIC: &[u8; 8] = b"QVWALK01";
+
+impl Checkpoints {
+    pub fn new(output: &Path, scene_text: &str) -> Self {
+        let mut dir = output.as_os_str().to_owned();
+        dir.push(".bake");
+        let mut hash = 0xcbf2_9ce4_8422_2325u64;
+        for b in scene_text.bytes() {
+            hash = (hash ^ b as u64).wrapping_mul(0x100_0000_01b3);
+        }
+        Self { dir: PathBuf::from(dir), scene_hash: hash }
+    }
+
+    fn path(&self, walk: usize) -> PathBuf {
+        self.dir.join(format!("walk-{walk:05}.bin"))
+    }
+
+    /// A finished walk, if its checkpoint exists and belongs to this scene.
+    pub fn load(&self, walk: usize) -> Option<(Vec<RecordedIrf>, usize)> {
+        let mut bytes = Vec::new();
+        std::fs::File::open(self.path(walk)).ok()?.read_to_end(&mut bytes).ok()?;
+        decode(&bytes, self.scene_hash)
+    }
+
+    /// Writes a walk atomically (temporary file, then rename).
+    pub fn store(&self, walk: usize, irfs: &[RecordedIrf], steps: usize) -> std::io::Result<()> {
+        std::fs::create_dir_all(&self.dir)?;
+        let tmp = self.path(walk).with_extension("tmp");
+        let mut f = std::fs::File::create(&tmp)?;
+        f.write_all(&encode(irfs, steps, self.scene_hash))?;
+        f.sync_all()?;
+        std::fs::rename(tmp, self.path(walk))
+    }
+}
+
+fn encode(irfs: &[RecordedIrf], steps: usize, hash: u64) -> Vec<u8> {
+    let mut out = WALK_MAGIC.to_vec();
+    out.extend(hash.to_le_bytes());
+    out.extend((steps as u64).to_le_bytes());
+    out.extend((irfs.len() as u64).to_le_bytes());
+    for irf in irfs {
+        let (kind, index) = match irf.entry {
+            Entry::Excitation(e) => (0u32, e),
+            Entry::Continuation(k) => (1u32, k),
+        };
+        out.extend(kind.to_le_bytes());
+        out.extend(index.to_le_bytes());
+        for data in [&irf.start_u, &irf.start_v, &irf.u, &irf.v] {
+            out.extend((data.len() as u64).to_le_bytes());
+            out.extend(data.iter().flat_map(|x| x.to_le_bytes()));
+        }
+    }
+    out
+}
+
+fn decode(bytes: &[u8], hash: u64) -> Option<(Vec<RecordedIrf>, usize)> {
+    let mut at = 0usize;
+    let mut take = |n: usize| -> Option<&[u8]> {
+        let s = bytes.get(at..at + n)?;
+        at += n;
+        Some(s)
+    };
+    if take(8)? != WALK_MAGIC {
+        return None;
+    }
+    let word = |b: &[u8]| u64::from_le_bytes(b.try_into().unwrap_or([0; 8]));
+    if word(take(8)?) != hash {
+        return None;
+    }
+    let steps = word(take(8)?) as usize;
+    let count = word(take(8)?) as usize;
+    let mut irfs = Vec::with_capacity(count.min(1 << 20));
+    for _ in 0..count {
+        let kind = u32::from_le_bytes(take(4)?.try_into().ok()?);
+        let index = u32::from_le_bytes(take(4)?.try_into().ok()?);
+        let mut arrays = Vec::new();
+        for _ in 0..4 {
+            let n = word(take(8)?) as usize;
+            let raw = take(n.checked_mul(4)?)?;
+            arrays.push(raw.chunks_exact(4).map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]])).collect::<Vec<f32>>());
+        }
+        let v = arrays.pop()?;
+        let u = arrays.pop()?;
+        let start_v = arrays.pop()?;
+        let start_u = arrays.pop()?;
+        let entry = if kind == 0 { Entry::Excitation(index) } else { Entry::Continuation(index) };
+        irfs.push(RecordedIrf { entry, start_u, start_v, u, v });
+    }
+    Some((irfs, steps))
+}

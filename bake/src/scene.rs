@@ -1,0 +1,350 @@
+//! The scene file (TOML; docs/SCENE.md): what to simulate, how to excite it, how to
+//! sample, reduce and pack. Unknown keys and bad values are errors that name the key and
+//! its line.
+
+use std::path::{Path, PathBuf};
+
+use nalgebra::Vector3;
+use serde::Deserialize;
+
+use crate::sim::fem::{ForceField, Region};
+use crate::sim::material::{Material, Model};
+use crate::sim::meshio::{self, Embedding};
+use crate::sim::mesh::TetMesh;
+use crate::sim::obstacle::Obstacle;
+use crate::sim::{generate, FemSimulator, SimConfig};
+
+#[derive(Deserialize, Debug, Clone, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct Scene {
+    pub mesh: MeshSpec,
+    pub material: MaterialSpec,
+    #[serde(default)]
+    pub simulation: SimulationSpec,
+    #[serde(default)]
+    pub fixed: Vec<RegionSpec>,
+    #[serde(default)]
+    pub obstacles: Vec<ObstacleSpec>,
+    #[serde(default)]
+    pub forces: Vec<ForceSpec>,
+    pub excitations: Vec<ExcitationSpec>,
+    #[serde(default)]
+    pub sampling: SamplingSpec,
+    #[serde(default)]
+    pub reduction: ReductionSpec,
+    #[serde(default)]
+    pub output: OutputSpec,
+}
+
+#[derive(Deserialize, Debug, Clone, PartialEq)]
+#[serde(deny_unknown_fields, tag = "kind", rename_all = "kebab-case")]
+pub enum MeshSpec {
+    /// A box beam along +x from the origin.
+    Beam { length_m: f64, width_m: f64, height_m: f64, cells_through: usize },
+    /// A trunk up +z with side branches, on a lattice of cell edge `cell_m`.
+    Plant { height_m: f64, branches: usize, cell_m: f64 },
+    /// A surface mesh (OBJ or glTF) embedded in a lattice of cell edge `cell_m`.
+    Surface {
+        path: PathBuf,
+        cell_m: f64,
+        #[serde(default = "one")]
+        scale: f64,
+    },
+    /// A tet mesh: Gmsh `.msh` or TetGen `.node` (with its `.ele`).
+    Tets {
+        path: PathBuf,
+        #[serde(default = "one")]
+        scale: f64,
+    },
+}
+
+fn one() -> f64 {
+    1.0
+}
+
+#[derive(Deserialize, Debug, Clone, Copy, PartialEq)]
+#[serde(rename_all = "kebab-case")]
+pub enum ModelSpec {
+    StableNeoHookean,
+    Corotational,
+}
+
+#[derive(Deserialize, Debug, Clone, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct MaterialSpec {
+    #[serde(default = "default_model")]
+    pub model: ModelSpec,
+    pub youngs_modulus_pa: f64,
+    pub poisson_ratio: f64,
+    pub density_kg_m3: f64,
+    #[serde(default)]
+    pub mass_damping_per_s: f64,
+    #[serde(default)]
+    pub stiffness_damping_s: f64,
+}
+
+fn default_model() -> ModelSpec {
+    ModelSpec::StableNeoHookean
+}
+
+#[derive(Deserialize, Debug, Clone, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct SimulationSpec {
+    pub dt_s: f64,
+    pub gravity_m_s2: [f64; 3],
+    /// Barrier activation distance; 0 = 1e-3 of the bounding-box diagonal.
+    pub contact_distance_m: f64,
+}
+
+impl Default for SimulationSpec {
+    fn default() -> Self {
+        Self { dt_s: 1.0 / 60.0, gravity_m_s2: [0.0, 0.0, -9.81], contact_distance_m: 0.0 }
+    }
+}
+
+#[derive(Deserialize, Debug, Clone, PartialEq)]
+#[serde(deny_unknown_fields, tag = "shape", rename_all = "kebab-case")]
+pub enum RegionSpec {
+    All,
+    Box { min: [f64; 3], max: [f64; 3] },
+    Sphere { center: [f64; 3], radius: f64 },
+}
+
+#[derive(Deserialize, Debug, Clone, PartialEq)]
+#[serde(deny_unknown_fields, tag = "shape", rename_all = "kebab-case")]
+pub enum ObstacleSpec {
+    Plane { point: [f64; 3], normal: [f64; 3] },
+    Sphere { center: [f64; 3], radius: f64 },
+    Box { min: [f64; 3], max: [f64; 3] },
+}
+
+#[derive(Deserialize, Debug, Clone, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct ForceSpec {
+    pub name: String,
+    pub region: RegionSpec,
+    /// Acceleration added on the region while the force is on (N/kg).
+    pub acceleration_m_s2: [f64; 3],
+}
+
+#[derive(Deserialize, Debug, Clone, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct ExcitationSpec {
+    pub name: String,
+    /// Vertices (of the rest shape) that receive the impulse.
+    pub region: RegionSpec,
+    /// Velocity change given to those vertices (m/s): the impulse is I = m Δv.
+    pub delta_velocity_m_s: [f64; 3],
+    /// Name of the force switched on with it; empty = none.
+    #[serde(default)]
+    pub force: String,
+    /// Duration T_e of its IRFs.
+    pub duration_s: f64,
+}
+
+#[derive(Deserialize, Debug, Clone, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct SamplingSpec {
+    /// Independent random walks (each starts from rest; walks run in parallel).
+    pub walks: usize,
+    /// Excitations per walk; each next one hits at a random gap into the previous IRF.
+    pub hits_per_walk: usize,
+    pub seed: u64,
+    /// Gaps are drawn uniformly from [min_gap_fraction, 1] × T_e of the IRF being played.
+    pub min_gap_fraction: f64,
+    /// Duration of continuation IRFs.
+    pub continuation_s: f64,
+    /// Longest continuation chain after one IRF.
+    pub max_chain: usize,
+    /// A chain stops when every vertex is within this fraction of the bounding-box
+    /// diagonal of its rest position and slower than that per second.
+    pub rest_fraction: f64,
+    /// Record every n-th simulator step.
+    pub sample_every: usize,
+    /// Held-out walks (seeded apart) used to report coverage.
+    pub coverage_walks: usize,
+}
+
+impl Default for SamplingSpec {
+    fn default() -> Self {
+        Self {
+            walks: 8,
+            hits_per_walk: 6,
+            seed: 1,
+            min_gap_fraction: 0.1,
+            continuation_s: 0.5,
+            max_chain: 12,
+            rest_fraction: 1e-3,
+            sample_every: 1,
+            coverage_walks: 1,
+        }
+    }
+}
+
+#[derive(Deserialize, Debug, Clone, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct ReductionSpec {
+    /// Largest fraction of mass-weighted displacement energy the basis may miss.
+    pub energy_tolerance: f64,
+    pub max_r: usize,
+    /// Power iterations of the randomised SVD (more = more accurate tail).
+    pub power_iterations: usize,
+}
+
+impl Default for ReductionSpec {
+    fn default() -> Self {
+        Self { energy_tolerance: 1e-3, max_r: 24, power_iterations: 2 }
+    }
+}
+
+#[derive(Deserialize, Debug, Clone, Copy, PartialEq)]
+#[serde(rename_all = "kebab-case")]
+pub enum EncodingSpec {
+    F32,
+    F16,
+    Fixed16,
+}
+
+#[derive(Deserialize, Debug, Clone, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct OutputSpec {
+    pub encoding: EncodingSpec,
+    pub velocities: bool,
+    pub names: bool,
+}
+
+impl Default for OutputSpec {
+    fn default() -> Self {
+        Self { encoding: EncodingSpec::F32, velocities: true, names: true }
+    }
+}
+
+fn v3(a: [f64; 3]) -> Vector3<f64> {
+    Vector3::new(a[0], a[1], a[2])
+}
+
+impl RegionSpec {
+    pub fn region(&self) -> Region {
+        match self {
+            RegionSpec::All => Region::All,
+            RegionSpec::Box { min, max } => Region::Box { min: v3(*min), max: v3(*max) },
+            RegionSpec::Sphere { center, radius } => Region::Sphere { center: v3(*center), radius: *radius },
+        }
+    }
+}
+
+/// What the pipeline builds from a scene: the simulator, and how render vertices follow.
+pub struct Built {
+    pub simulator: FemSimulator,
+    /// None: render vertices are the tet vertices.
+    pub embedding: Option<Embedding>,
+    /// Force index (1-based into `scene.forces`, 0 = none) of each excitation.
+    pub excitation_force: Vec<usize>,
+}
+
+impl Scene {
+    /// Parses TOML; errors carry the key and line (from the toml crate's spans).
+    pub fn parse(text: &str, path: &Path) -> Result<Self, String> {
+        let scene: Scene = toml::from_str(text).map_err(|e| format!("{}: {e}", path.display()))?;
+        scene.check().map_err(|e| format!("{}: {e}", path.display()))?;
+        Ok(scene)
+    }
+
+    pub fn load(path: &Path) -> Result<(Self, String), String> {
+        let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
+        Ok((Self::parse(&text, path)?, text))
+    }
+
+    fn check(&self) -> Result<(), String> {
+        if self.excitations.is_empty() {
+            return Err("`excitations` must list at least one excitation".into());
+        }
+        for (i, e) in self.excitations.iter().enumerate() {
+            if !(e.duration_s > 0.0) {
+                return Err(format!("excitations[{i}] ({}): duration_s must be positive", e.name));
+            }
+            if !e.force.is_empty() && !self.forces.iter().any(|f| f.name == e.force) {
+                return Err(format!("excitations[{i}] ({}): force '{}' is not defined in [[forces]]", e.name, e.force));
+            }
+            if self.excitations[..i].iter().any(|o| o.name == e.name) {
+                return Err(format!("excitations[{i}]: name '{}' is used twice", e.name));
+            }
+        }
+        let s = &self.sampling;
+        if s.walks == 0 || s.hits_per_walk == 0 || s.sample_every == 0 {
+            return Err("sampling: walks, hits_per_walk and sample_every must be at least 1".into());
+        }
+        if !(0.0..=1.0).contains(&s.min_gap_fraction) {
+            return Err(format!("sampling.min_gap_fraction must be in [0, 1], got {}", s.min_gap_fraction));
+        }
+        if !(self.reduction.energy_tolerance > 0.0 && self.reduction.energy_tolerance < 1.0) || self.reduction.max_r == 0 {
+            return Err("reduction: energy_tolerance must be in (0, 1) and max_r at least 1".into());
+        }
+        if !(self.simulation.dt_s > 0.0) {
+            return Err(format!("simulation.dt_s must be positive, got {}", self.simulation.dt_s));
+        }
+        Ok(())
+    }
+
+    /// Builds the mesh (files resolved relative to `base_dir`) and the simulator.
+    pub fn build(&self, base_dir: &Path) -> Result<Built, String> {
+        let (mesh, embedding): (TetMesh, Option<Embedding>) = match &self.mesh {
+            MeshSpec::Beam { length_m, width_m, height_m, cells_through } => (generate::beam(*length_m, *width_m, *height_m, *cells_through), None),
+            MeshSpec::Plant { height_m, branches, cell_m } => (generate::plant(*height_m, *branches, *cell_m), None),
+            MeshSpec::Surface { path, cell_m, scale } => {
+                let file = base_dir.join(path);
+                let ext = file.extension().and_then(|e| e.to_str()).unwrap_or("").to_ascii_lowercase();
+                let mut surface = match ext.as_str() {
+                    "obj" => meshio::load_obj(&file),
+                    "gltf" | "glb" => meshio::load_gltf(&file),
+                    _ => return Err(format!("mesh.path {}: expected .obj, .gltf or .glb", file.display())),
+                }
+                .map_err(|e| e.to_string())?;
+                surface.positions.iter_mut().for_each(|p| *p *= *scale);
+                let (mesh, embedding) = meshio::embed_surface(&surface, *cell_m)?;
+                (mesh, Some(embedding))
+            }
+            MeshSpec::Tets { path, scale } => {
+                let file = base_dir.join(path);
+                let ext = file.extension().and_then(|e| e.to_str()).unwrap_or("");
+                let mut mesh = match ext {
+                    "msh" => meshio::load_msh(&file),
+                    "node" => meshio::load_tetgen(&file),
+                    _ => return Err(format!("mesh.path {}: expected .msh or .node", file.display())),
+                }
+                .map_err(|e| e.to_string())?;
+                mesh.positions.iter_mut().for_each(|p| *p *= *scale);
+                (mesh, None)
+            }
+        };
+        let m = &self.material;
+        let model = match m.model {
+            ModelSpec::StableNeoHookean => Model::StableNeoHookean,
+            ModelSpec::Corotational => Model::Corotational,
+        };
+        let material = Material::new(model, m.youngs_modulus_pa, m.poisson_ratio).map_err(|e| format!("material: {e}"))?;
+        let mut config = SimConfig::new(material, m.density_kg_m3, self.simulation.dt_s);
+        config.gravity_m_s2 = v3(self.simulation.gravity_m_s2);
+        config.mass_damping_per_s = m.mass_damping_per_s;
+        config.stiffness_damping_s = m.stiffness_damping_s;
+        config.contact_distance_m = self.simulation.contact_distance_m;
+        config.fixed = self.fixed.iter().map(RegionSpec::region).collect();
+        config.obstacles = self
+            .obstacles
+            .iter()
+            .map(|o| match o {
+                ObstacleSpec::Plane { point, normal } => Obstacle::Plane { point: v3(*point), normal: v3(*normal) },
+                ObstacleSpec::Sphere { center, radius } => Obstacle::Sphere { center: v3(*center), radius: *radius },
+                ObstacleSpec::Box { min, max } => Obstacle::Box { min: v3(*min), max: v3(*max) },
+            })
+            .collect();
+        config.forces = self.forces.iter().map(|f| ForceField { region: f.region.region(), acceleration_m_s2: v3(f.acceleration_m_s2) }).collect();
+        let excitation_force = self
+            .excitations
+            .iter()
+            .map(|e| if e.force.is_empty() { 0 } else { 1 + self.forces.iter().position(|f| f.name == e.force).unwrap_or(0) })
+            .collect();
+        let simulator = FemSimulator::new(mesh, config)?;
+        Ok(Built { simulator, embedding, excitation_force })
+    }
+}

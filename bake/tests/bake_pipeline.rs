@@ -1,0 +1,166 @@
+//! A tiny scene baked end to end in seconds: the portrait opens through the C ABI, the
+//! player replays a sampled IRF within the reduction and quantisation error, a rerun
+//! resumes from checkpoints, the same seed gives the same bytes, and bad scene files
+//! name the key and line.
+
+use std::path::{Path, PathBuf};
+
+use nalgebra::Vector3;
+use quaver::ffi::{qv_portrait_get_info, qv_portrait_info, qv_portrait_open};
+use quaver::{qv_status, Player, Portrait};
+use quaver_bake::aligned::AlignedBytes;
+use quaver_bake::bake::{bake, BakeOptions};
+use quaver_bake::scene::Scene;
+use quaver_bake::sim::Simulator;
+
+const SCENE: &str = r#"
+[mesh]
+kind = "beam"
+length_m = 0.4
+width_m = 0.08
+height_m = 0.08
+cells_through = 1
+
+[material]
+youngs_modulus_pa = 3.0e4
+poisson_ratio = 0.3
+density_kg_m3 = 500.0
+mass_damping_per_s = 1.0
+
+[simulation]
+dt_s = 0.02
+
+[[fixed]]
+shape = "box"
+min = [-1.0, -1.0, -1.0]
+max = [0.001, 1.0, 1.0]
+
+[[excitations]]
+name = "tip"
+region = { shape = "box", min = [0.3, -1.0, -1.0], max = [1.0, 1.0, 1.0] }
+delta_velocity_m_s = [0.0, 0.0, 0.8]
+duration_s = 0.4
+
+[sampling]
+walks = 2
+hits_per_walk = 2
+seed = 3
+continuation_s = 0.2
+max_chain = 4
+coverage_walks = 0
+
+[reduction]
+energy_tolerance = 1e-5
+max_r = 8
+
+[output]
+encoding = "fixed16"
+"#;
+
+fn scratch(name: &str) -> PathBuf {
+    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("bake_pipeline");
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join(name);
+    let _ = std::fs::remove_file(&path);
+    let mut checkpoints = path.clone().into_os_string();
+    checkpoints.push(".bake");
+    let _ = std::fs::remove_dir_all(checkpoints);
+    path
+}
+
+fn run(out: &Path) -> quaver_bake::bake::BakeReport {
+    let scene = Scene::parse(SCENE, Path::new("tiny.toml")).unwrap();
+    bake(&scene, SCENE, Path::new("."), out, BakeOptions { shard: None, quiet: true }).unwrap()
+}
+
+#[test]
+fn tiny_scene_bakes_opens_in_c_and_replays_the_simulation() {
+    let out = scratch("tiny.qvp");
+    let report = run(&out);
+    println!("{}", report.to_text());
+    assert!(report.r >= 1 && report.captured[report.r - 1] >= 1.0 - 1e-5 || report.r == 8);
+    assert!(report.continuation_irfs > 0, "no continuation chains were recorded");
+    let bytes = AlignedBytes::new(&std::fs::read(&out).unwrap());
+
+    // Through the C ABI.
+    let mut handle = std::ptr::null();
+    let mut info = qv_portrait_info::default();
+    unsafe {
+        assert_eq!(qv_portrait_open(bytes.as_ptr().cast(), bytes.len(), &mut handle), qv_status::QV_OK);
+        assert_eq!(qv_portrait_get_info(handle, &mut info), qv_status::QV_OK);
+    }
+    assert_eq!(info.reduced_dim as usize, report.r);
+    assert_eq!(info.trajectory_encoding, 2);
+
+    // The simulation of one hit from rest, next to its playback.
+    let scene = Scene::parse(SCENE, Path::new("tiny.toml")).unwrap();
+    let mut sim = scene.build(Path::new(".")).unwrap().simulator;
+    sim.solve_static().unwrap();
+    let impulse: Vec<Vector3<f64>> = sim.rest_positions().iter().zip(sim.masses()).map(|(p, m)| if p.x >= 0.3 { Vector3::new(0.0, 0.0, 0.8 * m) } else { Vector3::zeros() }).collect();
+    sim.apply_impulse(&impulse).unwrap();
+    let portrait = Portrait::open(&bytes).unwrap();
+    let mut buffer = vec![0.0; Player::buffer_len(&portrait)];
+    let mut player = Player::new(portrait, &mut buffer).unwrap();
+    player.excite(0).unwrap();
+    let vertices = portrait.meta().vertex_count as usize;
+    let mut xyz = vec![0.0f32; 3 * vertices];
+    let (mut err2, mut disp2) = (0.0f64, 0.0f64);
+    for _ in 0..20 {
+        sim.step().unwrap();
+        player.advance(portrait.meta().sample_dt_s).unwrap();
+        player.positions(0, vertices as u32, &mut xyz).unwrap();
+        for (v, (x, r)) in sim.positions().iter().zip(sim.rest_positions()).enumerate() {
+            for a in 0..3 {
+                err2 += (xyz[3 * v + a] as f64 - x[a]).powi(2);
+                disp2 += (x[a] - r[a]).powi(2);
+            }
+        }
+    }
+    let relative = (err2 / disp2).sqrt();
+    println!("replay of a sampled hit from rest: relative RMS error {relative:.2e}");
+    // The basis misses ≤ 1e-5 of the energy (≈ 0.3% RMS) and fixed16 adds ≤ 2⁻¹⁵ of each
+    // IRF's peak: together well under 1%.
+    assert!(relative < 0.01, "playback strays {relative} from the simulation it tabulates");
+}
+
+#[test]
+fn rerun_resumes_from_checkpoints_and_the_same_seed_gives_the_same_bytes() {
+    let a = scratch("a.qvp");
+    let b = scratch("b.qvp");
+    let first = run(&a);
+    assert_eq!(first.walks_resumed, 0);
+    let resumed = run(&a);
+    assert_eq!(resumed.walks_resumed, 2, "second run did not resume");
+    assert_eq!(resumed.simulated_steps, first.simulated_steps);
+    let bytes_a = std::fs::read(&a).unwrap();
+    run(&b);
+    assert!(bytes_a == std::fs::read(&b).unwrap(), "same scene and seed, different portraits");
+    // A shard samples only its walks.
+    let c = scratch("c.qvp");
+    let scene = Scene::parse(SCENE, Path::new("tiny.toml")).unwrap();
+    let shard = bake(&scene, SCENE, Path::new("."), &c, BakeOptions { shard: Some((1, 2)), quiet: true }).unwrap();
+    assert!(shard.shard_only && shard.walks_run == 1 && !c.exists());
+    let merged = bake(&scene, SCENE, Path::new("."), &c, BakeOptions { shard: None, quiet: true }).unwrap();
+    assert_eq!(merged.walks_resumed, 1);
+    assert!(bytes_a == std::fs::read(&c).unwrap(), "sharded and merged bake differs");
+}
+
+#[test]
+fn bad_scene_files_name_the_key_and_line() {
+    let typo = SCENE.replace("poisson_ratio", "poison_ratio");
+    let e = Scene::parse(&typo, Path::new("typo.toml")).unwrap_err();
+    assert!(e.contains("typo.toml") && e.contains("poison_ratio") && e.contains("line"), "{e}");
+    let bad = SCENE.replace("duration_s = 0.4", "duration_s = \"long\"");
+    let e = Scene::parse(&bad, Path::new("bad.toml")).unwrap_err();
+    assert!(e.contains("line") && e.contains("duration_s"), "{e}");
+    let missing = SCENE.replace("[[excitations]]\nname = \"tip\"", "[[excitations]]\nname = \"tip\"\nforce = \"storm\"");
+    let e = Scene::parse(&missing, Path::new("m.toml")).unwrap_err();
+    assert!(e.contains("storm"), "{e}");
+}
+
+#[test]
+fn the_built_in_demo_scene_parses() {
+    let text = include_str!("../scenes/demo.toml");
+    let scene = Scene::parse(text, Path::new("demo.toml")).unwrap();
+    assert!(scene.excitations.len() >= 3 && !scene.obstacles.is_empty());
+}
