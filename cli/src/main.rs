@@ -88,7 +88,7 @@ fn inspect(path: &Path) -> Result<(), String> {
 }
 
 /// The demo scene file, built in so that `quaver demo` needs no files.
-const DEMO_SCENE: &str = include_str!("../scenes/demo.toml");
+const DEMO_SCENE: &str = include_str!("../../bake/scenes/demo.toml");
 
 fn demo(out: &Path) -> Result<(), String> {
     std::fs::create_dir_all(out).map_err(|e| format!("{}: {e}", out.display()))?;
