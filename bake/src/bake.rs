@@ -36,6 +36,8 @@ pub struct BakeReport {
     pub walks_run: usize,
     pub walks_resumed: usize,
     pub simulated_steps: usize,
+    /// Samples (of walks simulated in this run) with a vertex inside the contact band.
+    pub contact_samples: usize,
     pub excitation_irfs: usize,
     pub continuation_irfs: usize,
     pub r: usize,
@@ -63,13 +65,16 @@ fn bar(quiet: bool, len: u64, message: &str) -> ProgressBar {
     b
 }
 
-struct AllSamples<'a> {
-    irfs: &'a [RecordedIrf],
+/// Every sampled displacement, streamed walk by walk from the checkpoint files (so only
+/// one walk's trajectories are in memory at a time), after the rest states.
+struct WalkSnapshots<'a> {
+    checkpoints: &'a Checkpoints,
+    walks: usize,
     extra: &'a [Vec<f32>],
     dimension: usize,
 }
 
-impl Snapshots for AllSamples<'_> {
+impl Snapshots for WalkSnapshots<'_> {
     fn dimension(&self) -> usize {
         self.dimension
     }
@@ -79,10 +84,12 @@ impl Snapshots for AllSamples<'_> {
             visit(s, u);
             s += 1;
         }
-        for irf in self.irfs {
-            for u in irf.u.chunks_exact(self.dimension) {
-                visit(s, u);
-                s += 1;
+        for w in 0..self.walks {
+            for irf in self.checkpoints.load(w).map(|(irfs, _)| irfs).unwrap_or_default() {
+                for u in irf.u.chunks_exact(self.dimension) {
+                    visit(s, u);
+                    s += 1;
+                }
             }
         }
     }
@@ -115,29 +122,28 @@ pub fn bake(scene: &Scene, scene_text: &str, base_dir: &Path, output: &Path, opt
     let checkpoints = Checkpoints::new(output, scene_text);
     let sampler = Sampler { scene, simulator: &sim, excitation_force: &built.excitation_force, rest_states: &rest_states };
     let walks: Vec<usize> = (0..scene.sampling.walks).filter(|w| options.shard.is_none_or(|(i, n)| w % n == i)).collect();
-    let done: Vec<Option<(Vec<RecordedIrf>, usize)>> = walks.iter().map(|&w| checkpoints.load(w)).collect();
-    report.walks_resumed = done.iter().filter(|d| d.is_some()).count();
     let hits = scene.sampling.hits_per_walk as u64;
     let progress = bar(options.quiet, walks.len() as u64 * hits, "sampling");
-    progress.inc(report.walks_resumed as u64 * hits);
-    let results: Vec<Result<(Vec<RecordedIrf>, usize), String>> = walks
+    // Each walk: resumed from its checkpoint, or simulated and checkpointed. Only its
+    // step count stays in memory; the trajectories are read back from disk when needed.
+    let results: Vec<Result<(usize, bool, usize), String>> = walks
         .par_iter()
-        .zip(done)
-        .map(|(&w, done)| {
-            if let Some(d) = done {
-                return Ok(d);
+        .map(|&w| {
+            if let Some(steps) = checkpoints.steps(w) {
+                progress.inc(hits);
+                return Ok((steps, true, 0));
             }
             let (irfs, steps) = sampler.walk(walk_seed(scene.sampling.seed, w), |n| progress.inc(n as u64)).map_err(|e| format!("walk {w}: {e}"))?;
             checkpoints.store(w, &irfs, steps).map_err(|e| format!("checkpoint {}: {e}", checkpoints.dir.display()))?;
-            Ok((irfs, steps))
+            Ok((steps, false, irfs.iter().map(|i| i.contact_samples).sum()))
         })
         .collect();
     progress.finish_and_clear();
-    let mut irfs = Vec::new();
     for r in results {
-        let (w, steps) = r?;
+        let (steps, resumed, contact) = r?;
         report.simulated_steps += steps;
-        irfs.extend(w);
+        report.walks_resumed += resumed as usize;
+        report.contact_samples += contact;
     }
     report.walks_run = walks.len() - report.walks_resumed;
     report.seconds_sampling = t1.elapsed().as_secs_f64();
@@ -145,9 +151,10 @@ pub fn bake(scene: &Scene, scene_text: &str, base_dir: &Path, output: &Path, opt
         report.shard_only = true;
         return Ok(report);
     }
-    let missing: Vec<usize> = (0..scene.sampling.walks).filter(|&w| !walks.contains(&w)).collect();
+    // Every walk must be on disk and readable before the streaming passes rely on it.
+    let missing: Vec<usize> = (0..scene.sampling.walks).filter(|&w| checkpoints.load(w).is_none()).collect();
     if !missing.is_empty() {
-        return Err(format!("walks {missing:?} are missing"));
+        return Err(format!("walks {missing:?} are missing or unreadable in {}: sample their shards (or delete them to resample)", checkpoints.dir.display()));
     }
 
     // Reduction: mass-weighted PCA of all sampled displacements and the rest states.
@@ -156,7 +163,7 @@ pub fn bake(scene: &Scene, scene_text: &str, base_dir: &Path, output: &Path, opt
     let flatten = |x: &[Vector3<f64>]| -> Vec<f32> { x.iter().zip(&rest).flat_map(|(a, b)| { let d = a - b; [d.x as f32, d.y as f32, d.z as f32] }).collect() };
     let rest_u: Vec<Vec<f32>> = rest_states.iter().map(|x| flatten(x)).collect();
     let mass: Vec<f64> = sim.masses().iter().flat_map(|&m| [m, m, m]).collect();
-    let snapshots = AllSamples { irfs: &irfs, extra: &rest_u, dimension: 3 * n_vertices };
+    let snapshots = WalkSnapshots { checkpoints: &checkpoints, walks: scene.sampling.walks, extra: &rest_u, dimension: 3 * n_vertices };
     let basis = mass_pca(&snapshots, &mass, scene.reduction.max_r, scene.reduction.energy_tolerance, scene.reduction.power_iterations, scene.sampling.seed);
     report.r = basis.rank();
     report.captured = basis.captured.clone();
@@ -164,7 +171,7 @@ pub fn bake(scene: &Scene, scene_text: &str, base_dir: &Path, output: &Path, opt
 
     // Tabulation.
     let t3 = Instant::now();
-    let data = tabulate(scene, &sim, &built.embedding, &basis, &mass, &irfs, &rest_u, &mut report);
+    let data = tabulate(scene, &sim, &built.embedding, &basis, &mass, &checkpoints, &rest_u, &mut report);
     let options_for = |encoding| PackOptions { encoding, velocities: scene.output.velocities, names: scene.output.names };
     for encoding in [Encoding::F32, Encoding::F16, Encoding::Fixed16] {
         let bytes = pack::write(&data, options_for(encoding)).map_err(|e| e.to_string())?;
@@ -192,7 +199,7 @@ fn tabulate(
     embedding: &Option<crate::sim::meshio::Embedding>,
     basis: &Basis,
     mass: &[f64],
-    irfs: &[RecordedIrf],
+    checkpoints: &Checkpoints,
     rest_u: &[Vec<f32>],
     report: &mut BakeReport,
 ) -> PortraitData {
@@ -224,16 +231,17 @@ fn tabulate(
     let rest_q: Vec<Vec<f32>> = rest_u.iter().map(|u| basis.project(mass, u)).collect();
     let mut sum_q2 = 0.0f64;
     let mut sum_v2 = 0.0f64;
-    let projected: Vec<IrfData> = irfs
-        .par_iter()
-        .map(|irf| {
+    let mut projected: Vec<IrfData> = Vec::new();
+    for w in 0..scene.sampling.walks {
+        let irfs = checkpoints.load(w).map(|(irfs, _)| irfs).unwrap_or_default();
+        projected.par_extend(irfs.par_iter().map(|irf| {
             let q: Vec<f32> = irf.u.chunks_exact(dim).flat_map(|u| basis.project(mass, u)).collect();
             let qdot: Vec<f32> = irf.v.chunks_exact(dim).flat_map(|v| basis.project(mass, v)).collect();
             let mut start = basis.project(mass, &irf.start_u);
             start.extend(basis.project(mass, &irf.start_v));
             IrfData { entry: irf.entry, start, q, qdot }
-        })
-        .collect();
+        }));
+    }
     for irf in &projected {
         // Motion about the rest state of the force the IRF plays under.
         let force = match irf.entry {
@@ -362,7 +370,7 @@ impl BakeReport {
             let _ = writeln!(s, "shard sampled; run the bake without --shard once every shard is done to merge");
             return s;
         }
-        let _ = writeln!(s, "IRFs: {} excitation, {} continuation", self.excitation_irfs, self.continuation_irfs);
+        let _ = writeln!(s, "IRFs: {} excitation, {} continuation; {} samples in contact (walks simulated this run)", self.excitation_irfs, self.continuation_irfs, self.contact_samples);
         let captured: Vec<String> = self.captured.iter().take(self.r + 3).enumerate().map(|(i, c)| format!("r={}: {:.5}", i + 1, c)).collect();
         let _ = writeln!(s, "reduction: r = {}; captured energy {}", self.r, captured.join(", "));
         let _ = writeln!(s, "lookup: tau_c {:.4} s, lambda {:.3} /s", self.tau_c_s, self.lambda_per_s);

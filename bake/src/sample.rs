@@ -23,6 +23,9 @@ pub struct RecordedIrf {
     /// Displacements and velocities at each sample (3V floats per sample).
     pub u: Vec<f32>,
     pub v: Vec<f32>,
+    /// Samples at which some vertex was within the barrier band of an obstacle (not
+    /// stored in checkpoints).
+    pub contact_samples: usize,
 }
 
 impl RecordedIrf {
@@ -61,15 +64,17 @@ impl Sampler<'_> {
         let mut u = flatten(sim.positions(), &rest);
         let mut v = flatten_v(sim.velocities());
         let mut steps = 0;
+        let mut contact_samples = 0;
         for _ in 0..intervals {
             for _ in 0..every {
                 sim.step()?;
                 steps += 1;
             }
+            contact_samples += sim.in_contact() as usize;
             u.extend(flatten(sim.positions(), &rest));
             v.extend(flatten_v(sim.velocities()));
         }
-        Ok((RecordedIrf { entry, start_u, start_v, u, v }, steps))
+        Ok((RecordedIrf { entry, start_u, start_v, u, v, contact_samples }, steps))
     }
 
     fn near_rest(&self, sim: &FemSimulator, force: usize) -> bool {
@@ -158,6 +163,15 @@ impl Checkpoints {
         self.dir.join(format!("walk-{walk:05}.bin"))
     }
 
+    /// Simulated steps of a finished walk, if its checkpoint exists and belongs to this
+    /// scene (reads only the header).
+    pub fn steps(&self, walk: usize) -> Option<usize> {
+        let mut head = [0u8; 24];
+        std::fs::File::open(self.path(walk)).ok()?.read_exact(&mut head).ok()?;
+        let word = |i: usize| u64::from_le_bytes(head[i..i + 8].try_into().unwrap_or([0; 8]));
+        (&head[..8] == WALK_MAGIC && word(8) == self.scene_hash).then(|| word(16) as usize)
+    }
+
     /// A finished walk, if its checkpoint exists and belongs to this scene.
     pub fn load(&self, walk: usize) -> Option<(Vec<RecordedIrf>, usize)> {
         let mut bytes = Vec::new();
@@ -227,7 +241,7 @@ fn decode(bytes: &[u8], hash: u64) -> Option<(Vec<RecordedIrf>, usize)> {
         let start_v = arrays.pop()?;
         let start_u = arrays.pop()?;
         let entry = if kind == 0 { Entry::Excitation(index) } else { Entry::Continuation(index) };
-        irfs.push(RecordedIrf { entry, start_u, start_v, u, v });
+        irfs.push(RecordedIrf { entry, start_u, start_v, u, v, contact_samples: 0 });
     }
     Some((irfs, steps))
 }

@@ -147,3 +147,19 @@ fn a_dropped_cube_comes_to_rest_outside_the_plane() {
     assert!(z > 0.0 && z < d_hat, "resting gap {z} m is not within the barrier band (0, {d_hat})");
     assert!(speed < 1e-2, "still moving at {speed} m/s");
 }
+
+#[test]
+fn the_same_input_gives_the_same_trajectory_bit_for_bit() {
+    let run = || {
+        let mut sim = cantilever(3, Model::StableNeoHookean);
+        let kick: Vec<Vector3<f64>> = sim.rest_positions().iter().zip(sim.masses()).map(|(p, m)| Vector3::new(0.0, 0.5, 1.0) * (m * p.x)).collect();
+        sim.apply_impulse(&kick).unwrap();
+        for _ in 0..20 {
+            sim.step().unwrap();
+        }
+        sim.positions().iter().flat_map(|p| [p.x.to_bits(), p.y.to_bits(), p.z.to_bits()]).collect::<Vec<u64>>()
+    };
+    // Parallel assembly gathers element terms in element order: thread timing cannot
+    // change the sums.
+    assert!(run() == run(), "two identical runs diverged");
+}

@@ -184,6 +184,11 @@ impl FemSimulator {
         self.barrier
     }
 
+    /// True when some vertex is within the barrier's activation distance of an obstacle.
+    pub fn in_contact(&self) -> bool {
+        self.x.iter().any(|x| self.config.obstacles.iter().any(|o| o.distance(x).0 < self.barrier.d_hat_m))
+    }
+
     pub fn total_mass(&self) -> f64 {
         self.mass.iter().sum()
     }
