@@ -60,16 +60,11 @@ fn panic(_: &core::panic::PanicInfo<'_>) -> ! {
 // the reference, but Cargo does not apply LTO to a package that also builds an rlib).
 // A *weak* definition satisfies the linker without clashing with the real one when an
 // engine also links another Rust library that has std. It is never called.
-#[cfg(all(not(any(test, feature = "std", panic = "unwind")), target_os = "linux", any(target_arch = "x86_64", target_arch = "aarch64", target_arch = "x86")))]
-core::arch::global_asm!(
-    ".pushsection .text.rust_eh_personality,\"ax\",@progbits",
-    ".weak rust_eh_personality",
-    ".type rust_eh_personality,@function",
-    "rust_eh_personality:",
-    "ret",
-    ".popsection",
-);
-#[cfg(all(not(any(test, feature = "std", panic = "unwind")), target_os = "android", any(target_arch = "x86_64", target_arch = "aarch64", target_arch = "x86")))]
+#[cfg(all(
+    not(any(test, feature = "std", panic = "unwind")),
+    any(target_os = "linux", target_os = "android"),
+    any(target_arch = "x86_64", target_arch = "aarch64", target_arch = "x86")
+))]
 core::arch::global_asm!(
     ".pushsection .text.rust_eh_personality,\"ax\",@progbits",
     ".weak rust_eh_personality",

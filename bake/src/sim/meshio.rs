@@ -85,6 +85,16 @@ fn finish(path: &Path, positions: Vec<Vector3<f64>>, tets: Vec<[usize; 4]>) -> R
     Ok(mesh)
 }
 
+/// The four node tags at the start of `tokens`, as vertex indices.
+fn tet_nodes(path: &Path, line: usize, tokens: &[&str], ids: &std::collections::HashMap<usize, usize>) -> Result<[usize; 4], MeshError> {
+    let mut tet = [0; 4];
+    for (j, slot) in tet.iter_mut().enumerate() {
+        let id: usize = number(path, line, tokens.get(j), "node of tetrahedron")?;
+        *slot = *ids.get(&id).ok_or_else(|| error(path, Some(line), format!("element refers to unknown node {id}")))?;
+    }
+    Ok(tet)
+}
+
 /// Gmsh `.msh`, ASCII format 2.2 or 4.1; 4-node tetrahedra (type 4) are kept.
 pub fn load_msh(path: &Path) -> Result<TetMesh, MeshError> {
     let text = read(path)?;
@@ -119,12 +129,7 @@ pub fn load_msh(path: &Path) -> Result<TetMesh, MeshError> {
             let kind: usize = number(path, *l, t.get(1), "element type")?;
             let tags: usize = number(path, *l, t.get(2), "tag count")?;
             if kind == 4 {
-                let mut tet = [0; 4];
-                for (j, slot) in tet.iter_mut().enumerate() {
-                    let id: usize = number(path, *l, t.get(3 + tags + j), "node of tetrahedron")?;
-                    *slot = *ids.get(&id).ok_or_else(|| error(path, Some(*l), format!("element refers to unknown node {id}")))?;
-                }
-                tets.push(tet);
+                tets.push(tet_nodes(path, *l, &t[(3 + tags).min(t.len())..], &ids)?);
             }
         }
     } else if (4.0..5.0).contains(&version) {
@@ -153,12 +158,7 @@ pub fn load_msh(path: &Path) -> Result<TetMesh, MeshError> {
             for k in 0..count {
                 let (l, t) = get(at + 1 + k)?;
                 if kind == 4 {
-                    let mut tet = [0; 4];
-                    for (j, slot) in tet.iter_mut().enumerate() {
-                        let id: usize = number(path, *l, t.get(1 + j), "node of tetrahedron")?;
-                        *slot = *ids.get(&id).ok_or_else(|| error(path, Some(*l), format!("element refers to unknown node {id}")))?;
-                    }
-                    tets.push(tet);
+                    tets.push(tet_nodes(path, *l, &t[1.min(t.len())..], &ids)?);
                 }
             }
             at += 1 + count;
