@@ -164,3 +164,26 @@ fn the_built_in_demo_scene_parses() {
     let scene = Scene::parse(text, Path::new("demo.toml")).unwrap();
     assert!(scene.excitations.len() >= 3 && !scene.obstacles.is_empty());
 }
+
+#[test]
+fn eval_reports_error_against_run_time_for_each_regime() {
+    let out = scratch("eval.qvp");
+    run(&out);
+    let scene = Scene::parse(SCENE, Path::new("tiny.toml")).unwrap();
+    let bytes = AlignedBytes::new(&std::fs::read(&out).unwrap());
+    let evaluation = quaver_bake::eval::evaluate(&scene, Path::new("."), &bytes, 2).unwrap();
+    println!("{}", evaluation.markdown());
+    assert_eq!(evaluation.results.len(), 6);
+    for r in &evaluation.results {
+        assert!(r.relative_error.is_finite() && r.yardstick.is_finite() && r.pop_ratio.is_finite());
+    }
+    // A single hit from rest replays a sampled IRF: well under the 2–4 % DESIGN.md
+    // reports for a well-sampled single hit.
+    let single: Vec<f64> = evaluation.results.iter().filter(|r| r.regime == quaver_bake::eval::Regime::Single).map(|r| r.relative_error).collect();
+    assert!(single.iter().all(|&e| e < 0.05), "single-hit errors {single:?}");
+    let dir = scratch("eval-report");
+    evaluation.write(&dir).unwrap();
+    for f in ["report.md", "results.csv", "error_over_time.svg"] {
+        assert!(std::fs::metadata(dir.join(f)).unwrap().len() > 100, "{f} is empty");
+    }
+}

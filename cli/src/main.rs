@@ -30,6 +30,16 @@ enum Command {
         #[arg(long)]
         quiet: bool,
     },
+    /// Error against run time: held-out scripts through the simulator and the player.
+    Eval {
+        scene: PathBuf,
+        portrait: PathBuf,
+        #[arg(long, default_value = "quaver-eval")]
+        out: PathBuf,
+        /// Scripts per regime (single, sparse, dense).
+        #[arg(long, default_value_t = 4)]
+        scripts: usize,
+    },
     /// Show a portrait's sections and their bytes, counts and parameters.
     Inspect { portrait: PathBuf },
     /// Build the built-in demo portrait into DIR, play it back and summarise.
@@ -43,6 +53,7 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Bake { scene, out, shard, quiet } => bake(&scene, &out, shard, quiet),
+        Command::Eval { scene, portrait, out, scripts } => eval(&scene, &portrait, &out, scripts),
         Command::Inspect { portrait } => inspect(&portrait),
         Command::Demo { out } => demo(&out),
     };
@@ -72,6 +83,17 @@ fn bake(scene_path: &Path, out: &Path, shard: Option<(usize, usize)>, quiet: boo
     if !report.shard_only {
         println!("wrote {}", out.display());
     }
+    Ok(())
+}
+
+fn eval(scene_path: &Path, portrait_path: &Path, out: &Path, scripts: usize) -> Result<(), String> {
+    let (scene, _) = Scene::load(scene_path)?;
+    let bytes = load(portrait_path)?;
+    let base = scene_path.parent().unwrap_or(Path::new("."));
+    let evaluation = quaver_bake::eval::evaluate(&scene, base, &bytes, scripts)?;
+    evaluation.write(out)?;
+    print!("{}", evaluation.markdown());
+    println!("wrote {}/report.md, results.csv, error_over_time.svg", out.display());
     Ok(())
 }
 
@@ -122,5 +144,10 @@ fn demo(out: &Path) -> Result<(), String> {
         per_frame * 1e6
     );
     println!("portrait: {}", portrait_path.display());
+    println!("quick evaluation (1 held-out script per regime; `quaver eval` runs more):");
+    let evaluation = quaver_bake::eval::evaluate(&scene, out, &bytes, 1)?;
+    evaluation.write(out)?;
+    print!("{}", evaluation.markdown());
+    println!("wrote {}/report.md, results.csv, error_over_time.svg", out.display());
     Ok(())
 }
