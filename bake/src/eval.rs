@@ -81,8 +81,10 @@ pub struct ScriptResult {
     pub yardstick: f64,
     /// Largest frame-to-frame vertex jump of playback over that of the simulation.
     pub pop_ratio: f64,
-    /// Relative error of each frame (for the plot).
+    /// Mass-weighted RMS playback error of each frame, metres (for the plot).
     pub error_over_time: Vec<f64>,
+    /// Mass-weighted RMS displacement of the simulation from rest at each frame, metres.
+    pub displacement_over_time: Vec<f64>,
 }
 
 /// Timings measured in the same run.
@@ -172,6 +174,7 @@ pub fn evaluate(scene: &Scene, base_dir: &Path, portrait_bytes: &[u8], per_regim
         let (mut jump_play, mut jump_sim) = (0.0f64, 0.0f64);
         let mut previous: Option<Vec<f32>> = None;
         let mut over_time = Vec::with_capacity(script.frames);
+        let mut displacement = Vec::with_capacity(script.frames);
         for (f, sim_frame) in truth.iter().enumerate() {
             let t = Instant::now();
             for &(frame, e) in &script.hits {
@@ -201,7 +204,8 @@ pub fn evaluate(scene: &Scene, base_dir: &Path, portrait_bytes: &[u8], per_regim
             }
             err2 += fe;
             disp2 += fd;
-            over_time.push((fe / fd.max(1e-300)).sqrt());
+            over_time.push((fe / total_mass).sqrt());
+            displacement.push((fd / total_mass).sqrt());
             previous = Some(xyz.clone());
         }
         frames_total += script.frames;
@@ -213,6 +217,7 @@ pub fn evaluate(scene: &Scene, base_dir: &Path, portrait_bytes: &[u8], per_regim
             yardstick: (late2 / disp2.max(1e-300)).sqrt(),
             pop_ratio: jump_play / jump_sim.max(1e-300),
             error_over_time: over_time,
+            displacement_over_time: displacement,
         });
     }
     timings.player_ns_per_frame = player_ns / frames_total.max(1) as f64;
@@ -272,31 +277,44 @@ impl Evaluation {
         s
     }
 
-    /// SVG plot of the relative error over time of the first script of each regime.
+    /// SVG plot, for the first script of each regime, of the playback error over time
+    /// (solid) next to the simulation's own displacement from rest (dashed), in mm.
     pub fn error_over_time_svg(&self) -> String {
-        let series: Vec<(&str, &str, &Vec<f64>)> = [Regime::Single, Regime::Sparse, Regime::Dense]
+        let colours = ["#1f77b4", "#2ca02c", "#d62728"];
+        let series: Vec<(&str, &str, &ScriptResult)> = [Regime::Single, Regime::Sparse, Regime::Dense]
             .iter()
-            .zip(["#1f77b4", "#2ca02c", "#d62728"])
-            .filter_map(|(&regime, colour)| self.results.iter().find(|r| r.regime == regime).map(|r| (regime.name(), colour, &r.error_over_time)))
+            .zip(colours)
+            .filter_map(|(&regime, colour)| self.results.iter().find(|r| r.regime == regime).map(|r| (regime.name(), colour, r)))
             .collect();
-        let frames = series.iter().map(|s| s.2.len()).max().unwrap_or(1).max(2);
-        let top = series.iter().flat_map(|s| s.2.iter().copied()).filter(|x| x.is_finite()).fold(0.0f64, f64::max).clamp(0.05, 2.0);
-        let (w, h, left, bottom) = (720.0, 360.0, 60.0, 40.0);
+        let frames = series.iter().map(|s| s.2.error_over_time.len()).max().unwrap_or(1).max(2);
+        let top_m = series
+            .iter()
+            .flat_map(|s| s.2.error_over_time.iter().chain(&s.2.displacement_over_time).copied())
+            .filter(|x| x.is_finite())
+            .fold(1e-6f64, f64::max);
+        let (w, h, left, bottom) = (760.0, 380.0, 70.0, 45.0);
+        let seconds = (frames - 1) as f64 * self.frame_dt_s;
         let x = |f: usize| left + (w - left - 20.0) * f as f64 / (frames - 1) as f64;
-        let y = |e: f64| (h - bottom) - (h - bottom - 20.0) * (e.min(top) / top);
+        let y = |m: f64| (h - bottom) - (h - bottom - 20.0) * (m.min(top_m) / top_m);
         let mut svg = format!("<svg xmlns='http://www.w3.org/2000/svg' width='{w}' height='{h}' font-family='sans-serif' font-size='12'>\n<rect width='100%' height='100%' fill='white'/>\n");
         svg += &format!("<line x1='{left}' y1='{}' x2='{}' y2='{}' stroke='black'/><line x1='{left}' y1='20' x2='{left}' y2='{}' stroke='black'/>\n", h - bottom, w - 20.0, h - bottom, h - bottom);
         for k in 0..=4 {
-            let e = top * k as f64 / 4.0;
-            svg += &format!("<text x='{}' y='{}' text-anchor='end'>{:.0}%</text>\n", left - 5.0, y(e) + 4.0, 100.0 * e);
+            let m = top_m * k as f64 / 4.0;
+            svg += &format!("<text x='{}' y='{}' text-anchor='end'>{:.1}</text>\n", left - 5.0, y(m) + 4.0, 1e3 * m);
+            let t = seconds * k as f64 / 4.0;
+            let fx = left + (w - left - 20.0) * k as f64 / 4.0;
+            svg += &format!("<text x='{fx}' y='{}' text-anchor='middle'>{t:.1}</text>\n", h - bottom + 15.0);
         }
-        svg += &format!("<text x='{}' y='{}' text-anchor='middle'>time (s); frame dt {:.3} s, {} frames</text>\n", (w + left) / 2.0, h - 8.0, self.frame_dt_s, frames);
-        svg += &format!("<text x='15' y='{}' transform='rotate(-90 15 {})' text-anchor='middle'>relative error per frame</text>\n", h / 2.0, h / 2.0);
-        for (i, (name, colour, values)) in series.iter().enumerate() {
-            let points: Vec<String> = values.iter().enumerate().map(|(f, &e)| format!("{:.1},{:.1}", x(f), y(if e.is_finite() { e } else { top }))).collect();
-            svg += &format!("<polyline fill='none' stroke='{colour}' stroke-width='1.5' points='{}'/>\n", points.join(" "));
-            svg += &format!("<text x='{}' y='{}' fill='{colour}'>{name}</text>\n", w - 200.0, 35.0 + 15.0 * i as f64);
+        svg += &format!("<text x='{}' y='{}' text-anchor='middle'>time (s)</text>\n", (w + left) / 2.0, h - 8.0);
+        svg += &format!("<text x='18' y='{}' transform='rotate(-90 18 {})' text-anchor='middle'>mass-weighted RMS (mm)</text>\n", h / 2.0, h / 2.0);
+        for (i, (name, colour, r)) in series.iter().enumerate() {
+            let line = |values: &[f64]| values.iter().enumerate().map(|(f, &m)| format!("{:.1},{:.1}", x(f), y(m))).collect::<Vec<_>>().join(" ");
+            svg += &format!("<polyline fill='none' stroke='{colour}' stroke-width='1' stroke-dasharray='4 3' points='{}'/>\n", line(&r.displacement_over_time));
+            svg += &format!("<polyline fill='none' stroke='{colour}' stroke-width='2' points='{}'/>\n", line(&r.error_over_time));
+            let label = name.replace('<', "&lt;").replace('>', "&gt;");
+            svg += &format!("<text x='{}' y='{}' fill='{colour}'>{label}</text>\n", w - 230.0, 35.0 + 15.0 * i as f64);
         }
+        svg += &format!("<text x='{}' y='{}' fill='#444'>solid: playback error; dashed: motion</text>\n", w - 230.0, 35.0 + 15.0 * series.len() as f64);
         svg + "</svg>\n"
     }
 
