@@ -95,18 +95,19 @@ impl Snapshots for WalkSnapshots<'_> {
     }
 }
 
-fn walk_seed(seed: u64, walk: usize) -> u64 {
-    seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ (walk as u64 + 1).wrapping_mul(0xD1B5_4A32_D192_ED03)
+/// The simulator, the rest state of every force, and the reduction's inputs.
+struct Stage {
+    built: crate::scene::Built,
+    rest_states: Vec<Vec<Vector3<f64>>>,
+    /// Rest states as displacements from the rest shape (3V each).
+    rest_u: Vec<Vec<f32>>,
+    /// Lumped mass per DOF (3V).
+    mass: Vec<f64>,
 }
 
-/// Bakes `scene` into `output` (or, with a shard, only its walks' checkpoints).
-pub fn bake(scene: &Scene, scene_text: &str, base_dir: &Path, output: &Path, options: BakeOptions) -> Result<BakeReport, String> {
-    let mut report = BakeReport::default();
-    let t0 = Instant::now();
+fn setup(scene: &Scene, base_dir: &Path) -> Result<Stage, String> {
     let built = scene.build(base_dir)?;
-    let sim = built.simulator;
-    let n_vertices = sim.vertex_count();
-    report.tets = sim.mesh().tets.len();
+    let sim = &built.simulator;
     // Rest state of every force: static equilibrium from the rest shape.
     let mut rest_states = Vec::new();
     for k in 0..=scene.forces.len() {
@@ -115,12 +116,96 @@ pub fn bake(scene: &Scene, scene_text: &str, base_dir: &Path, output: &Path, opt
         s.solve_static().map_err(|e| format!("rest state of force {k}: {e}"))?;
         rest_states.push(s.positions().to_vec());
     }
+    let rest = sim.rest_positions();
+    let rest_u = rest_states
+        .iter()
+        .map(|x| x.iter().zip(rest).flat_map(|(a, b)| { let d = a - b; [d.x as f32, d.y as f32, d.z as f32] }).collect())
+        .collect();
+    let mass = sim.masses().iter().flat_map(|&m| [m, m, m]).collect();
+    Ok(Stage { built, rest_states, rest_u, mass })
+}
+
+fn reduce(scene: &Scene, stage: &Stage, checkpoints: &Checkpoints) -> Basis {
+    let snapshots = WalkSnapshots { checkpoints, walks: scene.sampling.walks, extra: &stage.rest_u, dimension: stage.mass.len() };
+    mass_pca(&snapshots, &stage.mass, scene.reduction.max_r, scene.reduction.energy_tolerance, scene.reduction.power_iterations, scene.sampling.seed)
+}
+
+/// One point of a sweep: a portrait made from the same sampled walks with one knob turned.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Variant {
+    pub label: String,
+    /// Modes kept (≤ the baked r); `None` keeps the baked r.
+    pub r: Option<usize>,
+    /// Walks whose IRFs go into the library (the first `walks` of the bake).
+    pub walks: usize,
+    pub encoding: Encoding,
+    /// Multiplies the baked λ.
+    pub lambda_scale: f32,
+}
+
+/// The sweeps of `quaver eval --sweep`: r, library size, quantisation, λ.
+pub fn standard_variants(scene: &Scene, baked_r: usize) -> Vec<Variant> {
+    let base = Variant { label: String::new(), r: None, walks: scene.sampling.walks, encoding: Encoding::F32, lambda_scale: 1.0 };
+    let mut out = Vec::new();
+    let mut rs: Vec<usize> = [1, 2, 3, 5].into_iter().filter(|&r| r < baked_r).collect();
+    rs.push(baked_r);
+    for r in rs {
+        out.push(Variant { label: format!("r={r}"), r: Some(r), ..base.clone() });
+    }
+    let mut walks = scene.sampling.walks;
+    while walks > 1 {
+        walks /= 2;
+        out.push(Variant { label: format!("walks={walks}"), walks, ..base.clone() });
+    }
+    for (name, encoding) in [("f16", Encoding::F16), ("fixed16", Encoding::Fixed16)] {
+        out.push(Variant { label: name.into(), encoding, ..base.clone() });
+    }
+    for scale in [0.25f32, 4.0] {
+        out.push(Variant { label: format!("lambda x{scale}"), lambda_scale: scale, ..base.clone() });
+    }
+    out
+}
+
+/// Portraits of `variants`, from the walks a finished bake of `scene` left in
+/// `output`'s checkpoint directory (no simulation is rerun).
+/// A variant whose library lacks an excitation (too few walks) comes back as an error.
+pub fn variants(scene: &Scene, scene_text: &str, base_dir: &Path, output: &Path, variants: &[Variant]) -> Result<Vec<(Variant, Result<Vec<u8>, String>)>, String> {
+    let checkpoints = Checkpoints::new(output, scene_text);
+    if let Some(w) = (0..scene.sampling.walks).find(|&w| checkpoints.steps(w).is_none()) {
+        return Err(format!("walk {w} has no checkpoint in {}: bake the scene first", checkpoints.dir.display()));
+    }
+    let stage = setup(scene, base_dir)?;
+    let basis = reduce(scene, &stage, &checkpoints);
+    let mut out = Vec::new();
+    for v in variants {
+        let r = v.r.unwrap_or(basis.rank()).clamp(1, basis.rank());
+        let truncated = Basis { modes: basis.modes[..r].to_vec(), captured: basis.captured.clone(), singular_values: basis.singular_values.clone() };
+        let mut report = BakeReport::default();
+        let mut data = tabulate(scene, &stage.built.simulator, &stage.built.embedding, &truncated, &stage.mass, &checkpoints, v.walks.clamp(1, scene.sampling.walks), &stage.rest_u, &mut report);
+        data.lambda_per_s *= v.lambda_scale;
+        let bytes = pack::write(&data, PackOptions { encoding: v.encoding, velocities: scene.output.velocities, names: scene.output.names }).map_err(|e| e.to_string());
+        out.push((v.clone(), bytes));
+    }
+    Ok(out)
+}
+
+fn walk_seed(seed: u64, walk: usize) -> u64 {
+    seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ (walk as u64 + 1).wrapping_mul(0xD1B5_4A32_D192_ED03)
+}
+
+/// Bakes `scene` into `output` (or, with a shard, only its walks' checkpoints).
+pub fn bake(scene: &Scene, scene_text: &str, base_dir: &Path, output: &Path, options: BakeOptions) -> Result<BakeReport, String> {
+    let mut report = BakeReport::default();
+    let t0 = Instant::now();
+    let stage = setup(scene, base_dir)?;
+    let (sim, rest_states) = (&stage.built.simulator, &stage.rest_states);
+    report.tets = sim.mesh().tets.len();
     report.seconds_setup = t0.elapsed().as_secs_f64();
 
     // Sampling, resumable walk by walk.
     let t1 = Instant::now();
     let checkpoints = Checkpoints::new(output, scene_text);
-    let sampler = Sampler { scene, simulator: &sim, excitation_force: &built.excitation_force, rest_states: &rest_states };
+    let sampler = Sampler { scene, simulator: sim, excitation_force: &stage.built.excitation_force, rest_states };
     let walks: Vec<usize> = (0..scene.sampling.walks).filter(|w| options.shard.is_none_or(|(i, n)| w % n == i)).collect();
     let hits = scene.sampling.hits_per_walk as u64;
     let progress = bar(options.quiet, walks.len() as u64 * hits, "sampling");
@@ -159,19 +244,15 @@ pub fn bake(scene: &Scene, scene_text: &str, base_dir: &Path, output: &Path, opt
 
     // Reduction: mass-weighted PCA of all sampled displacements and the rest states.
     let t2 = Instant::now();
-    let rest = sim.rest_positions().to_vec();
-    let flatten = |x: &[Vector3<f64>]| -> Vec<f32> { x.iter().zip(&rest).flat_map(|(a, b)| { let d = a - b; [d.x as f32, d.y as f32, d.z as f32] }).collect() };
-    let rest_u: Vec<Vec<f32>> = rest_states.iter().map(|x| flatten(x)).collect();
-    let mass: Vec<f64> = sim.masses().iter().flat_map(|&m| [m, m, m]).collect();
-    let snapshots = WalkSnapshots { checkpoints: &checkpoints, walks: scene.sampling.walks, extra: &rest_u, dimension: 3 * n_vertices };
-    let basis = mass_pca(&snapshots, &mass, scene.reduction.max_r, scene.reduction.energy_tolerance, scene.reduction.power_iterations, scene.sampling.seed);
+    let basis = reduce(scene, &stage, &checkpoints);
+    let (rest_u, mass) = (&stage.rest_u, &stage.mass);
     report.r = basis.rank();
     report.captured = basis.captured.clone();
     report.seconds_reduction = t2.elapsed().as_secs_f64();
 
     // Tabulation.
     let t3 = Instant::now();
-    let data = tabulate(scene, &sim, &built.embedding, &basis, &mass, &checkpoints, &rest_u, &mut report);
+    let data = tabulate(scene, sim, &stage.built.embedding, &basis, mass, &checkpoints, scene.sampling.walks, rest_u, &mut report);
     let options_for = |encoding| PackOptions { encoding, velocities: scene.output.velocities, names: scene.output.names };
     for encoding in [Encoding::F32, Encoding::F16, Encoding::Fixed16] {
         let bytes = pack::write(&data, options_for(encoding)).map_err(|e| e.to_string())?;
@@ -183,7 +264,7 @@ pub fn bake(scene: &Scene, scene_text: &str, base_dir: &Path, output: &Path, opt
         EncodingSpec::Fixed16 => Encoding::Fixed16,
     };
     let bytes = pack::write(&data, options_for(chosen)).map_err(|e| e.to_string())?;
-    report.coverage = coverage(scene, &sampler, &basis, &mass, &data, scene.sampling.coverage_walks)?;
+    report.coverage = coverage(scene, &sampler, &basis, mass, &data, scene.sampling.coverage_walks)?;
     report.sections = pack::section_table(&bytes).into_iter().map(|(tag, _, _, size)| (tag, size)).collect();
     report.portrait_bytes = bytes.len();
     let tmp = output.with_extension("qvp.tmp");
@@ -200,6 +281,7 @@ fn tabulate(
     basis: &Basis,
     mass: &[f64],
     checkpoints: &Checkpoints,
+    walks: usize,
     rest_u: &[Vec<f32>],
     report: &mut BakeReport,
 ) -> PortraitData {
@@ -232,7 +314,7 @@ fn tabulate(
     let mut sum_q2 = 0.0f64;
     let mut sum_v2 = 0.0f64;
     let mut projected: Vec<IrfData> = Vec::new();
-    for w in 0..scene.sampling.walks {
+    for w in 0..walks {
         let irfs = checkpoints.load(w).map(|(irfs, _)| irfs).unwrap_or_default();
         projected.par_extend(irfs.par_iter().map(|irf| {
             let q: Vec<f32> = irf.u.chunks_exact(dim).flat_map(|u| basis.project(mass, u)).collect();

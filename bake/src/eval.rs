@@ -136,53 +136,92 @@ fn simulate(sim: &FemSimulator, rest: &[Vector3<f64>], script: &Script, delay: u
     Ok(frames)
 }
 
-/// Evaluates `portrait_bytes` (an opened, aligned portrait) against `scene`'s simulator.
-pub fn evaluate(scene: &Scene, base_dir: &Path, portrait_bytes: &[u8], per_regime: usize) -> Result<Evaluation, String> {
-    let portrait = Portrait::open(portrait_bytes).map_err(|s| format!("portrait: {s}"))?;
+/// The simulator's side of an evaluation, computed once and scored against any number of
+/// portraits of the scene (sweeps rerun only the player).
+pub struct Truth {
+    pub scripts: Vec<Script>,
+    /// Render-vertex positions of every frame of every script.
+    frames: Vec<Vec<Vec<Vector3<f64>>>>,
+    /// Per script: the one-frame-late yardstick and the simulation's largest frame jump.
+    yardstick: Vec<f64>,
+    jump_sim: Vec<f64>,
+    render_rest: Vec<Vector3<f64>>,
+    weights: Vec<f64>,
+    pub frame_dt_s: f64,
+    pub simulator_ms_per_frame: f64,
+}
+
+/// Simulates `per_regime` held-out scripts of each regime at frame step `frame_dt_s`
+/// (a multiple of the scene's dt), and each again with every hit one frame late.
+pub fn prepare(scene: &Scene, base_dir: &Path, frame_dt_s: f64, per_regime: usize) -> Result<Truth, String> {
     let built = scene.build(base_dir)?;
     let sim = built.simulator;
     let mut rest = sim.clone();
     rest.solve_static().map_err(|e| format!("rest state: {e}"))?;
     let rest0 = rest.positions().to_vec();
-    let frame_dt = portrait.meta().sample_dt_s as f64;
-    let steps_per_frame = ((frame_dt / sim.dt_s()).round() as usize).max(1);
+    let steps_per_frame = ((frame_dt_s / sim.dt_s()).round() as usize).max(1);
     let render_rest = render_positions(&rest, &built.embedding);
     let n = render_rest.len();
-    if n != portrait.meta().vertex_count as usize {
-        return Err(format!("portrait has {} vertices, the scene {n}: not this scene's portrait", portrait.meta().vertex_count));
-    }
     // Mass weights of render vertices: the tet masses, or uniform for embedded surfaces.
     let weights: Vec<f64> = match built.embedding {
         None => sim.masses().to_vec(),
         Some(_) => vec![sim.masses().iter().sum::<f64>() / n as f64; n],
     };
-    let total_mass: f64 = weights.iter().sum();
-    let delay = ((1.0 / 60.0) / frame_dt).ceil().max(1.0) as usize;
-    let scripts = scripts(scene, frame_dt, per_regime, scene.sampling.seed);
-    let mut results = Vec::new();
-    let mut timings = Timings::default();
-    let (mut player_ns, mut recon_ns, mut sim_s, mut frames_total) = (0.0, 0.0, 0.0, 0usize);
-    for (index, script) in scripts.iter().enumerate() {
+    let delay = ((1.0 / 60.0) / frame_dt_s - 1e-9).ceil().max(1.0) as usize;
+    let scripts = scripts(scene, frame_dt_s, per_regime, scene.sampling.seed);
+    let (mut frames, mut yardstick, mut jump_sim) = (Vec::new(), Vec::new(), Vec::new());
+    let mut sim_s = 0.0;
+    let mut frame_count = 0;
+    for script in &scripts {
         let t = Instant::now();
         let truth = simulate(&sim, &rest0, script, 0, scene, &built.excitation_force, steps_per_frame, &built.embedding)?;
         sim_s += t.elapsed().as_secs_f64();
+        frame_count += truth.len();
         let late = simulate(&sim, &rest0, script, delay, scene, &built.excitation_force, steps_per_frame, &built.embedding)?;
+        let (mut late2, mut disp2, mut jump) = (0.0, 0.0, 0.0f64);
+        for (f, frame) in truth.iter().enumerate() {
+            for v in 0..n {
+                late2 += weights[v] * (late[f][v] - frame[v]).norm_squared();
+                disp2 += weights[v] * (frame[v] - render_rest[v]).norm_squared();
+                if f > 0 {
+                    jump = jump.max((frame[v] - truth[f - 1][v]).norm());
+                }
+            }
+        }
+        yardstick.push((late2 / disp2.max(1e-300)).sqrt());
+        jump_sim.push(jump);
+        frames.push(truth);
+    }
+    Ok(Truth { scripts, frames, yardstick, jump_sim, render_rest, weights, frame_dt_s, simulator_ms_per_frame: 1e3 * sim_s / frame_count.max(1) as f64 })
+}
+
+/// Plays every script of `truth` through the portrait and compares, frame by frame.
+pub fn score(truth: &Truth, portrait_bytes: &[u8]) -> Result<Evaluation, String> {
+    let portrait = Portrait::open(portrait_bytes).map_err(|s| format!("portrait: {s}"))?;
+    let n = truth.render_rest.len();
+    if n != portrait.meta().vertex_count as usize {
+        return Err(format!("portrait has {} vertices, the scene {n}: not this scene's portrait", portrait.meta().vertex_count));
+    }
+    let frame_dt = truth.frame_dt_s as f32;
+    let total_mass: f64 = truth.weights.iter().sum();
+    let mut results = Vec::new();
+    let (mut player_ns, mut recon_ns, mut frames_total) = (0.0, 0.0, 0usize);
+    for (index, (script, frames)) in truth.scripts.iter().zip(&truth.frames).enumerate() {
         let mut buffer = vec![0.0; Player::buffer_len(&portrait)];
         let mut player = Player::new(portrait, &mut buffer).map_err(|s| s.to_string())?;
         let mut xyz = vec![0.0f32; 3 * n];
-        let (mut err2, mut late2, mut disp2) = (0.0, 0.0, 0.0);
-        let (mut jump_play, mut jump_sim) = (0.0f64, 0.0f64);
-        let mut previous: Option<Vec<f32>> = None;
-        let mut over_time = Vec::with_capacity(script.frames);
-        let mut displacement = Vec::with_capacity(script.frames);
-        for (f, sim_frame) in truth.iter().enumerate() {
+        let mut previous = vec![0.0f32; 3 * n];
+        let (mut err2, mut disp2, mut jump_play) = (0.0, 0.0, 0.0f64);
+        let mut over_time = Vec::with_capacity(frames.len());
+        let mut displacement = Vec::with_capacity(frames.len());
+        for (f, sim_frame) in frames.iter().enumerate() {
             let t = Instant::now();
             for &(frame, e) in &script.hits {
                 if frame == f {
                     player.excite(e).map_err(|s| s.to_string())?;
                 }
             }
-            player.advance(frame_dt as f32).map_err(|s| s.to_string())?;
+            player.advance(frame_dt).map_err(|s| s.to_string())?;
             let t_recon = Instant::now();
             player.positions(0, n as u32, &mut xyz).map_err(|s| s.to_string())?;
             recon_ns += t_recon.elapsed().as_nanos() as f64;
@@ -190,40 +229,51 @@ pub fn evaluate(scene: &Scene, base_dir: &Path, portrait_bytes: &[u8], per_regim
             let (mut fe, mut fd) = (0.0, 0.0);
             for v in 0..n {
                 let p = Vector3::new(xyz[3 * v] as f64, xyz[3 * v + 1] as f64, xyz[3 * v + 2] as f64);
-                let w = weights[v];
-                fe += w * (p - sim_frame[v]).norm_squared();
-                fd += w * (sim_frame[v] - render_rest[v]).norm_squared();
-                late2 += w * (late[f][v] - sim_frame[v]).norm_squared();
-                if let Some(prev) = &previous {
-                    let q = Vector3::new(prev[3 * v] as f64, prev[3 * v + 1] as f64, prev[3 * v + 2] as f64);
-                    jump_play = jump_play.max((p - q).norm());
-                }
+                fe += truth.weights[v] * (p - sim_frame[v]).norm_squared();
+                fd += truth.weights[v] * (sim_frame[v] - truth.render_rest[v]).norm_squared();
                 if f > 0 {
-                    jump_sim = jump_sim.max((sim_frame[v] - truth[f - 1][v]).norm());
+                    let q = Vector3::new(previous[3 * v] as f64, previous[3 * v + 1] as f64, previous[3 * v + 2] as f64);
+                    jump_play = jump_play.max((p - q).norm());
                 }
             }
             err2 += fe;
             disp2 += fd;
             over_time.push((fe / total_mass).sqrt());
             displacement.push((fd / total_mass).sqrt());
-            previous = Some(xyz.clone());
+            previous.copy_from_slice(&xyz);
         }
-        frames_total += script.frames;
+        frames_total += frames.len();
         results.push(ScriptResult {
             regime: script.regime,
             index,
             relative_error: (err2 / disp2.max(1e-300)).sqrt(),
-            rms_error_m: (err2 / (script.frames as f64 * total_mass)).sqrt(),
-            yardstick: (late2 / disp2.max(1e-300)).sqrt(),
-            pop_ratio: jump_play / jump_sim.max(1e-300),
+            rms_error_m: (err2 / (frames.len() as f64 * total_mass)).sqrt(),
+            yardstick: truth.yardstick[index],
+            pop_ratio: jump_play / truth.jump_sim[index].max(1e-300),
             error_over_time: over_time,
             displacement_over_time: displacement,
         });
     }
-    timings.player_ns_per_frame = player_ns / frames_total.max(1) as f64;
-    timings.reconstruction_ns_per_frame = recon_ns / frames_total.max(1) as f64;
-    timings.simulator_ms_per_frame = 1e3 * sim_s / frames_total.max(1) as f64;
-    Ok(Evaluation { results, timings, frame_dt_s: frame_dt, vertices: n, r: portrait.reduced_dim() })
+    let timings = Timings {
+        player_ns_per_frame: player_ns / frames_total.max(1) as f64,
+        reconstruction_ns_per_frame: recon_ns / frames_total.max(1) as f64,
+        simulator_ms_per_frame: truth.simulator_ms_per_frame,
+    };
+    Ok(Evaluation { results, timings, frame_dt_s: truth.frame_dt_s, vertices: n, r: portrait.reduced_dim() })
+}
+
+/// `prepare` at the portrait's sample step, then `score`.
+pub fn evaluate(scene: &Scene, base_dir: &Path, portrait_bytes: &[u8], per_regime: usize) -> Result<Evaluation, String> {
+    let portrait = Portrait::open(portrait_bytes).map_err(|s| format!("portrait: {s}"))?;
+    let truth = prepare(scene, base_dir, portrait.meta().sample_dt_s as f64, per_regime)?;
+    score(&truth, portrait_bytes)
+}
+
+/// Mean relative error over all scripts.
+impl Evaluation {
+    pub fn mean_error(&self) -> f64 {
+        self.results.iter().map(|r| r.relative_error).sum::<f64>() / self.results.len().max(1) as f64
+    }
 }
 
 fn percentile(values: &mut [f64], p: f64) -> f64 {
@@ -326,4 +376,114 @@ impl Evaluation {
         }
         Ok(())
     }
+}
+
+/// One point of a sweep: a portrait variant's error next to its run time.
+#[derive(Clone, Debug)]
+pub struct SweepPoint {
+    pub label: String,
+    pub mean_error: f64,
+    pub player_ns_per_frame: f64,
+    pub reconstruction_ns_per_frame: f64,
+    pub portrait_bytes: usize,
+    pub r: usize,
+}
+
+impl SweepPoint {
+    pub fn of(label: &str, evaluation: &Evaluation, bytes: usize) -> Self {
+        Self {
+            label: label.to_string(),
+            mean_error: evaluation.mean_error(),
+            player_ns_per_frame: evaluation.timings.player_ns_per_frame,
+            reconstruction_ns_per_frame: evaluation.timings.reconstruction_ns_per_frame,
+            portrait_bytes: bytes,
+            r: evaluation.r,
+        }
+    }
+}
+
+pub fn sweep_markdown(points: &[SweepPoint], simulator_ms_per_frame: f64) -> String {
+    let mut s = String::from("| variant | r | mean rel. error | player ns/frame | reconstruction ns/frame | portrait bytes |\n| --- | --- | --- | --- | --- | --- |\n");
+    for p in points {
+        s += &format!("| {} | {} | {:.1}% | {:.0} | {:.0} | {} |\n", p.label, p.r, 100.0 * p.mean_error, p.player_ns_per_frame, p.reconstruction_ns_per_frame, p.portrait_bytes);
+    }
+    s += &format!("| full simulator | - | 0 (reference) | {:.0} | - | - |\n", simulator_ms_per_frame * 1e6);
+    s
+}
+
+pub fn sweep_csv(points: &[SweepPoint], simulator_ms_per_frame: f64) -> String {
+    let mut s = String::from("variant,r,mean_relative_error,player_ns_per_frame,reconstruction_ns_per_frame,portrait_bytes\n");
+    for p in points {
+        s += &format!("{},{},{:.6},{:.1},{:.1},{}\n", p.label, p.r, p.mean_error, p.player_ns_per_frame, p.reconstruction_ns_per_frame, p.portrait_bytes);
+    }
+    s + &format!("full simulator,,0,{:.1},,\n", simulator_ms_per_frame * 1e6)
+}
+
+/// Error against run time per frame (log scale), every variant and the simulator.
+pub fn error_vs_runtime_svg(points: &[SweepPoint], simulator_ms_per_frame: f64) -> String {
+    let (w, h, left, bottom) = (760.0, 400.0, 70.0, 45.0);
+    let sim_ns = simulator_ms_per_frame * 1e6;
+    let total = |p: &SweepPoint| (p.player_ns_per_frame + p.reconstruction_ns_per_frame).max(1.0);
+    let lo = points.iter().map(total).fold(sim_ns, f64::min).log10().floor();
+    let hi = sim_ns.max(10.0).log10().ceil().max(lo + 1.0);
+    let top = points.iter().map(|p| p.mean_error).filter(|e| e.is_finite()).fold(0.05f64, f64::max) * 1.1;
+    let x = |ns: f64| left + (w - left - 30.0) * (ns.log10() - lo) / (hi - lo);
+    let y = |e: f64| (h - bottom) - (h - bottom - 20.0) * (e.min(top) / top);
+    let mut svg = format!("<svg xmlns='http://www.w3.org/2000/svg' width='{w}' height='{h}' font-family='sans-serif' font-size='11'>\n<rect width='100%' height='100%' fill='white'/>\n");
+    svg += &format!("<line x1='{left}' y1='{}' x2='{}' y2='{}' stroke='black'/><line x1='{left}' y1='20' x2='{left}' y2='{}' stroke='black'/>\n", h - bottom, w - 30.0, h - bottom, h - bottom);
+    let mut decade = lo;
+    while decade <= hi {
+        let ns = 10f64.powf(decade);
+        svg += &format!("<text x='{}' y='{}' text-anchor='middle'>1e{}</text>\n", x(ns), h - bottom + 15.0, decade as i32);
+        decade += 1.0;
+    }
+    for k in 0..=4 {
+        let e = top * k as f64 / 4.0;
+        svg += &format!("<text x='{}' y='{}' text-anchor='end'>{:.0}%</text>\n", left - 5.0, y(e) + 4.0, 100.0 * e);
+    }
+    svg += &format!("<text x='{}' y='{}' text-anchor='middle'>run time per frame (ns, log scale)</text>\n", (w + left) / 2.0, h - 8.0);
+    svg += &format!("<text x='18' y='{}' transform='rotate(-90 18 {})' text-anchor='middle'>mean relative error</text>\n", h / 2.0, h / 2.0);
+    for p in points {
+        let (px, py) = (x(total(p)), y(p.mean_error));
+        svg += &format!("<circle cx='{px:.1}' cy='{py:.1}' r='4' fill='#1f77b4'/><text x='{:.1}' y='{:.1}'>{}</text>\n", px + 6.0, py - 4.0, p.label);
+    }
+    svg += &format!("<circle cx='{:.1}' cy='{:.1}' r='5' fill='#d62728'/><text x='{:.1}' y='{:.1}' text-anchor='end'>full simulator</text>\n", x(sim_ns), y(0.0), x(sim_ns) - 6.0, y(0.0) - 6.0);
+    svg + "</svg>\n"
+}
+
+/// What `stress` saw.
+#[derive(Clone, Copy, Debug)]
+pub struct StressReport {
+    pub advances: u64,
+    pub excitations: u64,
+    /// Largest |q| component seen.
+    pub max_abs_q: f32,
+    pub all_finite: bool,
+    pub seconds: f64,
+}
+
+/// `advances` advances with random dt in [0, 0.1] s and a random excitation before one
+/// in ten of them.
+pub fn stress(portrait_bytes: &[u8], advances: u64, seed: u64) -> Result<StressReport, String> {
+    let portrait = Portrait::open(portrait_bytes).map_err(|s| format!("portrait: {s}"))?;
+    let mut buffer = vec![0.0; Player::buffer_len(&portrait)];
+    let mut player = Player::new(portrait, &mut buffer).map_err(|s| s.to_string())?;
+    let mut rng = SplitMix(seed);
+    let e_count = portrait.meta().excitation_count as u64;
+    let mut report = StressReport { advances, excitations: 0, max_abs_q: 0.0, all_finite: true, seconds: 0.0 };
+    let start = Instant::now();
+    for _ in 0..advances {
+        let bits = rng.next_u64();
+        if bits % 10 == 0 {
+            player.excite(((bits >> 8) % e_count) as u32).map_err(|s| s.to_string())?;
+            report.excitations += 1;
+        }
+        player.advance(((bits >> 32) as f64 / u32::MAX as f64 * 0.1) as f32).map_err(|s| s.to_string())?;
+        for &q in player.reduced_state() {
+            report.all_finite &= q.is_finite();
+            report.max_abs_q = report.max_abs_q.max(q.abs());
+        }
+    }
+    report.seconds = start.elapsed().as_secs_f64();
+    Ok(report)
 }

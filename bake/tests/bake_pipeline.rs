@@ -187,3 +187,25 @@ fn eval_reports_error_against_run_time_for_each_regime() {
         assert!(std::fs::metadata(dir.join(f)).unwrap().len() > 100, "{f} is empty");
     }
 }
+
+#[test]
+fn sweeps_reuse_the_walks_and_the_player_survives_random_stress() {
+    let out = scratch("sweep.qvp");
+    let report = run(&out);
+    let scene = Scene::parse(SCENE, Path::new("tiny.toml")).unwrap();
+    let variants = quaver_bake::bake::standard_variants(&scene, report.r);
+    let made = quaver_bake::bake::variants(&scene, SCENE, Path::new("."), &out, &variants).unwrap();
+    assert_eq!(made.len(), variants.len());
+    // The full variant is the baked portrait itself; fewer modes give a smaller file.
+    let bytes = std::fs::read(&out).unwrap();
+    let full = made.iter().find(|(v, _)| v.label == format!("r={}", report.r)).unwrap();
+    let truncated = made.iter().find(|(v, _)| v.label == "r=1").unwrap();
+    assert!(truncated.1.as_ref().unwrap().len() < full.1.as_ref().unwrap().len());
+    let f32_full = quaver_bake::bake::variants(&scene, SCENE, Path::new("."), &out, &[quaver_bake::bake::Variant { encoding: quaver::Encoding::Fixed16, ..full.0.clone() }]).unwrap();
+    assert!(f32_full[0].1.as_ref().unwrap() == &bytes, "the unmodified variant is not the baked portrait");
+    // Player stress: random dt in [0, 0.1] s and excitations, never a NaN.
+    let aligned = AlignedBytes::new(&bytes);
+    let s = quaver_bake::eval::stress(&aligned, 200_000, 9).unwrap();
+    assert!(s.all_finite && s.excitations > 10_000);
+    assert!(s.max_abs_q < 1e3, "state grew to {}", s.max_abs_q);
+}

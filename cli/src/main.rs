@@ -7,6 +7,7 @@ use clap::{Parser, Subcommand};
 use quaver::{Player, Portrait};
 use quaver_bake::aligned::AlignedBytes;
 use quaver_bake::bake::BakeOptions;
+use quaver_bake::eval;
 use quaver_bake::scene::Scene;
 
 #[derive(Parser)]
@@ -39,6 +40,13 @@ enum Command {
         /// Scripts per regime (single, sparse, dense).
         #[arg(long, default_value_t = 4)]
         scripts: usize,
+        /// Also sweep r, library size, quantisation and λ, from the walks the bake left
+        /// in PORTRAIT.bake/ (no resimulation of the library).
+        #[arg(long)]
+        sweep: bool,
+        /// Player stress: this many random advances (dt in [0, 0.1] s) and excitations.
+        #[arg(long, default_value_t = 10_000_000)]
+        stress: u64,
     },
     /// Show a portrait's sections and their bytes, counts and parameters.
     Inspect { portrait: PathBuf },
@@ -53,7 +61,7 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Bake { scene, out, shard, quiet } => bake(&scene, &out, shard, quiet),
-        Command::Eval { scene, portrait, out, scripts } => eval(&scene, &portrait, &out, scripts),
+        Command::Eval { scene, portrait, out, scripts, sweep, stress } => eval(&scene, &portrait, &out, scripts, sweep, stress),
         Command::Inspect { portrait } => inspect(&portrait),
         Command::Demo { out } => demo(&out),
     };
@@ -86,14 +94,45 @@ fn bake(scene_path: &Path, out: &Path, shard: Option<(usize, usize)>, quiet: boo
     Ok(())
 }
 
-fn eval(scene_path: &Path, portrait_path: &Path, out: &Path, scripts: usize) -> Result<(), String> {
-    let (scene, _) = Scene::load(scene_path)?;
+fn eval(scene_path: &Path, portrait_path: &Path, out: &Path, scripts: usize, sweep: bool, stress: u64) -> Result<(), String> {
+    let (scene, text) = Scene::load(scene_path)?;
     let bytes = load(portrait_path)?;
     let base = scene_path.parent().unwrap_or(Path::new("."));
-    let evaluation = quaver_bake::eval::evaluate(&scene, base, &bytes, scripts)?;
+    let portrait = Portrait::open(&bytes).map_err(|s| format!("{}: {s}", portrait_path.display()))?;
+    println!("simulating {} held-out scripts per regime (and each one frame late) ...", scripts);
+    let truth = eval::prepare(&scene, base, portrait.meta().sample_dt_s as f64, scripts)?;
+    let evaluation = eval::score(&truth, &bytes)?;
     evaluation.write(out)?;
     print!("{}", evaluation.markdown());
-    println!("wrote {}/report.md, results.csv, error_over_time.svg", out.display());
+    if sweep {
+        let variants = quaver_bake::bake::standard_variants(&scene, portrait.reduced_dim());
+        let mut points = Vec::new();
+        for (variant, portrait_bytes) in quaver_bake::bake::variants(&scene, &text, base, portrait_path, &variants)? {
+            match portrait_bytes {
+                Ok(b) => {
+                    let aligned = AlignedBytes::new(&b);
+                    points.push(eval::SweepPoint::of(&variant.label, &eval::score(&truth, &aligned)?, b.len()));
+                }
+                Err(e) => println!("sweep {}: skipped ({e})", variant.label),
+            }
+        }
+        let sim_ms = truth.simulator_ms_per_frame;
+        print!("{}", eval::sweep_markdown(&points, sim_ms));
+        for (name, text) in [("sweep.md", eval::sweep_markdown(&points, sim_ms)), ("sweep.csv", eval::sweep_csv(&points, sim_ms)), ("error_vs_runtime.svg", eval::error_vs_runtime_svg(&points, sim_ms))] {
+            std::fs::write(out.join(name), text).map_err(|e| format!("{}: {e}", out.join(name).display()))?;
+        }
+    }
+    if stress > 0 {
+        let s = eval::stress(&bytes, stress, scene.sampling.seed)?;
+        println!(
+            "player stress: {} advances (dt in [0, 0.1] s), {} excitations, {:.2} s: all finite {}, largest |q| {:.3e}",
+            s.advances, s.excitations, s.seconds, s.all_finite, s.max_abs_q
+        );
+        if !s.all_finite {
+            return Err("player stress produced a non-finite state".into());
+        }
+    }
+    println!("wrote {} (report.md, results.csv, error_over_time.svg{})", out.display(), if sweep { ", sweep.md, sweep.csv, error_vs_runtime.svg" } else { "" });
     Ok(())
 }
 
@@ -145,9 +184,11 @@ fn demo(out: &Path) -> Result<(), String> {
     );
     println!("portrait: {}", portrait_path.display());
     println!("quick evaluation (1 held-out script per regime; `quaver eval` runs more):");
-    let evaluation = quaver_bake::eval::evaluate(&scene, out, &bytes, 1)?;
+    let evaluation = eval::evaluate(&scene, out, &bytes, 1)?;
     evaluation.write(out)?;
     print!("{}", evaluation.markdown());
+    let s = eval::stress(&bytes, 1_000_000, scene.sampling.seed)?;
+    println!("player stress: {} random advances and {} excitations in {:.2} s: all finite {}, largest |q| {:.3e}", s.advances, s.excitations, s.seconds, s.all_finite, s.max_abs_q);
     println!("wrote {}/report.md, results.csv, error_over_time.svg", out.display());
     Ok(())
 }
