@@ -163,3 +163,25 @@ fn the_same_input_gives_the_same_trajectory_bit_for_bit() {
     // change the sums.
     assert!(run() == run(), "two identical runs diverged");
 }
+
+#[test]
+fn subspace_iteration_finds_the_same_lowest_mode_as_inverse_iteration() {
+    let mut sim = cantilever(3, Model::StableNeoHookean);
+    let f_inverse = sim.lowest_natural_frequency_hz(60).unwrap();
+    let (omegas, modes) = sim.linear_modes(4, 30).unwrap();
+    let f_subspace = omegas[0] / (2.0 * std::f64::consts::PI);
+    assert!((f_subspace / f_inverse - 1.0).abs() < 1e-3, "{f_subspace} vs {f_inverse} Hz");
+    // Square section: the first two bending modes are degenerate in the continuum; the
+    // Kuhn lattice's diagonals make y and z bending differ by less than the coarse mesh's
+    // own discretisation error (tens of percent at 3 cells, see the deflection test).
+    assert!((omegas[1] / omegas[0] - 1.0).abs() < 0.15, "{omegas:?}");
+    assert!(omegas.windows(2).all(|w| w[0] <= w[1] * (1.0 + 1e-9)), "not ascending: {omegas:?}");
+    // M-orthonormal shapes.
+    let m: Vec<f64> = sim.masses().iter().flat_map(|&m| [m, m, m]).collect();
+    for i in 0..4 {
+        for j in 0..4 {
+            let dot: f64 = modes[i].iter().zip(&modes[j]).zip(&m).map(|((a, b), m)| a * b * m).sum();
+            assert!((dot - if i == j { 1.0 } else { 0.0 }).abs() < 1e-6);
+        }
+    }
+}

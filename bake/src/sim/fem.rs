@@ -271,6 +271,91 @@ impl FemSimulator {
         Ok(omega2.sqrt() / (2.0 * std::f64::consts::PI))
     }
 
+    /// The `count` lowest modes of the system linearised at the current state: ω (rad/s)
+    /// and M-orthonormal mode shapes (3 per vertex, zero on fixed vertices), by subspace
+    /// iteration on K⁻¹M with Rayleigh–Ritz (faer Cholesky, symmetric eigen).
+    pub fn linear_modes(&mut self, count: usize, iterations: usize) -> Result<(Vec<f64>, Vec<Vec<f64>>), SimError> {
+        let terms = StepTerms {
+            inertia_weight: 0.0,
+            target: self.x.clone(),
+            start: self.x.clone(),
+            external: vec![Vector3::zeros(); self.x.len()],
+            damping_stiffness: Vec::new(),
+            damping_mass_weight: 0.0,
+        };
+        let (_, values) = self.assemble(&self.x.clone(), &terms);
+        let factor = self.pattern.factorize(&values).map_err(SimError::Solver)?;
+        let n = self.pattern.dofs;
+        let mut mass = vec![0.0; n];
+        for (v, d) in self.dof_of.iter().enumerate() {
+            if let Some(d) = d {
+                mass[*d..*d + 3].fill(self.mass[v]);
+            }
+        }
+        let p = (count + 4).min(n);
+        let k_times = |x: &[f64]| -> Vec<f64> {
+            let mut y = vec![0.0; n];
+            for col in 0..n {
+                for at in self.pattern.col_ptr[col]..self.pattern.col_ptr[col + 1] {
+                    let row = self.pattern.row_idx[at];
+                    y[row] += values[at] * x[col];
+                    if row != col {
+                        y[col] += values[at] * x[row];
+                    }
+                }
+            }
+            y
+        };
+        let m_dot = |a: &[f64], b: &[f64]| a.iter().zip(b).zip(&mass).map(|((x, y), m)| x * y * m).sum::<f64>();
+        let mut basis: Vec<Vec<f64>> = (0..p).map(|j| (0..n).map(|i| ((i * (j + 3) + j) % 11) as f64 - 5.0).collect()).collect();
+        let mut omegas = Vec::new();
+        for _ in 0..iterations.max(1) {
+            // Y = K⁻¹ M X, then M-orthonormalise (modified Gram–Schmidt, twice).
+            for x in basis.iter_mut() {
+                let mut y: Vec<f64> = x.iter().zip(&mass).map(|(a, m)| a * m).collect();
+                factor.solve_in_place(&mut y);
+                *x = y;
+            }
+            for _ in 0..2 {
+                for j in 0..p {
+                    for k in 0..j {
+                        let c = m_dot(&basis[j], &basis[k]);
+                        let (head, tail) = basis.split_at_mut(j);
+                        tail[0].iter_mut().zip(&head[k]).for_each(|(a, b)| *a -= c * b);
+                    }
+                    let norm = m_dot(&basis[j], &basis[j]).sqrt().max(1e-300);
+                    basis[j].iter_mut().for_each(|a| *a /= norm);
+                }
+            }
+            // Rayleigh–Ritz on span(Y): Kr = Yᵀ K Y.
+            let ky: Vec<Vec<f64>> = basis.iter().map(|y| k_times(y)).collect();
+            let mut kr = faer::Mat::<f64>::zeros(p, p);
+            for a in 0..p {
+                for b in 0..p {
+                    kr[(a, b)] = basis[a].iter().zip(&ky[b]).map(|(x, y)| x * y).sum();
+                }
+            }
+            let eig = kr.self_adjoint_eigen(faer::Side::Lower).map_err(|e| SimError::Solver(format!("{e:?}")))?;
+            let (w, s) = (eig.U(), eig.S());
+            basis = (0..p).map(|j| (0..n).map(|i| (0..p).map(|k| basis[k][i] * w[(k, j)]).sum()).collect()).collect();
+            omegas = (0..p).map(|j| s[j].max(0.0).sqrt()).collect();
+        }
+        let modes = basis[..count.min(p)]
+            .iter()
+            .map(|b| {
+                let mut full = vec![0.0; 3 * self.x.len()];
+                for (v, d) in self.dof_of.iter().enumerate() {
+                    if let Some(d) = d {
+                        full[3 * v..3 * v + 3].copy_from_slice(&b[*d..*d + 3]);
+                    }
+                }
+                full
+            })
+            .collect();
+        omegas.truncate(count.min(p));
+        Ok((omegas, modes))
+    }
+
     /// Seconds one numeric Cholesky factorisation of this step's Newton matrix takes
     /// (symbolic analysis excluded, as in every step): the floor of a Newton iteration.
     pub fn time_factorization(&mut self, repeats: usize) -> Result<f64, SimError> {
