@@ -11,4 +11,5 @@ pub mod reduce;
 pub mod sample;
 pub mod scene;
 pub mod sim;
+pub mod stability;
 pub mod synthetic;

@@ -48,6 +48,12 @@ enum Command {
         #[arg(long, default_value_t = 10_000_000)]
         stress: u64,
     },
+    /// Stability matrix: small variants of the demo scene across stiff and extreme
+    /// settings, each baked and evaluated; writes a Markdown table.
+    Stability {
+        #[arg(long, default_value = "quaver-stability")]
+        out: PathBuf,
+    },
     /// Show a portrait's sections and their bytes, counts and parameters.
     Inspect { portrait: PathBuf },
     /// Build the built-in demo portrait into DIR, play it back and summarise.
@@ -62,6 +68,7 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Bake { scene, out, shard, quiet } => bake(&scene, &out, shard, quiet),
         Command::Eval { scene, portrait, out, scripts, sweep, stress } => eval(&scene, &portrait, &out, scripts, sweep, stress),
+        Command::Stability { out } => stability(&out),
         Command::Inspect { portrait } => inspect(&portrait),
         Command::Demo { out } => demo(&out),
     };
@@ -133,6 +140,19 @@ fn eval(scene_path: &Path, portrait_path: &Path, out: &Path, scripts: usize, swe
         }
     }
     println!("wrote {} (report.md, results.csv, error_over_time.svg{})", out.display(), if sweep { ", sweep.md, sweep.csv, error_vs_runtime.svg" } else { "" });
+    Ok(())
+}
+
+fn stability(out: &Path) -> Result<(), String> {
+    std::fs::create_dir_all(out).map_err(|e| format!("{}: {e}", out.display()))?;
+    let scene = Scene::parse(DEMO_SCENE, Path::new("demo.toml"))?;
+    println!("baking and evaluating the stability variants of the demo scene in {} ...", out.display());
+    let rows = quaver_bake::stability::run(&scene, out);
+    let table = quaver_bake::stability::markdown(&rows);
+    print!("{table}");
+    let path = out.join("stability.md");
+    std::fs::write(&path, &table).map_err(|e| format!("{}: {e}", path.display()))?;
+    println!("wrote {}", path.display());
     Ok(())
 }
 

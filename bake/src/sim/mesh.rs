@@ -67,10 +67,11 @@ impl TetMesh {
         (hi - lo).norm()
     }
 
-    /// Keeps only the largest face-or-vertex-connected piece (voxelised thin parts can
-    /// come apart; a floating piece would make the static problem singular).
+    /// Keeps only the largest piece of tets connected through shared faces. Voxelised
+    /// thin parts can come apart, or hang on by an edge or a vertex, which is a hinge:
+    /// either would make the static problem singular.
     pub fn keep_largest_component(&mut self) {
-        let n = self.positions.len();
+        let n = self.tets.len();
         let mut parent: Vec<usize> = (0..n).collect();
         fn find(p: &mut [usize], mut x: usize) -> usize {
             while p[x] != x {
@@ -79,20 +80,39 @@ impl TetMesh {
             }
             x
         }
-        for t in &self.tets {
-            for &v in &t[1..] {
-                let (a, b) = (find(&mut parent, t[0]), find(&mut parent, v));
-                if a != b {
-                    parent[a.max(b)] = a.min(b);
+        let mut faces: std::collections::HashMap<[usize; 3], usize> = std::collections::HashMap::new();
+        for (i, t) in self.tets.iter().enumerate() {
+            for skip in 0..4 {
+                let mut f = [0; 3];
+                let mut k = 0;
+                for (j, &v) in t.iter().enumerate() {
+                    if j != skip {
+                        f[k] = v;
+                        k += 1;
+                    }
+                }
+                f.sort_unstable();
+                if let Some(&other) = faces.get(&f) {
+                    let (a, b) = (find(&mut parent, i), find(&mut parent, other));
+                    if a != b {
+                        parent[a.max(b)] = a.min(b);
+                    }
+                } else {
+                    faces.insert(f, i);
                 }
             }
         }
         let mut count = vec![0usize; n];
-        for t in &self.tets {
-            count[find(&mut parent, t[0])] += 1;
+        for i in 0..n {
+            count[find(&mut parent, i)] += 1;
         }
         let Some(biggest) = (0..n).max_by_key(|&i| (count[i], usize::MAX - i)) else { return };
-        self.tets.retain(|t| find(&mut parent, t[0]) == biggest);
+        let keep: Vec<bool> = (0..n).map(|i| find(&mut parent, i) == biggest).collect();
+        let mut i = 0;
+        self.tets.retain(|_| {
+            i += 1;
+            keep[i - 1]
+        });
         self.compact();
     }
 
@@ -184,6 +204,20 @@ impl Lattice {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn pieces_hanging_on_by_an_edge_are_dropped() {
+        // Cells (0,0,0) and (1,1,0) touch only along an edge: a hinge, not a solid joint.
+        let lattice = Lattice { origin: Vector3::zeros(), cell: 1.0, dims: [2, 2, 1] };
+        let mut mesh = lattice.tetrahedralize(|c| c == [0, 0, 0] || c == [1, 1, 0] || c == [1, 0, 0]);
+        assert_eq!(mesh.tets.len(), 18);
+        mesh.keep_largest_component();
+        assert_eq!(mesh.tets.len(), 18, "face-connected cells must all stay");
+        let mut hinge = lattice.tetrahedralize(|c| c == [0, 0, 0] || c == [1, 1, 0]);
+        hinge.keep_largest_component();
+        assert_eq!(hinge.tets.len(), 6, "an edge-connected cell must go");
+        hinge.validate().unwrap();
+    }
 
     #[test]
     fn lattice_tets_fill_the_cells_exactly() {

@@ -33,7 +33,7 @@ impl std::fmt::Display for SimError {
         match self {
             SimError::NoConvergence { iterations, step_m, tolerance_m } => write!(
                 f,
-                "time step did not converge: after {iterations} Newton iterations the update is {step_m:.3e} m (tolerance {tolerance_m:.3e} m); reduce dt or the impulse"
+                "Newton did not converge: after {iterations} iterations the update is {step_m:.3e} m (tolerance {tolerance_m:.3e} m); reduce dt or the impulse, or look for a part that is barely attached"
             ),
             SimError::NotFinite(what) => write!(f, "non-finite value in {what}"),
             SimError::Solver(e) => write!(f, "linear solver failed: {e}"),

@@ -1,0 +1,85 @@
+//! The stability matrix: small variants of the demo scene across stiff and extreme
+//! settings, each baked and evaluated, with what converged, the error, and the failures
+//! (`quaver stability`, docs/STABILITY.md).
+
+use std::path::Path;
+
+use crate::aligned::AlignedBytes;
+use crate::bake::{bake, BakeOptions};
+use crate::eval;
+use crate::scene::{MeshSpec, Scene};
+
+/// One row of the matrix.
+pub struct Row {
+    pub name: String,
+    pub outcome: Result<(usize, f64, f64, f64), String>,
+}
+
+fn variants(base: &Scene) -> Vec<(String, Scene)> {
+    let mut small = base.clone();
+    small.mesh = MeshSpec::Plant { height_m: 0.6, branches: 3, cell_m: 0.05 };
+    small.sampling.walks = 2;
+    small.sampling.hits_per_walk = 3;
+    small.sampling.max_chain = 4;
+    small.sampling.coverage_walks = 0;
+    let mut out = vec![("baseline (E 1.5 MPa, ν 0.4, dt 1/40 s)".to_string(), small.clone())];
+    for e in [1.0e5, 1.0e8, 1.0e10] {
+        let mut s = small.clone();
+        s.material.youngs_modulus_pa = e;
+        out.push((format!("E = {e:.0e} Pa"), s));
+    }
+    for nu in [0.0, 0.49, 0.499] {
+        let mut s = small.clone();
+        s.material.poisson_ratio = nu;
+        out.push((format!("ν = {nu}"), s));
+    }
+    for scale in [10.0, 50.0] {
+        let mut s = small.clone();
+        for e in &mut s.excitations {
+            e.delta_velocity_m_s = e.delta_velocity_m_s.map(|v| v * scale);
+        }
+        out.push((format!("impulses × {scale}"), s));
+    }
+    for dt in [1.0 / 15.0, 1.0 / 240.0] {
+        let mut s = small.clone();
+        s.simulation.dt_s = dt;
+        out.push((format!("dt = 1/{:.0} s", 1.0 / dt), s));
+    }
+    let mut dense = small.clone();
+    dense.sampling.walks = 6;
+    out.push(("dense sampling (6 walks)".into(), dense));
+    let mut sparse = small.clone();
+    sparse.sampling.walks = 1;
+    sparse.sampling.hits_per_walk = 3;
+    out.push(("sparse sampling (1 walk)".into(), sparse));
+    out
+}
+
+/// Bakes and evaluates every variant in `work_dir`; a failure is a row, not an abort.
+pub fn run(base: &Scene, work_dir: &Path) -> Vec<Row> {
+    let mut rows = Vec::new();
+    for (i, (name, scene)) in variants(base).into_iter().enumerate() {
+        let text = format!("{scene:?}");
+        let out = work_dir.join(format!("variant-{i}.qvp"));
+        let outcome = bake(&scene, &text, work_dir, &out, BakeOptions { shard: None, quiet: true }).and_then(|report| {
+            let bytes = AlignedBytes::new(&std::fs::read(&out).map_err(|e| e.to_string())?);
+            let evaluation = eval::evaluate(&scene, work_dir, &bytes, 1)?;
+            let yardstick = evaluation.results.iter().map(|r| r.yardstick).sum::<f64>() / evaluation.results.len().max(1) as f64;
+            let pops = evaluation.results.iter().map(|r| r.pop_ratio).fold(0.0, f64::max);
+            Ok((report.r, evaluation.mean_error(), yardstick, pops))
+        });
+        rows.push(Row { name, outcome });
+    }
+    rows
+}
+
+pub fn markdown(rows: &[Row]) -> String {
+    let mut s = String::from("| variant | result | r | mean rel. error | yardstick | pop ratio |\n| --- | --- | --- | --- | --- | --- |\n");
+    for row in rows {
+        match &row.outcome {
+            Ok((r, error, yardstick, pops)) => s += &format!("| {} | baked and evaluated | {r} | {:.1}% | {:.1}% | {:.2} |\n", row.name, 100.0 * error, 100.0 * yardstick, pops),
+            Err(e) => s += &format!("| {} | failed: {} | | | | |\n", row.name, e.replace('|', "/")),
+        }
+    }
+    s
+}
