@@ -236,9 +236,9 @@ impl FemSimulator {
         Ok(report)
     }
 
-    /// Lowest natural frequency (Hz) of the system linearised at the current state, by
-    /// inverse iteration on K u = ω² M u (fixed vertices removed).
-    pub fn lowest_natural_frequency_hz(&mut self, iterations: usize) -> Result<f64, SimError> {
+    /// Stiffness of the system linearised at the current state (pattern values, lower
+    /// triangle, free DOFs), its Cholesky factor, and the lumped mass per free DOF.
+    fn linearized(&mut self) -> Result<(Vec<f64>, super::sparse::Factor, Vec<f64>), SimError> {
         let terms = StepTerms {
             inertia_weight: 0.0,
             target: self.x.clone(),
@@ -255,6 +255,13 @@ impl FemSimulator {
                 mass[*d..*d + 3].fill(self.mass[v]);
             }
         }
+        Ok((values, factor, mass))
+    }
+
+    /// Lowest natural frequency (Hz) of the system linearised at the current state, by
+    /// inverse iteration on K u = ω² M u (fixed vertices removed).
+    pub fn lowest_natural_frequency_hz(&mut self, iterations: usize) -> Result<f64, SimError> {
+        let (_, factor, mass) = self.linearized()?;
         // Start from a smooth, deterministic vector (not orthogonal to the lowest mode).
         let mut u: Vec<f64> = (0..self.pattern.dofs).map(|i| 1.0 + (i % 7) as f64 * 0.1).collect();
         let mut omega2 = 0.0;
@@ -275,23 +282,8 @@ impl FemSimulator {
     /// and M-orthonormal mode shapes (3 per vertex, zero on fixed vertices), by subspace
     /// iteration on K⁻¹M with Rayleigh–Ritz (faer Cholesky, symmetric eigen).
     pub fn linear_modes(&mut self, count: usize, iterations: usize) -> Result<(Vec<f64>, Vec<Vec<f64>>), SimError> {
-        let terms = StepTerms {
-            inertia_weight: 0.0,
-            target: self.x.clone(),
-            start: self.x.clone(),
-            external: vec![Vector3::zeros(); self.x.len()],
-            damping_stiffness: Vec::new(),
-            damping_mass_weight: 0.0,
-        };
-        let (_, values) = self.assemble(&self.x.clone(), &terms);
-        let factor = self.pattern.factorize(&values).map_err(SimError::Solver)?;
+        let (values, factor, mass) = self.linearized()?;
         let n = self.pattern.dofs;
-        let mut mass = vec![0.0; n];
-        for (v, d) in self.dof_of.iter().enumerate() {
-            if let Some(d) = d {
-                mass[*d..*d + 3].fill(self.mass[v]);
-            }
-        }
         let p = (count + 4).min(n);
         let k_times = |x: &[f64]| -> Vec<f64> {
             let mut y = vec![0.0; n];
