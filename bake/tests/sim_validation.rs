@@ -185,3 +185,40 @@ fn subspace_iteration_finds_the_same_lowest_mode_as_inverse_iteration() {
         }
     }
 }
+
+#[test]
+fn small_vibrations_follow_the_linearised_modes() {
+    // A 1 mm/s tap on a stiff beam is linear. With dt = 1e-4 s backward Euler's own
+    // damping is ≈ 2 % of amplitude over the 0.11 s script, so the exact modal solution
+    // (6 modes) must stay within 10 % relative RMS of the simulation.
+    let text = r#"
+[mesh]
+kind = "beam"
+length_m = 0.4
+width_m = 0.08
+height_m = 0.08
+cells_through = 1
+[material]
+youngs_modulus_pa = 3.0e6
+poisson_ratio = 0.3
+density_kg_m3 = 500.0
+[simulation]
+dt_s = 1e-4
+gravity_m_s2 = [0.0, 0.0, 0.0]
+[[fixed]]
+shape = "box"
+min = [-1.0, -1.0, -1.0]
+max = [0.001, 1.0, 1.0]
+[[excitations]]
+name = "tip"
+region = { shape = "box", min = [0.3, -1.0, -1.0], max = [1.0, 1.0, 1.0] }
+delta_velocity_m_s = [0.0, 0.0, 0.001]
+duration_s = 0.05
+"#;
+    let scene = quaver_bake::scene::Scene::parse(text, std::path::Path::new("tap.toml")).unwrap();
+    let truth = quaver_bake::eval::prepare(&scene, std::path::Path::new("."), 1e-3, 1).unwrap();
+    let single = quaver_bake::eval::Truth::single_regime_only(&truth);
+    let modal = quaver_bake::eval::linear_modal_baseline(&single, &scene, std::path::Path::new("."), 6).unwrap();
+    println!("linear modal baseline on a linear tap: {:.2}%", 100.0 * modal.mean_error);
+    assert!(modal.mean_error < 0.10, "modal baseline {:.1}% off a linear simulation", 100.0 * modal.mean_error);
+}

@@ -123,6 +123,7 @@ fn eval(scene_path: &Path, portrait_path: &Path, out: &Path, scripts: usize, swe
                 Err(e) => println!("sweep {}: skipped ({e})", variant.label),
             }
         }
+        points.push(eval::linear_modal_baseline(&truth, &scene, base, portrait.reduced_dim())?);
         let sim_ms = truth.simulator_ms_per_frame;
         print!("{}", eval::sweep_markdown(&points, sim_ms));
         for (name, text) in [("sweep.md", eval::sweep_markdown(&points, sim_ms)), ("sweep.csv", eval::sweep_csv(&points, sim_ms)), ("error_vs_runtime.svg", eval::error_vs_runtime_svg(&points, sim_ms))] {

@@ -57,8 +57,8 @@ pub struct SimConfig {
     pub contact_distance_m: f64,
     /// Force fields 1..=n (index 0 means none).
     pub forces: Vec<ForceField>,
-    /// Newton stops when no vertex moves more than this in an iteration; 0 picks 1e-6 of
-    /// the bounding-box diagonal.
+    /// Newton stops when no vertex moves more than this in an iteration (or more than
+    /// 1e-5 of the step's own motion); 0 picks 1e-10 of the bounding-box diagonal.
     pub tolerance_m: f64,
     pub max_newton_iterations: usize,
 }
@@ -157,7 +157,7 @@ impl FemSimulator {
         // Resting equilibrium d ≈ κ d̂²/g: κ = 0.1 g/d̂ settles at a tenth of d̂.
         let g = config.gravity_m_s2.norm().max(9.81);
         let barrier = Barrier { d_hat_m: d_hat, stiffness_per_s2: 0.1 * g / d_hat };
-        let tolerance_m = if config.tolerance_m > 0.0 { config.tolerance_m } else { 1e-6 * diagonal };
+        let tolerance_m = if config.tolerance_m > 0.0 { config.tolerance_m } else { 1e-10 * diagonal };
         let pattern = Pattern::new(&mesh.tets, &dof_of, dofs);
         let x = mesh.positions.clone();
         let v = vec![Vector3::zeros(); x.len()];
@@ -548,13 +548,14 @@ impl FemSimulator {
             }
             let step_m = dx.iter().map(|d| d.norm()).fold(0.0, f64::max);
             let slope: f64 = gradient.iter().zip(&d).map(|(g, d)| g * d).sum();
-            // Converged when no vertex would move more than the tolerance, or more than
-            // 1e-5 of how far the body moves in this step (a relative velocity error of
-            // 1e-5), or when the Newton decrement is below the kinetic energy of the whole
-            // body moving by the tolerance within one step (the tolerance in joules).
+            // Converged when no vertex would move more than the absolute tolerance, or
+            // more than 1e-5 of how far the body moves in this step (a relative velocity
+            // error of 1e-5). Both are relative to motion that is really there: an
+            // absolute threshold on energy or on a coarse length would accept the
+            // inertial prediction of a small vibration and drop its elastic forces.
             let motion_m = if t.inertia_weight > 0.0 { x.iter().zip(&t.start).map(|(a, b)| (a - b).norm()).fold(0.0, f64::max) } else { 0.0 };
             let tolerance_m = self.tolerance_m.max(1e-5 * motion_m);
-            if step_m <= tolerance_m || -slope <= t.inertia_weight * self.total_mass() * self.tolerance_m * self.tolerance_m {
+            if step_m <= tolerance_m {
                 return Ok((x, report));
             }
             let mut alpha = self.feasible_fraction(&x, &dx);
