@@ -230,7 +230,10 @@ impl FemSimulator {
         };
         let x0 = self.x.clone();
         let max = self.config.max_newton_iterations.max(200);
-        let (x, report) = self.minimize(x0, &terms, max)?;
+        // An equilibrium needs no tighter than 1e-7 of the body's size: unlike a time
+        // step, no small correction here carries the motion.
+        let tolerance_m = self.tolerance_m.max(1e-7 * self.mesh.bounding_box_diagonal());
+        let (x, report) = self.minimize(x0, &terms, max, tolerance_m)?;
         self.x = x;
         self.v.iter_mut().for_each(|v| *v = Vector3::zeros());
         Ok(report)
@@ -526,7 +529,7 @@ impl FemSimulator {
         alpha
     }
 
-    fn minimize(&mut self, mut x: Vec<Vector3<f64>>, t: &StepTerms, max_iterations: usize) -> Result<(Vec<Vector3<f64>>, StepReport), SimError> {
+    fn minimize(&mut self, mut x: Vec<Vector3<f64>>, t: &StepTerms, max_iterations: usize, absolute_tolerance_m: f64) -> Result<(Vec<Vector3<f64>>, StepReport), SimError> {
         let mut report = StepReport::default();
         let mut energy = self.objective(&x, t);
         if !energy.is_finite() {
@@ -554,7 +557,7 @@ impl FemSimulator {
             // absolute threshold on energy or on a coarse length would accept the
             // inertial prediction of a small vibration and drop its elastic forces.
             let motion_m = if t.inertia_weight > 0.0 { x.iter().zip(&t.start).map(|(a, b)| (a - b).norm()).fold(0.0, f64::max) } else { 0.0 };
-            let tolerance_m = self.tolerance_m.max(1e-5 * motion_m);
+            let tolerance_m = absolute_tolerance_m.max(1e-5 * motion_m);
             if step_m <= tolerance_m {
                 return Ok((x, report));
             }
@@ -572,19 +575,19 @@ impl FemSimulator {
             }
             let Some((trial, e)) = accepted else {
                 // No decrease possible at this precision: converged as far as f64 allows.
-                if step_m * alpha <= 1e3 * self.tolerance_m {
+                if step_m * alpha <= 1e3 * absolute_tolerance_m {
                     return Ok((x, report));
                 }
-                return Err(SimError::NoConvergence { iterations: iteration, step_m, tolerance_m: self.tolerance_m });
+                return Err(SimError::NoConvergence { iterations: iteration, step_m, tolerance_m: absolute_tolerance_m });
             };
             x = trial;
             energy = e;
             last_step = step_m * alpha;
-            if last_step <= self.tolerance_m {
+            if last_step <= absolute_tolerance_m {
                 return Ok((x, report));
             }
         }
-        Err(SimError::NoConvergence { iterations: max_iterations, step_m: last_step, tolerance_m: self.tolerance_m })
+        Err(SimError::NoConvergence { iterations: max_iterations, step_m: last_step, tolerance_m: absolute_tolerance_m })
     }
 }
 
@@ -662,7 +665,7 @@ impl Simulator for FemSimulator {
             .map(|(v, p)| if self.dof_of[v].is_some() { p } else { self.mesh.positions[v] })
             .collect();
         let max = self.config.max_newton_iterations;
-        let (x, report) = self.minimize(start, &terms, max)?;
+        let (x, report) = self.minimize(start, &terms, max, self.tolerance_m)?;
         let v: Vec<Vector3<f64>> = x.iter().zip(&self.x).map(|(a, b)| (a - b) / h).collect();
         if x.iter().chain(&v).any(|p| !p.iter().all(|c| c.is_finite())) {
             return Err(SimError::NotFinite("the new state"));
