@@ -609,3 +609,59 @@ pub fn linear_modal_baseline(truth: &Truth, scene: &Scene, base_dir: &Path, r: u
         r: modes.len(),
     })
 }
+
+/// A strip of `panels` moments of one script, front view (x right, z up): the simulation
+/// in blue and the playback in orange, drawn over each other, so a person can see where
+/// they part.
+pub fn preview_svg(truth: &Truth, portrait_bytes: &[u8], script: usize, panels: usize) -> Result<String, String> {
+    let portrait = Portrait::open(portrait_bytes).map_err(|s| format!("portrait: {s}"))?;
+    let (Some(frames), Some(plan)) = (truth.frames.get(script), truth.scripts.get(script)) else {
+        return Err(format!("no script {script}"));
+    };
+    let n = truth.render_rest.len();
+    let mut buffer = vec![0.0; Player::buffer_len(&portrait)];
+    let mut player = Player::new(portrait, &mut buffer).map_err(|s| s.to_string())?;
+    let mut xyz = vec![0.0f32; 3 * n];
+    let picks: Vec<usize> = (0..panels).map(|k| (k * (frames.len() - 1)) / panels.max(2).saturating_sub(1).max(1)).collect();
+    let mut played = Vec::new();
+    for f in 0..frames.len() {
+        for &(frame, e) in &plan.hits {
+            if frame == f {
+                player.excite(e).map_err(|s| s.to_string())?;
+            }
+        }
+        player.advance(truth.frame_dt_s as f32).map_err(|s| s.to_string())?;
+        if picks.contains(&f) {
+            player.positions(0, n as u32, &mut xyz).map_err(|s| s.to_string())?;
+            played.push(xyz.clone());
+        }
+    }
+    // One scale for every panel, from the extent of all shown positions.
+    let (mut lo, mut hi) = (Vector3::repeat(f64::INFINITY), Vector3::repeat(f64::NEG_INFINITY));
+    for &f in &picks {
+        for p in &frames[f] {
+            lo = lo.inf(p);
+            hi = hi.sup(p);
+        }
+    }
+    let extent = (hi.x - lo.x).max(hi.z - lo.z).max(1e-9);
+    let size = 180.0;
+    let (w, h) = (size * panels as f64 + 10.0, size + 40.0);
+    let mut svg = format!("<svg xmlns='http://www.w3.org/2000/svg' width='{w}' height='{h}' font-family='sans-serif' font-size='11'>\n<rect width='100%' height='100%' fill='white'/>\n");
+    for (k, (&f, play)) in picks.iter().zip(&played).enumerate() {
+        let ox = 5.0 + k as f64 * size;
+        let map = |x: f64, z: f64| (ox + 10.0 + (size - 20.0) * (x - lo.x) / extent, 10.0 + (size - 20.0) * (1.0 - (z - lo.z) / extent));
+        svg += &format!("<rect x='{ox}' y='5' width='{}' height='{}' fill='none' stroke='#ccc'/>\n", size - 4.0, size);
+        for p in &frames[f] {
+            let (x, y) = map(p.x, p.z);
+            svg += &format!("<circle cx='{x:.1}' cy='{y:.1}' r='1.6' fill='#1f77b4' fill-opacity='0.6'/>");
+        }
+        for v in 0..n {
+            let (x, y) = map(play[3 * v] as f64, play[3 * v + 2] as f64);
+            svg += &format!("<circle cx='{x:.1}' cy='{y:.1}' r='1.0' fill='#ff7f0e' fill-opacity='0.8'/>");
+        }
+        svg += &format!("\n<text x='{}' y='{}' text-anchor='middle'>t = {:.2} s</text>\n", ox + size / 2.0, size + 22.0, f as f64 * truth.frame_dt_s);
+    }
+    svg += &format!("<text x='10' y='{}' fill='#1f77b4'>simulation</text><text x='90' y='{}' fill='#ff7f0e'>playback</text>\n", h - 4.0, h - 4.0);
+    Ok(svg + "</svg>\n")
+}

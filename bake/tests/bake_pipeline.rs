@@ -181,6 +181,10 @@ fn eval_reports_error_against_run_time_for_each_regime() {
     // reports for a well-sampled single hit.
     let single: Vec<f64> = evaluation.results.iter().filter(|r| r.regime == quaver_bake::eval::Regime::Single).map(|r| r.relative_error).collect();
     assert!(single.iter().all(|&e| e < 0.05), "single-hit errors {single:?}");
+    // The preview strip draws every vertex of the simulation and of the playback per panel.
+    let truth = quaver_bake::eval::prepare(&scene, Path::new("."), evaluation.frame_dt_s, 1).unwrap();
+    let svg = quaver_bake::eval::preview_svg(&truth, &bytes, 2, 4).unwrap();
+    assert_eq!(svg.matches("<circle").count(), 4 * 2 * 24);
     let dir = scratch("eval-report");
     evaluation.write(&dir).unwrap();
     for f in ["report.md", "results.csv", "error_over_time.svg"] {

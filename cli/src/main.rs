@@ -110,6 +110,11 @@ fn eval(scene_path: &Path, portrait_path: &Path, out: &Path, scripts: usize, swe
     let truth = eval::prepare(&scene, base, portrait.meta().sample_dt_s as f64, scripts)?;
     let evaluation = eval::score(&truth, &bytes)?;
     evaluation.write(out)?;
+    // The first dense script (the hardest regime), as a strip of pictures.
+    if let Some(dense) = truth.scripts.iter().position(|s| s.regime == eval::Regime::Dense) {
+        let preview = eval::preview_svg(&truth, &bytes, dense, 8)?;
+        std::fs::write(out.join("preview.svg"), preview).map_err(|e| format!("{}: {e}", out.join("preview.svg").display()))?;
+    }
     print!("{}", evaluation.markdown());
     if sweep {
         let variants = quaver_bake::bake::standard_variants(&scene, portrait.reduced_dim());
@@ -140,7 +145,7 @@ fn eval(scene_path: &Path, portrait_path: &Path, out: &Path, scripts: usize, swe
             return Err("player stress produced a non-finite state".into());
         }
     }
-    println!("wrote {} (report.md, results.csv, error_over_time.svg{})", out.display(), if sweep { ", sweep.md, sweep.csv, error_vs_runtime.svg" } else { "" });
+    println!("wrote {} (report.md, results.csv, error_over_time.svg, preview.svg{})", out.display(), if sweep { ", sweep.md, sweep.csv, error_vs_runtime.svg" } else { "" });
     Ok(())
 }
 
@@ -205,11 +210,15 @@ fn demo(out: &Path) -> Result<(), String> {
     );
     println!("portrait: {}", portrait_path.display());
     println!("quick evaluation (1 held-out script per regime; `quaver eval` runs more):");
-    let evaluation = eval::evaluate(&scene, out, &bytes, 1)?;
+    let truth = eval::prepare(&scene, out, portrait.meta().sample_dt_s as f64, 1)?;
+    let evaluation = eval::score(&truth, &bytes)?;
     evaluation.write(out)?;
+    if let Some(dense) = truth.scripts.iter().position(|s| s.regime == eval::Regime::Dense) {
+        std::fs::write(out.join("preview.svg"), eval::preview_svg(&truth, &bytes, dense, 8)?).map_err(|e| format!("{}: {e}", out.display()))?;
+    }
     print!("{}", evaluation.markdown());
     let s = eval::stress(&bytes, 1_000_000, scene.sampling.seed)?;
     println!("player stress: {} random advances and {} excitations in {:.2} s: all finite {}, largest |q| {:.3e}", s.advances, s.excitations, s.seconds, s.all_finite, s.max_abs_q);
-    println!("wrote {}/report.md, results.csv, error_over_time.svg", out.display());
+    println!("wrote {}/report.md, results.csv, error_over_time.svg, preview.svg", out.display());
     Ok(())
 }
