@@ -327,7 +327,7 @@ fn tabulate(
     for irf in &projected {
         // Motion about the rest state of the force the IRF plays under.
         let force = match irf.entry {
-            Entry::Excitation(e) => force_of(scene, e as usize) as usize,
+            Entry::Excitation(e) => scene.force_index(e as usize),
             Entry::Continuation(k) => k as usize,
         };
         sum_q2 += irf.q.chunks_exact(r).flat_map(|row| row.iter().zip(&rest_q[force]).map(|(a, b)| ((a - b) as f64).powi(2))).sum::<f64>();
@@ -357,18 +357,9 @@ fn tabulate(
             .excitations
             .iter()
             .enumerate()
-            .map(|(i, e)| ExcitationData { name: e.name.clone(), force: force_of(scene, i), duration_s: e.duration_s as f32 })
+            .map(|(i, e)| ExcitationData { name: e.name.clone(), force: scene.force_index(i) as u32, duration_s: e.duration_s as f32 })
             .collect(),
         irfs: projected,
-    }
-}
-
-fn force_of(scene: &Scene, excitation: usize) -> u32 {
-    let name = &scene.excitations[excitation].force;
-    if name.is_empty() {
-        0
-    } else {
-        1 + scene.forces.iter().position(|f| &f.name == name).unwrap_or(0) as u32
     }
 }
 

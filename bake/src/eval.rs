@@ -120,10 +120,7 @@ fn simulate(sim: &FemSimulator, rest: &[Vector3<f64>], script: &Script, delay: u
     for f in 0..script.frames {
         for &(frame, e) in &script.hits {
             if frame + delay == f {
-                let spec = &scene.excitations[e as usize];
-                let region = spec.region.region();
-                let dv = Vector3::new(spec.delta_velocity_m_s[0], spec.delta_velocity_m_s[1], spec.delta_velocity_m_s[2]);
-                let impulse: Vec<Vector3<f64>> = s.rest_positions().iter().zip(s.masses()).map(|(p, &m)| if region.contains(p) { dv * m } else { Vector3::zeros() }).collect();
+                let impulse = scene.excitations[e as usize].impulse(s.rest_positions(), s.masses());
                 s.apply_impulse(&impulse).map_err(|e| e.to_string())?;
                 s.set_force(forces[e as usize]).map_err(|e| e.to_string())?;
             }

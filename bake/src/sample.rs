@@ -83,13 +83,6 @@ impl Sampler<'_> {
         sim.positions().iter().zip(rest).all(|(x, r)| (x - r).norm() < tolerance) && sim.velocities().iter().all(|v| v.norm() < tolerance)
     }
 
-    fn impulse(&self, sim: &FemSimulator, excitation: usize) -> Vec<Vector3<f64>> {
-        let e = &self.scene.excitations[excitation];
-        let region = e.region.region();
-        let dv = Vector3::new(e.delta_velocity_m_s[0], e.delta_velocity_m_s[1], e.delta_velocity_m_s[2]);
-        sim.rest_positions().iter().zip(sim.masses()).map(|(p, &m)| if region.contains(p) { dv * m } else { Vector3::zeros() }).collect()
-    }
-
     /// One walk: from rest under no force, `hits_per_walk` random excitations, each next
     /// one at a random gap into the previous IRF; a continuation chain after every IRF.
     pub fn walk(&self, seed: u64, mut progress: impl FnMut(usize)) -> Result<(Vec<RecordedIrf>, usize), SimError> {
@@ -106,7 +99,7 @@ impl Sampler<'_> {
             let force = self.excitation_force[e];
             let start_u = flatten(sim.positions(), &rest);
             let start_v = flatten_v(sim.velocities());
-            sim.apply_impulse(&self.impulse(&sim, e))?;
+            sim.apply_impulse(&self.scene.excitations[e].impulse(sim.rest_positions(), sim.masses()))?;
             sim.set_force(force)?;
             let duration = self.scene.excitations[e].duration_s;
             let (irf, n) = self.record(&mut sim, Entry::Excitation(e as u32), duration, start_u, start_v)?;

@@ -242,7 +242,26 @@ pub struct Built {
     pub excitation_force: Vec<usize>,
 }
 
+impl ExcitationSpec {
+    /// The impulse I = m Δv on the vertices of its region (zero elsewhere), N·s.
+    pub fn impulse(&self, rest_positions: &[Vector3<f64>], masses: &[f64]) -> Vec<Vector3<f64>> {
+        let region = self.region.region();
+        let dv = v3(self.delta_velocity_m_s);
+        rest_positions.iter().zip(masses).map(|(p, &m)| if region.contains(p) { dv * m } else { Vector3::zeros() }).collect()
+    }
+}
+
 impl Scene {
+    /// Force index (1-based into `forces`, 0 = none) that excitation `e` switches to.
+    pub fn force_index(&self, e: usize) -> usize {
+        let name = &self.excitations[e].force;
+        if name.is_empty() {
+            0
+        } else {
+            1 + self.forces.iter().position(|f| &f.name == name).unwrap_or(0)
+        }
+    }
+
     /// Parses TOML; errors carry the key and line (from the toml crate's spans).
     pub fn parse(text: &str, path: &Path) -> Result<Self, String> {
         let scene: Scene = toml::from_str(text).map_err(|e| format!("{}: {e}", path.display()))?;
@@ -339,11 +358,7 @@ impl Scene {
             })
             .collect();
         config.forces = self.forces.iter().map(|f| ForceField { region: f.region.region(), acceleration_m_s2: v3(f.acceleration_m_s2) }).collect();
-        let excitation_force = self
-            .excitations
-            .iter()
-            .map(|e| if e.force.is_empty() { 0 } else { 1 + self.forces.iter().position(|f| f.name == e.force).unwrap_or(0) })
-            .collect();
+        let excitation_force = (0..self.excitations.len()).map(|e| self.force_index(e)).collect();
         let simulator = FemSimulator::new(mesh, config)?;
         Ok(Built { simulator, embedding, excitation_force })
     }
