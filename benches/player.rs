@@ -33,8 +33,16 @@ fn portrait(irfs: usize, r: usize, vertices: usize) -> AlignedBytes {
         forces: vec![ForceData { rest_q: vec![0.0; r] }],
         excitations: vec![ExcitationData { name: "hit".into(), force: 0, duration_s: 0.05 }],
         irfs: list,
+        triangles: grid_triangles(vertices),
     };
-    AlignedBytes::new(&pack::write(&data, PackOptions::default()).unwrap())
+    AlignedBytes::new(&pack::write(&data, PackOptions { normals: true, bounds: true, ..PackOptions::default() }).unwrap())
+}
+
+/// Two triangles per cell of a square grid over the first w² vertices (w = ⌊√vertices⌋).
+fn grid_triangles(vertices: usize) -> Vec<[u32; 3]> {
+    let w = (vertices as f64).sqrt() as u32;
+    let at = |i: u32, j: u32| i * w + j;
+    (0..w.saturating_sub(1)).flat_map(|i| (0..w - 1).flat_map(move |j| [[at(i, j), at(i + 1, j), at(i, j + 1)], [at(i + 1, j), at(i + 1, j + 1), at(i, j + 1)]])).collect()
 }
 
 fn configure(c: &mut Criterion) -> Criterion {
@@ -101,5 +109,27 @@ fn positions(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group! { name = benches; config = configure(&mut Criterion::default()); targets = advance, excite, positions }
+/// What a renderer adds per frame, next to positions of the same mesh (r = 8, a grid
+/// of 10,000 vertices): normals from this frame's positions, normals reconstructing
+/// their own corners, and bounds.
+fn shading(c: &mut Criterion) {
+    let (r, vertices) = (8, 10_000usize);
+    let bytes = portrait(1, r, vertices);
+    let p = Portrait::open(&bytes).unwrap();
+    let mut buffer = vec![0.0; Player::buffer_len(&p)];
+    let mut player = Player::new(p, &mut buffer).unwrap();
+    player.excite(0).unwrap();
+    player.advance(0.01).unwrap();
+    let mut xyz = vec![0.0f32; 3 * vertices];
+    let mut normals = vec![0.0f32; 3 * vertices];
+    player.positions(0, vertices as u32, &mut xyz).unwrap();
+    let mut group = c.benchmark_group("shading_r8_10k");
+    group.bench_function("positions", |b| b.iter(|| player.positions(0, vertices as u32, black_box(&mut xyz)).unwrap()));
+    group.bench_function("normals_from_positions", |b| b.iter(|| player.normals(Some(&xyz), 0, vertices as u32, black_box(&mut normals)).unwrap()));
+    group.bench_function("normals_reconstructing", |b| b.iter(|| player.normals(None, 0, vertices as u32, black_box(&mut normals)).unwrap()));
+    group.bench_function("bounds", |b| b.iter(|| black_box(player.bounds().unwrap())));
+    group.finish();
+}
+
+criterion_group! { name = benches; config = configure(&mut Criterion::default()); targets = advance, excite, positions, shading }
 criterion_main!(benches);

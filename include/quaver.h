@@ -29,6 +29,11 @@
 #define QV_PLAYER_ALIGNMENT 16
 
 /**
+ * Element type of `qv_basis` arrays: IEEE binary32.
+ */
+#define QV_ELEMENT_F32 0
+
+/**
  * Result of every fallible `qv_` call. `QV_OK` is zero.
  */
 enum qv_status
@@ -162,7 +167,51 @@ typedef struct {
    * 1 when the portrait stores excitation names.
    */
   uint32_t has_names;
+  /**
+   * 1 when `qv_player_normals` works: render triangles stored and the library built
+   * with them.
+   */
+  uint32_t has_normals;
+  /**
+   * 1 when `qv_player_bounds` works: extents stored and the library built with them.
+   */
+  uint32_t has_bounds;
 } qv_portrait_info;
+
+/**
+ * Where the basis U and the rest positions lie inside the portrait bytes, for
+ * uploading them to the GPU and reconstructing p = p_rest + U q in a vertex shader.
+ * Element (vertex v, mode i, axis a) of U is at byte
+ * `v * basis_vertex_stride + i * basis_mode_stride + a * 4` from `basis`.
+ */
+typedef struct {
+  /**
+   * U, vertex-major: [vertex][mode][xyz]. Points into the portrait's bytes.
+   */
+  const float *basis;
+  /**
+   * p_rest: [vertex][xyz]. Points into the portrait's bytes.
+   */
+  const float *rest;
+  /**
+   * QV_ELEMENT_F32.
+   */
+  uint32_t element_type;
+  uint32_t vertex_count;
+  uint32_t reduced_dim;
+  /**
+   * Bytes from one vertex's rows of U to the next (12 × reduced_dim).
+   */
+  uint32_t basis_vertex_stride;
+  /**
+   * Bytes from one mode to the next within a vertex (12).
+   */
+  uint32_t basis_mode_stride;
+  /**
+   * Bytes from one rest position to the next (12).
+   */
+  uint32_t rest_vertex_stride;
+} qv_basis;
 
 /**
  * Where a player is, for debugging and for skipping work at rest.
@@ -185,6 +234,14 @@ typedef struct {
    */
   uint32_t at_rest;
 } qv_player_state;
+
+/**
+ * A box that contains every vertex: min and max corner.
+ */
+typedef struct {
+  float min[3];
+  float max[3];
+} qv_bounds;
 
 #ifdef __cplusplus
 extern "C" {
@@ -230,6 +287,15 @@ qv_status qv_portrait_get_info(const qv_portrait *p, qv_portrait_info *out);
  * `p` is NULL or an open portrait; `xyz` is NULL or writable for `xyz_len` floats.
  */
 qv_status qv_portrait_rest_positions(const qv_portrait *p, float *xyz, size_t xyz_len);
+
+/**
+ * Where U and p_rest lie in the portrait's bytes, and their layout (see `qv_basis`).
+ * The pointers stay valid as long as the portrait's bytes do.
+ *
+ * # Safety
+ * `p` is NULL or an open portrait; `out` is NULL or writable.
+ */
+qv_status qv_portrait_basis(const qv_portrait *p, qv_basis *out);
 
 /**
  * Index of the excitation called `name` (NUL-terminated UTF-8).
@@ -321,6 +387,42 @@ qv_status qv_player_positions(const qv_player *player,
  * or writable.
  */
 qv_status qv_player_get_state(const qv_player *player, qv_player_state *out);
+
+/**
+ * Unit normals of vertices [first_vertex, first_vertex + vertex_count) into `normals`
+ * (3 floats per vertex): area-weighted sums of the normals of each vertex's render
+ * triangles (zero for a vertex on no triangle). `positions` is NULL, and corners are
+ * reconstructed from the state (about 13 vertex reconstructions per normal), or this
+ * frame's positions of *all* vertices from `qv_player_positions` (positions_len ≥
+ * 3 × vertex_count of the portrait), which makes a normal cost a few cross products.
+ * QV_ERROR_MISSING_SECTION when the portrait has no triangles, QV_ERROR_UNSUPPORTED_FEATURE
+ * when the library was built without `normals`. Concurrent calls on one player are safe.
+ *
+ * # Safety
+ * `player` is NULL or an initialised player not being mutated meanwhile; `positions` is
+ * NULL or readable for `positions_len` floats; `normals` is NULL or writable for
+ * `normals_len` floats.
+ */
+qv_status qv_player_normals(const qv_player *player,
+                            const float *positions,
+                            size_t positions_len,
+                            uint32_t first_vertex,
+                            uint32_t vertex_count,
+                            float *normals,
+                            size_t normals_len);
+
+/**
+ * A box that contains every vertex of the player's current state, for culling:
+ * conservative (never smaller than the mesh), from per-IRF extents computed at bake
+ * time, widened by how far the state is from the stored sample it is measured from.
+ * QV_ERROR_MISSING_SECTION when the portrait has no extents, QV_ERROR_UNSUPPORTED_FEATURE
+ * when the library was built without `bounds`.
+ *
+ * # Safety
+ * `player` is NULL or an initialised player not being mutated meanwhile; `out` is NULL
+ * or writable.
+ */
+qv_status qv_player_bounds(const qv_player *player, qv_bounds *out);
 
 #ifdef __cplusplus
 }  // extern "C"

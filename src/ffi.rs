@@ -52,6 +52,45 @@ pub struct qv_portrait_info {
     pub has_velocities: u32,
     /// 1 when the portrait stores excitation names.
     pub has_names: u32,
+    /// 1 when `qv_player_normals` works: render triangles stored and the library built
+    /// with them.
+    pub has_normals: u32,
+    /// 1 when `qv_player_bounds` works: extents stored and the library built with them.
+    pub has_bounds: u32,
+}
+
+/// Element type of `qv_basis` arrays: IEEE binary32.
+pub const QV_ELEMENT_F32: u32 = 0;
+
+/// Where the basis U and the rest positions lie inside the portrait bytes, for
+/// uploading them to the GPU and reconstructing p = p_rest + U q in a vertex shader.
+/// Element (vertex v, mode i, axis a) of U is at byte
+/// `v * basis_vertex_stride + i * basis_mode_stride + a * 4` from `basis`.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct qv_basis {
+    /// U, vertex-major: [vertex][mode][xyz]. Points into the portrait's bytes.
+    pub basis: *const f32,
+    /// p_rest: [vertex][xyz]. Points into the portrait's bytes.
+    pub rest: *const f32,
+    /// QV_ELEMENT_F32.
+    pub element_type: u32,
+    pub vertex_count: u32,
+    pub reduced_dim: u32,
+    /// Bytes from one vertex's rows of U to the next (12 × reduced_dim).
+    pub basis_vertex_stride: u32,
+    /// Bytes from one mode to the next within a vertex (12).
+    pub basis_mode_stride: u32,
+    /// Bytes from one rest position to the next (12).
+    pub rest_vertex_stride: u32,
+}
+
+/// A box that contains every vertex: min and max corner.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct qv_bounds {
+    pub min: [f32; 3],
+    pub max: [f32; 3],
 }
 
 /// Where a player is, for debugging and for skipping work at rest.
@@ -231,6 +270,8 @@ pub unsafe extern "C" fn qv_portrait_get_info(p: *const qv_portrait, out: *mut q
             trajectory_encoding: m.encoding as u32,
             has_velocities: p.has_velocities() as u32,
             has_names: p.name(0).is_some() as u32,
+            has_normals: p.triangles().is_some() as u32,
+            has_bounds: p.bounds().is_some() as u32,
         };
         Ok(())
     });
@@ -248,6 +289,32 @@ pub unsafe extern "C" fn qv_portrait_rest_positions(p: *const qv_portrait, xyz: 
     let result = unsafe { portrait(p) }.and_then(|p| {
         let rest = p.rest_positions();
         unsafe { out_slice(xyz, xyz_len, rest.len()) }?.copy_from_slice(rest);
+        Ok(())
+    });
+    status_of(result)
+}
+
+/// Where U and p_rest lie in the portrait's bytes, and their layout (see `qv_basis`).
+/// The pointers stay valid as long as the portrait's bytes do.
+///
+/// # Safety
+/// `p` is NULL or an open portrait; `out` is NULL or writable.
+#[no_mangle]
+pub unsafe extern "C" fn qv_portrait_basis(p: *const qv_portrait, out: *mut qv_basis) -> qv_status {
+    // SAFETY: forwarded contract.
+    let result = unsafe { portrait(p) }.and_then(|p| {
+        let m = p.meta();
+        let row = m.reduced_dim.checked_mul(12).ok_or(Status::QV_ERROR_MALFORMED)?;
+        unsafe { out_slice(out, 1, 1) }?[0] = qv_basis {
+            basis: p.basis().as_ptr(),
+            rest: p.rest_positions().as_ptr(),
+            element_type: QV_ELEMENT_F32,
+            vertex_count: m.vertex_count,
+            reduced_dim: m.reduced_dim,
+            basis_vertex_stride: row,
+            basis_mode_stride: 12,
+            rest_vertex_stride: 12,
+        };
         Ok(())
     });
     status_of(result)
@@ -414,6 +481,70 @@ pub unsafe extern "C" fn qv_player_get_state(player: *const qv_player, out: *mut
             local_time: st.local_time_s(),
             at_rest: st.irf().is_none() as u32,
         };
+        Ok(())
+    });
+    status_of(result)
+}
+
+/// Unit normals of vertices [first_vertex, first_vertex + vertex_count) into `normals`
+/// (3 floats per vertex): area-weighted sums of the normals of each vertex's render
+/// triangles (zero for a vertex on no triangle). `positions` is NULL, and corners are
+/// reconstructed from the state (about 13 vertex reconstructions per normal), or this
+/// frame's positions of *all* vertices from `qv_player_positions` (positions_len ≥
+/// 3 × vertex_count of the portrait), which makes a normal cost a few cross products.
+/// QV_ERROR_MISSING_SECTION when the portrait has no triangles, QV_ERROR_UNSUPPORTED_FEATURE
+/// when the library was built without `normals`. Concurrent calls on one player are safe.
+///
+/// # Safety
+/// `player` is NULL or an initialised player not being mutated meanwhile; `positions` is
+/// NULL or readable for `positions_len` floats; `normals` is NULL or writable for
+/// `normals_len` floats.
+#[no_mangle]
+pub unsafe extern "C" fn qv_player_normals(
+    player: *const qv_player,
+    positions: *const f32,
+    positions_len: usize,
+    first_vertex: u32,
+    vertex_count: u32,
+    normals: *mut f32,
+    normals_len: usize,
+) -> qv_status {
+    // SAFETY: forwarded contract.
+    let result = unsafe { player_parts(player) }.and_then(|(memory, buffer)| {
+        let r = memory.portrait.reduced_dim();
+        let q = buffer.get(2 * r..3 * r).ok_or(Status::QV_ERROR_BAD_PLAYER)?;
+        let all = if positions.is_null() {
+            None
+        } else if (positions as usize) % align_of::<f32>() != 0 {
+            return Err(Status::QV_ERROR_MISALIGNED);
+        } else {
+            // SAFETY: the caller guarantees `positions_len` readable floats.
+            Some(unsafe { slice::from_raw_parts(positions, positions_len) })
+        };
+        let count = (vertex_count as usize).checked_mul(3).ok_or(Status::QV_ERROR_OUT_OF_RANGE)?;
+        let out = unsafe { out_slice(normals, normals_len, count) }?;
+        crate::surface::normals(&memory.portrait, q, all, first_vertex, vertex_count, out)
+    });
+    status_of(result)
+}
+
+/// A box that contains every vertex of the player's current state, for culling:
+/// conservative (never smaller than the mesh), from per-IRF extents computed at bake
+/// time, widened by how far the state is from the stored sample it is measured from.
+/// QV_ERROR_MISSING_SECTION when the portrait has no extents, QV_ERROR_UNSUPPORTED_FEATURE
+/// when the library was built without `bounds`.
+///
+/// # Safety
+/// `player` is NULL or an initialised player not being mutated meanwhile; `out` is NULL
+/// or writable.
+#[no_mangle]
+pub unsafe extern "C" fn qv_player_bounds(player: *const qv_player, out: *mut qv_bounds) -> qv_status {
+    // SAFETY: forwarded contract.
+    let result = unsafe { player_parts(player) }.and_then(|(memory, buffer)| {
+        let r = memory.portrait.reduced_dim();
+        let q = buffer.get(2 * r..3 * r).ok_or(Status::QV_ERROR_BAD_PLAYER)?;
+        let b = crate::surface::bounds(&memory.portrait, q, memory.state.reference(&memory.portrait)?)?;
+        unsafe { out_slice(out, 1, 1) }?[0] = qv_bounds { min: [b[0], b[1], b[2]], max: [b[3], b[4], b[5]] };
         Ok(())
     });
     status_of(result)

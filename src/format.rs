@@ -5,8 +5,10 @@
 pub const MAGIC: [u8; 8] = [0x89, b'Q', b'V', b'P', b'\r', b'\n', 0x1A, b'\n'];
 /// Major version this player reads; a different major is refused.
 pub const VERSION_MAJOR: u16 = 1;
-/// Minor version this player writes; readers accept any minor of their major.
-pub const VERSION_MINOR: u16 = 0;
+/// Newest minor version this player knows; readers accept any minor of their major.
+/// A writer stamps the lowest minor that describes every section it wrote: 0 for the
+/// v1.0 sections, 1 once `TRIS` or `BNDS` is present.
+pub const VERSION_MINOR: u16 = 1;
 /// Size of the fixed header in bytes.
 pub const HEADER_SIZE: usize = 64;
 /// Size of one section table entry in bytes.
@@ -70,6 +72,10 @@ pub mod tag {
     pub const SCALES: u32 = fourcc(b"QSCL");
     /// Excitation names (optional).
     pub const NAMES: u32 = fourcc(b"NAME");
+    /// Render triangles and vertex-to-triangle adjacency, for normals (optional, v1.1).
+    pub const TRIANGLES: u32 = fourcc(b"TRIS");
+    /// Per-mode extents and per-rest-state and per-IRF boxes, for bounds (optional, v1.1).
+    pub const BOUNDS: u32 = fourcc(b"BNDS");
 }
 
 /// Byte size of the `META` section and its field offsets.

@@ -33,6 +33,8 @@ pub mod player;
 /// cbindgen:ignore
 pub mod portrait;
 mod status;
+/// cbindgen:ignore
+pub mod surface;
 
 pub use format::Encoding;
 pub use player::{reconstruct, Player, PlayerState};

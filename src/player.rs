@@ -5,6 +5,7 @@
 use crate::lookup;
 use crate::portrait::Portrait;
 use crate::status::{QvResult, Status};
+use crate::surface::{self, Reference};
 
 /// Marks "no IRF": the body follows its rest state R_k (plus a decaying mismatch).
 const REST: u32 = u32::MAX;
@@ -42,6 +43,17 @@ impl PlayerState {
     /// Seconds since the current IRF (or rest) began.
     pub fn local_time_s(&self) -> f32 {
         self.tau_s
+    }
+
+    /// The stored state bounds are measured from: the rest state, or the IRF's sample
+    /// nearest the local time.
+    pub(crate) fn reference(&self, portrait: &Portrait<'_>) -> QvResult<Reference> {
+        if self.irf == REST {
+            return Ok(Reference::Rest(self.force));
+        }
+        let irf = portrait.irf(self.irf).ok_or(Status::QV_ERROR_MALFORMED)?;
+        let nearest = libm::roundf(self.tau_s / portrait.meta().sample_dt_s).max(0.0) as u32; // `as` saturates
+        Ok(Reference::Sample { irf: self.irf, sample: nearest.min(irf.sample_count.saturating_sub(1)) })
     }
 }
 
@@ -258,6 +270,17 @@ impl<'p, 'b> Player<'p, 'b> {
     /// Positions p = p_rest + U q of `count` vertices from `first`, xyz interleaved.
     pub fn positions(&self, first: u32, count: u32, xyz: &mut [f32]) -> QvResult<()> {
         reconstruct(&self.portrait, self.reduced_state(), first, count, xyz)
+    }
+
+    /// Unit normals of `count` vertices from `first` (see `surface::normals`);
+    /// `positions` are this frame's positions of all vertices, if the caller has them.
+    pub fn normals(&self, positions: Option<&[f32]>, first: u32, count: u32, xyz: &mut [f32]) -> QvResult<()> {
+        surface::normals(&self.portrait, self.reduced_state(), positions, first, count, xyz)
+    }
+
+    /// A box (min xyz, max xyz) containing every vertex of the current state.
+    pub fn bounds(&self) -> QvResult<[f32; 6]> {
+        surface::bounds(&self.portrait, self.reduced_state(), self.state.reference(&self.portrait)?)
     }
 }
 

@@ -4,6 +4,7 @@
 use crate::bytes::{f16_to_f32, f32_at, f32s, u16_at, u16s, u32_at, u32s, u64_at};
 use crate::format::{self, header, limits, meta, tag, Encoding, RECORD_SIZE};
 use crate::status::{QvResult, Status};
+use crate::surface::{Bounds, Triangles};
 
 /// Largest magnitude a stored float may have. It keeps U·q, distances and blends finite
 /// for every reduced dimension the format allows (|U q| ≤ 1024 · 1e15 · 1e15 < f32::MAX).
@@ -78,6 +79,8 @@ pub struct Portrait<'a> {
     velocities: Option<Samples<'a>>,
     scales: &'a [f32],
     names: Option<&'a [u8]>,
+    triangles: Option<Triangles<'a>>,
+    bounds: Option<Bounds<'a>>,
 }
 
 /// Byte ranges of the known sections, as found in the section table.
@@ -94,6 +97,8 @@ struct Sections<'a> {
     velocities: Option<&'a [u8]>,
     scales: Option<&'a [u8]>,
     names: Option<&'a [u8]>,
+    triangles: Option<&'a [u8]>,
+    bounds: Option<&'a [u8]>,
 }
 
 const MALFORMED: Status = Status::QV_ERROR_MALFORMED;
@@ -194,6 +199,15 @@ impl<'a> Portrait<'a> {
             Some(names) if names.len() < product(&[e + 1, 4])? => return Err(MALFORMED),
             names => names,
         };
+        // Sections only a renderer needs: a build without their feature skips them.
+        let triangles = match s.triangles {
+            Some(b) if cfg!(feature = "normals") => Some(Triangles::layout(b, m.vertex_count)?),
+            _ => None,
+        };
+        let bounds = match s.bounds {
+            Some(b) if cfg!(feature = "bounds") => Some(Bounds::layout(b, m.reduced_dim, m.force_count, m.irf_count)?),
+            _ => None,
+        };
         Ok(Self {
             bytes,
             meta: m,
@@ -208,6 +222,8 @@ impl<'a> Portrait<'a> {
             velocities,
             scales,
             names,
+            triangles,
+            bounds,
         })
     }
 
@@ -262,6 +278,12 @@ impl<'a> Portrait<'a> {
         }
         if self.names.is_some() {
             self.check_names()?;
+        }
+        if let Some(t) = self.triangles {
+            t.check()?;
+        }
+        if let Some(b) = self.bounds {
+            b.check()?;
         }
         Ok(())
     }
@@ -394,6 +416,36 @@ impl<'a> Portrait<'a> {
             }
         }
         true
+    }
+
+    /// Coordinate `k` of sample `s` of IRF `j`'s q, decoded as `sample` decodes it.
+    pub fn sample_value(&self, j: u32, s: u32, k: usize) -> Option<f32> {
+        let r = self.reduced_dim();
+        let irf = self.irf(j)?;
+        if s >= irf.sample_count || k >= r {
+            return None;
+        }
+        let at = (irf.sample_first as usize).checked_add(s as usize)?.checked_mul(r)?.checked_add(k)?;
+        match self.trajectory {
+            Samples::F32(values) => values.get(at).copied(),
+            Samples::Half(raw) => {
+                let h = *raw.get(at)?;
+                match self.meta.encoding {
+                    Encoding::F16 => Some(f16_to_f32(h)),
+                    _ => Some((h as i16) as f32 * *self.scale_row(j, false)?.get(k)?),
+                }
+            }
+        }
+    }
+
+    /// Render triangles and adjacency (`TRIS`), when stored and built with `normals`.
+    pub fn triangles(&self) -> Option<Triangles<'a>> {
+        self.triangles
+    }
+
+    /// Bake-time extents (`BNDS`), when stored and built with `bounds`.
+    pub fn bounds(&self) -> Option<Bounds<'a>> {
+        self.bounds
     }
 
     fn scale_row(&self, j: u32, velocity: bool) -> Option<&'a [f32]> {
@@ -541,6 +593,8 @@ fn read_section_table(bytes: &[u8]) -> QvResult<Sections<'_>> {
             tag::VELOCITIES => &mut s.velocities,
             tag::SCALES => &mut s.scales,
             tag::NAMES => &mut s.names,
+            tag::TRIANGLES => &mut s.triangles,
+            tag::BOUNDS => &mut s.bounds,
             _ if flags & format::FLAG_REQUIRED != 0 => return Err(Status::QV_ERROR_UNSUPPORTED_FEATURE),
             _ => continue, // unknown optional section: skipped
         };

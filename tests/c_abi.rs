@@ -44,13 +44,18 @@ fn shipped() -> &'static Shipped {
         std::fs::write(&portrait, portrait_bytes()).unwrap();
         let small_portrait = dir.join("small.qvp");
         let spec = SyntheticSpec { vertices: 8, reduced_dim: 2, irfs_per_excitation: 2, samples: 4, ..Default::default() };
-        std::fs::write(&small_portrait, pack::write(&synthetic(&spec).0, PackOptions::default()).unwrap()).unwrap();
+        std::fs::write(&small_portrait, pack::write(&synthetic(&spec).0, every_section()).unwrap()).unwrap();
         Shipped { dir, archive: target.join("release/libquaver.a"), portrait, small_portrait }
     })
 }
 
+/// Every optional section, so the C tests reach normals and bounds too.
+fn every_section() -> PackOptions {
+    PackOptions { normals: true, bounds: true, ..PackOptions::default() }
+}
+
 fn portrait_bytes() -> Vec<u8> {
-    pack::write(&synthetic(&SyntheticSpec::default()).0, PackOptions::default()).unwrap()
+    pack::write(&synthetic(&SyntheticSpec::default()).0, every_section()).unwrap()
 }
 
 fn cc() -> String {
@@ -74,6 +79,7 @@ fn build_qv_test(name: &str, extra: &[&str]) -> PathBuf {
         .args(extra)
         .arg(format!("{ROOT}/tests/c/qv_test.c"))
         .arg(&s.archive)
+        .arg("-lm")
         .arg("-o")
         .arg(&exe);
     run(&mut cmd);
@@ -99,7 +105,8 @@ fn header_compiles_as_c99_and_cpp17_without_warnings() {
     run(Command::new(cxx()).args(["-std=c++17", "-x", "c++"]).args(STRICT).arg(format!("-I{ROOT}/include")).args(["-c", &src, "-o"]).arg(s.dir.join("h17.o")));
 }
 
-const SCRIPT: &str = "p e0 a0.016666668 p a0.016666668 p a0.05 p e1 a0.001 p a0.3 p e2 e2 a0 p a0.1 p a1.5 p e0 a0.0123 p a100 p";
+/// e: excite, a: advance, p: positions, n: normals (corners reconstructed), b: bounds.
+const SCRIPT: &str = "p b e0 a0.016666668 p n b a0.016666668 p a0.05 p e1 a0.001 p n a0.3 p b e2 e2 a0 p a0.1 p n b a1.5 p e0 a0.0123 p a100 p n b";
 
 /// The same script through the Rust player, in qv_test's output format.
 fn rust_script_output() -> String {
@@ -115,9 +122,17 @@ fn rust_script_output() -> String {
         match op {
             "e" => player.excite(arg.parse().unwrap()).unwrap(),
             "a" => player.advance(arg.parse().unwrap()).unwrap(),
-            _ => {
-                player.positions(0, vertices, &mut xyz).unwrap();
+            "p" | "n" => {
+                if op == "p" {
+                    player.positions(0, vertices, &mut xyz).unwrap();
+                } else {
+                    player.normals(None, 0, vertices, &mut xyz).unwrap();
+                }
                 out.extend(xyz.iter().map(|x| format!("{:08x}", x.to_bits())));
+                out.push('\n');
+            }
+            _ => {
+                out.extend(player.bounds().unwrap().iter().map(|x| format!("{:08x}", x.to_bits())));
                 out.push('\n');
             }
         }
@@ -130,7 +145,7 @@ fn c_playback_is_bit_identical_to_the_rust_player() {
     let exe = build_qv_test("qv_test", &[]);
     let c_output = run(Command::new(&exe).arg("script").arg(&shipped().portrait).arg(SCRIPT));
     let rust_output = rust_script_output();
-    assert_eq!(c_output.lines().count(), SCRIPT.matches('p').count());
+    assert_eq!(c_output.lines().count(), SCRIPT.split_whitespace().filter(|t| matches!(*t, "p" | "n" | "b")).count());
     assert!(c_output == rust_output, "C and Rust playback differ");
     run(Command::new(&exe).arg("errors").arg(&shipped().portrait));
 }

@@ -12,6 +12,11 @@ fn small_portrait(options: PackOptions) -> Vec<u8> {
     pack::write(&synthetic(&spec).0, options).expect("pack")
 }
 
+/// Every optional section, v1.1 ones included.
+fn full_options() -> PackOptions {
+    PackOptions { normals: true, bounds: true, ..PackOptions::default() }
+}
+
 fn open(bytes: &[u8]) -> Result<(), Status> {
     Portrait::open(&AlignedBytes::new(bytes)).map(|_| ())
 }
@@ -26,7 +31,7 @@ fn reader_sees_what_the_writer_wrote() {
     let spec = SyntheticSpec::default();
     let (data, _) = synthetic(&spec);
     for encoding in [Encoding::F32, Encoding::F16, Encoding::Fixed16] {
-        let bytes = AlignedBytes::new(&pack::write(&data, PackOptions { encoding, velocities: true, names: true }).unwrap());
+        let bytes = AlignedBytes::new(&pack::write(&data, PackOptions { encoding, ..full_options() }).unwrap());
         let p = Portrait::open(&bytes).expect("valid portrait");
         let m = p.meta();
         assert_eq!(m.vertex_count as usize, spec.vertices);
@@ -71,7 +76,7 @@ fn reader_sees_what_the_writer_wrote() {
 fn writer_is_deterministic_and_leaves_out_what_is_not_asked_for() {
     let full = small_portrait(PackOptions::default());
     assert_eq!(full, small_portrait(PackOptions::default()));
-    let lean = small_portrait(PackOptions { encoding: Encoding::F32, velocities: false, names: false });
+    let lean = small_portrait(PackOptions { encoding: Encoding::F32, velocities: false, names: false, normals: false, bounds: false });
     let tags: Vec<String> = section_table(&lean).into_iter().map(|s| s.0).collect();
     assert_eq!(tags, ["META", "REST", "BASI", "FORC", "EXCI", "IRFT", "STRT", "TRAJ"]);
     let p = AlignedBytes::new(&lean);
@@ -83,7 +88,7 @@ fn writer_is_deterministic_and_leaves_out_what_is_not_asked_for() {
 
 #[test]
 fn every_truncated_prefix_is_rejected() {
-    let bytes = small_portrait(PackOptions::default());
+    let bytes = small_portrait(full_options());
     assert_eq!(open(&bytes), Ok(()));
     for len in 0..bytes.len() {
         // Own, exact-sized allocation per prefix, so an over-read cannot hit valid memory.
@@ -96,7 +101,7 @@ fn every_truncated_prefix_is_rejected() {
 
 #[test]
 fn every_single_bit_flip_is_rejected() {
-    let bytes = small_portrait(PackOptions::default());
+    let bytes = small_portrait(full_options());
     let mut damaged = AlignedBytes::new(&bytes);
     for i in 0..bytes.len() {
         for bit in 0..8 {
@@ -126,7 +131,7 @@ fn random_bytes_are_rejected() {
 
 /// Applies `edit` to a valid portrait, reseals the checksum, and opens it.
 fn open_edited(edit: impl FnOnce(&mut Vec<u8>)) -> Result<(), Status> {
-    let mut bytes = small_portrait(PackOptions::default());
+    let mut bytes = small_portrait(full_options());
     edit(&mut bytes);
     seal(&mut bytes);
     open(&bytes)
@@ -184,6 +189,15 @@ fn structurally_bad_files_with_a_correct_checksum_are_malformed() {
     assert_eq!(open_edited(|b| { let (o, _) = section(b, "NAME"); put_u32(b, o + 4, 100); }), MALFORMED);
     // The same tag twice.
     assert_eq!(open_edited(|b| { let at = format::HEADER_SIZE + format::SECTION_ENTRY_SIZE; b[at..at + 4].copy_from_slice(b"META"); }), MALFORMED);
+    // A render triangle with a corner past the last vertex (12 vertices, 10 triangles).
+    assert_eq!(open_edited(|b| { let (o, _) = section(b, "TRIS"); put_u32(b, o + 4, 12); }), MALFORMED);
+    // Vertex 0's triangle list naming a triangle that does not touch it.
+    assert_eq!(open_edited(|b| { let (o, _) = section(b, "TRIS"); put_u32(b, o + 4 * (1 + 30 + 13), 9); }), MALFORMED);
+    // Adjacency offsets that do not end at 3T.
+    assert_eq!(open_edited(|b| { let (o, _) = section(b, "TRIS"); put_u32(b, o + 4 * (1 + 30 + 12), 29); }), MALFORMED);
+    // A negative mode extent, and a box whose min exceeds its max (first IRF box).
+    assert_eq!(open_edited(|b| { let (o, _) = section(b, "BNDS"); put_u32(b, o, (-1.0f32).to_bits()); }), MALFORMED);
+    assert_eq!(open_edited(|b| { let (o, _) = section(b, "BNDS"); put_u32(b, o + 4 * (9 + 12), 1e9f32.to_bits()); }), MALFORMED);
     // Extra bytes after the stated end.
     assert_eq!(open_edited(|b| b.extend_from_slice(&[0; 16])), MALFORMED);
 }
@@ -191,7 +205,7 @@ fn structurally_bad_files_with_a_correct_checksum_are_malformed() {
 #[test]
 fn non_finite_floats_are_rejected() {
     const NOT_FINITE: Result<(), Status> = Err(Status::QV_ERROR_NOT_FINITE);
-    for (name, nan_at) in [("REST", 4), ("BASI", 8), ("STRT", 0), ("TRAJ", 12), ("TVEL", 0)] {
+    for (name, nan_at) in [("REST", 4), ("BASI", 8), ("STRT", 0), ("TRAJ", 12), ("TVEL", 0), ("BNDS", 0), ("BNDS", 40)] {
         let edit = |b: &mut Vec<u8>| { let (o, _) = section(b, name); put_u32(b, o + nan_at, f32::NAN.to_bits()); };
         assert_eq!(open_edited(edit), NOT_FINITE, "NaN in {name}");
         let edit = |b: &mut Vec<u8>| { let (o, _) = section(b, name); put_u32(b, o + nan_at, f32::INFINITY.to_bits()); };
@@ -261,5 +275,22 @@ fn golden_v1_portrait_still_opens() {
     assert_eq!(p.meta().vertex_count, 12);
     assert_eq!(p.find_excitation(b"push0"), Ok(1));
     // The writer still produces exactly this file from the same data.
+    assert!(golden == fresh, "writer output changed: bump the format version or re-bless deliberately");
+}
+
+/// Golden portrait of format v1.1: v1.0 plus render triangles and bounds.
+#[test]
+fn golden_v1_1_portrait_still_opens() {
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/golden/v1.1.qvp");
+    let fresh = small_portrait(full_options());
+    if std::env::var_os("QUAVER_BLESS").is_some() {
+        std::fs::write(path, &fresh).unwrap();
+    }
+    let golden = std::fs::read(path).expect("tests/golden/v1.1.qvp");
+    assert_eq!(u16::from_le_bytes([golden[header::MINOR], golden[header::MINOR + 1]]), 1);
+    let aligned = AlignedBytes::new(&golden);
+    let p = Portrait::open(&aligned).expect("golden v1.1 portrait opens");
+    assert_eq!(p.triangles().map(|t| t.count()), Some(10));
+    assert!(p.bounds().is_some());
     assert!(golden == fresh, "writer output changed: bump the format version or re-bless deliberately");
 }

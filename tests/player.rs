@@ -293,3 +293,113 @@ fn random_play_stays_finite_and_bounded() {
         assert!(peak < 10.0, "state grew to {peak}");
     });
 }
+
+/// A box around every point of `xyz`.
+fn box_of(xyz: &[f32]) -> [f32; 6] {
+    let mut b = [f32::INFINITY, f32::INFINITY, f32::INFINITY, f32::NEG_INFINITY, f32::NEG_INFINITY, f32::NEG_INFINITY];
+    for p in xyz.chunks_exact(3) {
+        for a in 0..3 {
+            b[a] = b[a].min(p[a]);
+            b[a + 3] = b[a + 3].max(p[a]);
+        }
+    }
+    b
+}
+
+#[test]
+fn bounds_contain_every_vertex_through_random_play_in_every_encoding() {
+    for encoding in [quaver::Encoding::F32, quaver::Encoding::F16, quaver::Encoding::Fixed16] {
+        let f = fixture(PackOptions { encoding, normals: true, bounds: true, ..Default::default() });
+        let v = f.spec.vertices;
+        let mut rng = SplitMix(21);
+        let (mut worst_slack, mut frames) = (0.0f32, 0);
+        with_player(&f, |p| {
+            let mut xyz = vec![0.0f32; 3 * v];
+            // At rest the box is the stored rest box, widened only by rounding.
+            p.positions(0, v as u32, &mut xyz).unwrap();
+            let (b, tight) = (p.bounds().unwrap(), box_of(&xyz));
+            assert!((0..6).all(|a| (b[a] - tight[a]).abs() <= 1e-5), "{encoding:?} at rest: {b:?} vs {tight:?}");
+            for step in 0..3000 {
+                if rng.next_u64() % 9 == 0 {
+                    p.excite((rng.next_u64() % 3) as u32).unwrap();
+                }
+                // Game steps between, on and far from the bake's samples.
+                let dt = [0.004f32, 1.0 / 60.0, 0.05, 0.0][step % 4];
+                p.advance(dt).unwrap();
+                p.positions(0, v as u32, &mut xyz).unwrap();
+                let (b, tight) = (p.bounds().unwrap(), box_of(&xyz));
+                for a in 0..3 {
+                    assert!(b[a] <= tight[a] && tight[a + 3] <= b[a + 3], "{encoding:?} step {step}: box {b:?} misses {tight:?}");
+                    worst_slack = worst_slack.max((tight[a] - b[a]).max(b[a + 3] - tight[a + 3]));
+                }
+                frames += 1;
+            }
+        });
+        // The box hugs the mesh: its slack stays small next to the mesh's own size.
+        let extent = f.spec.vertices as f32 * 0.05;
+        println!("{encoding:?}: {frames} frames, worst slack {worst_slack:.3e} (mesh extent {extent})");
+        assert!(worst_slack < 0.2 * extent, "{encoding:?}: bounds {worst_slack} too loose to cull with");
+    }
+}
+
+/// Area-weighted vertex normals in f64 from positions, the reference for the player's.
+fn reference_normals(xyz: &[f32], triangles: &[[u32; 3]], v: usize) -> Vec<[f64; 3]> {
+    let p = |i: u32| [xyz[3 * i as usize] as f64, xyz[3 * i as usize + 1] as f64, xyz[3 * i as usize + 2] as f64];
+    let mut sum = vec![[0.0f64; 3]; v];
+    for t in triangles {
+        let (a, b, c) = (p(t[0]), p(t[1]), p(t[2]));
+        let (e1, e2) = ([b[0] - a[0], b[1] - a[1], b[2] - a[2]], [c[0] - a[0], c[1] - a[1], c[2] - a[2]]);
+        let n = [e1[1] * e2[2] - e1[2] * e2[1], e1[2] * e2[0] - e1[0] * e2[2], e1[0] * e2[1] - e1[1] * e2[0]];
+        for &i in t {
+            (0..3).for_each(|k| sum[i as usize][k] += n[k]);
+        }
+    }
+    sum.iter().map(|s| { let l = (s[0] * s[0] + s[1] * s[1] + s[2] * s[2]).sqrt(); if l > 0.0 { s.map(|x| x / l) } else { [0.0; 3] } }).collect()
+}
+
+#[test]
+fn normals_match_the_triangles_of_the_reconstructed_mesh_for_any_range() {
+    let spec = SyntheticSpec::default();
+    let (data, _) = synthetic(&spec);
+    let f = fixture(PackOptions { normals: true, ..Default::default() });
+    let v = spec.vertices;
+    with_player(&f, |p| {
+        p.excite(1).unwrap();
+        let mut xyz = vec![0.0f32; 3 * v];
+        for _ in 0..5 {
+            p.advance(0.03).unwrap();
+            p.positions(0, v as u32, &mut xyz).unwrap();
+            let want = reference_normals(&xyz, &data.triangles, v);
+            let mut given = vec![0.0f32; 3 * v];
+            p.normals(Some(&xyz), 0, v as u32, &mut given).unwrap();
+            for (first, count) in [(0u32, v as u32), (3, 5), (v as u32 - 1, 1)] {
+                let mut own = vec![7.0f32; 3 * count as usize];
+                p.normals(None, first, count, &mut own).unwrap();
+                for (k, n) in own.chunks_exact(3).enumerate() {
+                    let i = first as usize + k;
+                    let w = want[i];
+                    let g = &given[3 * i..3 * i + 3];
+                    let length = (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt();
+                    assert!((length - 1.0).abs() < 1e-5, "vertex {i}: |n| = {length}");
+                    for a in 0..3 {
+                        assert!((n[a] as f64 - w[a]).abs() < 1e-4, "vertex {i}: {n:?} vs {w:?}");
+                        assert!((n[a] - g[a]).abs() < 1e-5, "vertex {i}: reconstructed {n:?} vs from positions {g:?}");
+                    }
+                }
+            }
+        }
+        // Errors leave the output untouched.
+        let mut out = vec![7.0f32; 6];
+        assert_eq!(p.normals(None, v as u32 - 1, 2, &mut out), Err(Status::QV_ERROR_OUT_OF_RANGE));
+        assert_eq!(p.normals(None, 0, 3, &mut out), Err(Status::QV_ERROR_BUFFER_TOO_SMALL));
+        assert_eq!(p.normals(Some(&xyz[..3]), 0, 2, &mut out), Err(Status::QV_ERROR_BUFFER_TOO_SMALL));
+        assert!(out.iter().all(|&x| x == 7.0));
+    });
+    // A portrait baked without triangles or extents says so.
+    let lean = fixture(PackOptions::default());
+    with_player(&lean, |p| {
+        let mut out = vec![0.0f32; 3];
+        assert_eq!(p.normals(None, 0, 1, &mut out), Err(Status::QV_ERROR_MISSING_SECTION));
+        assert_eq!(p.bounds(), Err(Status::QV_ERROR_MISSING_SECTION));
+    });
+}

@@ -10,7 +10,7 @@ use quaver::{Encoding, Portrait};
 use rayon::prelude::*;
 
 use crate::aligned::AlignedBytes;
-use crate::pack::{self, Entry, ExcitationData, ForceData, IrfData, PackOptions, PortraitData};
+use crate::pack::{self, Entry, ExcitationData, ForceData, IrfData, PortraitData};
 use crate::reduce::{mass_pca, Basis, Snapshots};
 use crate::sample::{Checkpoints, RecordedIrf, Sampler};
 use crate::scene::{EncodingSpec, Scene};
@@ -166,10 +166,17 @@ pub fn standard_variants(scene: &Scene, baked_r: usize) -> Vec<Variant> {
     out
 }
 
+/// What a sweep makes from a finished bake: the basis over the simulation mesh (for the
+/// reduced-simulation baseline) and one portrait per variant.
+pub struct Sweep {
+    pub basis: Basis,
+    /// A variant whose library lacks an excitation (too few walks) comes back as an error.
+    pub portraits: Vec<(Variant, Result<Vec<u8>, String>)>,
+}
+
 /// Portraits of `variants`, from the walks a finished bake of `scene` left in
 /// `output`'s checkpoint directory (no simulation is rerun).
-/// A variant whose library lacks an excitation (too few walks) comes back as an error.
-pub fn variants(scene: &Scene, scene_text: &str, base_dir: &Path, output: &Path, variants: &[Variant]) -> Result<Vec<(Variant, Result<Vec<u8>, String>)>, String> {
+pub fn variants(scene: &Scene, scene_text: &str, base_dir: &Path, output: &Path, variants: &[Variant]) -> Result<Sweep, String> {
     let checkpoints = Checkpoints::new(output, scene_text);
     if let Some(w) = (0..scene.sampling.walks).find(|&w| checkpoints.steps(w).is_none()) {
         return Err(format!("walk {w} has no checkpoint in {}: bake the scene first", checkpoints.dir.display()));
@@ -181,12 +188,12 @@ pub fn variants(scene: &Scene, scene_text: &str, base_dir: &Path, output: &Path,
         let r = v.r.unwrap_or(basis.rank()).clamp(1, basis.rank());
         let truncated = Basis { modes: basis.modes[..r].to_vec(), captured: basis.captured.clone(), singular_values: basis.singular_values.clone() };
         let mut report = BakeReport::default();
-        let mut data = tabulate(scene, &stage.built.simulator, &stage.built.embedding, &truncated, &stage.mass, &checkpoints, v.walks.clamp(1, scene.sampling.walks), &stage.rest_u, &mut report);
+        let mut data = tabulate(scene, &stage.built, &truncated, &stage.mass, &checkpoints, v.walks.clamp(1, scene.sampling.walks), &stage.rest_u, &mut report);
         data.lambda_per_s *= v.lambda_scale;
-        let bytes = pack::write(&data, PackOptions { encoding: v.encoding, velocities: scene.output.velocities, names: scene.output.names }).map_err(|e| e.to_string());
+        let bytes = pack::write(&data, scene.output.pack_options(v.encoding)).map_err(|e| e.to_string());
         out.push((v.clone(), bytes));
     }
-    Ok(out)
+    Ok(Sweep { basis, portraits: out })
 }
 
 fn walk_seed(seed: u64, walk: usize) -> u64 {
@@ -252,8 +259,8 @@ pub fn bake(scene: &Scene, scene_text: &str, base_dir: &Path, output: &Path, opt
 
     // Tabulation.
     let t3 = Instant::now();
-    let data = tabulate(scene, sim, &stage.built.embedding, &basis, mass, &checkpoints, scene.sampling.walks, rest_u, &mut report);
-    let options_for = |encoding| PackOptions { encoding, velocities: scene.output.velocities, names: scene.output.names };
+    let data = tabulate(scene, &stage.built, &basis, mass, &checkpoints, scene.sampling.walks, rest_u, &mut report);
+    let options_for = |encoding| scene.output.pack_options(encoding);
     for encoding in [Encoding::F32, Encoding::F16, Encoding::Fixed16] {
         let bytes = pack::write(&data, options_for(encoding)).map_err(|e| e.to_string())?;
         report.quantisation.push((encoding, quantisation_error(&data, &bytes)));
@@ -276,8 +283,7 @@ pub fn bake(scene: &Scene, scene_text: &str, base_dir: &Path, output: &Path, opt
 #[allow(clippy::too_many_arguments)]
 fn tabulate(
     scene: &Scene,
-    sim: &crate::sim::FemSimulator,
-    embedding: &Option<crate::sim::meshio::Embedding>,
+    built: &crate::scene::Built,
     basis: &Basis,
     mass: &[f64],
     checkpoints: &Checkpoints,
@@ -285,6 +291,7 @@ fn tabulate(
     rest_u: &[Vec<f32>],
     report: &mut BakeReport,
 ) -> PortraitData {
+    let (sim, embedding) = (&built.simulator, &built.embedding);
     let r = basis.rank();
     let rest = sim.rest_positions();
     // Render vertices: the tet vertices, or the surface carried barycentrically.
@@ -360,6 +367,7 @@ fn tabulate(
             .map(|(i, e)| ExcitationData { name: e.name.clone(), force: scene.force_index(i) as u32, duration_s: e.duration_s as f32 })
             .collect(),
         irfs: projected,
+        triangles: built.triangles.iter().map(|t| t.map(|v| v as u32)).collect(),
     }
 }
 

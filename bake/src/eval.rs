@@ -607,6 +607,54 @@ pub fn linear_modal_baseline(truth: &Truth, scene: &Scene, base_dir: &Path, r: u
     })
 }
 
+/// Run-time baseline: the full FEM restricted to the portrait's own basis (x = X + Φ q,
+/// Newton on the r × r projected system; impulses and the start state projected into the
+/// basis), on the scripts of `truth`. It evaluates every element each iteration (no
+/// cubature), so it shows what the basis alone buys without the precomputed library.
+pub fn reduced_simulation_baseline(truth: &Truth, scene: &Scene, base_dir: &Path, modes: &[Vec<f64>]) -> Result<SweepPoint, String> {
+    let built = scene.build(base_dir)?;
+    let mut rest = built.simulator.clone();
+    rest.solve_static().map_err(|e| format!("rest state: {e}"))?;
+    let subspace = rest.subspace(modes);
+    rest.restrict_state(&subspace);
+    let steps_per_frame = ((truth.frame_dt_s / rest.dt_s()).round() as usize).max(1);
+    let (mut error_sum, mut seconds, mut frames_total) = (0.0, 0.0, 0usize);
+    for (script, frames) in truth.scripts.iter().zip(&truth.frames) {
+        let mut s = rest.clone();
+        let (mut err2, mut disp2) = (0.0, 0.0);
+        for (f, sim_frame) in frames.iter().enumerate() {
+            let t = Instant::now();
+            for &(frame, e) in &script.hits {
+                if frame == f {
+                    let impulse = scene.excitations[e as usize].impulse(s.rest_positions(), s.masses());
+                    s.apply_impulse(&impulse).map_err(|e| e.to_string())?;
+                    s.restrict_state(&subspace);
+                    s.set_force(built.excitation_force[e as usize]).map_err(|e| e.to_string())?;
+                }
+            }
+            for _ in 0..steps_per_frame {
+                s.step_reduced(&subspace).map_err(|e| format!("reduced simulation: {e}"))?;
+            }
+            let positions = render_positions(&s, &built.embedding);
+            seconds += t.elapsed().as_secs_f64();
+            for (v, p) in positions.iter().enumerate() {
+                err2 += truth.weights[v] * (p - sim_frame[v]).norm_squared();
+                disp2 += truth.weights[v] * (sim_frame[v] - truth.render_rest[v]).norm_squared();
+            }
+        }
+        frames_total += frames.len();
+        error_sum += (err2 / disp2.max(1e-300)).sqrt();
+    }
+    Ok(SweepPoint {
+        label: format!("reduced simulation r={}", subspace.rank()),
+        mean_error: error_sum / truth.scripts.len().max(1) as f64,
+        player_ns_per_frame: 1e9 * seconds / frames_total.max(1) as f64,
+        reconstruction_ns_per_frame: 0.0,
+        portrait_bytes: 0,
+        r: subspace.rank(),
+    })
+}
+
 /// A strip of `panels` moments of one script, front view (x right, z up): the simulation
 /// in blue and the playback in orange, drawn over each other, so a person can see where
 /// they part.

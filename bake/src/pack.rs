@@ -52,6 +52,8 @@ pub struct PortraitData {
     pub forces: Vec<ForceData>,
     pub excitations: Vec<ExcitationData>,
     pub irfs: Vec<IrfData>,
+    /// Render triangles (vertex indices, counter-clockwise from outside); may be empty.
+    pub triangles: Vec<[u32; 3]>,
 }
 
 /// Which optional parts to write, and how to store trajectories.
@@ -62,11 +64,17 @@ pub struct PackOptions {
     pub velocities: bool,
     /// Store excitation names (`NAME`) for lookup by name.
     pub names: bool,
+    /// Store the render triangles (`TRIS`) for `qv_player_normals`, when there are any.
+    pub normals: bool,
+    /// Store extents (`BNDS`) for `qv_player_bounds`.
+    pub bounds: bool,
 }
 
 impl Default for PackOptions {
+    /// Everything format v1.0 has; the v1.1 sections for renderers are opt-in here
+    /// (scenes turn them on by default, see docs/SCENE.md).
     fn default() -> Self {
-        Self { encoding: Encoding::F32, velocities: true, names: true }
+        Self { encoding: Encoding::F32, velocities: true, names: true, normals: false, bounds: false }
     }
 }
 
@@ -144,6 +152,9 @@ impl PortraitData {
             if irf.start.len() != 2 * r || irf.q.len() % r != 0 || irf.q.len() < 2 * r || irf.qdot.len() != irf.q.len() {
                 return fail(format!("irfs[{j}]: start needs 2r floats, q and qdot at least two samples of r floats each"));
             }
+        }
+        if let Some(t) = self.triangles.iter().position(|t| t.iter().any(|&i| i as usize >= v)) {
+            return fail(format!("triangles[{t}] = {:?} names a vertex past the {v} render vertices", self.triangles[t]));
         }
         let all = [&self.rest_positions, &self.basis].into_iter().chain(self.irfs.iter().flat_map(|i| [&i.start, &i.q, &i.qdot]));
         if all.flat_map(|v| v.iter()).any(|x| !x.is_finite()) {
@@ -255,7 +266,80 @@ pub fn write(data: &PortraitData, options: PackOptions) -> Result<Vec<u8>, PackE
     if options.names {
         sections.push(Section { tag: tag::NAMES, flags: 0, bytes: names_section(&data.excitations) });
     }
-    Ok(assemble(&sections))
+    let mut minor = 0;
+    if options.normals && !data.triangles.is_empty() {
+        sections.push(Section { tag: tag::TRIANGLES, flags: 0, bytes: triangles_section(&data.triangles, data.rest_positions.len() / 3) });
+        minor = 1;
+    }
+    if options.bounds {
+        // Boxes of what the player itself reconstructs (decoded samples, f32 sums), so
+        // they hold for every encoding exactly at the stored samples.
+        let provisional = crate::aligned::AlignedBytes::new(&assemble(&sections, minor));
+        let portrait = quaver::Portrait::open(&provisional).map_err(|s| PackError(format!("the portrait without bounds does not open: {s}")))?;
+        sections.push(Section { tag: tag::BOUNDS, flags: 0, bytes: f32_bytes(&bounds_section(&portrait)) });
+        minor = 1;
+    }
+    Ok(assemble(&sections, minor))
+}
+
+/// `TRIS`: count, corners, then each vertex's triangles as offsets and a list.
+fn triangles_section(triangles: &[[u32; 3]], vertices: usize) -> Vec<u8> {
+    let mut around: Vec<Vec<u32>> = vec![Vec::new(); vertices];
+    for (t, tri) in triangles.iter().enumerate() {
+        for &v in tri {
+            if around[v as usize].last() != Some(&(t as u32)) {
+                around[v as usize].push(t as u32);
+            }
+        }
+    }
+    let mut words = vec![triangles.len() as u32];
+    words.extend(triangles.iter().flatten());
+    let mut offset = 0u32;
+    words.push(0);
+    for list in &around {
+        offset += list.len() as u32;
+        words.push(offset);
+    }
+    words.extend(around.iter().flatten());
+    u32_bytes(&words)
+}
+
+/// `BNDS`: per-mode extents max_v |U_vi| per axis, then a box per force rest state and
+/// per IRF over all its samples.
+fn bounds_section(portrait: &quaver::Portrait<'_>) -> Vec<f32> {
+    let m = portrait.meta();
+    let (r, v) = (m.reduced_dim as usize, m.vertex_count as usize);
+    let mut extent = vec![0.0f32; 3 * r];
+    for row in portrait.basis().chunks_exact(3 * r) {
+        extent.iter_mut().zip(row).for_each(|(e, u)| *e = e.max(u.abs()));
+    }
+    let mut xyz = vec![0.0f32; 3 * v];
+    let mut box_of = |q: &[f32], b: &mut [f32; 6]| {
+        quaver::reconstruct(portrait, q, 0, v as u32, &mut xyz).expect("an opened portrait reconstructs");
+        for p in xyz.chunks_exact(3) {
+            for a in 0..3 {
+                b[a] = b[a].min(p[a]);
+                b[a + 3] = b[a + 3].max(p[a]);
+            }
+        }
+    };
+    let empty = [f32::INFINITY, f32::INFINITY, f32::INFINITY, f32::NEG_INFINITY, f32::NEG_INFINITY, f32::NEG_INFINITY];
+    let mut out = extent;
+    for k in 0..m.force_count {
+        let mut b = empty;
+        box_of(portrait.force_rest(k).expect("force in range"), &mut b);
+        out.extend(b);
+    }
+    let mut q = vec![0.0f32; r];
+    for j in 0..m.irf_count {
+        let mut b = empty;
+        for s in 0..portrait.irf(j).expect("irf in range").sample_count {
+            portrait.sample(j, s, false, &mut q);
+            box_of(&q, &mut b);
+        }
+        out.extend(b);
+    }
+    out
 }
 
 /// Per-coordinate scales that map the largest |value| of one IRF to ±32767.
@@ -285,8 +369,9 @@ fn pad_to_alignment(out: &mut Vec<u8>) {
     out.resize(out.len().next_multiple_of(format::SECTION_ALIGNMENT), 0);
 }
 
-/// Header, section table, sections (each 16-aligned, zero padding), checksum.
-fn assemble(sections: &[Section]) -> Vec<u8> {
+/// Header (stamped with format version 1.`minor`), section table, sections (each
+/// 16-aligned, zero padding), checksum.
+fn assemble(sections: &[Section], minor: u16) -> Vec<u8> {
     let table_offset = format::HEADER_SIZE;
     let mut out = vec![0u8; table_offset + sections.len() * format::SECTION_ENTRY_SIZE];
     pad_to_alignment(&mut out);
@@ -307,7 +392,7 @@ fn assemble(sections: &[Section]) -> Vec<u8> {
     let total = out.len() as u64;
     out[header::MAGIC..header::MAGIC + 8].copy_from_slice(&format::MAGIC);
     out[header::MAJOR..header::MAJOR + 2].copy_from_slice(&format::VERSION_MAJOR.to_le_bytes());
-    out[header::MINOR..header::MINOR + 2].copy_from_slice(&format::VERSION_MINOR.to_le_bytes());
+    out[header::MINOR..header::MINOR + 2].copy_from_slice(&minor.to_le_bytes());
     out[header::HEADER_SIZE..header::HEADER_SIZE + 4].copy_from_slice(&(format::HEADER_SIZE as u32).to_le_bytes());
     out[header::TOTAL_SIZE..header::TOTAL_SIZE + 8].copy_from_slice(&total.to_le_bytes());
     out[header::CHECKSUM_ALGORITHM..header::CHECKSUM_ALGORITHM + 4].copy_from_slice(&format::CHECKSUM_CRC32C.to_le_bytes());

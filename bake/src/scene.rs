@@ -211,11 +211,22 @@ pub struct OutputSpec {
     pub encoding: EncodingSpec,
     pub velocities: bool,
     pub names: bool,
+    /// Store render triangles for `qv_player_normals` (leave out when shading on the GPU).
+    pub normals: bool,
+    /// Store extents for `qv_player_bounds`.
+    pub bounds: bool,
 }
 
 impl Default for OutputSpec {
     fn default() -> Self {
-        Self { encoding: EncodingSpec::F32, velocities: true, names: true }
+        Self { encoding: EncodingSpec::F32, velocities: true, names: true, normals: true, bounds: true }
+    }
+}
+
+impl OutputSpec {
+    /// How to pack this scene's portrait in `encoding`.
+    pub fn pack_options(&self, encoding: quaver::Encoding) -> crate::pack::PackOptions {
+        crate::pack::PackOptions { encoding, velocities: self.velocities, names: self.names, normals: self.normals, bounds: self.bounds }
     }
 }
 
@@ -240,6 +251,8 @@ pub struct Built {
     pub embedding: Option<Embedding>,
     /// Force index (1-based into `scene.forces`, 0 = none) of each excitation.
     pub excitation_force: Vec<usize>,
+    /// Render triangles: the surface's own, or the tet mesh's boundary faces.
+    pub triangles: Vec<[usize; 3]>,
 }
 
 impl ExcitationSpec {
@@ -307,9 +320,9 @@ impl Scene {
 
     /// Builds the mesh (files resolved relative to `base_dir`) and the simulator.
     pub fn build(&self, base_dir: &Path) -> Result<Built, String> {
-        let (mesh, embedding): (TetMesh, Option<Embedding>) = match &self.mesh {
-            MeshSpec::Beam { length_m, width_m, height_m, cells_through } => (generate::beam(*length_m, *width_m, *height_m, *cells_through), None),
-            MeshSpec::Plant { height_m, branches, cell_m } => (generate::plant(*height_m, *branches, *cell_m), None),
+        let (mesh, embedding, triangles): (TetMesh, Option<Embedding>, Option<Vec<[usize; 3]>>) = match &self.mesh {
+            MeshSpec::Beam { length_m, width_m, height_m, cells_through } => (generate::beam(*length_m, *width_m, *height_m, *cells_through), None, None),
+            MeshSpec::Plant { height_m, branches, cell_m } => (generate::plant(*height_m, *branches, *cell_m), None, None),
             MeshSpec::Surface { path, cell_m, scale } => {
                 let file = base_dir.join(path);
                 let ext = file.extension().and_then(|e| e.to_str()).unwrap_or("").to_ascii_lowercase();
@@ -321,7 +334,7 @@ impl Scene {
                 .map_err(|e| e.to_string())?;
                 surface.positions.iter_mut().for_each(|p| *p *= *scale);
                 let (mesh, embedding) = meshio::embed_surface(&surface, *cell_m)?;
-                (mesh, Some(embedding))
+                (mesh, Some(embedding), Some(surface.triangles))
             }
             MeshSpec::Tets { path, scale } => {
                 let file = base_dir.join(path);
@@ -333,7 +346,7 @@ impl Scene {
                 }
                 .map_err(|e| e.to_string())?;
                 mesh.positions.iter_mut().for_each(|p| *p *= *scale);
-                (mesh, None)
+                (mesh, None, None)
             }
         };
         let m = &self.material;
@@ -359,7 +372,8 @@ impl Scene {
             .collect();
         config.forces = self.forces.iter().map(|f| ForceField { region: f.region.region(), acceleration_m_s2: v3(f.acceleration_m_s2) }).collect();
         let excitation_force = (0..self.excitations.len()).map(|e| self.force_index(e)).collect();
+        let triangles = triangles.unwrap_or_else(|| mesh.boundary_faces());
         let simulator = FemSimulator::new(mesh, config)?;
-        Ok(Built { simulator, embedding, excitation_force })
+        Ok(Built { simulator, embedding, excitation_force, triangles })
     }
 }

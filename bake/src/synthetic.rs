@@ -168,6 +168,8 @@ pub fn synthetic(spec: &SyntheticSpec) -> (PortraitData, SyntheticSystem) {
             })
             .collect(),
         irfs,
+        // A strip along the line of vertices: flat at rest, folded by any motion.
+        triangles: (0..spec.vertices.saturating_sub(2) as u32).map(|v| if v % 2 == 0 { [v, v + 1, v + 2] } else { [v + 1, v, v + 2] }).collect(),
     };
     (data, system)
 }

@@ -198,18 +198,56 @@ fn sweeps_reuse_the_walks_and_the_player_survives_random_stress() {
     let report = run(&out);
     let scene = Scene::parse(SCENE, Path::new("tiny.toml")).unwrap();
     let variants = quaver_bake::bake::standard_variants(&scene, report.r);
-    let made = quaver_bake::bake::variants(&scene, SCENE, Path::new("."), &out, &variants).unwrap();
+    let made = quaver_bake::bake::variants(&scene, SCENE, Path::new("."), &out, &variants).unwrap().portraits;
     assert_eq!(made.len(), variants.len());
     // The full variant is the baked portrait itself; fewer modes give a smaller file.
     let bytes = std::fs::read(&out).unwrap();
     let full = made.iter().find(|(v, _)| v.label == format!("r={}", report.r)).unwrap();
     let truncated = made.iter().find(|(v, _)| v.label == "r=1").unwrap();
     assert!(truncated.1.as_ref().unwrap().len() < full.1.as_ref().unwrap().len());
-    let f32_full = quaver_bake::bake::variants(&scene, SCENE, Path::new("."), &out, &[quaver_bake::bake::Variant { encoding: quaver::Encoding::Fixed16, ..full.0.clone() }]).unwrap();
+    let f32_full = quaver_bake::bake::variants(&scene, SCENE, Path::new("."), &out, &[quaver_bake::bake::Variant { encoding: quaver::Encoding::Fixed16, ..full.0.clone() }]).unwrap().portraits;
     assert!(f32_full[0].1.as_ref().unwrap() == &bytes, "the unmodified variant is not the baked portrait");
     // Player stress: random dt in [0, 0.1] s and excitations, never a NaN.
     let aligned = AlignedBytes::new(&bytes);
     let s = quaver_bake::eval::stress(&aligned, 200_000, 9).unwrap();
     assert!(s.all_finite && s.excitations > 10_000);
     assert!(s.max_abs_q < 1e3, "state grew to {}", s.max_abs_q);
+}
+
+#[test]
+fn a_baked_beam_has_outward_normals_and_bounds_that_hold_its_motion() {
+    let out = scratch("shading.qvp");
+    run(&out);
+    let bytes = AlignedBytes::new(&std::fs::read(&out).unwrap());
+    let portrait = Portrait::open(&bytes).unwrap();
+    let v = portrait.meta().vertex_count;
+    let rest = portrait.rest_positions().to_vec();
+    let mut buffer = vec![0.0; Player::buffer_len(&portrait)];
+    let mut player = Player::new(portrait, &mut buffer).unwrap();
+    // On the undeformed beam (positions given: the rest shape) every normal points out
+    // of the box: along +x at the free end, −z underneath, and so on; no vertex of this
+    // one-cell-thick beam is interior, so none is zero.
+    let mut normals = vec![0.0f32; 3 * v as usize];
+    player.normals(Some(&rest), 0, v, &mut normals).unwrap();
+    let (lo, hi) = rest.chunks_exact(3).fold(([f32::MAX; 3], [f32::MIN; 3]), |(mut lo, mut hi), p| {
+        (0..3).for_each(|a| { lo[a] = lo[a].min(p[a]); hi[a] = hi[a].max(p[a]); });
+        (lo, hi)
+    });
+    let center: Vec<f32> = (0..3).map(|a| 0.5 * (lo[a] + hi[a])).collect();
+    for (p, n) in rest.chunks_exact(3).zip(normals.chunks_exact(3)) {
+        let outward: f32 = (0..3).map(|a| (p[a] - center[a]) * n[a]).sum();
+        assert!(outward > 0.0, "normal {n:?} at {p:?} points into the beam");
+    }
+    let mut xyz = vec![0.0f32; 3 * v as usize];
+    for frame in 0..200 {
+        if frame % 25 == 0 {
+            player.excite(0).unwrap();
+        }
+        player.advance(0.013).unwrap();
+        player.positions(0, v, &mut xyz).unwrap();
+        let b = player.bounds().unwrap();
+        for p in xyz.chunks_exact(3) {
+            assert!((0..3).all(|a| b[a] <= p[a] && p[a] <= b[a + 3]), "frame {frame}: {p:?} outside {b:?}");
+        }
+    }
 }

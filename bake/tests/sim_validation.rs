@@ -186,12 +186,8 @@ fn subspace_iteration_finds_the_same_lowest_mode_as_inverse_iteration() {
     }
 }
 
-#[test]
-fn small_vibrations_follow_the_linearised_modes() {
-    // A 1 mm/s tap on a stiff beam is linear. With dt = 1e-4 s backward Euler's own
-    // damping is ≈ 2 % of amplitude over the 0.11 s script, so the exact modal solution
-    // (6 modes) must stay within 10 % relative RMS of the simulation.
-    let text = r#"
+/// A 1 mm/s tap on a stiff clamped beam: a linear problem.
+const TAP: &str = r#"
 [mesh]
 kind = "beam"
 length_m = 0.4
@@ -215,10 +211,51 @@ region = { shape = "box", min = [0.3, -1.0, -1.0], max = [1.0, 1.0, 1.0] }
 delta_velocity_m_s = [0.0, 0.0, 0.001]
 duration_s = 0.05
 "#;
-    let scene = quaver_bake::scene::Scene::parse(text, std::path::Path::new("tap.toml")).unwrap();
+
+fn tap_truth() -> (quaver_bake::scene::Scene, quaver_bake::eval::Truth) {
+    let scene = quaver_bake::scene::Scene::parse(TAP, std::path::Path::new("tap.toml")).unwrap();
     let truth = quaver_bake::eval::prepare(&scene, std::path::Path::new("."), 1e-3, 1).unwrap();
-    let single = quaver_bake::eval::Truth::single_regime_only(&truth);
+    (scene, quaver_bake::eval::Truth::single_regime_only(&truth))
+}
+
+#[test]
+fn small_vibrations_follow_the_linearised_modes() {
+    // With dt = 1e-4 s backward Euler's own damping is ≈ 2 % of amplitude over the 0.11 s
+    // script, so the exact modal solution (6 modes) must stay within 10 % relative RMS of
+    // the simulation.
+    let (scene, single) = tap_truth();
     let modal = quaver_bake::eval::linear_modal_baseline(&single, &scene, std::path::Path::new("."), 6).unwrap();
     println!("linear modal baseline on a linear tap: {:.2}%", 100.0 * modal.mean_error);
     assert!(modal.mean_error < 0.10, "modal baseline {:.1}% off a linear simulation", 100.0 * modal.mean_error);
 }
+
+#[test]
+fn the_reduced_simulation_is_the_full_one_in_a_complete_basis_and_modal_in_a_modal_one() {
+    let (scene, single) = tap_truth();
+    let here = std::path::Path::new(".");
+    let mut sim = scene.build(here).unwrap().simulator;
+    // Every free DOF as its own mass-orthonormal column: the subspace is the whole space,
+    // so the reduced Newton must reproduce the full simulation to its tolerance (here the
+    // two Newton directions differ by 1e-15 of their size, below an ulp of the positions).
+    let n = sim.vertex_count();
+    let complete: Vec<Vec<f64>> = (0..n)
+        .filter(|&v| sim.rest_positions()[v].x > 0.001)
+        .flat_map(|v| (0..3).map(move |a| (v, a)))
+        .map(|(v, a)| {
+            let mut c = vec![0.0; 3 * n];
+            c[3 * v + a] = 1.0 / sim.masses()[v].sqrt();
+            c
+        })
+        .collect();
+    let full = quaver_bake::eval::reduced_simulation_baseline(&single, &scene, here, &complete).unwrap();
+    println!("reduced simulation, complete basis ({} columns): {:.3e}", complete.len(), full.mean_error);
+    assert!(full.mean_error < 1e-3, "complete-basis reduced simulation is {:.2e} off the full one", full.mean_error);
+    // In the 6 lowest linear modes a linear problem is the modal model (up to time
+    // stepping), so it must be as close to the simulation as the modal baseline is.
+    sim.solve_static().unwrap();
+    let (_, modes) = sim.linear_modes(6, 40).unwrap();
+    let reduced = quaver_bake::eval::reduced_simulation_baseline(&single, &scene, here, &modes).unwrap();
+    println!("reduced simulation, 6 linear modes: {:.2}%", 100.0 * reduced.mean_error);
+    assert!(reduced.mean_error < 0.10, "6-mode reduced simulation {:.1}% off a linear simulation", 100.0 * reduced.mean_error);
+}
+

@@ -119,7 +119,8 @@ fn eval(scene_path: &Path, portrait_path: &Path, out: &Path, scripts: usize, swe
     if sweep {
         let variants = quaver_bake::bake::standard_variants(&scene, portrait.reduced_dim());
         let mut points = Vec::new();
-        for (variant, portrait_bytes) in quaver_bake::bake::variants(&scene, &text, base, portrait_path, &variants)? {
+        let sweep = quaver_bake::bake::variants(&scene, &text, base, portrait_path, &variants)?;
+        for (variant, portrait_bytes) in sweep.portraits {
             match portrait_bytes {
                 Ok(b) => {
                     let aligned = AlignedBytes::new(&b);
@@ -129,6 +130,8 @@ fn eval(scene_path: &Path, portrait_path: &Path, out: &Path, scripts: usize, swe
             }
         }
         points.push(eval::linear_modal_baseline(&truth, &scene, base, portrait.reduced_dim())?);
+        println!("running the reduced nonlinear simulation baseline (r = {}) ...", sweep.basis.modes.len());
+        points.push(eval::reduced_simulation_baseline(&truth, &scene, base, &sweep.basis.modes)?);
         let sim_ms = truth.simulator_ms_per_frame;
         print!("{}", eval::sweep_markdown(&points, sim_ms));
         for (name, text) in [("sweep.md", eval::sweep_markdown(&points, sim_ms)), ("sweep.csv", eval::sweep_csv(&points, sim_ms)), ("error_vs_runtime.svg", eval::error_vs_runtime_svg(&points, sim_ms))] {

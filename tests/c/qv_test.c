@@ -8,6 +8,7 @@
  * Exits 0 on success; prints the failing check otherwise. */
 #include "quaver.h"
 
+#include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -69,6 +70,16 @@ static void *new_player(const qv_portrait *p, qv_player **player) {
     return memory;
 }
 
+/* Floats as their bit patterns, one line: compared bit for bit with the Rust player. */
+static void print_bits(const float *values, size_t n) {
+    for (size_t i = 0; i < n; i++) {
+        uint32_t bits;
+        memcpy(&bits, &values[i], sizeof bits);
+        printf("%08x", (unsigned)bits);
+    }
+    printf("\n");
+}
+
 static int run_script(const char *path, const char *script) {
     size_t size;
     void *data = read_file(path, &size);
@@ -93,14 +104,20 @@ static int run_script(const char *path, const char *script) {
             float dt = strtof(c + 1, &end);
             CHECK_STATUS(qv_player_advance(player, dt), QV_OK);
             c = end;
-        } else if (*c == 'p') {
-            CHECK_STATUS(qv_player_positions(player, 0, info.vertex_count, xyz, 3 * (size_t)info.vertex_count), QV_OK);
-            for (uint32_t i = 0; i < 3 * info.vertex_count; i++) {
-                uint32_t bits;
-                memcpy(&bits, &xyz[i], sizeof bits);
-                printf("%08x", (unsigned)bits);
+        } else if (*c == 'p' || *c == 'n') {
+            size_t n = 3 * (size_t)info.vertex_count;
+            if (*c == 'p') {
+                CHECK_STATUS(qv_player_positions(player, 0, info.vertex_count, xyz, n), QV_OK);
+            } else {
+                CHECK_STATUS(qv_player_normals(player, NULL, 0, 0, info.vertex_count, xyz, n), QV_OK);
             }
-            printf("\n");
+            print_bits(xyz, n);
+            c++;
+        } else if (*c == 'b') {
+            qv_bounds b;
+            CHECK_STATUS(qv_player_bounds(player, &b), QV_OK);
+            float corners[6] = {b.min[0], b.min[1], b.min[2], b.max[0], b.max[1], b.max[2]};
+            print_bits(corners, 6);
             c++;
         } else {
             fprintf(stderr, "bad script at '%s'\n", c);
@@ -213,6 +230,53 @@ static int run_errors(const char *path) {
     CHECK_STATUS(qv_player_positions(player, 0, info.vertex_count, xyz, n), QV_OK);
     CHECK_STATUS(qv_player_positions(player, info.vertex_count, 0, xyz, 0), QV_OK);
 
+    /* Normals: from this frame's positions or reconstructing their corners, the same
+       unit vectors; bad ranges, short buffers and NULLs change nothing. */
+    CHECK(info.has_normals == 1 && info.has_bounds == 1);
+    float *normals = malloc(sizeof(float) * n);
+    float *own = malloc(sizeof(float) * n);
+    CHECK_STATUS(qv_player_normals(player, xyz, n, 0, info.vertex_count, normals, n), QV_OK);
+    CHECK_STATUS(qv_player_normals(player, NULL, 0, 0, info.vertex_count, own, n), QV_OK);
+    for (size_t i = 0; i < n; i += 3) {
+        float len = normals[i] * normals[i] + normals[i + 1] * normals[i + 1] + normals[i + 2] * normals[i + 2];
+        CHECK(len > 0.9999f && len < 1.0001f);
+        for (int a = 0; a < 3; a++) CHECK(fabsf(normals[i + a] - own[i + a]) < 1e-5f);
+    }
+    own[0] = -7.0f;
+    CHECK_STATUS(qv_player_normals(player, NULL, 0, 1, info.vertex_count, own, n), QV_ERROR_OUT_OF_RANGE);
+    CHECK_STATUS(qv_player_normals(player, NULL, 0, 0, info.vertex_count, own, n - 1), QV_ERROR_BUFFER_TOO_SMALL);
+    CHECK_STATUS(qv_player_normals(player, xyz, n - 1, 0, 1, own, n), QV_ERROR_BUFFER_TOO_SMALL);
+    CHECK_STATUS(qv_player_normals(player, NULL, 0, 0, 1, NULL, 3), QV_ERROR_NULL_POINTER);
+    CHECK_STATUS(qv_player_normals(NULL, NULL, 0, 0, 1, own, 3), QV_ERROR_NULL_POINTER);
+    CHECK(own[0] == -7.0f);
+    free(own);
+    free(normals);
+
+    /* Bounds contain every vertex; NULL is refused. */
+    qv_bounds box;
+    CHECK_STATUS(qv_player_bounds(player, NULL), QV_ERROR_NULL_POINTER);
+    CHECK_STATUS(qv_player_bounds(NULL, &box), QV_ERROR_NULL_POINTER);
+    CHECK_STATUS(qv_player_bounds(player, &box), QV_OK);
+    for (size_t i = 0; i < n; i += 3)
+        for (int a = 0; a < 3; a++) CHECK(box.min[a] <= xyz[i + a] && xyz[i + a] <= box.max[a]);
+
+    /* The basis as a GPU would read it: p = p_rest + U q, by strides, equals positions. */
+    qv_basis basis;
+    CHECK_STATUS(qv_portrait_basis(NULL, &basis), QV_ERROR_NULL_POINTER);
+    CHECK_STATUS(qv_portrait_basis(p, NULL), QV_ERROR_NULL_POINTER);
+    CHECK_STATUS(qv_portrait_basis(p, &basis), QV_OK);
+    CHECK(basis.element_type == QV_ELEMENT_F32 && basis.vertex_count == info.vertex_count && basis.reduced_dim == info.reduced_dim);
+    CHECK_STATUS(qv_player_reduced_state(player, q, info.reduced_dim), QV_OK);
+    for (uint32_t v = 0; v < info.vertex_count; v++) {
+        for (int a = 0; a < 3; a++) {
+            const char *rest = (const char *)basis.rest + v * basis.rest_vertex_stride + 4 * a;
+            float x = *(const float *)rest;
+            for (uint32_t i = 0; i < info.reduced_dim; i++)
+                x += *(const float *)((const char *)basis.basis + v * basis.basis_vertex_stride + i * basis.basis_mode_stride + 4 * a) * q[i];
+            CHECK(x == xyz[3 * v + a]);
+        }
+    }
+
     /* Snapshot by memcpy, diverge, restore: the same future. */
     unsigned char *snapshot = aligned_alloc(QV_PLAYER_ALIGNMENT, msize + 32);
     memcpy(snapshot, memory, msize);
@@ -268,8 +332,9 @@ static int run_noalloc(const char *path) {
     size_t size;
     void *data = read_file(path, &size);
     qv_portrait_info info;
-    static float xyz[3 * 100000];
+    static float xyz[3 * 100000], normals[3 * 100000];
     static unsigned char memory[1 << 16] __attribute__((aligned(16)));
+    qv_bounds box;
     counting = 1;
     const qv_portrait *p;
     CHECK_STATUS(qv_portrait_open(data, size, &p), QV_OK);
@@ -283,6 +348,8 @@ static int run_noalloc(const char *path) {
         if (frame % 40 == 0) CHECK_STATUS(qv_player_excite(player, (uint32_t)(frame / 40) % info.excitation_count), QV_OK);
         CHECK_STATUS(qv_player_advance(player, frame % 7 == 0 ? 0.2f : 1.0f / 60.0f), QV_OK);
         CHECK_STATUS(qv_player_positions(player, 0, info.vertex_count, xyz, 3 * (size_t)info.vertex_count), QV_OK);
+        CHECK_STATUS(qv_player_normals(player, xyz, 3 * (size_t)info.vertex_count, 0, info.vertex_count, normals, 3 * (size_t)info.vertex_count), QV_OK);
+        CHECK_STATUS(qv_player_bounds(player, &box), QV_OK);
     }
     (void)qv_player_advance(player, -1.0f); /* error paths must not allocate either */
     (void)qv_portrait_open(data, size - 3, &p);

@@ -51,10 +51,11 @@ fn play(p: *const qv_portrait, script: &[u8]) {
         let mut player = std::ptr::null_mut();
         assert_eq!(qv_player_init(p, memory.as_mut_ptr().cast(), size, &mut player), qv_status::QV_OK);
         let mut xyz = vec![0.0f32; 3 * info.vertex_count as usize];
+        let mut normals = vec![0.0f32; 3 * info.vertex_count as usize];
         let mut q = vec![0.0f32; info.reduced_dim as usize];
         for op in script.chunks(2) {
             let (kind, arg) = (op[0], op.get(1).copied().unwrap_or(0));
-            let status = match kind % 6 {
+            let status = match kind % 8 {
                 0 => qv_player_excite(player, arg as u32 % (info.excitation_count + 1)),
                 1 => qv_player_advance(player, arg as f32 / 255.0 * 0.2),
                 2 => qv_player_advance(player, [f32::NAN, -1.0, f32::INFINITY, 1e30, 0.0][arg as usize % 5]),
@@ -66,7 +67,21 @@ fn play(p: *const qv_portrait, script: &[u8]) {
                     s
                 }
                 4 => qv_player_reduced_state(player, q.as_mut_ptr(), q.len()),
-                _ => qv_player_reset(player),
+                5 => qv_player_reset(player),
+                6 => {
+                    let first = arg as u32 % (info.vertex_count + 1);
+                    let count = info.vertex_count - first;
+                    let positions = if arg % 2 == 0 { std::ptr::null() } else { xyz.as_ptr() };
+                    let s = qv_player_normals(player, positions, xyz.len(), first, count, normals.as_mut_ptr(), normals.len());
+                    assert!(normals.iter().all(|x| x.is_finite()), "non-finite normal");
+                    s
+                }
+                _ => {
+                    let mut b = qv_bounds::default();
+                    let s = qv_player_bounds(player, &mut b);
+                    assert!(b.min.iter().chain(&b.max).all(|x| x.is_finite()), "non-finite bounds");
+                    s
+                }
             };
             assert!((status as u32) < 15, "unknown status");
         }

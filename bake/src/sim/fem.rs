@@ -13,6 +13,7 @@ use super::material::Material;
 use super::mesh::TetMesh;
 use super::obstacle::{Barrier, Obstacle};
 use super::sparse::Pattern;
+use super::subspace::Subspace;
 use super::{SimError, Simulator};
 
 /// A region of the rest shape (for fixed vertices, impulses and force fields).
@@ -233,7 +234,7 @@ impl FemSimulator {
         // An equilibrium needs no tighter than 1e-7 of the body's size: unlike a time
         // step, no small correction here carries the motion.
         let tolerance_m = self.tolerance_m.max(1e-7 * self.mesh.bounding_box_diagonal());
-        let (x, report) = self.minimize(x0, &terms, max, tolerance_m)?;
+        let (x, report) = self.minimize(x0, &terms, max, tolerance_m, None)?;
         self.x = x;
         self.v.iter_mut().for_each(|v| *v = Vector3::zeros());
         Ok(report)
@@ -288,19 +289,6 @@ impl FemSimulator {
         let (values, factor, mass) = self.linearized()?;
         let n = self.pattern.dofs;
         let p = (count + 4).min(n);
-        let k_times = |x: &[f64]| -> Vec<f64> {
-            let mut y = vec![0.0; n];
-            for col in 0..n {
-                for at in self.pattern.col_ptr[col]..self.pattern.col_ptr[col + 1] {
-                    let row = self.pattern.row_idx[at];
-                    y[row] += values[at] * x[col];
-                    if row != col {
-                        y[col] += values[at] * x[row];
-                    }
-                }
-            }
-            y
-        };
         let m_dot = |a: &[f64], b: &[f64]| a.iter().zip(b).zip(&mass).map(|((x, y), m)| x * y * m).sum::<f64>();
         let mut basis: Vec<Vec<f64>> = (0..p).map(|j| (0..n).map(|i| ((i * (j + 3) + j) % 11) as f64 - 5.0).collect()).collect();
         let mut omegas = Vec::new();
@@ -323,7 +311,7 @@ impl FemSimulator {
                 }
             }
             // Rayleigh–Ritz on span(Y): Kr = Yᵀ K Y.
-            let ky: Vec<Vec<f64>> = basis.iter().map(|y| k_times(y)).collect();
+            let ky: Vec<Vec<f64>> = basis.iter().map(|y| self.pattern.symmetric_times(&values, y)).collect();
             let mut kr = faer::Mat::<f64>::zeros(p, p);
             for a in 0..p {
                 for b in 0..p {
@@ -529,7 +517,8 @@ impl FemSimulator {
         alpha
     }
 
-    fn minimize(&mut self, mut x: Vec<Vector3<f64>>, t: &StepTerms, max_iterations: usize, absolute_tolerance_m: f64) -> Result<(Vec<Vector3<f64>>, StepReport), SimError> {
+    /// Newton on E from `x`, over all free DOFs or, with `subspace`, within it.
+    fn minimize(&mut self, mut x: Vec<Vector3<f64>>, t: &StepTerms, max_iterations: usize, absolute_tolerance_m: f64, subspace: Option<&Subspace>) -> Result<(Vec<Vector3<f64>>, StepReport), SimError> {
         let mut report = StepReport::default();
         let mut energy = self.objective(&x, t);
         if !energy.is_finite() {
@@ -542,7 +531,10 @@ impl FemSimulator {
             if gradient.iter().chain(&values).any(|g| !g.is_finite()) {
                 return Err(SimError::NotFinite("forces or stiffness"));
             }
-            let d = self.direction(&gradient, &mut values, &mut report);
+            let d = match subspace {
+                Some(s) => s.newton_direction(&self.pattern, &values, &gradient).ok_or(SimError::Solver("the reduced Newton system has no Cholesky factor".into()))?,
+                None => self.direction(&gradient, &mut values, &mut report),
+            };
             let mut dx = vec![Vector3::zeros(); x.len()];
             for (v, dof) in self.dof_of.iter().enumerate() {
                 if let Some(k) = dof {
@@ -654,6 +646,32 @@ impl Simulator for FemSimulator {
     }
 
     fn step(&mut self) -> Result<StepReport, SimError> {
+        self.advance(None)
+    }
+}
+
+impl FemSimulator {
+    /// The reduced space spanned by `modes` (3V columns, mass-orthonormal, zero on fixed
+    /// vertices) around the rest shape.
+    pub fn subspace(&self, modes: &[Vec<f64>]) -> Subspace {
+        Subspace::new(modes, &self.dof_of, self.pattern.dofs, &self.mass)
+    }
+
+    /// Moves the state into `subspace`: x = X + Φ Φᵀ M (x − X), v = Φ Φᵀ M v.
+    pub fn restrict_state(&mut self, subspace: &Subspace) {
+        let u: Vec<Vector3<f64>> = self.x.iter().zip(&self.mesh.positions).map(|(x, r)| x - r).collect();
+        let u = subspace.restrict(&u);
+        self.x = self.mesh.positions.iter().zip(&u).map(|(r, u)| r + u).collect();
+        self.v = subspace.restrict(&self.v);
+    }
+
+    /// One backward Euler step of the reduced nonlinear model: the same incremental
+    /// potential as `step`, minimised over x = X + Φ q (state must be in the subspace).
+    pub fn step_reduced(&mut self, subspace: &Subspace) -> Result<StepReport, SimError> {
+        self.advance(Some(subspace))
+    }
+
+    fn advance(&mut self, subspace: Option<&Subspace>) -> Result<StepReport, SimError> {
         let terms = self.step_terms();
         let h = self.config.dt_s;
         // Start Newton from the inertial prediction when it is outside every obstacle.
@@ -665,7 +683,7 @@ impl Simulator for FemSimulator {
             .map(|(v, p)| if self.dof_of[v].is_some() { p } else { self.mesh.positions[v] })
             .collect();
         let max = self.config.max_newton_iterations;
-        let (x, report) = self.minimize(start, &terms, max, self.tolerance_m)?;
+        let (x, report) = self.minimize(start, &terms, max, self.tolerance_m, subspace)?;
         let v: Vec<Vector3<f64>> = x.iter().zip(&self.x).map(|(a, b)| (a - b) / h).collect();
         if x.iter().chain(&v).any(|p| !p.iter().all(|c| c.is_finite())) {
             return Err(SimError::NotFinite("the new state"));

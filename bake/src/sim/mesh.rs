@@ -52,6 +52,25 @@ impl TetMesh {
         }
     }
 
+    /// Faces that belong to exactly one tet, counter-clockwise seen from outside (the
+    /// render triangles of a tet mesh drawn as itself), in tet order.
+    pub fn boundary_faces(&self) -> Vec<[usize; 3]> {
+        // For a positively oriented [a, b, c, d] these four faces point away from the tet.
+        let faces = |[a, b, c, d]: [usize; 4]| [[b, c, d], [a, d, c], [a, b, d], [a, c, b]];
+        let key = |f: &[usize; 3]| {
+            let mut k = *f;
+            k.sort_unstable();
+            k
+        };
+        let mut uses: std::collections::HashMap<[usize; 3], u32> = std::collections::HashMap::new();
+        for t in &self.tets {
+            for f in faces(*t) {
+                *uses.entry(key(&f)).or_default() += 1;
+            }
+        }
+        self.tets.iter().flat_map(|t| faces(*t)).filter(|f| uses[&key(f)] == 1).collect()
+    }
+
     pub fn bounding_box(&self) -> (Vector3<f64>, Vector3<f64>) {
         let mut lo = Vector3::repeat(f64::INFINITY);
         let mut hi = Vector3::repeat(f64::NEG_INFINITY);

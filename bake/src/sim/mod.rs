@@ -10,6 +10,7 @@ pub mod meshio;
 pub mod mesh;
 pub mod obstacle;
 pub mod sparse;
+pub mod subspace;
 
 use nalgebra::Vector3;
 

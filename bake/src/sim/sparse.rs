@@ -90,6 +90,21 @@ impl Pattern {
         self.row_idx.len()
     }
 
+    /// A x for the symmetric matrix whose lower triangle is `values`.
+    pub fn symmetric_times(&self, values: &[f64], x: &[f64]) -> Vec<f64> {
+        let mut y = vec![0.0; self.dofs];
+        for col in 0..self.dofs {
+            for at in self.col_ptr[col]..self.col_ptr[col + 1] {
+                let row = self.row_idx[at];
+                y[row] += values[at] * x[col];
+                if row != col {
+                    y[col] += values[at] * x[row];
+                }
+            }
+        }
+        y
+    }
+
     fn symbolic_ref(&self) -> SymbolicSparseColMatRef<'_, usize> {
         SymbolicSparseColMatRef::new_checked(self.dofs, self.dofs, &self.col_ptr, None, &self.row_idx)
     }
