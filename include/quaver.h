@@ -176,6 +176,10 @@ typedef struct {
    * 1 when `qv_player_bounds` works: extents stored and the library built with them.
    */
   uint32_t has_bounds;
+  /**
+   * Render triangles `qv_portrait_triangles` copies out (0 without normals).
+   */
+  uint32_t triangle_count;
 } qv_portrait_info;
 
 /**
@@ -296,6 +300,16 @@ qv_status qv_portrait_rest_positions(const qv_portrait *p, float *xyz, size_t xy
  * `p` is NULL or an open portrait; `out` is NULL or writable.
  */
 qv_status qv_portrait_basis(const qv_portrait *p, qv_basis *out);
+
+/**
+ * Copies the render mesh's triangles (3 × triangle_count vertex indices, counter-
+ * clockwise seen from outside) into `indices`: the index buffer to draw the positions
+ * with. QV_ERROR_MISSING_SECTION when the portrait stores none.
+ *
+ * # Safety
+ * `p` is NULL or an open portrait; `indices` is NULL or writable for `indices_len`.
+ */
+qv_status qv_portrait_triangles(const qv_portrait *p, uint32_t *indices, size_t indices_len);
 
 /**
  * Index of the excitation called `name` (NUL-terminated UTF-8).

@@ -57,6 +57,8 @@ pub struct qv_portrait_info {
     pub has_normals: u32,
     /// 1 when `qv_player_bounds` works: extents stored and the library built with them.
     pub has_bounds: u32,
+    /// Render triangles `qv_portrait_triangles` copies out (0 without normals).
+    pub triangle_count: u32,
 }
 
 /// Element type of `qv_basis` arrays: IEEE binary32.
@@ -272,6 +274,7 @@ pub unsafe extern "C" fn qv_portrait_get_info(p: *const qv_portrait, out: *mut q
             has_names: p.name(0).is_some() as u32,
             has_normals: p.triangles().is_some() as u32,
             has_bounds: p.bounds().is_some() as u32,
+            triangle_count: p.triangles().map_or(0, |t| t.count() as u32),
         };
         Ok(())
     });
@@ -315,6 +318,26 @@ pub unsafe extern "C" fn qv_portrait_basis(p: *const qv_portrait, out: *mut qv_b
             basis_mode_stride: 12,
             rest_vertex_stride: 12,
         };
+        Ok(())
+    });
+    status_of(result)
+}
+
+/// Copies the render mesh's triangles (3 × triangle_count vertex indices, counter-
+/// clockwise seen from outside) into `indices`: the index buffer to draw the positions
+/// with. QV_ERROR_MISSING_SECTION when the portrait stores none.
+///
+/// # Safety
+/// `p` is NULL or an open portrait; `indices` is NULL or writable for `indices_len`.
+#[no_mangle]
+pub unsafe extern "C" fn qv_portrait_triangles(p: *const qv_portrait, indices: *mut u32, indices_len: usize) -> qv_status {
+    // SAFETY: forwarded contract.
+    let result = unsafe { portrait(p) }.and_then(|p| {
+        if !cfg!(feature = "normals") {
+            return Err(Status::QV_ERROR_UNSUPPORTED_FEATURE);
+        }
+        let corners = p.triangles().ok_or(Status::QV_ERROR_MISSING_SECTION)?.indices();
+        unsafe { out_slice(indices, indices_len, corners.len()) }?.copy_from_slice(corners);
         Ok(())
     });
     status_of(result)

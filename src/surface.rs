@@ -59,6 +59,11 @@ impl<'a> Triangles<'a> {
         self.indices.len() / 3
     }
 
+    /// Corners of every triangle, 3 per triangle: the render mesh's index buffer.
+    pub fn indices(&self) -> &'a [u32] {
+        self.indices
+    }
+
     /// Vertex indices of triangle `t`, counter-clockwise seen from outside.
     pub fn corners(&self, t: u32) -> Option<[u32; 3]> {
         let at = (t as usize).checked_mul(3)?;
@@ -188,12 +193,16 @@ pub fn normals(portrait: &Portrait<'_>, q: &[f32], positions: Option<&[f32]>, fi
     }
     let out = out.get_mut(..3 * count as usize).ok_or(Status::QV_ERROR_BUFFER_TOO_SMALL)?;
     let position = |vertex: u32| -> QvResult<[f32; 3]> {
-        let mut p = [0.0f32; 3];
-        match positions {
-            Some(all) => p.copy_from_slice(all.get(3 * vertex as usize..3 * vertex as usize + 3).ok_or(MALFORMED)?),
-            None => reconstruct(portrait, q, vertex, 1, &mut p)?,
+        let at = 3 * vertex as usize;
+        match positions.map(|all| all.get(at..at + 3)) {
+            Some(Some(&[x, y, z])) => Ok([x, y, z]),
+            Some(_) => Err(MALFORMED),
+            None => {
+                let mut p = [0.0f32; 3];
+                reconstruct(portrait, q, vertex, 1, &mut p)?;
+                Ok(p)
+            }
         }
-        Ok(p)
     };
     // Every argument error is caught above, before `out` is written; below only bytes
     // that `Portrait::open` rejected could fail.

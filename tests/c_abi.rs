@@ -10,8 +10,9 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::sync::OnceLock;
 
-use quaver::{Player, Portrait};
-use quaver_bake::aligned::AlignedBytes;
+#[path = "support/script.rs"]
+mod script;
+
 use quaver_bake::pack::{self, PackOptions};
 use quaver_bake::synthetic::{synthetic, SyntheticSpec};
 
@@ -105,47 +106,16 @@ fn header_compiles_as_c99_and_cpp17_without_warnings() {
     run(Command::new(cxx()).args(["-std=c++17", "-x", "c++"]).args(STRICT).arg(format!("-I{ROOT}/include")).args(["-c", &src, "-o"]).arg(s.dir.join("h17.o")));
 }
 
-/// e: excite, a: advance, p: positions, n: normals (corners reconstructed), b: bounds.
-const SCRIPT: &str = "p b e0 a0.016666668 p n b a0.016666668 p a0.05 p e1 a0.001 p n a0.3 p b e2 e2 a0 p a0.1 p n b a1.5 p e0 a0.0123 p a100 p n b";
-
-/// The same script through the Rust player, in qv_test's output format.
 fn rust_script_output() -> String {
-    let bytes = AlignedBytes::new(&portrait_bytes());
-    let portrait = Portrait::open(&bytes).unwrap();
-    let vertices = portrait.meta().vertex_count;
-    let mut buffer = vec![0.0; Player::buffer_len(&portrait)];
-    let mut player = Player::new(portrait, &mut buffer).unwrap();
-    let mut xyz = vec![0.0f32; 3 * vertices as usize];
-    let mut out = String::new();
-    for token in SCRIPT.split_whitespace() {
-        let (op, arg) = token.split_at(1);
-        match op {
-            "e" => player.excite(arg.parse().unwrap()).unwrap(),
-            "a" => player.advance(arg.parse().unwrap()).unwrap(),
-            "p" | "n" => {
-                if op == "p" {
-                    player.positions(0, vertices, &mut xyz).unwrap();
-                } else {
-                    player.normals(None, 0, vertices, &mut xyz).unwrap();
-                }
-                out.extend(xyz.iter().map(|x| format!("{:08x}", x.to_bits())));
-                out.push('\n');
-            }
-            _ => {
-                out.extend(player.bounds().unwrap().iter().map(|x| format!("{:08x}", x.to_bits())));
-                out.push('\n');
-            }
-        }
-    }
-    out
+    script::rust_script_output(&portrait_bytes())
 }
 
 #[test]
 fn c_playback_is_bit_identical_to_the_rust_player() {
     let exe = build_qv_test("qv_test", &[]);
-    let c_output = run(Command::new(&exe).arg("script").arg(&shipped().portrait).arg(SCRIPT));
+    let c_output = run(Command::new(&exe).arg("script").arg(&shipped().portrait).arg(script::SCRIPT));
     let rust_output = rust_script_output();
-    assert_eq!(c_output.lines().count(), SCRIPT.split_whitespace().filter(|t| matches!(*t, "p" | "n" | "b")).count());
+    assert_eq!(c_output.lines().count(), script::output_lines());
     assert!(c_output == rust_output, "C and Rust playback differ");
     run(Command::new(&exe).arg("errors").arg(&shipped().portrait));
 }
@@ -158,7 +128,7 @@ fn c_abi_is_clean_under_address_and_undefined_behaviour_sanitizers() {
     run(Command::new(&exe).arg("errors").arg(portrait).envs(asan));
     let out = run(Command::new(&exe).arg("prefixes").arg(&shipped().small_portrait).envs(asan));
     assert!(out.contains("truncated prefixes rejected"));
-    let c_output = run(Command::new(&exe).arg("script").arg(portrait).arg(SCRIPT).envs(asan));
+    let c_output = run(Command::new(&exe).arg("script").arg(portrait).arg(script::SCRIPT).envs(asan));
     assert!(c_output == rust_script_output());
 }
 

@@ -232,7 +232,15 @@ static int run_errors(const char *path) {
 
     /* Normals: from this frame's positions or reconstructing their corners, the same
        unit vectors; bad ranges, short buffers and NULLs change nothing. */
-    CHECK(info.has_normals == 1 && info.has_bounds == 1);
+    CHECK(info.has_normals == 1 && info.has_bounds == 1 && info.triangle_count > 0);
+    uint32_t *indices = malloc(sizeof(uint32_t) * 3 * info.triangle_count);
+    indices[0] = 77;
+    CHECK_STATUS(qv_portrait_triangles(p, indices, 3 * (size_t)info.triangle_count - 1), QV_ERROR_BUFFER_TOO_SMALL);
+    CHECK(indices[0] == 77);
+    CHECK_STATUS(qv_portrait_triangles(NULL, indices, 3 * (size_t)info.triangle_count), QV_ERROR_NULL_POINTER);
+    CHECK_STATUS(qv_portrait_triangles(p, indices, 3 * (size_t)info.triangle_count), QV_OK);
+    for (uint32_t i = 0; i < 3 * info.triangle_count; i++) CHECK(indices[i] < info.vertex_count);
+    free(indices);
     float *normals = malloc(sizeof(float) * n);
     float *own = malloc(sizeof(float) * n);
     CHECK_STATUS(qv_player_normals(player, xyz, n, 0, info.vertex_count, normals, n), QV_OK);

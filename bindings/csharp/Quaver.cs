@@ -1,0 +1,245 @@
+// Quaver.cs: C# mirror of include/quaver.h (P/Invoke), for .NET, Mono and Unity.
+//
+// Portrait and Player own unmanaged, 16-byte aligned memory (IDisposable). Nothing
+// allocates managed memory per frame: Excite, Advance, Positions, Normals and Bounds
+// return a Status and write into arrays the caller keeps (blittable arrays are pinned
+// by the marshaller, not copied). Only Open and the Player constructor throw.
+//
+// The library is "quaver" (libquaver.so, libquaver.dylib, quaver.dll). Platforms that
+// link native code statically (iOS, WebGL, consoles) define QUAVER_STATIC (Unity on iOS
+// does so below) to bind against "__Internal".
+using System;
+using System.Runtime.InteropServices;
+
+namespace Quaver
+{
+    /// <summary>Result of every fallible call; mirrors qv_status.</summary>
+    public enum Status : uint
+    {
+        Ok = 0,
+        NullPointer = 1,
+        BadMagic = 2,
+        UnsupportedVersion = 3,
+        Truncated = 4,
+        Checksum = 5,
+        Malformed = 6,
+        Misaligned = 7,
+        BufferTooSmall = 8,
+        OutOfRange = 9,
+        NotFinite = 10,
+        MissingSection = 11,
+        UnsupportedFeature = 12,
+        NotFound = 13,
+        BadPlayer = 14,
+    }
+
+    /// <summary>Counts and parameters of a portrait (qv_portrait_info).</summary>
+    [StructLayout(LayoutKind.Sequential)]
+    public struct PortraitInfo
+    {
+        public uint VertexCount;
+        public uint ReducedDim;
+        public uint ExcitationCount;
+        public uint ForceCount;
+        public uint IrfCount;
+        public float SampleDt;
+        public float TauC;
+        public float Lambda;
+        public uint TrajectoryEncoding;
+        public uint HasVelocities;
+        public uint HasNames;
+        public uint HasNormals;
+        public uint HasBounds;
+        public uint TriangleCount;
+    }
+
+    /// <summary>Where U and the rest positions lie in the portrait (qv_basis).</summary>
+    [StructLayout(LayoutKind.Sequential)]
+    public struct BasisLayout
+    {
+        public IntPtr Basis;
+        public IntPtr Rest;
+        public uint ElementType;
+        public uint VertexCount;
+        public uint ReducedDim;
+        public uint BasisVertexStride;
+        public uint BasisModeStride;
+        public uint RestVertexStride;
+    }
+
+    /// <summary>Where a player is (qv_player_state).</summary>
+    [StructLayout(LayoutKind.Sequential)]
+    public struct PlayerState
+    {
+        public uint Force;
+        public uint Irf;
+        public float LocalTime;
+        public uint AtRest;
+    }
+
+    /// <summary>A box containing every vertex (qv_bounds).</summary>
+    [StructLayout(LayoutKind.Sequential)]
+    public struct Bounds
+    {
+        public float MinX, MinY, MinZ;
+        public float MaxX, MaxY, MaxZ;
+    }
+
+    /// <summary>A failed Open or Player construction.</summary>
+    public sealed class QuaverException : Exception
+    {
+        public readonly Status Status;
+        public QuaverException(Status status, string what) : base(what + ": " + Native.Describe(status)) { Status = status; }
+    }
+
+    /// <summary>The C functions, one to one.</summary>
+    public static class Native
+    {
+#if QUAVER_STATIC || (UNITY_IOS && !UNITY_EDITOR) || (UNITY_WEBGL && !UNITY_EDITOR)
+        public const string Library = "__Internal";
+#else
+        public const string Library = "quaver";
+#endif
+        public const int PortraitAlignment = 16;
+        public const int PlayerAlignment = 16;
+
+        [DllImport(Library)] public static extern uint qv_version();
+        [DllImport(Library)] public static extern IntPtr qv_status_str(uint status);
+        [DllImport(Library)] public static extern Status qv_portrait_open(IntPtr data, UIntPtr size, out IntPtr portrait);
+        [DllImport(Library)] public static extern Status qv_portrait_get_info(IntPtr portrait, out PortraitInfo info);
+        [DllImport(Library)] public static extern Status qv_portrait_rest_positions(IntPtr portrait, [Out] float[] xyz, UIntPtr xyzLen);
+        [DllImport(Library)] public static extern Status qv_portrait_basis(IntPtr portrait, out BasisLayout basis);
+        [DllImport(Library)] public static extern Status qv_portrait_triangles(IntPtr portrait, [Out] uint[] indices, UIntPtr indicesLen);
+        [DllImport(Library)] public static extern Status qv_portrait_find_excitation(IntPtr portrait, [MarshalAs(UnmanagedType.LPStr)] string name, out uint index);
+        [DllImport(Library)] public static extern UIntPtr qv_player_memory_size(IntPtr portrait);
+        [DllImport(Library)] public static extern Status qv_player_init(IntPtr portrait, IntPtr memory, UIntPtr memorySize, out IntPtr player);
+        [DllImport(Library)] public static extern Status qv_player_reset(IntPtr player);
+        [DllImport(Library)] public static extern Status qv_player_excite(IntPtr player, uint excitation);
+        [DllImport(Library)] public static extern Status qv_player_advance(IntPtr player, float dt);
+        [DllImport(Library)] public static extern Status qv_player_reduced_state(IntPtr player, [Out] float[] q, UIntPtr qLen);
+        [DllImport(Library)] public static extern Status qv_player_positions(IntPtr player, uint firstVertex, uint vertexCount, [Out] float[] xyz, UIntPtr xyzLen);
+        [DllImport(Library)] public static extern Status qv_player_get_state(IntPtr player, out PlayerState state);
+        [DllImport(Library)] public static extern Status qv_player_normals(IntPtr player, [In] float[] positions, UIntPtr positionsLen, uint firstVertex, uint vertexCount, [Out] float[] normals, UIntPtr normalsLen);
+        [DllImport(Library)] public static extern Status qv_player_bounds(IntPtr player, out Bounds bounds);
+
+        public static string Describe(Status status) { return Marshal.PtrToStringAnsi(qv_status_str((uint)status)); }
+    }
+
+    /// <summary>Unmanaged memory aligned to 16 bytes, freed on Dispose.</summary>
+    internal sealed class AlignedBlock : IDisposable
+    {
+        IntPtr raw;
+        public readonly IntPtr Pointer;
+        public readonly long Size;
+
+        public AlignedBlock(long size, int alignment)
+        {
+            raw = Marshal.AllocHGlobal(new IntPtr(size + alignment));
+            long address = raw.ToInt64();
+            Pointer = new IntPtr((address + alignment - 1) / alignment * alignment);
+            Size = size;
+        }
+
+        public void Dispose()
+        {
+            if (raw != IntPtr.Zero) { Marshal.FreeHGlobal(raw); raw = IntPtr.Zero; }
+        }
+    }
+
+    /// <summary>A validated portrait in unmanaged memory of its own.</summary>
+    public sealed class Portrait : IDisposable
+    {
+        AlignedBlock bytes;
+        public IntPtr Handle { get; private set; }
+        public PortraitInfo Info { get; private set; }
+
+        /// <summary>Copies and validates the bytes of a .qvp file; throws QuaverException.</summary>
+        public static Portrait Open(byte[] data)
+        {
+            var block = new AlignedBlock(data.LongLength, Native.PortraitAlignment);
+            Marshal.Copy(data, 0, block.Pointer, data.Length);
+            IntPtr handle;
+            Status s = Native.qv_portrait_open(block.Pointer, new UIntPtr((ulong)data.LongLength), out handle);
+            if (s != Status.Ok) { block.Dispose(); throw new QuaverException(s, "qv_portrait_open"); }
+            PortraitInfo info;
+            Native.qv_portrait_get_info(handle, out info);
+            return new Portrait { bytes = block, Handle = handle, Info = info };
+        }
+
+        public uint VertexCount { get { return Info.VertexCount; } }
+        public uint ReducedDim { get { return Info.ReducedDim; } }
+        public uint ExcitationCount { get { return Info.ExcitationCount; } }
+
+        /// <summary>Index of the excitation called name, or Status.NotFound / MissingSection.</summary>
+        public Status FindExcitation(string name, out uint index) { return Native.qv_portrait_find_excitation(Handle, name, out index); }
+
+        public Status RestPositions(float[] xyz) { return Native.qv_portrait_rest_positions(Handle, xyz, new UIntPtr((ulong)xyz.LongLength)); }
+
+        /// <summary>The render triangles, 3 indices each, into indices (length ≥ 3 × TriangleCount).</summary>
+        public Status Triangles(uint[] indices) { return Native.qv_portrait_triangles(Handle, indices, new UIntPtr((ulong)indices.LongLength)); }
+
+        public Status Basis(out BasisLayout layout) { return Native.qv_portrait_basis(Handle, out layout); }
+
+        /// <summary>Frees the bytes. Dispose the portrait's players first.</summary>
+        public void Dispose()
+        {
+            if (bytes != null) { bytes.Dispose(); bytes = null; Handle = IntPtr.Zero; }
+        }
+    }
+
+    /// <summary>One playing instance, in unmanaged memory of its own.</summary>
+    public sealed class Player : IDisposable
+    {
+        AlignedBlock memory;
+        public IntPtr Handle { get; private set; }
+        public readonly uint VertexCount;
+
+        /// <summary>A player at rest; throws QuaverException.</summary>
+        public Player(Portrait portrait)
+        {
+            long size = (long)Native.qv_player_memory_size(portrait.Handle).ToUInt64();
+            if (size == 0) throw new QuaverException(Status.NullPointer, "qv_player_memory_size");
+            memory = new AlignedBlock(size, Native.PlayerAlignment);
+            IntPtr handle;
+            Status s = Native.qv_player_init(portrait.Handle, memory.Pointer, new UIntPtr((ulong)size), out handle);
+            if (s != Status.Ok) { memory.Dispose(); throw new QuaverException(s, "qv_player_init"); }
+            Handle = handle;
+            VertexCount = portrait.VertexCount;
+        }
+
+        public Status Excite(uint excitation) { return Native.qv_player_excite(Handle, excitation); }
+        public Status Advance(float dt) { return Native.qv_player_advance(Handle, dt); }
+        public Status Reset() { return Native.qv_player_reset(Handle); }
+
+        /// <summary>Positions of all vertices, xyz each, into xyz (length ≥ 3 × VertexCount).</summary>
+        public Status Positions(float[] xyz) { return Positions(0, VertexCount, xyz); }
+
+        public Status Positions(uint first, uint count, float[] xyz)
+        {
+            return Native.qv_player_positions(Handle, first, count, xyz, new UIntPtr((ulong)xyz.LongLength));
+        }
+
+        /// <summary>Unit normals of all vertices; positions = this frame's positions (or null).</summary>
+        public Status Normals(float[] positions, float[] normals) { return Normals(positions, 0, VertexCount, normals); }
+
+        public Status Normals(float[] positions, uint first, uint count, float[] normals)
+        {
+            ulong positionsLen = positions == null ? 0UL : (ulong)positions.LongLength;
+            return Native.qv_player_normals(Handle, positions, new UIntPtr(positionsLen), first, count, normals, new UIntPtr((ulong)normals.LongLength));
+        }
+
+        public Status GetBounds(out Bounds bounds) { return Native.qv_player_bounds(Handle, out bounds); }
+
+        public Status ReducedState(float[] q) { return Native.qv_player_reduced_state(Handle, q, new UIntPtr((ulong)q.LongLength)); }
+
+        public PlayerState State
+        {
+            get { PlayerState st; Native.qv_player_get_state(Handle, out st); return st; }
+        }
+
+        public void Dispose()
+        {
+            if (memory != null) { memory.Dispose(); memory = null; Handle = IntPtr.Zero; }
+        }
+    }
+}

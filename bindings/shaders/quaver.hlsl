@@ -1,0 +1,43 @@
+// quaver vertex reconstruction on the GPU: p = p_rest + U q (see quaver.wgsl for the
+// buffer contents). Shader model 5.0+. Not compiled in this repository's tests (no
+// HLSL compiler here); it mirrors quaver.wgsl and quaver.vert.glsl line for line, which
+// naga validates.
+
+StructuredBuffer<float> quaver_basis : register(t0);
+StructuredBuffer<float> quaver_rest : register(t1);
+StructuredBuffer<float> quaver_q : register(t2);
+
+cbuffer QuaverParams : register(b0)
+{
+    float4x4 view_projection;
+    uint reduced_dim;
+    uint q_offset;
+};
+
+float3 quaver_position(uint v)
+{
+    float3 p = float3(quaver_rest[3 * v], quaver_rest[3 * v + 1], quaver_rest[3 * v + 2]);
+    uint row = 3 * reduced_dim * v;
+    for (uint i = 0; i < reduced_dim; i++)
+    {
+        float qi = quaver_q[q_offset + i];
+        uint at = row + 3 * i;
+        p += qi * float3(quaver_basis[at], quaver_basis[at + 1], quaver_basis[at + 2]);
+    }
+    return p;
+}
+
+struct QuaverVertexOut
+{
+    float4 clip : SV_Position;
+    float3 world : TEXCOORD0;
+};
+
+QuaverVertexOut vs_main(uint v : SV_VertexID)
+{
+    QuaverVertexOut o;
+    float3 p = quaver_position(v);
+    o.world = p;
+    o.clip = mul(view_projection, float4(p, 1.0));
+    return o;
+}

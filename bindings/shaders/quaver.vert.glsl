@@ -1,0 +1,31 @@
+#version 450
+// quaver vertex reconstruction on the GPU: p = p_rest + U q (see quaver.wgsl for the
+// buffer contents; the layout is the same std430 float arrays).
+
+layout(std430, set = 0, binding = 0) readonly buffer QuaverBasis { float quaver_basis[]; };
+layout(std430, set = 0, binding = 1) readonly buffer QuaverRest { float quaver_rest[]; };
+layout(std430, set = 0, binding = 2) readonly buffer QuaverQ { float quaver_q[]; };
+layout(std140, set = 0, binding = 3) uniform QuaverParams {
+    mat4 view_projection;
+    uint reduced_dim;
+    uint q_offset;
+};
+
+layout(location = 0) out vec3 world;
+
+vec3 quaver_position(uint v) {
+    vec3 p = vec3(quaver_rest[3u * v], quaver_rest[3u * v + 1u], quaver_rest[3u * v + 2u]);
+    uint row = 3u * reduced_dim * v;
+    for (uint i = 0u; i < reduced_dim; i++) {
+        float qi = quaver_q[q_offset + i];
+        uint at = row + 3u * i;
+        p += qi * vec3(quaver_basis[at], quaver_basis[at + 1u], quaver_basis[at + 2u]);
+    }
+    return p;
+}
+
+void main() {
+    vec3 p = quaver_position(uint(gl_VertexIndex));
+    world = p;
+    gl_Position = view_projection * vec4(p, 1.0);
+}

@@ -1,0 +1,123 @@
+// The C++ wrapper against the C ABI it wraps, on one portrait: the same bits, RAII that
+// snapshots and moves, statuses as results, exceptions only where enabled.
+// Usage: wrapper_test PORTRAIT.qvp
+#include "quaver.hpp"
+
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <iterator>
+#include <vector>
+
+#define CHECK(cond)                                                            \
+    do {                                                                       \
+        if (!(cond)) {                                                         \
+            std::fprintf(stderr, "%s:%d: CHECK failed: %s\n", __FILE__, __LINE__, #cond); \
+            std::exit(1);                                                      \
+        }                                                                      \
+    } while (0)
+
+struct alignas(QV_PORTRAIT_ALIGNMENT) block {
+    unsigned char bytes[QV_PORTRAIT_ALIGNMENT];
+};
+
+int main(int argc, char **argv) {
+    CHECK(argc == 2);
+    std::ifstream file(argv[1], std::ios::binary);
+    std::vector<char> raw((std::istreambuf_iterator<char>(file)), std::istreambuf_iterator<char>());
+    CHECK(!raw.empty());
+    std::vector<block> storage((raw.size() + sizeof(block) - 1) / sizeof(block));
+    std::memcpy(storage.data(), raw.data(), raw.size());
+
+    // Failures come back as results carrying the status.
+    auto bad = quaver::portrait::open(storage.data(), raw.size() - 1);
+    CHECK(!bad && bad.code() == QV_ERROR_TRUNCATED);
+    auto opened = quaver::portrait::open(storage.data(), raw.size());
+    CHECK(opened.ok());
+    quaver::portrait portrait = opened.value();
+    CHECK(portrait.vertex_count() > 0 && portrait.info().has_normals == 1);
+    CHECK(portrait.find_excitation("no such thing").code() == QV_ERROR_NOT_FOUND);
+    std::uint32_t push = portrait.find_excitation("push0").value();
+    CHECK(portrait.rest_positions().size() == 3 * std::size_t(portrait.vertex_count()));
+    std::vector<std::uint32_t> indices(3 * std::size_t(portrait.info().triangle_count));
+    CHECK(!indices.empty() && portrait.triangles(indices) == QV_OK);
+    for (std::uint32_t i : indices) CHECK(i < portrait.vertex_count());
+
+    auto created = quaver::player::create(portrait);
+    CHECK(created.ok());
+    quaver::player a = std::move(created.value());
+    const std::size_t n = 3 * std::size_t(portrait.vertex_count());
+    std::vector<float> wrapped(n), direct(n), normals(n), own(n);
+
+    // Same calls through the wrapper and the C ABI give the same bits.
+    const qv_portrait *handle = portrait.handle();
+    std::vector<block> memory((qv_player_memory_size(handle) + sizeof(block) - 1) / sizeof(block));
+    qv_player *c_player = nullptr;
+    CHECK(qv_player_init(handle, memory.data(), memory.size() * sizeof(block), &c_player) == QV_OK);
+    for (int frame = 0; frame < 120; frame++) {
+        if (frame % 30 == 0) {
+            CHECK(a.excite(push) == QV_OK);
+            CHECK(qv_player_excite(c_player, push) == QV_OK);
+        }
+        CHECK(a.advance(1.0f / 60.0f) == QV_OK);
+        CHECK(qv_player_advance(c_player, 1.0f / 60.0f) == QV_OK);
+        CHECK(a.positions(wrapped) == QV_OK);
+        CHECK(qv_player_positions(c_player, 0, portrait.vertex_count(), direct.data(), n) == QV_OK);
+        CHECK(std::memcmp(wrapped.data(), direct.data(), n * sizeof(float)) == 0);
+        auto box = a.box();
+        CHECK(box.ok());
+        for (std::size_t i = 0; i < n; i += 3)
+            for (int k = 0; k < 3; k++) CHECK(box->min[k] <= wrapped[i + k] && wrapped[i + k] <= box->max[k]);
+    }
+    CHECK(a.normals(normals, wrapped) == QV_OK);
+    CHECK(a.normals(own) == QV_OK);
+    for (std::size_t i = 0; i < n; i++) CHECK(std::fabs(normals[i] - own[i]) < 1e-5f);
+    // A range, and errors that leave the buffer alone.
+    float three[3] = {-7.0f, -7.0f, -7.0f};
+    CHECK(a.positions(three, 1, 1) == QV_OK && three[0] == wrapped[3]);
+    three[0] = -7.0f;
+    CHECK(a.positions(three, 0, 2) == QV_ERROR_BUFFER_TOO_SMALL && three[0] == -7.0f);
+    CHECK(a.advance(-1.0f) == QV_ERROR_OUT_OF_RANGE);
+    CHECK(a.excite(portrait.excitation_count()) == QV_ERROR_OUT_OF_RANGE);
+
+    // Copy = snapshot: both play on identically; the moved-from player is empty.
+    quaver::player b = a;
+    CHECK(a.advance(0.25f) == QV_OK && b.advance(0.25f) == QV_OK);
+    CHECK(a.positions(wrapped) == QV_OK && b.positions(direct) == QV_OK);
+    CHECK(std::memcmp(wrapped.data(), direct.data(), n * sizeof(float)) == 0);
+    quaver::player c = std::move(b);
+    CHECK(b.handle() == nullptr && c.handle() != nullptr);
+    CHECK(b.advance(0.1f) == QV_ERROR_NULL_POINTER);
+    CHECK(c.state().at_rest == a.state().at_rest);
+
+    // Reduced state and the basis: p = p_rest + U q by strides gives the positions.
+    std::vector<float> q(portrait.reduced_dim());
+    CHECK(a.reduced_state(q) == QV_OK);
+    auto basis = portrait.basis().value();
+    for (std::uint32_t v = 0; v < basis.vertex_count; v++)
+        for (int k = 0; k < 3; k++) {
+            const char *rest = reinterpret_cast<const char *>(basis.rest) + v * basis.rest_vertex_stride + 4 * k;
+            float x;
+            std::memcpy(&x, rest, 4);
+            for (std::uint32_t i = 0; i < basis.reduced_dim; i++) {
+                float u;
+                std::memcpy(&u, reinterpret_cast<const char *>(basis.basis) + v * basis.basis_vertex_stride + i * basis.basis_mode_stride + 4 * k, 4);
+                x += u * q[i];
+            }
+            CHECK(x == wrapped[3 * v + k]);
+        }
+
+#if QUAVER_HPP_EXCEPTIONS
+    bool thrown = false;
+    try {
+        quaver::check(a.advance(std::nanf("")));
+    } catch (const quaver::error &e) {
+        thrown = e.code() == QV_ERROR_NOT_FINITE;
+    }
+    CHECK(thrown);
+    std::printf("wrapper: all checks passed (exceptions on)\n");
+#else
+    std::printf("wrapper: all checks passed (exceptions off)\n");
+#endif
+    return 0;
+}

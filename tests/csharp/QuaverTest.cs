@@ -1,0 +1,115 @@
+// The C# binding against libquaver.so: "script PORTRAIT SCRIPT" prints the bits the
+// C test and the Rust player print (compared by tests/embedding.rs); "checks PORTRAIT"
+// runs errors, bounds and the no-allocation-per-frame check.
+using System;
+using System.IO;
+using System.Text;
+using Quaver;
+
+static class QuaverTest
+{
+    static void Check(bool condition, string what)
+    {
+        if (!condition) { Console.Error.WriteLine("CHECK failed: " + what); Environment.Exit(1); }
+    }
+
+    static void PrintBits(StringBuilder line, float[] values, int count)
+    {
+        for (int i = 0; i < count; i++) line.Append(BitConverter.ToUInt32(BitConverter.GetBytes(values[i]), 0).ToString("x8"));
+        Console.WriteLine(line.ToString());
+        line.Clear();
+    }
+
+    static int Script(Portrait portrait, string script)
+    {
+        using (var player = new Player(portrait))
+        {
+            var xyz = new float[3 * portrait.VertexCount];
+            var corners = new float[6];
+            var line = new StringBuilder();
+            foreach (var token in script.Split(new[] { ' ' }, StringSplitOptions.RemoveEmptyEntries))
+            {
+                string arg = token.Substring(1);
+                switch (token[0])
+                {
+                    case 'e': Check(player.Excite(uint.Parse(arg)) == Status.Ok, "excite"); break;
+                    case 'a': Check(player.Advance(float.Parse(arg, System.Globalization.CultureInfo.InvariantCulture)) == Status.Ok, "advance"); break;
+                    case 'p': Check(player.Positions(xyz) == Status.Ok, "positions"); PrintBits(line, xyz, xyz.Length); break;
+                    case 'n': Check(player.Normals(null, xyz) == Status.Ok, "normals"); PrintBits(line, xyz, xyz.Length); break;
+                    case 'b':
+                        Bounds b;
+                        Check(player.GetBounds(out b) == Status.Ok, "bounds");
+                        corners[0] = b.MinX; corners[1] = b.MinY; corners[2] = b.MinZ; corners[3] = b.MaxX; corners[4] = b.MaxY; corners[5] = b.MaxZ;
+                        PrintBits(line, corners, 6);
+                        break;
+                    default: Console.Error.WriteLine("bad script token " + token); return 2;
+                }
+            }
+        }
+        return 0;
+    }
+
+    static int Checks(byte[] bytes)
+    {
+        var truncated = new byte[bytes.Length - 1];
+        Array.Copy(bytes, truncated, truncated.Length);
+        try { Portrait.Open(truncated); Check(false, "a truncated portrait opened"); }
+        catch (QuaverException e) { Check(e.Status == Status.Truncated, "truncated status " + e.Status); }
+
+        using (var portrait = Portrait.Open(bytes))
+        using (var player = new Player(portrait))
+        {
+            uint push;
+            Check(portrait.FindExcitation("push0", out push) == Status.Ok && push == 1, "find push0");
+            uint none;
+            Check(portrait.FindExcitation("nothing", out none) == Status.NotFound, "find nothing");
+            Check(portrait.Info.HasNormals == 1 && portrait.Info.HasBounds == 1 && portrait.Info.TriangleCount > 0, "info flags");
+            var indices = new uint[3 * portrait.Info.TriangleCount];
+            Check(portrait.Triangles(indices) == Status.Ok, "triangles");
+            foreach (var i in indices) Check(i < portrait.VertexCount, "triangle index in range");
+            var xyz = new float[3 * portrait.VertexCount];
+            var normals = new float[3 * portrait.VertexCount];
+            var shortBuffer = new float[2];
+            Check(player.Positions(shortBuffer) == Status.BufferTooSmall, "short buffer");
+            Check(player.Advance(-1f) == Status.OutOfRange, "negative dt");
+            Check(player.Advance(float.NaN) == Status.NotFinite, "NaN dt");
+            Check(player.Excite(portrait.ExcitationCount) == Status.OutOfRange, "bad excitation");
+
+            // Warm up (JIT, marshalling stubs), then count managed allocation over many frames.
+            Bounds box;
+            for (int frame = 0; frame < 10; frame++)
+            {
+                player.Excite(0); player.Advance(0.01f); player.Positions(xyz); player.Normals(xyz, normals); player.GetBounds(out box);
+            }
+            long before = GC.GetAllocatedBytesForCurrentThread();
+            for (int frame = 0; frame < 5000; frame++)
+            {
+                if (frame % 40 == 0) Check(player.Excite((uint)(frame / 40) % portrait.ExcitationCount) == Status.Ok, "excite");
+                Check(player.Advance(1f / 60f) == Status.Ok, "advance");
+                Check(player.Positions(xyz) == Status.Ok, "positions");
+                Check(player.Normals(xyz, normals) == Status.Ok, "normals");
+                Check(player.GetBounds(out box) == Status.Ok, "bounds");
+                for (int i = 0; i < xyz.Length; i += 3)
+                {
+                    if (!(box.MinX <= xyz[i] && xyz[i] <= box.MaxX && box.MinY <= xyz[i + 1] && xyz[i + 1] <= box.MaxY && box.MinZ <= xyz[i + 2] && xyz[i + 2] <= box.MaxZ))
+                        Check(false, "vertex outside bounds at frame " + frame);
+                }
+            }
+            long allocated = GC.GetAllocatedBytesForCurrentThread() - before;
+            Check(allocated == 0, "managed bytes allocated in 5000 frames: " + allocated);
+            Console.WriteLine("csharp: all checks passed, 0 managed bytes allocated in 5000 frames");
+        }
+        return 0;
+    }
+
+    static int Main(string[] args)
+    {
+        if (args.Length == 3 && args[0] == "script")
+        {
+            using (var portrait = Portrait.Open(File.ReadAllBytes(args[1]))) return Script(portrait, args[2]);
+        }
+        if (args.Length == 2 && args[0] == "checks") return Checks(File.ReadAllBytes(args[1]));
+        Console.Error.WriteLine("usage: QuaverTest.exe script PORTRAIT SCRIPT | checks PORTRAIT");
+        return 2;
+    }
+}

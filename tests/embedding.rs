@@ -1,0 +1,277 @@
+//! What an engine programmer gets: the release archive from `.ci/package`, and from it
+//! alone (no cargo on PATH) the C and C++ samples build with CMake and run on a real
+//! baked portrait; a C program links through pkg-config; the C++ wrapper passes with g++
+//! and clang++, with and without exceptions; the C# binding (Mono) plays bit-identically
+//! to the Rust player and allocates nothing per frame; the shaders validate (naga).
+//!
+//! A tool that is not installed (cmake, clang++, mcs/mono, pkg-config) skips its test
+//! with a message; with QUAVER_REQUIRE_TOOLS=1 (set by .ci/run) a missing tool fails.
+
+#[path = "support/script.rs"]
+mod script;
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::sync::OnceLock;
+
+use quaver_bake::pack::{self, PackOptions};
+use quaver_bake::synthetic::{synthetic, SyntheticSpec};
+
+const ROOT: &str = env!("CARGO_MANIFEST_DIR");
+
+/// PATH for commands that must not need Rust: the system's, without ~/.cargo/bin.
+const SYSTEM_PATH: &str = "/usr/local/sbin:/usr/local/bin:/usr/sbin:/usr/bin:/sbin:/bin";
+
+struct Package {
+    /// The unpacked archive: include/, lib/, bindings/, samples/.
+    root: PathBuf,
+    work: PathBuf,
+    /// A beam baked by the real pipeline (tets, normals, bounds, names).
+    baked: PathBuf,
+    /// The synthetic portrait of the C tests, for bit-for-bit comparison.
+    synthetic: PathBuf,
+}
+
+const BEAM: &str = r#"
+[mesh]
+kind = "beam"
+length_m = 0.4
+width_m = 0.08
+height_m = 0.08
+cells_through = 1
+
+[material]
+youngs_modulus_pa = 3.0e4
+poisson_ratio = 0.3
+density_kg_m3 = 500.0
+mass_damping_per_s = 1.0
+
+[simulation]
+dt_s = 0.02
+
+[[fixed]]
+shape = "box"
+min = [-1.0, -1.0, -1.0]
+max = [0.001, 1.0, 1.0]
+
+[[excitations]]
+name = "tip"
+region = { shape = "box", min = [0.3, -1.0, -1.0], max = [1.0, 1.0, 1.0] }
+delta_velocity_m_s = [0.0, 0.0, 0.8]
+duration_s = 0.4
+
+[sampling]
+walks = 2
+hits_per_walk = 2
+seed = 3
+continuation_s = 0.2
+max_chain = 4
+coverage_walks = 0
+"#;
+
+fn package() -> &'static Package {
+    static PACKAGE: OnceLock<Package> = OnceLock::new();
+    PACKAGE.get_or_init(|| {
+        let target = Path::new(ROOT).join("target/shipped");
+        let work = target.join("embedding");
+        let _ = std::fs::remove_dir_all(&work);
+        std::fs::create_dir_all(&work).unwrap();
+        let out = run(Command::new("bash").arg(".ci/package").arg(work.join("package")).current_dir(ROOT).env("CARGO_TARGET_DIR", &target).env_remove("RUSTFLAGS"));
+        let staged = PathBuf::from(out.trim().lines().last().expect("package prints its folder"));
+        // Unpack the archive itself, so the tests use exactly what ships.
+        let archive = staged.with_file_name(format!("{}.tar.gz", staged.file_name().unwrap().to_string_lossy()));
+        let unpacked = work.join("unpacked");
+        std::fs::create_dir_all(&unpacked).unwrap();
+        run(Command::new("tar").arg("-xzf").arg(&archive).arg("-C").arg(&unpacked));
+        let root = unpacked.join(staged.file_name().unwrap());
+
+        let scene = quaver_bake::scene::Scene::parse(BEAM, Path::new("beam.toml")).unwrap();
+        let baked = work.join("beam.qvp");
+        quaver_bake::bake::bake(&scene, BEAM, Path::new("."), &baked, quaver_bake::bake::BakeOptions { shard: None, quiet: true }).unwrap();
+        let synthetic_path = work.join("synthetic.qvp");
+        std::fs::write(&synthetic_path, synthetic_bytes()).unwrap();
+        Package { root, work, baked, synthetic: synthetic_path }
+    })
+}
+
+fn synthetic_bytes() -> Vec<u8> {
+    pack::write(&synthetic(&SyntheticSpec::default()).0, PackOptions { normals: true, bounds: true, ..PackOptions::default() }).unwrap()
+}
+
+fn run(cmd: &mut Command) -> String {
+    let out = cmd.output().unwrap_or_else(|e| panic!("cannot run {cmd:?}: {e}"));
+    assert!(
+        out.status.success(),
+        "{cmd:?} failed ({}):\n{}\n{}",
+        out.status,
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8_lossy(&out.stdout).into_owned()
+}
+
+/// True when `tool` runs; otherwise says the test is skipped, or fails under CI.
+fn have(tool: &str) -> bool {
+    let found = Command::new("sh").arg("-c").arg(format!("command -v {tool}")).output().is_ok_and(|o| o.status.success());
+    if !found {
+        assert!(std::env::var_os("QUAVER_REQUIRE_TOOLS").is_none(), "{tool} is not installed and QUAVER_REQUIRE_TOOLS is set");
+        println!("skipped: {tool} is not installed (CI installs it and sets QUAVER_REQUIRE_TOOLS=1)");
+    }
+    found
+}
+
+/// Configures and builds one sample with CMake, finding quaver only through the archive.
+fn cmake_sample(name: &str) -> PathBuf {
+    let p = package();
+    let build = p.work.join(format!("build-{name}"));
+    let source = p.root.join("samples").join(name);
+    run(Command::new("cmake").arg("-S").arg(&source).arg("-B").arg(&build).arg(format!("-DCMAKE_PREFIX_PATH={}", p.root.display())).arg("-DCMAKE_BUILD_TYPE=Release").env("PATH", SYSTEM_PATH));
+    run(Command::new("cmake").arg("--build").arg(&build).env("PATH", SYSTEM_PATH));
+    build
+}
+
+fn obj_counts(path: &Path) -> (usize, usize, usize, String) {
+    let text = std::fs::read_to_string(path).unwrap();
+    let count = |prefix: &str| text.lines().filter(|l| l.starts_with(prefix)).count();
+    let first_vertex = text.lines().find(|l| l.starts_with("v ")).unwrap_or("").to_string();
+    (count("v "), count("vn "), count("f "), text.lines().filter(|l| l.starts_with("v ")).collect::<Vec<_>>().join("\n") + &first_vertex)
+}
+
+#[test]
+fn c_sample_builds_from_the_archive_with_cmake_alone_and_writes_an_obj_sequence() {
+    if !have("cmake") {
+        return;
+    }
+    let p = package();
+    let exe = cmake_sample("c").join("quaver_obj");
+    let frames = p.work.join("frames");
+    std::fs::create_dir_all(&frames).unwrap();
+    let out = run(Command::new(&exe).arg(&p.baked).arg(&frames).arg("90"));
+    println!("{out}");
+    let bytes = quaver_bake::aligned::AlignedBytes::new(&std::fs::read(&p.baked).unwrap());
+    let portrait = quaver::Portrait::open(&bytes).unwrap();
+    let (v, t) = (portrait.meta().vertex_count as usize, portrait.triangles().unwrap().count());
+    let first = obj_counts(&frames.join("frame_0000.obj"));
+    let moving = obj_counts(&frames.join("frame_0010.obj"));
+    assert_eq!((first.0, first.1, first.2), (v, v, t), "vertices, normals, faces of frame 0");
+    assert!(frames.join("frame_0089.obj").exists() && !frames.join("frame_0090.obj").exists());
+    assert_ne!(first.3, moving.3, "the mesh does not move after an excitation");
+}
+
+#[test]
+fn cpp_sample_builds_with_cmake_alone_and_many_threads_match_one() {
+    if !have("cmake") {
+        return;
+    }
+    let exe = cmake_sample("cpp").join("quaver_crowd");
+    let out = run(Command::new(&exe).arg(&package().baked).arg("64").arg("4").arg("60"));
+    println!("{out}");
+    assert!(out.contains("identical to one thread"), "{out}");
+}
+
+#[test]
+fn pkg_config_gives_the_flags_to_link_a_c_program() {
+    if !have("pkg-config") {
+        return;
+    }
+    let p = package();
+    let pc = p.root.join("lib/pkgconfig");
+    let flags = run(Command::new("pkg-config").args(["--cflags", "--libs", "--static", "quaver"]).env("PKG_CONFIG_PATH", &pc));
+    let exe = p.work.join("quaver_obj_pc");
+    let mut cc = Command::new(std::env::var("CC").unwrap_or_else(|_| "cc".into()));
+    cc.args(["-std=c11", "-O2"]).arg(p.root.join("samples/c/main.c")).args(flags.split_whitespace()).arg("-Wl,-Bstatic").arg("-lquaver").arg("-Wl,-Bdynamic").arg("-Wl,--gc-sections").arg("-o").arg(&exe);
+    run(&mut cc);
+    let frames = p.work.join("frames-pc");
+    std::fs::create_dir_all(&frames).unwrap();
+    assert!(run(Command::new(&exe).arg(&p.baked).arg(&frames).arg("3")).contains("wrote 3 frames"));
+}
+
+#[test]
+fn cpp_wrapper_passes_with_gxx_and_clangxx_with_and_without_exceptions() {
+    let p = package();
+    let mut compilers = vec!["g++"];
+    if have("clang++") {
+        compilers.push("clang++");
+    }
+    for compiler in compilers {
+        for exceptions in ["-fexceptions", "-fno-exceptions"] {
+            let exe = p.work.join(format!("wrapper-{compiler}{exceptions}"));
+            run(Command::new(compiler)
+                .args(["-std=c++17", "-O1", "-g", "-Wall", "-Wextra", "-Wpedantic", "-Werror", exceptions])
+                .arg(format!("-I{}", p.root.join("include").display()))
+                .arg(format!("{ROOT}/tests/cpp/wrapper_test.cpp"))
+                .arg(p.root.join("lib/libquaver.a"))
+                .arg("-o")
+                .arg(&exe));
+            let out = run(Command::new(&exe).arg(&p.synthetic));
+            assert!(out.contains("all checks passed"), "{compiler} {exceptions}: {out}");
+        }
+    }
+}
+
+#[test]
+fn csharp_binding_plays_bit_identically_and_allocates_nothing_per_frame() {
+    if !(have("mcs") && have("mono")) {
+        return;
+    }
+    let p = package();
+    let lib = p.root.join("lib");
+    let binding = p.root.join("bindings/csharp/Quaver.cs");
+    let test_exe = p.work.join("QuaverTest.exe");
+    run(Command::new("mcs").arg(format!("-out:{}", test_exe.display())).arg(&binding).arg(format!("{ROOT}/tests/csharp/QuaverTest.cs")));
+    let mono = |args: &[&std::ffi::OsStr]| run(Command::new("mono").args(args).env("LD_LIBRARY_PATH", &lib));
+    let output = mono(&[test_exe.as_os_str(), "script".as_ref(), p.synthetic.as_os_str(), script::SCRIPT.as_ref()]);
+    assert_eq!(output.lines().count(), script::output_lines());
+    assert!(output == script::rust_script_output(&synthetic_bytes()), "C# and Rust playback differ");
+    let checks = mono(&[test_exe.as_os_str(), "checks".as_ref(), p.synthetic.as_os_str()]);
+    assert!(checks.contains("0 managed bytes allocated"), "{checks}");
+    // The console sample, on the baked beam, by excitation name.
+    let sample_exe = p.work.join("QuaverSample.exe");
+    run(Command::new("mcs").arg(format!("-out:{}", sample_exe.display())).arg(&binding).arg(p.root.join("samples/csharp/Program.cs")));
+    let out = mono(&[sample_exe.as_os_str(), p.baked.as_os_str(), "tip".as_ref()]);
+    println!("{out}");
+    assert_eq!(out.lines().filter(|l| l.contains("largest displacement")).count(), 10, "{out}");
+}
+
+#[test]
+fn shaders_validate_and_bind_the_layout_qv_portrait_basis_describes() {
+    let dir = Path::new(ROOT).join("bindings/shaders");
+    let validate = |module: &naga::Module, what: &str| {
+        naga::valid::Validator::new(naga::valid::ValidationFlags::all(), naga::valid::Capabilities::default())
+            .validate(module)
+            .unwrap_or_else(|e| panic!("{what} does not validate: {e:?}"));
+    };
+    let wgsl = std::fs::read_to_string(dir.join("quaver.wgsl")).unwrap();
+    let module = naga::front::wgsl::parse_str(&wgsl).unwrap_or_else(|e| panic!("quaver.wgsl: {}", e.emit_to_string(&wgsl)));
+    validate(&module, "quaver.wgsl");
+    let glsl = std::fs::read_to_string(dir.join("quaver.vert.glsl")).unwrap();
+    let options = naga::front::glsl::Options::from(naga::ShaderStage::Vertex);
+    let glsl_module = naga::front::glsl::Frontend::default().parse(&options, &glsl).unwrap_or_else(|e| panic!("quaver.vert.glsl: {}", e.emit_to_string(&glsl)));
+    validate(&glsl_module, "quaver.vert.glsl");
+    // Both bind U, p_rest and q as plain f32 arrays (stride 4) in bindings 0, 1, 2 of
+    // group 0: the vertex-major layout with basis_mode_stride 12 that qv_portrait_basis
+    // reports, uploaded as is.
+    for (name, m) in [("wgsl", &module), ("glsl", &glsl_module)] {
+        for binding in 0..3 {
+            let var = m.global_variables.iter().find(|(_, v)| v.binding.as_ref().is_some_and(|b| b.group == 0 && b.binding == binding));
+            let (_, var) = var.unwrap_or_else(|| panic!("{name}: nothing bound at 0/{binding}"));
+            let element = match &m.types[var.ty].inner {
+                naga::TypeInner::Array { base, stride, .. } => Some((*base, *stride)),
+                naga::TypeInner::Struct { members, .. } => match &m.types[members[0].ty].inner {
+                    naga::TypeInner::Array { base, stride, .. } => Some((*base, *stride)),
+                    _ => None,
+                },
+                _ => None,
+            };
+            let (base, stride) = element.unwrap_or_else(|| panic!("{name}: binding {binding} is not an array"));
+            assert_eq!(stride, 4, "{name}: binding {binding}");
+            assert!(matches!(m.types[base].inner, naga::TypeInner::Scalar(naga::Scalar::F32)), "{name}: binding {binding} is not f32");
+        }
+    }
+    // The HLSL mirrors them; nothing here compiles HLSL, so at least it names the same
+    // function and registers.
+    let hlsl = std::fs::read_to_string(dir.join("quaver.hlsl")).unwrap();
+    for needle in ["float3 quaver_position(uint v)", "register(t0)", "register(t1)", "register(t2)", "SV_VertexID"] {
+        assert!(hlsl.contains(needle), "quaver.hlsl lacks {needle}");
+    }
+}

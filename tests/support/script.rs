@@ -1,0 +1,45 @@
+//! One playback script and the Rust player's output for it, in the text format the C,
+//! C# and other binding tests print: one line of f32 bit patterns per output token.
+
+use quaver::{Player, Portrait};
+use quaver_bake::aligned::AlignedBytes;
+
+/// e: excite, a: advance, p: positions, n: normals (corners reconstructed), b: bounds.
+pub const SCRIPT: &str = "p b e0 a0.016666668 p n b a0.016666668 p a0.05 p e1 a0.001 p n a0.3 p b e2 e2 a0 p a0.1 p n b a1.5 p e0 a0.0123 p a100 p n b";
+
+/// Lines of output `SCRIPT` produces.
+pub fn output_lines() -> usize {
+    SCRIPT.split_whitespace().filter(|t| matches!(*t, "p" | "n" | "b")).count()
+}
+
+/// `SCRIPT` through the Rust player on `portrait_bytes`.
+pub fn rust_script_output(portrait_bytes: &[u8]) -> String {
+    let bytes = AlignedBytes::new(portrait_bytes);
+    let portrait = Portrait::open(&bytes).unwrap();
+    let vertices = portrait.meta().vertex_count;
+    let mut buffer = vec![0.0; Player::buffer_len(&portrait)];
+    let mut player = Player::new(portrait, &mut buffer).unwrap();
+    let mut xyz = vec![0.0f32; 3 * vertices as usize];
+    let mut out = String::new();
+    let mut line = |values: &[f32]| {
+        out.extend(values.iter().map(|x| format!("{:08x}", x.to_bits())));
+        out.push('\n');
+    };
+    for token in SCRIPT.split_whitespace() {
+        let (op, arg) = token.split_at(1);
+        match op {
+            "e" => player.excite(arg.parse().unwrap()).unwrap(),
+            "a" => player.advance(arg.parse().unwrap()).unwrap(),
+            "p" => {
+                player.positions(0, vertices, &mut xyz).unwrap();
+                line(&xyz);
+            }
+            "n" => {
+                player.normals(None, 0, vertices, &mut xyz).unwrap();
+                line(&xyz);
+            }
+            _ => line(&player.bounds().unwrap()),
+        }
+    }
+    out
+}
