@@ -323,6 +323,20 @@ qv_status qv_portrait_triangles(const qv_portrait *p, uint32_t *indices, size_t 
 qv_status qv_portrait_find_excitation(const qv_portrait *p, const char *name, uint32_t *out_index);
 
 /**
+ * Name of excitation `index` (the palette, for tools and scripts): `*name` points
+ * into the portrait's bytes at `*name_len` bytes of UTF-8, *not* NUL-terminated.
+ * QV_ERROR_MISSING_SECTION when the portrait stores no names, QV_ERROR_OUT_OF_RANGE
+ * for an index ≥ excitation_count.
+ *
+ * # Safety
+ * `p` is NULL or an open portrait; `name` and `name_len` are NULL or writable.
+ */
+qv_status qv_portrait_excitation_name(const qv_portrait *p,
+                                      uint32_t index,
+                                      const char **name,
+                                      size_t *name_len);
+
+/**
  * Bytes of memory a player of this portrait needs (aligned to QV_PLAYER_ALIGNMENT).
  * 0 when `p` is NULL.
  *

@@ -365,6 +365,37 @@ pub unsafe extern "C" fn qv_portrait_find_excitation(p: *const qv_portrait, name
     status_of(result)
 }
 
+/// Name of excitation `index` (the palette, for tools and scripts): `*name` points
+/// into the portrait's bytes at `*name_len` bytes of UTF-8, *not* NUL-terminated.
+/// QV_ERROR_MISSING_SECTION when the portrait stores no names, QV_ERROR_OUT_OF_RANGE
+/// for an index ≥ excitation_count.
+///
+/// # Safety
+/// `p` is NULL or an open portrait; `name` and `name_len` are NULL or writable.
+#[no_mangle]
+pub unsafe extern "C" fn qv_portrait_excitation_name(p: *const qv_portrait, index: u32, name: *mut *const c_char, name_len: *mut usize) -> qv_status {
+    if name.is_null() || name_len.is_null() {
+        return qv_status::QV_ERROR_NULL_POINTER;
+    }
+    // SAFETY: forwarded contract.
+    let result = unsafe { portrait(p) }.and_then(|p| {
+        if !cfg!(feature = "names") {
+            return Err(Status::QV_ERROR_UNSUPPORTED_FEATURE);
+        }
+        if index >= p.meta().excitation_count {
+            return Err(Status::QV_ERROR_OUT_OF_RANGE);
+        }
+        let text = p.name(index).ok_or(Status::QV_ERROR_MISSING_SECTION)?;
+        // SAFETY: both pointers are non-null and writable per the contract.
+        unsafe {
+            name.write(text.as_ptr().cast());
+            name_len.write(text.len());
+        }
+        Ok(())
+    });
+    status_of(result)
+}
+
 /// Bytes of memory a player of this portrait needs (aligned to QV_PLAYER_ALIGNMENT).
 /// 0 when `p` is NULL.
 ///

@@ -2,7 +2,8 @@
 //! alone (no cargo on PATH) the C and C++ samples build with CMake and run on a real
 //! baked portrait; a C program links through pkg-config; the C++ wrapper passes with g++
 //! and clang++, with and without exceptions; the C# binding (Mono) plays bit-identically
-//! to the Rust player and allocates nothing per frame; the shaders validate (naga).
+//! to the Rust player and allocates nothing per frame, and the Unity component compiles;
+//! the shaders validate (naga).
 //!
 //! A tool that is not installed (cmake, clang++, mcs/mono, pkg-config) skips its test
 //! with a message; with QUAVER_REQUIRE_TOOLS=1 (set by .ci/run) a missing tool fails.
@@ -231,6 +232,16 @@ fn csharp_binding_plays_bit_identically_and_allocates_nothing_per_frame() {
     let out = mono(&[sample_exe.as_os_str(), p.baked.as_os_str(), "tip".as_ref()]);
     println!("{out}");
     assert_eq!(out.lines().filter(|l| l.contains("largest displacement")).count(), 10, "{out}");
+    // The Unity component (from the archive, its binding a real copy) compiles against
+    // stand-ins for the UnityEngine members it uses.
+    let unity = p.root.join("bindings/unity/Runtime");
+    assert!(!std::fs::symlink_metadata(unity.join("Quaver.cs")).unwrap().file_type().is_symlink(), "the archive holds a link, not the binding");
+    run(Command::new("mcs")
+        .arg("-target:library")
+        .arg(format!("-out:{}", p.work.join("QuaverUnity.dll").display()))
+        .arg(format!("{ROOT}/tests/csharp/UnityEngineStub.cs"))
+        .arg(unity.join("Quaver.cs"))
+        .arg(unity.join("QuaverDeformable.cs")));
 }
 
 #[test]

@@ -134,6 +134,15 @@ class portrait {
         return index;
     }
 
+    /// Name of excitation `index` (a view into the portrait's bytes; not NUL-terminated).
+    result<span<const char>> excitation_name(std::uint32_t index) const noexcept {
+        const char *name = nullptr;
+        std::size_t length = 0;
+        status s = qv_portrait_excitation_name(handle_, index, &name, &length);
+        if (s != QV_OK) return s;
+        return span<const char>(name, length);
+    }
+
     /// Where U and the rest positions lie in the portrait's bytes (for GPU upload).
     result<basis_layout> basis() const noexcept {
         basis_layout b{};

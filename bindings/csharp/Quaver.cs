@@ -111,6 +111,7 @@ namespace Quaver
         [DllImport(Library)] public static extern Status qv_portrait_basis(IntPtr portrait, out BasisLayout basis);
         [DllImport(Library)] public static extern Status qv_portrait_triangles(IntPtr portrait, [Out] uint[] indices, UIntPtr indicesLen);
         [DllImport(Library)] public static extern Status qv_portrait_find_excitation(IntPtr portrait, [MarshalAs(UnmanagedType.LPStr)] string name, out uint index);
+        [DllImport(Library)] public static extern Status qv_portrait_excitation_name(IntPtr portrait, uint index, out IntPtr name, out UIntPtr nameLen);
         [DllImport(Library)] public static extern UIntPtr qv_player_memory_size(IntPtr portrait);
         [DllImport(Library)] public static extern Status qv_player_init(IntPtr portrait, IntPtr memory, UIntPtr memorySize, out IntPtr player);
         [DllImport(Library)] public static extern Status qv_player_reset(IntPtr player);
@@ -172,6 +173,17 @@ namespace Quaver
 
         /// <summary>Index of the excitation called name, or Status.NotFound / MissingSection.</summary>
         public Status FindExcitation(string name, out uint index) { return Native.qv_portrait_find_excitation(Handle, name, out index); }
+
+        /// <summary>Name of excitation index (allocates the string: call at load time).</summary>
+        public string ExcitationName(uint index)
+        {
+            IntPtr name;
+            UIntPtr length;
+            if (Native.qv_portrait_excitation_name(Handle, index, out name, out length) != Status.Ok) return null;
+            var bytes = new byte[(int)length.ToUInt64()];
+            Marshal.Copy(name, bytes, 0, bytes.Length);
+            return System.Text.Encoding.UTF8.GetString(bytes);
+        }
 
         public Status RestPositions(float[] xyz) { return Native.qv_portrait_rest_positions(Handle, xyz, new UIntPtr((ulong)xyz.LongLength)); }
 

@@ -179,6 +179,13 @@ static int run_errors(const char *path) {
     CHECK_STATUS(qv_portrait_find_excitation(p, NULL, &index), QV_ERROR_NULL_POINTER);
     CHECK_STATUS(qv_portrait_find_excitation(p, "push0", &index), QV_OK);
     CHECK(index == 1);
+    const char *name = NULL;
+    size_t name_len = 0;
+    CHECK_STATUS(qv_portrait_excitation_name(p, info.excitation_count, &name, &name_len), QV_ERROR_OUT_OF_RANGE);
+    CHECK(name == NULL);
+    CHECK_STATUS(qv_portrait_excitation_name(p, 1, NULL, &name_len), QV_ERROR_NULL_POINTER);
+    CHECK_STATUS(qv_portrait_excitation_name(p, 1, &name, &name_len), QV_OK);
+    CHECK(name_len == 5 && memcmp(name, "push0", 5) == 0);
 
     /* Player memory: NULL, too small, misaligned. */
     CHECK(qv_player_memory_size(NULL) == 0);

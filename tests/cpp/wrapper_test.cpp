@@ -38,6 +38,9 @@ int main(int argc, char **argv) {
     CHECK(portrait.vertex_count() > 0 && portrait.info().has_normals == 1);
     CHECK(portrait.find_excitation("no such thing").code() == QV_ERROR_NOT_FOUND);
     std::uint32_t push = portrait.find_excitation("push0").value();
+    auto name = portrait.excitation_name(push).value();
+    CHECK(name.size() == 5 && std::memcmp(name.data(), "push0", 5) == 0);
+    CHECK(portrait.excitation_name(portrait.excitation_count()).code() == QV_ERROR_OUT_OF_RANGE);
     CHECK(portrait.rest_positions().size() == 3 * std::size_t(portrait.vertex_count()));
     std::vector<std::uint32_t> indices(3 * std::size_t(portrait.info().triangle_count));
     CHECK(!indices.empty() && portrait.triangles(indices) == QV_OK);

@@ -61,6 +61,7 @@ static class QuaverTest
         {
             uint push;
             Check(portrait.FindExcitation("push0", out push) == Status.Ok && push == 1, "find push0");
+            Check(portrait.ExcitationName(1) == "push0" && portrait.ExcitationName(portrait.ExcitationCount) == null, "excitation names");
             uint none;
             Check(portrait.FindExcitation("nothing", out none) == Status.NotFound, "find nothing");
             Check(portrait.Info.HasNormals == 1 && portrait.Info.HasBounds == 1 && portrait.Info.TriangleCount > 0, "info flags");

@@ -1,0 +1,1 @@
+../../csharp/Quaver.cs

@@ -1,0 +1,131 @@
+// Drives this GameObject's Mesh from a portrait in StreamingAssets: excite it from
+// scripts (by palette name or index), and every frame it advances, writes positions,
+// normals and bounds into the mesh. Allocation-free per frame after Awake.
+//
+// Mirrors the tested C# code (bindings/csharp/Quaver.cs, samples/csharp); Unity itself
+// is not compiled in quaver's tests.
+using System.Collections.Generic;
+using System.IO;
+using UnityEngine;
+
+namespace Quaver
+{
+    [RequireComponent(typeof(MeshFilter))]
+    public sealed class QuaverDeformable : MonoBehaviour
+    {
+        [Tooltip("Portrait file under Assets/StreamingAssets, e.g. Quaver/plant.qvp")]
+        [SerializeField] string portraitFile = "Quaver/demo.qvp";
+
+        [Tooltip("Portraits baked Z-up (the quaver default) are turned Y-up: (x, y, z) becomes (x, z, y), which also takes right-handed to Unity's left-handed axes with the same triangle order.")]
+        [SerializeField] bool zUpToYUp = true;
+
+        [Tooltip("Seconds of simulated time per second of game time.")]
+        [SerializeField] float timeScale = 1f;
+
+        Portrait portrait;
+        Player player;
+        Mesh mesh;
+        float[] positions, normals;
+        Vector3[] vertices, vertexNormals;
+        readonly List<string> palette = new List<string>();
+
+        /// <summary>Excitation names in palette order (empty if the portrait stores none).</summary>
+        public IReadOnlyList<string> Palette { get { return palette; } }
+
+        /// <summary>Applies the excitation called name; false if there is none.</summary>
+        public bool Excite(string name)
+        {
+            uint index;
+            return player != null && portrait.FindExcitation(name, out index) == Status.Ok && player.Excite(index) == Status.Ok;
+        }
+
+        /// <summary>Applies excitation index (0 ≤ index &lt; Palette.Count).</summary>
+        public bool Excite(int index) { return player != null && index >= 0 && player.Excite((uint)index) == Status.Ok; }
+
+        /// <summary>Back to rest.</summary>
+        public void ResetToRest() { if (player != null) player.Reset(); }
+
+        void Awake()
+        {
+            // On Android and WebGL StreamingAssets is not a folder: load with
+            // UnityWebRequest there and pass the bytes to Portrait.Open the same way.
+            string path = Path.Combine(Application.streamingAssetsPath, portraitFile);
+            try
+            {
+                portrait = Portrait.Open(File.ReadAllBytes(path));
+                player = new Player(portrait);
+            }
+            catch (System.Exception e)
+            {
+                Debug.LogError("quaver: " + path + ": " + e.Message, this);
+                enabled = false;
+                return;
+            }
+            uint n = portrait.VertexCount;
+            positions = new float[3 * n];
+            vertices = new Vector3[n];
+            for (uint i = 0; i < portrait.ExcitationCount; i++)
+            {
+                string name = portrait.ExcitationName(i);
+                palette.Add(name ?? i.ToString());
+            }
+
+            mesh = new Mesh { name = Path.GetFileNameWithoutExtension(portraitFile) };
+            mesh.indexFormat = n > 65535 ? UnityEngine.Rendering.IndexFormat.UInt32 : UnityEngine.Rendering.IndexFormat.UInt16;
+            mesh.MarkDynamic();
+            player.Positions(positions);
+            CopyVectors(positions, vertices);
+            mesh.vertices = vertices;
+            if (portrait.Info.TriangleCount > 0)
+            {
+                var indices = new uint[3 * portrait.Info.TriangleCount];
+                portrait.Triangles(indices);
+                var triangles = new int[indices.Length];
+                for (int i = 0; i < indices.Length; i++) triangles[i] = (int)indices[i];
+                mesh.triangles = triangles;
+                normals = new float[3 * n];
+                vertexNormals = new Vector3[n];
+            }
+            GetComponent<MeshFilter>().sharedMesh = mesh;
+        }
+
+        void Update()
+        {
+            if (player.Advance(Time.deltaTime * timeScale) != Status.Ok) return;
+            player.Positions(positions);
+            CopyVectors(positions, vertices);
+            // Bounds come from the player below (recalculating them would scan every vertex).
+            mesh.SetVertices(vertices, 0, vertices.Length, UnityEngine.Rendering.MeshUpdateFlags.DontRecalculateBounds);
+            if (normals != null && player.Normals(positions, normals) == Status.Ok)
+            {
+                CopyVectors(normals, vertexNormals);
+                mesh.SetNormals(vertexNormals);
+            }
+            Bounds box;
+            if (player.GetBounds(out box) == Status.Ok)
+            {
+                var min = Axes(box.MinX, box.MinY, box.MinZ);
+                var max = Axes(box.MaxX, box.MaxY, box.MaxZ);
+                mesh.bounds = new UnityEngine.Bounds((min + max) * 0.5f, max - min);
+            }
+            else
+            {
+                mesh.RecalculateBounds();
+            }
+        }
+
+        Vector3 Axes(float x, float y, float z) { return zUpToYUp ? new Vector3(x, z, y) : new Vector3(x, y, z); }
+
+        void CopyVectors(float[] xyz, Vector3[] into)
+        {
+            for (int i = 0; i < into.Length; i++) into[i] = Axes(xyz[3 * i], xyz[3 * i + 1], xyz[3 * i + 2]);
+        }
+
+        void OnDestroy()
+        {
+            if (player != null) player.Dispose();
+            if (portrait != null) portrait.Dispose();
+            if (mesh != null) Destroy(mesh);
+        }
+    }
+}

@@ -1,0 +1,106 @@
+#include "QuaverComponent.h"
+
+#include "Misc/FileHelper.h"
+#include "Misc/Paths.h"
+
+UQuaverComponent::UQuaverComponent()
+{
+    PrimaryComponentTick.bCanEverTick = true;
+}
+
+// Portraits are right-handed (x, y, z) in metres; Unreal is left-handed Z-up in
+// centimetres: mirror y, scale, and reverse each triangle's winding (below).
+FVector UQuaverComponent::ToUnreal(const float* P) const
+{
+    return FVector(P[0], -P[1], P[2]) * UnitsPerMetre;
+}
+
+void UQuaverComponent::BeginPlay()
+{
+    Super::BeginPlay();
+    const FString Path = FPaths::Combine(FPaths::ProjectContentDir(), PortraitFile);
+    TArray<uint8> Raw;
+    if (!FFileHelper::LoadFileToArray(Raw, *Path))
+    {
+        UE_LOG(LogTemp, Error, TEXT("quaver: cannot read %s"), *Path);
+        return;
+    }
+    Bytes.Append(Raw);
+    auto Opened = quaver::portrait::open(Bytes.GetData(), Bytes.Num());
+    if (!Opened)
+    {
+        UE_LOG(LogTemp, Error, TEXT("quaver: %s: %s"), *Path, UTF8_TO_TCHAR(quaver::describe(Opened.code())));
+        return;
+    }
+    Portrait = *Opened;
+    auto Created = quaver::player::create(Portrait);
+    if (!Created) return;
+    Player = std::move(*Created);
+
+    for (uint32 i = 0; i < Portrait.excitation_count(); i++)
+    {
+        auto Name = Portrait.excitation_name(i);
+        if (!Name)
+        {
+            Palette.Add(FString::FromInt(i));
+            continue;
+        }
+        FUTF8ToTCHAR Converted(Name->data(), int32(Name->size())); // not NUL-terminated
+        Palette.Add(FString(Converted.Length(), Converted.Get()));
+    }
+    const uint32 N = Portrait.vertex_count();
+    Positions.resize(3 * size_t(N));
+    Normals.resize(3 * size_t(N));
+    Vertices.SetNum(N);
+    VertexNormals.SetNum(N);
+    std::vector<uint32_t> Indices(3 * size_t(Portrait.info().triangle_count));
+    Portrait.triangles(Indices);
+    TArray<int32> Triangles;
+    for (size_t t = 0; t + 2 < Indices.size(); t += 3)
+    {
+        Triangles.Add(Indices[t]);
+        Triangles.Add(Indices[t + 2]); // mirrored axes: reverse the winding
+        Triangles.Add(Indices[t + 1]);
+    }
+    Player.positions(Positions);
+    for (uint32 v = 0; v < N; v++) Vertices[v] = ToUnreal(&Positions[3 * v]);
+    CreateMeshSection(0, Vertices, Triangles, TArray<FVector>(), TArray<FVector2D>(), TArray<FColor>(), TArray<FProcMeshTangent>(), false);
+    bReady = true;
+}
+
+bool UQuaverComponent::Excite(const FString& Name)
+{
+    if (!bReady) return false;
+    auto Index = Portrait.find_excitation(TCHAR_TO_UTF8(*Name));
+    return Index && Player.excite(*Index) == QV_OK;
+}
+
+bool UQuaverComponent::ExciteIndex(int32 Index)
+{
+    return bReady && Index >= 0 && Player.excite(uint32(Index)) == QV_OK;
+}
+
+void UQuaverComponent::TickComponent(float DeltaTime, ELevelTick TickType, FActorComponentTickFunction* ThisTickFunction)
+{
+    Super::TickComponent(DeltaTime, TickType, ThisTickFunction);
+    if (!bReady || Player.advance(DeltaTime) != QV_OK || Player.positions(Positions) != QV_OK) return;
+    const uint32 N = Portrait.vertex_count();
+    for (uint32 v = 0; v < N; v++) Vertices[v] = ToUnreal(&Positions[3 * v]);
+    if (Portrait.info().has_normals && Player.normals(Normals, Positions) == QV_OK)
+    {
+        for (uint32 v = 0; v < N; v++) VertexNormals[v] = FVector(Normals[3 * v], -Normals[3 * v + 1], Normals[3 * v + 2]);
+    }
+    if (auto B = Player.box())
+    {
+        const FVector A = ToUnreal(B->min), C = ToUnreal(B->max);
+        Box = FBox(A.ComponentMin(C), A.ComponentMax(C));
+    }
+    UpdateMeshSection(0, Vertices, VertexNormals, TArray<FVector2D>(), TArray<FColor>(), TArray<FProcMeshTangent>());
+    UpdateBounds();
+}
+
+FBoxSphereBounds UQuaverComponent::CalcBounds(const FTransform& LocalToWorld) const
+{
+    if (bReady && Box.IsValid) return FBoxSphereBounds(Box).TransformBy(LocalToWorld);
+    return Super::CalcBounds(LocalToWorld);
+}

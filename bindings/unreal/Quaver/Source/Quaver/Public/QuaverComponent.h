@@ -1,0 +1,56 @@
+// A procedural mesh driven by a quaver portrait: excite it from Blueprints or C++, and
+// every tick it advances and applies positions, normals and bounds.
+#pragma once
+
+#include "CoreMinimal.h"
+#include "ProceduralMeshComponent.h"
+
+#include <vector>
+
+#include "quaver.hpp"
+
+#include "QuaverComponent.generated.h"
+
+UCLASS(ClassGroup = (Physics), meta = (BlueprintSpawnableComponent))
+class QUAVER_API UQuaverComponent : public UProceduralMeshComponent
+{
+    GENERATED_BODY()
+
+public:
+    UQuaverComponent();
+
+    /// Portrait file relative to the project's Content directory (staged as a
+    /// non-asset file: Project Settings → Packaging → Additional Non-Asset Directories).
+    UPROPERTY(EditAnywhere, BlueprintReadOnly, Category = "Quaver")
+    FString PortraitFile = TEXT("Quaver/demo.qvp");
+
+    /// Portrait units per Unreal unit: 100 for portraits baked in metres.
+    UPROPERTY(EditAnywhere, BlueprintReadOnly, Category = "Quaver")
+    float UnitsPerMetre = 100.f;
+
+    /// Excitation names in palette order.
+    UPROPERTY(BlueprintReadOnly, Category = "Quaver")
+    TArray<FString> Palette;
+
+    UFUNCTION(BlueprintCallable, Category = "Quaver")
+    bool Excite(const FString& Name);
+
+    UFUNCTION(BlueprintCallable, Category = "Quaver")
+    bool ExciteIndex(int32 Index);
+
+protected:
+    virtual void BeginPlay() override;
+    virtual void TickComponent(float DeltaTime, ELevelTick TickType, FActorComponentTickFunction* ThisTickFunction) override;
+    virtual FBoxSphereBounds CalcBounds(const FTransform& LocalToWorld) const override;
+
+private:
+    FVector ToUnreal(const float* P) const;
+
+    TArray<uint8, TAlignedHeapAllocator<QV_PORTRAIT_ALIGNMENT>> Bytes;
+    quaver::portrait Portrait;
+    quaver::player Player;
+    std::vector<float> Positions, Normals;
+    TArray<FVector> Vertices, VertexNormals;
+    FBox Box = FBox(ForceInit);
+    bool bReady = false;
+};
