@@ -33,42 +33,8 @@ struct Package {
     synthetic: PathBuf,
 }
 
-const BEAM: &str = r#"
-[mesh]
-kind = "beam"
-length_m = 0.4
-width_m = 0.08
-height_m = 0.08
-cells_through = 1
-
-[material]
-youngs_modulus_pa = 3.0e4
-poisson_ratio = 0.3
-density_kg_m3 = 500.0
-mass_damping_per_s = 1.0
-
-[simulation]
-dt_s = 0.02
-
-[[fixed]]
-shape = "box"
-min = [-1.0, -1.0, -1.0]
-max = [0.001, 1.0, 1.0]
-
-[[excitations]]
-name = "tip"
-region = { shape = "box", min = [0.3, -1.0, -1.0], max = [1.0, 1.0, 1.0] }
-delta_velocity_m_s = [0.0, 0.0, 0.8]
-duration_s = 0.4
-
-[sampling]
-walks = 2
-hits_per_walk = 2
-seed = 3
-continuation_s = 0.2
-max_chain = 4
-coverage_walks = 0
-"#;
+/// The baker's tiny test beam (one excitation, "tip").
+const BEAM: &str = include_str!("../bake/tests/scenes/tiny_beam.toml");
 
 fn package() -> &'static Package {
     static PACKAGE: OnceLock<Package> = OnceLock::new();

@@ -555,40 +555,51 @@ pub fn linear_modal_baseline(truth: &Truth, scene: &Scene, base_dir: &Path, r: u
         let force = project(&|v| if region.contains(&rest_shape[v]) { a } else { Vector3::zeros() });
         offsets.push(force.iter().zip(&omegas).map(|(f, w)| f / (w * w).max(1e-300)).collect());
     }
-    let (mut error_sum, mut ns, mut frames_total) = (0.0, 0.0, 0usize);
+    let (mut eta, mut eta_dot, mut force) = (vec![0.0f64; modes.len()], vec![0.0f64; modes.len()], 0usize);
     let mut tet = rest0.clone();
+    score_baseline(truth, &format!("linear modal r={}", modes.len()), modes.len(), |first, hits| {
+        if first {
+            eta.fill(0.0);
+            eta_dot.fill(0.0);
+            force = 0;
+        }
+        for &e in hits {
+            eta_dot.iter_mut().zip(&impulses[e as usize]).for_each(|(v, j)| *v += j);
+            force = built.excitation_force[e as usize];
+        }
+        for i in 0..modes.len() {
+            let c = offsets[force][i];
+            let (x, v) = (eta[i] - c, eta_dot[i]);
+            let p = propagators[i];
+            eta[i] = c + p[0] * x + p[1] * v;
+            eta_dot[i] = p[2] * x + p[3] * v;
+        }
+        for v in 0..n {
+            let mut u = Vector3::zeros();
+            for (phi, &e) in modes.iter().zip(&eta) {
+                u += Vector3::new(phi[3 * v], phi[3 * v + 1], phi[3 * v + 2]) * e;
+            }
+            tet[v] = rest0[v] + u;
+        }
+        Ok(match &built.embedding {
+            Some(e) => e.apply(sim.mesh(), &tet),
+            None => tet.clone(),
+        })
+    })
+}
+
+/// Scores a run-time baseline on the scripts of `truth`. `frame(first, hits)` applies this
+/// frame's hits and advances the model one frame (`first`: start the script from rest),
+/// returning render positions; its time is the baseline's run time per frame.
+fn score_baseline(truth: &Truth, label: &str, r: usize, mut frame: impl FnMut(bool, &[u32]) -> Result<Vec<Vector3<f64>>, String>) -> Result<SweepPoint, String> {
+    let (mut error_sum, mut seconds, mut frames_total) = (0.0, 0.0, 0usize);
     for (script, frames) in truth.scripts.iter().zip(&truth.frames) {
-        let mut eta = vec![0.0f64; modes.len()];
-        let mut eta_dot = vec![0.0f64; modes.len()];
-        let mut force = 0usize;
         let (mut err2, mut disp2) = (0.0, 0.0);
         for (f, sim_frame) in frames.iter().enumerate() {
+            let hits: Vec<u32> = script.hits.iter().filter(|&&(at, _)| at == f).map(|&(_, e)| e).collect();
             let t = Instant::now();
-            for &(frame, e) in &script.hits {
-                if frame == f {
-                    eta_dot.iter_mut().zip(&impulses[e as usize]).for_each(|(v, j)| *v += j);
-                    force = built.excitation_force[e as usize];
-                }
-            }
-            for i in 0..modes.len() {
-                let c = offsets[force][i];
-                let (x, v) = (eta[i] - c, eta_dot[i]);
-                let p = propagators[i];
-                eta[i] = c + p[0] * x + p[1] * v;
-                eta_dot[i] = p[2] * x + p[3] * v;
-            }
-            for v in 0..n {
-                let mut u = Vector3::zeros();
-                for (phi, &e) in modes.iter().zip(&eta) {
-                    u += Vector3::new(phi[3 * v], phi[3 * v + 1], phi[3 * v + 2]) * e;
-                }
-                tet[v] = rest0[v] + u;
-            }
-            let positions = match &built.embedding {
-                Some(e) => e.apply(sim.mesh(), &tet),
-                None => tet.clone(),
-            };
-            ns += t.elapsed().as_nanos() as f64;
+            let positions = frame(f == 0, &hits)?;
+            seconds += t.elapsed().as_secs_f64();
             for (v, p) in positions.iter().enumerate() {
                 err2 += truth.weights[v] * (p - sim_frame[v]).norm_squared();
                 disp2 += truth.weights[v] * (sim_frame[v] - truth.render_rest[v]).norm_squared();
@@ -598,12 +609,12 @@ pub fn linear_modal_baseline(truth: &Truth, scene: &Scene, base_dir: &Path, r: u
         error_sum += (err2 / disp2.max(1e-300)).sqrt();
     }
     Ok(SweepPoint {
-        label: format!("linear modal r={}", modes.len()),
+        label: label.to_string(),
         mean_error: error_sum / truth.scripts.len().max(1) as f64,
-        player_ns_per_frame: ns / frames_total.max(1) as f64,
+        player_ns_per_frame: 1e9 * seconds / frames_total.max(1) as f64,
         reconstruction_ns_per_frame: 0.0,
         portrait_bytes: 0,
-        r: modes.len(),
+        r,
     })
 }
 
@@ -618,47 +629,26 @@ pub fn reduced_simulation_baseline(truth: &Truth, scene: &Scene, base_dir: &Path
     let subspace = rest.subspace(modes);
     rest.restrict_state(&subspace);
     let steps_per_frame = ((truth.frame_dt_s / rest.dt_s()).round() as usize).max(1);
-    let (mut error_sum, mut seconds, mut frames_total) = (0.0, 0.0, 0usize);
-    for (script, frames) in truth.scripts.iter().zip(&truth.frames) {
-        let mut s = rest.clone();
-        let (mut err2, mut disp2) = (0.0, 0.0);
-        for (f, sim_frame) in frames.iter().enumerate() {
-            let t = Instant::now();
-            for &(frame, e) in &script.hits {
-                if frame == f {
-                    let impulse = scene.excitations[e as usize].impulse(s.rest_positions(), s.masses());
-                    s.apply_impulse(&impulse).map_err(|e| e.to_string())?;
-                    s.restrict_state(&subspace);
-                    s.set_force(built.excitation_force[e as usize]).map_err(|e| e.to_string())?;
-                }
-            }
-            for _ in 0..steps_per_frame {
-                s.step_reduced(&subspace).map_err(|e| format!("reduced simulation: {e}"))?;
-            }
-            let positions = render_positions(&s, &built.embedding);
-            seconds += t.elapsed().as_secs_f64();
-            for (v, p) in positions.iter().enumerate() {
-                err2 += truth.weights[v] * (p - sim_frame[v]).norm_squared();
-                disp2 += truth.weights[v] * (sim_frame[v] - truth.render_rest[v]).norm_squared();
-            }
+    let mut s = rest.clone();
+    score_baseline(truth, &format!("reduced simulation r={}", subspace.rank()), subspace.rank(), |first, hits| {
+        if first {
+            s = rest.clone();
         }
-        frames_total += frames.len();
-        error_sum += (err2 / disp2.max(1e-300)).sqrt();
-    }
-    Ok(SweepPoint {
-        label: format!("reduced simulation r={}", subspace.rank()),
-        mean_error: error_sum / truth.scripts.len().max(1) as f64,
-        player_ns_per_frame: 1e9 * seconds / frames_total.max(1) as f64,
-        reconstruction_ns_per_frame: 0.0,
-        portrait_bytes: 0,
-        r: subspace.rank(),
+        for &e in hits {
+            let impulse = scene.excitations[e as usize].impulse(s.rest_positions(), s.masses());
+            s.apply_impulse(&impulse).map_err(|e| e.to_string())?;
+            s.restrict_state(&subspace);
+            s.set_force(built.excitation_force[e as usize]).map_err(|e| e.to_string())?;
+        }
+        for _ in 0..steps_per_frame {
+            s.step_reduced(&subspace).map_err(|e| format!("reduced simulation: {e}"))?;
+        }
+        Ok(render_positions(&s, &built.embedding))
     })
 }
 
-/// A strip of `panels` moments of one script, front view (x right, z up): the simulation
-/// in blue and the playback in orange, drawn over each other, so a person can see where
-/// they part.
-pub fn preview_svg(truth: &Truth, portrait_bytes: &[u8], script: usize, panels: usize) -> Result<String, String> {
+/// Playback positions (xyz per render vertex) of every frame of one script of `truth`.
+fn played_frames(truth: &Truth, portrait_bytes: &[u8], script: usize) -> Result<Vec<Vec<f32>>, String> {
     let portrait = Portrait::open(portrait_bytes).map_err(|s| format!("portrait: {s}"))?;
     let (Some(frames), Some(plan)) = (truth.frames.get(script), truth.scripts.get(script)) else {
         return Err(format!("no script {script}"));
@@ -666,9 +656,7 @@ pub fn preview_svg(truth: &Truth, portrait_bytes: &[u8], script: usize, panels: 
     let n = truth.render_rest.len();
     let mut buffer = vec![0.0; Player::buffer_len(&portrait)];
     let mut player = Player::new(portrait, &mut buffer).map_err(|s| s.to_string())?;
-    let mut xyz = vec![0.0f32; 3 * n];
-    let picks: Vec<usize> = (0..panels).map(|k| (k * (frames.len() - 1)) / panels.max(2).saturating_sub(1).max(1)).collect();
-    let mut played = Vec::new();
+    let mut played = Vec::with_capacity(frames.len());
     for f in 0..frames.len() {
         for &(frame, e) in &plan.hits {
             if frame == f {
@@ -676,24 +664,38 @@ pub fn preview_svg(truth: &Truth, portrait_bytes: &[u8], script: usize, panels: 
             }
         }
         player.advance(truth.frame_dt_s as f32).map_err(|s| s.to_string())?;
-        if picks.contains(&f) {
-            player.positions(0, n as u32, &mut xyz).map_err(|s| s.to_string())?;
-            played.push(xyz.clone());
-        }
+        let mut xyz = vec![0.0f32; 3 * n];
+        player.positions(0, n as u32, &mut xyz).map_err(|s| s.to_string())?;
+        played.push(xyz);
     }
-    // One scale for every panel, from the extent of all shown positions.
+    Ok(played)
+}
+
+/// Front-view box (x right, z up) around every simulated position of `frames`.
+fn front_extent(frames: &[&Vec<Vector3<f64>>]) -> (Vector3<f64>, f64) {
     let (mut lo, mut hi) = (Vector3::repeat(f64::INFINITY), Vector3::repeat(f64::NEG_INFINITY));
-    for &f in &picks {
-        for p in &frames[f] {
-            lo = lo.inf(p);
-            hi = hi.sup(p);
-        }
+    for p in frames.iter().flat_map(|f| f.iter()) {
+        lo = lo.inf(p);
+        hi = hi.sup(p);
     }
-    let extent = (hi.x - lo.x).max(hi.z - lo.z).max(1e-9);
+    (lo, (hi.x - lo.x).max(hi.z - lo.z).max(1e-9))
+}
+
+/// A strip of `panels` moments of one script, front view (x right, z up): the simulation
+/// in blue and the playback in orange, drawn over each other, so a person can see where
+/// they part.
+pub fn preview_svg(truth: &Truth, portrait_bytes: &[u8], script: usize, panels: usize) -> Result<String, String> {
+    let played = played_frames(truth, portrait_bytes, script)?;
+    let frames = &truth.frames[script];
+    let n = truth.render_rest.len();
+    let picks: Vec<usize> = (0..panels).map(|k| (k * (frames.len() - 1)) / panels.max(2).saturating_sub(1).max(1)).collect();
+    // One scale for every panel, from the extent of all shown positions.
+    let (lo, extent) = front_extent(&picks.iter().map(|&f| &frames[f]).collect::<Vec<_>>());
     let size = 180.0;
     let (w, h) = (size * panels as f64 + 10.0, size + 40.0);
     let mut svg = format!("<svg xmlns='http://www.w3.org/2000/svg' width='{w}' height='{h}' font-family='sans-serif' font-size='11'>\n<rect width='100%' height='100%' fill='white'/>\n");
-    for (k, (&f, play)) in picks.iter().zip(&played).enumerate() {
+    for (k, &f) in picks.iter().enumerate() {
+        let play = &played[f];
         let ox = 5.0 + k as f64 * size;
         let map = |x: f64, z: f64| (ox + 10.0 + (size - 20.0) * (x - lo.x) / extent, 10.0 + (size - 20.0) * (1.0 - (z - lo.z) / extent));
         svg += &format!("<rect x='{ox}' y='5' width='{}' height='{}' fill='none' stroke='#ccc'/>\n", size - 4.0, size);
@@ -709,4 +711,67 @@ pub fn preview_svg(truth: &Truth, portrait_bytes: &[u8], script: usize, panels: 
     }
     svg += &format!("<text x='10' y='{}' fill='#1f77b4'>simulation</text><text x='90' y='{}' fill='#ff7f0e'>playback</text>\n", h - 4.0, h - 4.0);
     Ok(svg + "</svg>\n")
+}
+
+/// An animated GIF of one script in real time, front view: the simulation (blue, left)
+/// beside the playback (orange, right, over the simulation in grey), with a bar under
+/// each frame marking time and the hits.
+pub fn preview_gif(truth: &Truth, portrait_bytes: &[u8], script: usize) -> Result<Vec<u8>, String> {
+    const SIZE: usize = 220;
+    // Palette indices.
+    const WHITE: u8 = 0;
+    const GREY: u8 = 1;
+    const BLUE: u8 = 2;
+    const ORANGE: u8 = 3;
+    const BLACK: u8 = 4;
+    let palette = [255, 255, 255, 200, 200, 200, 31, 119, 180, 255, 127, 14, 60, 60, 60];
+    let played = played_frames(truth, portrait_bytes, script)?;
+    let frames = &truth.frames[script];
+    let hits: Vec<usize> = truth.scripts[script].hits.iter().map(|&(f, _)| f).collect();
+    let (lo, extent) = front_extent(&frames.iter().collect::<Vec<_>>());
+    let (w, h) = (2 * SIZE + 30, SIZE + 30);
+    let mut out = Vec::new();
+    {
+        let mut encoder = gif::Encoder::new(&mut out, w as u16, h as u16, &palette).map_err(|e| e.to_string())?;
+        encoder.set_repeat(gif::Repeat::Infinite).map_err(|e| e.to_string())?;
+        let delay = ((truth.frame_dt_s * 100.0).round() as u16).max(2);
+        for (f, (sim, play)) in frames.iter().zip(&played).enumerate() {
+            let mut pixels = vec![WHITE; w * h];
+            let mut dot = |ox: usize, x: f64, z: f64, color: u8| {
+                let px = ox as f64 + 5.0 + (SIZE as f64 - 10.0) * (x - lo.x) / extent;
+                let py = 5.0 + (SIZE as f64 - 10.0) * (1.0 - (z - lo.z) / extent);
+                let (cx, cy) = (px.round() as i64, py.round() as i64);
+                for (dx, dy) in [(0, 0), (1, 0), (0, 1), (1, 1)] {
+                    let (x, y) = (cx + dx, cy + dy);
+                    if (0..w as i64).contains(&x) && (0..h as i64).contains(&y) {
+                        pixels[y as usize * w + x as usize] = color;
+                    }
+                }
+            };
+            let right = SIZE + 20;
+            for p in sim {
+                dot(10, p.x, p.z, BLUE);
+                dot(right, p.x, p.z, GREY);
+            }
+            for xyz in play.chunks_exact(3) {
+                dot(right, xyz[0] as f64, xyz[2] as f64, ORANGE);
+            }
+            // Time bar: elapsed in black, hits as orange ticks.
+            let bar_y = h - 12;
+            let at = |frame: usize| 10 + (w - 20) * frame / frames.len().max(1);
+            for x in 10..at(f + 1) {
+                pixels[bar_y * w + x] = BLACK;
+                pixels[(bar_y + 1) * w + x] = BLACK;
+            }
+            for &hit in &hits {
+                for y in bar_y - 3..bar_y + 5 {
+                    pixels[y * w + at(hit).min(w - 1)] = ORANGE;
+                }
+            }
+            let mut frame = gif::Frame::from_indexed_pixels(w as u16, h as u16, pixels, None);
+            frame.delay = delay;
+            encoder.write_frame(&frame).map_err(|e| e.to_string())?;
+        }
+    }
+    Ok(out)
 }

@@ -13,49 +13,7 @@ use quaver_bake::bake::{bake, BakeOptions};
 use quaver_bake::scene::Scene;
 use quaver_bake::sim::Simulator;
 
-const SCENE: &str = r#"
-[mesh]
-kind = "beam"
-length_m = 0.4
-width_m = 0.08
-height_m = 0.08
-cells_through = 1
-
-[material]
-youngs_modulus_pa = 3.0e4
-poisson_ratio = 0.3
-density_kg_m3 = 500.0
-mass_damping_per_s = 1.0
-
-[simulation]
-dt_s = 0.02
-
-[[fixed]]
-shape = "box"
-min = [-1.0, -1.0, -1.0]
-max = [0.001, 1.0, 1.0]
-
-[[excitations]]
-name = "tip"
-region = { shape = "box", min = [0.3, -1.0, -1.0], max = [1.0, 1.0, 1.0] }
-delta_velocity_m_s = [0.0, 0.0, 0.8]
-duration_s = 0.4
-
-[sampling]
-walks = 2
-hits_per_walk = 2
-seed = 3
-continuation_s = 0.2
-max_chain = 4
-coverage_walks = 0
-
-[reduction]
-energy_tolerance = 1e-5
-max_r = 8
-
-[output]
-encoding = "fixed16"
-"#;
+const SCENE: &str = include_str!("scenes/tiny_beam.toml");
 
 fn scratch(name: &str) -> PathBuf {
     let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("bake_pipeline");
@@ -185,6 +143,19 @@ fn eval_reports_error_against_run_time_for_each_regime() {
     let truth = quaver_bake::eval::prepare(&scene, Path::new("."), evaluation.frame_dt_s, 1).unwrap();
     let svg = quaver_bake::eval::preview_svg(&truth, &bytes, 2, 4).unwrap();
     assert_eq!(svg.matches("<circle").count(), 4 * 2 * 24);
+    // The animation: one GIF frame per simulated frame, simulation and playback drawn.
+    let gif = quaver_bake::eval::preview_gif(&truth, &bytes, 2).unwrap();
+    let mut decoder = gif::DecodeOptions::new();
+    decoder.set_color_output(gif::ColorOutput::Indexed);
+    let mut decoder = decoder.read_info(&gif[..]).unwrap();
+    let mut count = 0;
+    while let Some(frame) = decoder.read_next_frame().unwrap() {
+        for color in [2u8, 3] {
+            assert!(frame.buffer.contains(&color), "frame {count} lacks palette colour {color}");
+        }
+        count += 1;
+    }
+    assert_eq!(count, truth.scripts[2].frames);
     let dir = scratch("eval-report");
     evaluation.write(&dir).unwrap();
     for f in ["report.md", "results.csv", "error_over_time.svg"] {

@@ -101,6 +101,15 @@ fn bake(scene_path: &Path, out: &Path, shard: Option<(usize, usize)>, quiet: boo
     Ok(())
 }
 
+/// The first dense script (the hardest regime), simulation against playback: a strip of
+/// eight moments (preview.svg) and the whole script as an animation (preview.gif).
+fn write_previews(out: &Path, truth: &eval::Truth, bytes: &[u8]) -> Result<(), String> {
+    let Some(dense) = truth.scripts.iter().position(|s| s.regime == eval::Regime::Dense) else { return Ok(()) };
+    let write = |name: &str, data: &[u8]| std::fs::write(out.join(name), data).map_err(|e| format!("{}: {e}", out.join(name).display()));
+    write("preview.svg", eval::preview_svg(truth, bytes, dense, 8)?.as_bytes())?;
+    write("preview.gif", &eval::preview_gif(truth, bytes, dense)?)
+}
+
 fn eval(scene_path: &Path, portrait_path: &Path, out: &Path, scripts: usize, sweep: bool, stress: u64) -> Result<(), String> {
     let (scene, text) = Scene::load(scene_path)?;
     let bytes = load(portrait_path)?;
@@ -110,11 +119,7 @@ fn eval(scene_path: &Path, portrait_path: &Path, out: &Path, scripts: usize, swe
     let truth = eval::prepare(&scene, base, portrait.meta().sample_dt_s as f64, scripts)?;
     let evaluation = eval::score(&truth, &bytes)?;
     evaluation.write(out)?;
-    // The first dense script (the hardest regime), as a strip of pictures.
-    if let Some(dense) = truth.scripts.iter().position(|s| s.regime == eval::Regime::Dense) {
-        let preview = eval::preview_svg(&truth, &bytes, dense, 8)?;
-        std::fs::write(out.join("preview.svg"), preview).map_err(|e| format!("{}: {e}", out.join("preview.svg").display()))?;
-    }
+    write_previews(out, &truth, &bytes)?;
     print!("{}", evaluation.markdown());
     if sweep {
         let variants = quaver_bake::bake::standard_variants(&scene, portrait.reduced_dim());
@@ -148,7 +153,7 @@ fn eval(scene_path: &Path, portrait_path: &Path, out: &Path, scripts: usize, swe
             return Err("player stress produced a non-finite state".into());
         }
     }
-    println!("wrote {} (report.md, results.csv, error_over_time.svg, preview.svg{})", out.display(), if sweep { ", sweep.md, sweep.csv, error_vs_runtime.svg" } else { "" });
+    println!("wrote {} (report.md, results.csv, error_over_time.svg, preview.svg, preview.gif{})", out.display(), if sweep { ", sweep.md, sweep.csv, error_vs_runtime.svg" } else { "" });
     Ok(())
 }
 
@@ -216,12 +221,10 @@ fn demo(out: &Path) -> Result<(), String> {
     let truth = eval::prepare(&scene, out, portrait.meta().sample_dt_s as f64, 1)?;
     let evaluation = eval::score(&truth, &bytes)?;
     evaluation.write(out)?;
-    if let Some(dense) = truth.scripts.iter().position(|s| s.regime == eval::Regime::Dense) {
-        std::fs::write(out.join("preview.svg"), eval::preview_svg(&truth, &bytes, dense, 8)?).map_err(|e| format!("{}: {e}", out.display()))?;
-    }
+    write_previews(out, &truth, &bytes)?;
     print!("{}", evaluation.markdown());
     let s = eval::stress(&bytes, 1_000_000, scene.sampling.seed)?;
     println!("player stress: {} random advances and {} excitations in {:.2} s: all finite {}, largest |q| {:.3e}", s.advances, s.excitations, s.seconds, s.all_finite, s.max_abs_q);
-    println!("wrote {}/report.md, results.csv, error_over_time.svg, preview.svg", out.display());
+    println!("wrote {}/report.md, results.csv, error_over_time.svg, preview.svg, preview.gif", out.display());
     Ok(())
 }
