@@ -156,6 +156,9 @@ fn eval_reports_error_against_run_time_for_each_regime() {
         count += 1;
     }
     assert_eq!(count, truth.scripts[2].frames);
+    // The normal-basis study compares against the exact normals on every frame.
+    let study = quaver_bake::eval::normal_basis_study(&truth, &bytes, 2).unwrap();
+    assert!(study.max_deg.is_finite() && study.mean_deg <= study.p95_deg && study.p95_deg <= study.max_deg && study.max_deg <= 180.0, "{study:?}");
     let dir = scratch("eval-report");
     evaluation.write(&dir).unwrap();
     for f in ["report.md", "results.csv", "error_over_time.svg"] {

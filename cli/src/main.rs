@@ -121,6 +121,18 @@ fn eval(scene_path: &Path, portrait_path: &Path, out: &Path, scripts: usize, swe
     evaluation.write(out)?;
     write_previews(out, &truth, &bytes)?;
     print!("{}", evaluation.markdown());
+    // What the stored triangles buy over a linear normal basis (for GPU shading).
+    if let (Some(dense), true) = (truth.scripts.iter().position(|s| s.regime == eval::Regime::Dense), portrait.triangles().is_some()) {
+        let study = eval::normal_basis_study(&truth, &bytes, dense)?;
+        let line = format!(
+            "normals: a linear normal basis (n_rest + N q, N at rest) would be off the triangle normals by {:.1} deg mean, {:.1} deg p95, {:.1} deg max on the first dense script\n",
+            study.mean_deg, study.p95_deg, study.max_deg
+        );
+        print!("{line}");
+        let report = out.join("report.md");
+        let text = std::fs::read_to_string(&report).map_err(|e| format!("{}: {e}", report.display()))?;
+        std::fs::write(&report, text + "\n" + &line).map_err(|e| format!("{}: {e}", report.display()))?;
+    }
     if sweep {
         let variants = quaver_bake::bake::standard_variants(&scene, portrait.reduced_dim());
         let mut points = Vec::new();
