@@ -16,6 +16,10 @@ use quaver_bake::synthetic::{synthetic, SplitMix, SyntheticSpec};
 /// One excitation with `irfs` random start states at dimension `r`, `vertices` vertices.
 /// Coordinate i has spread 1/(1 + i), as PCA coordinates' variances decay.
 fn portrait(irfs: usize, r: usize, vertices: usize) -> AlignedBytes {
+    portrait_with(irfs, r, vertices, PackOptions { normals: true, bounds: true, ..PackOptions::default() })
+}
+
+fn portrait_with(irfs: usize, r: usize, vertices: usize, options: PackOptions) -> AlignedBytes {
     let mut rng = SplitMix(9);
     let mut random = |n: usize| -> Vec<f32> { (0..n).map(|k| (rng.range(-1.0, 1.0) / (1 + k % r) as f64) as f32).collect() };
     let mut list: Vec<IrfData> = (0..irfs)
@@ -35,7 +39,7 @@ fn portrait(irfs: usize, r: usize, vertices: usize) -> AlignedBytes {
         irfs: list,
         triangles: grid_triangles(vertices),
     };
-    AlignedBytes::new(&pack::write(&data, PackOptions { normals: true, bounds: true, ..PackOptions::default() }).unwrap())
+    AlignedBytes::new(&pack::write(&data, options).unwrap())
 }
 
 /// Two triangles per cell of a square grid over the first w² vertices (w = ⌊√vertices⌋).
@@ -128,6 +132,14 @@ fn shading(c: &mut Criterion) {
     group.bench_function("normals_from_positions", |b| b.iter(|| player.normals(Some(&xyz), 0, vertices as u32, black_box(&mut normals)).unwrap()));
     group.bench_function("normals_reconstructing", |b| b.iter(|| player.normals(None, 0, vertices as u32, black_box(&mut normals)).unwrap()));
     group.bench_function("bounds", |b| b.iter(|| black_box(player.bounds().unwrap())));
+    // The same mesh with a normal basis instead of triangles.
+    let bytes = portrait_with(1, r, vertices, PackOptions { normal_basis: true, bounds: true, ..PackOptions::default() });
+    let p = Portrait::open(&bytes).unwrap();
+    let mut buffer = vec![0.0; Player::buffer_len(&p)];
+    let mut basis_player = Player::new(p, &mut buffer).unwrap();
+    basis_player.excite(0).unwrap();
+    basis_player.advance(0.01).unwrap();
+    group.bench_function("normals_from_basis", |b| b.iter(|| basis_player.normals(None, 0, vertices as u32, black_box(&mut normals)).unwrap()));
     group.finish();
 }
 

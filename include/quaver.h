@@ -168,8 +168,8 @@ typedef struct {
    */
   uint32_t has_names;
   /**
-   * 1 when `qv_player_normals` works: render triangles stored and the library built
-   * with them.
+   * 1 when `qv_player_normals` works: render triangles or a normal basis stored, and
+   * the library built with `normals`.
    */
   uint32_t has_normals;
   /**
@@ -180,6 +180,10 @@ typedef struct {
    * Render triangles `qv_portrait_triangles` copies out (0 without normals).
    */
   uint32_t triangle_count;
+  /**
+   * 1 when the portrait stores a linear normal basis (`qv_basis.normal_basis`).
+   */
+  uint32_t has_normal_basis;
 } qv_portrait_info;
 
 /**
@@ -215,6 +219,14 @@ typedef struct {
    * Bytes from one rest position to the next (12).
    */
   uint32_t rest_vertex_stride;
+  /**
+   * The linear normal basis, or NULL when the portrait stores none: unnormalised rest
+   * normals [vertex][xyz] (stride rest_vertex_stride) and their derivatives N
+   * [vertex][mode][xyz] (strides as U); a vertex's normal is
+   * normalize(normal_rest + N q).
+   */
+  const float *normal_rest;
+  const float *normal_basis;
 } qv_basis;
 
 /**
@@ -418,12 +430,14 @@ qv_status qv_player_get_state(const qv_player *player, qv_player_state *out);
 
 /**
  * Unit normals of vertices [first_vertex, first_vertex + vertex_count) into `normals`
- * (3 floats per vertex): area-weighted sums of the normals of each vertex's render
- * triangles (zero for a vertex on no triangle). `positions` is NULL, and corners are
- * reconstructed from the state (about 13 vertex reconstructions per normal), or this
- * frame's positions of *all* vertices from `qv_player_positions` (positions_len ≥
- * 3 × vertex_count of the portrait), which makes a normal cost a few cross products.
- * QV_ERROR_MISSING_SECTION when the portrait has no triangles, QV_ERROR_UNSUPPORTED_FEATURE
+ * (3 floats per vertex). With render triangles stored: area-weighted sums of the
+ * normals of each vertex's triangles (zero for a vertex on no triangle), exact for the
+ * reconstructed mesh; `positions` is NULL, and corners are reconstructed from the state
+ * (about 13 vertex reconstructions per normal), or this frame's positions of *all*
+ * vertices from `qv_player_positions` (positions_len ≥ 3 × vertex_count of the portrait),
+ * which makes a normal cost a few cross products. Without triangles but with a normal
+ * basis: normalize(n_rest + N q), as cheap as positions (`positions` is ignored).
+ * QV_ERROR_MISSING_SECTION when the portrait has neither, QV_ERROR_UNSUPPORTED_FEATURE
  * when the library was built without `normals`. Concurrent calls on one player are safe.
  *
  * # Safety

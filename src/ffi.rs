@@ -52,13 +52,15 @@ pub struct qv_portrait_info {
     pub has_velocities: u32,
     /// 1 when the portrait stores excitation names.
     pub has_names: u32,
-    /// 1 when `qv_player_normals` works: render triangles stored and the library built
-    /// with them.
+    /// 1 when `qv_player_normals` works: render triangles or a normal basis stored, and
+    /// the library built with `normals`.
     pub has_normals: u32,
     /// 1 when `qv_player_bounds` works: extents stored and the library built with them.
     pub has_bounds: u32,
     /// Render triangles `qv_portrait_triangles` copies out (0 without normals).
     pub triangle_count: u32,
+    /// 1 when the portrait stores a linear normal basis (`qv_basis.normal_basis`).
+    pub has_normal_basis: u32,
 }
 
 /// Element type of `qv_basis` arrays: IEEE binary32.
@@ -85,6 +87,12 @@ pub struct qv_basis {
     pub basis_mode_stride: u32,
     /// Bytes from one rest position to the next (12).
     pub rest_vertex_stride: u32,
+    /// The linear normal basis, or NULL when the portrait stores none: unnormalised rest
+    /// normals [vertex][xyz] (stride rest_vertex_stride) and their derivatives N
+    /// [vertex][mode][xyz] (strides as U); a vertex's normal is
+    /// normalize(normal_rest + N q).
+    pub normal_rest: *const f32,
+    pub normal_basis: *const f32,
 }
 
 /// A box that contains every vertex: min and max corner.
@@ -272,9 +280,10 @@ pub unsafe extern "C" fn qv_portrait_get_info(p: *const qv_portrait, out: *mut q
             trajectory_encoding: m.encoding as u32,
             has_velocities: p.has_velocities() as u32,
             has_names: p.name(0).is_some() as u32,
-            has_normals: p.triangles().is_some() as u32,
+            has_normals: (p.triangles().is_some() || p.normal_basis().is_some()) as u32,
             has_bounds: p.bounds().is_some() as u32,
             triangle_count: p.triangles().map_or(0, |t| t.count() as u32),
+            has_normal_basis: p.normal_basis().is_some() as u32,
         };
         Ok(())
     });
@@ -317,6 +326,8 @@ pub unsafe extern "C" fn qv_portrait_basis(p: *const qv_portrait, out: *mut qv_b
             basis_vertex_stride: row,
             basis_mode_stride: 12,
             rest_vertex_stride: 12,
+            normal_rest: p.normal_basis().map_or(ptr::null(), |(n0, _)| n0.as_ptr()),
+            normal_basis: p.normal_basis().map_or(ptr::null(), |(_, n)| n.as_ptr()),
         };
         Ok(())
     });
@@ -541,12 +552,14 @@ pub unsafe extern "C" fn qv_player_get_state(player: *const qv_player, out: *mut
 }
 
 /// Unit normals of vertices [first_vertex, first_vertex + vertex_count) into `normals`
-/// (3 floats per vertex): area-weighted sums of the normals of each vertex's render
-/// triangles (zero for a vertex on no triangle). `positions` is NULL, and corners are
-/// reconstructed from the state (about 13 vertex reconstructions per normal), or this
-/// frame's positions of *all* vertices from `qv_player_positions` (positions_len ≥
-/// 3 × vertex_count of the portrait), which makes a normal cost a few cross products.
-/// QV_ERROR_MISSING_SECTION when the portrait has no triangles, QV_ERROR_UNSUPPORTED_FEATURE
+/// (3 floats per vertex). With render triangles stored: area-weighted sums of the
+/// normals of each vertex's triangles (zero for a vertex on no triangle), exact for the
+/// reconstructed mesh; `positions` is NULL, and corners are reconstructed from the state
+/// (about 13 vertex reconstructions per normal), or this frame's positions of *all*
+/// vertices from `qv_player_positions` (positions_len ≥ 3 × vertex_count of the portrait),
+/// which makes a normal cost a few cross products. Without triangles but with a normal
+/// basis: normalize(n_rest + N q), as cheap as positions (`positions` is ignored).
+/// QV_ERROR_MISSING_SECTION when the portrait has neither, QV_ERROR_UNSUPPORTED_FEATURE
 /// when the library was built without `normals`. Concurrent calls on one player are safe.
 ///
 /// # Safety

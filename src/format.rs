@@ -7,7 +7,7 @@ pub const MAGIC: [u8; 8] = [0x89, b'Q', b'V', b'P', b'\r', b'\n', 0x1A, b'\n'];
 pub const VERSION_MAJOR: u16 = 1;
 /// Newest minor version this player knows; readers accept any minor of their major.
 /// A writer stamps the lowest minor that describes every section it wrote: 0 for the
-/// v1.0 sections, 1 once `TRIS` or `BNDS` is present.
+/// v1.0 sections, 1 once `TRIS`, `BNDS` or `NBAS` is present.
 pub const VERSION_MINOR: u16 = 1;
 /// Size of the fixed header in bytes.
 pub const HEADER_SIZE: usize = 64;
@@ -76,6 +76,8 @@ pub mod tag {
     pub const TRIANGLES: u32 = fourcc(b"TRIS");
     /// Per-mode extents and per-rest-state and per-IRF boxes, for bounds (optional, v1.1).
     pub const BOUNDS: u32 = fourcc(b"BNDS");
+    /// Linear normal basis: rest normals and their derivatives per mode (optional, v1.1).
+    pub const NORMAL_BASIS: u32 = fourcc(b"NBAS");
 }
 
 /// Byte size of the `META` section and its field offsets.

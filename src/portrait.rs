@@ -81,6 +81,8 @@ pub struct Portrait<'a> {
     names: Option<&'a [u8]>,
     triangles: Option<Triangles<'a>>,
     bounds: Option<Bounds<'a>>,
+    /// `NBAS`: raw rest normals [V][3], then their derivatives [V][r][3].
+    normal_basis: Option<(&'a [f32], &'a [f32])>,
 }
 
 /// Byte ranges of the known sections, as found in the section table.
@@ -99,6 +101,7 @@ struct Sections<'a> {
     names: Option<&'a [u8]>,
     triangles: Option<&'a [u8]>,
     bounds: Option<&'a [u8]>,
+    normal_basis: Option<&'a [u8]>,
 }
 
 const MALFORMED: Status = Status::QV_ERROR_MALFORMED;
@@ -208,6 +211,13 @@ impl<'a> Portrait<'a> {
             Some(b) if cfg!(feature = "bounds") => Some(Bounds::layout(b, m.reduced_dim, m.force_count, m.irf_count)?),
             _ => None,
         };
+        let normal_basis = match s.normal_basis {
+            Some(b) if cfg!(feature = "normals") => {
+                let floats = f32s(exact(Some(b), product(&[v, r + 1, 3, 4])?)?)?;
+                Some(floats.split_at(3 * v as usize))
+            }
+            _ => None,
+        };
         Ok(Self {
             bytes,
             meta: m,
@@ -224,6 +234,7 @@ impl<'a> Portrait<'a> {
             names,
             triangles,
             bounds,
+            normal_basis,
         })
     }
 
@@ -284,6 +295,10 @@ impl<'a> Portrait<'a> {
         }
         if let Some(b) = self.bounds {
             b.check()?;
+        }
+        if let Some((rest, derivatives)) = self.normal_basis {
+            finite_all(rest)?;
+            finite_all(derivatives)?;
         }
         Ok(())
     }
@@ -443,6 +458,12 @@ impl<'a> Portrait<'a> {
         self.triangles
     }
 
+    /// The linear normal basis (`NBAS`): raw rest normals [V][3] and their derivatives
+    /// per mode [V][r][3], when stored and built with `normals`.
+    pub fn normal_basis(&self) -> Option<(&'a [f32], &'a [f32])> {
+        self.normal_basis
+    }
+
     /// Bake-time extents (`BNDS`), when stored and built with `bounds`.
     pub fn bounds(&self) -> Option<Bounds<'a>> {
         self.bounds
@@ -595,6 +616,7 @@ fn read_section_table(bytes: &[u8]) -> QvResult<Sections<'_>> {
             tag::NAMES => &mut s.names,
             tag::TRIANGLES => &mut s.triangles,
             tag::BOUNDS => &mut s.bounds,
+            tag::NORMAL_BASIS => &mut s.normal_basis,
             _ if flags & format::FLAG_REQUIRED != 0 => return Err(Status::QV_ERROR_UNSUPPORTED_FEATURE),
             _ => continue, // unknown optional section: skipped
         };

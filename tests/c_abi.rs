@@ -52,7 +52,7 @@ fn shipped() -> &'static Shipped {
 
 /// Every optional section, so the C tests reach normals and bounds too.
 fn every_section() -> PackOptions {
-    PackOptions { normals: true, bounds: true, ..PackOptions::default() }
+    PackOptions { normals: true, bounds: true, normal_basis: true, ..PackOptions::default() }
 }
 
 fn portrait_bytes() -> Vec<u8> {

@@ -62,7 +62,7 @@ fn package() -> &'static Package {
 }
 
 fn synthetic_bytes() -> Vec<u8> {
-    pack::write(&synthetic(&SyntheticSpec::default()).0, PackOptions { normals: true, bounds: true, ..PackOptions::default() }).unwrap()
+    pack::write(&synthetic(&SyntheticSpec::default()).0, PackOptions { normals: true, bounds: true, normal_basis: true, ..PackOptions::default() }).unwrap()
 }
 
 fn run(cmd: &mut Command) -> String {
@@ -221,15 +221,26 @@ fn shaders_validate_and_bind_the_layout_qv_portrait_basis_describes() {
     let wgsl = std::fs::read_to_string(dir.join("quaver.wgsl")).unwrap();
     let module = naga::front::wgsl::parse_str(&wgsl).unwrap_or_else(|e| panic!("quaver.wgsl: {}", e.emit_to_string(&wgsl)));
     validate(&module, "quaver.wgsl");
+    let entry_points: Vec<&str> = module.entry_points.iter().map(|e| e.name.as_str()).collect();
+    assert_eq!(entry_points, ["vs_main", "vs_main_normals"]);
     let glsl = std::fs::read_to_string(dir.join("quaver.vert.glsl")).unwrap();
-    let options = naga::front::glsl::Options::from(naga::ShaderStage::Vertex);
-    let glsl_module = naga::front::glsl::Frontend::default().parse(&options, &glsl).unwrap_or_else(|e| panic!("quaver.vert.glsl: {}", e.emit_to_string(&glsl)));
-    validate(&glsl_module, "quaver.vert.glsl");
+    let parse_glsl = |normals: bool| {
+        let mut options = naga::front::glsl::Options::from(naga::ShaderStage::Vertex);
+        if normals {
+            options.defines.insert("QUAVER_NORMALS".into(), "1".into());
+        }
+        let m = naga::front::glsl::Frontend::default().parse(&options, &glsl).unwrap_or_else(|e| panic!("quaver.vert.glsl: {}", e.emit_to_string(&glsl)));
+        validate(&m, if normals { "quaver.vert.glsl with QUAVER_NORMALS" } else { "quaver.vert.glsl" });
+        m
+    };
+    let glsl_module = parse_glsl(false);
+    let glsl_normals = parse_glsl(true);
+    assert!(glsl_normals.global_variables.len() > glsl_module.global_variables.len(), "QUAVER_NORMALS binds the normal basis");
     // Both bind U, p_rest and q as plain f32 arrays (stride 4) in bindings 0, 1, 2 of
-    // group 0: the vertex-major layout with basis_mode_stride 12 that qv_portrait_basis
-    // reports, uploaded as is.
-    for (name, m) in [("wgsl", &module), ("glsl", &glsl_module)] {
-        for binding in 0..3 {
+    // group 0, and the normal basis in 4 and 5: the vertex-major layout with
+    // basis_mode_stride 12 that qv_portrait_basis reports, uploaded as is.
+    for (name, m, bindings) in [("wgsl", &module, vec![0, 1, 2, 4, 5]), ("glsl", &glsl_module, vec![0, 1, 2]), ("glsl+normals", &glsl_normals, vec![0, 1, 2, 4, 5])] {
+        for binding in bindings {
             let var = m.global_variables.iter().find(|(_, v)| v.binding.as_ref().is_some_and(|b| b.group == 0 && b.binding == binding));
             let (_, var) = var.unwrap_or_else(|| panic!("{name}: nothing bound at 0/{binding}"));
             let element = match &m.types[var.ty].inner {
@@ -248,7 +259,7 @@ fn shaders_validate_and_bind_the_layout_qv_portrait_basis_describes() {
     // The HLSL mirrors them; nothing here compiles HLSL, so at least it names the same
     // function and registers.
     let hlsl = std::fs::read_to_string(dir.join("quaver.hlsl")).unwrap();
-    for needle in ["float3 quaver_position(uint v)", "register(t0)", "register(t1)", "register(t2)", "SV_VertexID"] {
+    for needle in ["float3 quaver_position(uint v)", "float3 quaver_normal(uint v)", "register(t0)", "register(t1)", "register(t2)", "register(t3)", "register(t4)", "SV_VertexID", "vs_main_normals"] {
         assert!(hlsl.contains(needle), "quaver.hlsl lacks {needle}");
     }
 }

@@ -14,7 +14,11 @@ fn small_portrait(options: PackOptions) -> Vec<u8> {
 
 /// Every optional section, v1.1 ones included.
 fn full_options() -> PackOptions {
-    PackOptions { normals: true, bounds: true, ..PackOptions::default() }
+    PackOptions { normals: true, bounds: true, normal_basis: true, ..PackOptions::default() }
+}
+
+fn section_index(bytes: &[u8], name: &str) -> usize {
+    section_table(bytes).iter().position(|s| s.0 == name).expect(name)
 }
 
 fn open(bytes: &[u8]) -> Result<(), Status> {
@@ -76,7 +80,7 @@ fn reader_sees_what_the_writer_wrote() {
 fn writer_is_deterministic_and_leaves_out_what_is_not_asked_for() {
     let full = small_portrait(PackOptions::default());
     assert_eq!(full, small_portrait(PackOptions::default()));
-    let lean = small_portrait(PackOptions { encoding: Encoding::F32, velocities: false, names: false, normals: false, bounds: false });
+    let lean = small_portrait(PackOptions { encoding: Encoding::F32, velocities: false, names: false, normals: false, bounds: false, normal_basis: false });
     let tags: Vec<String> = section_table(&lean).into_iter().map(|s| s.0).collect();
     assert_eq!(tags, ["META", "REST", "BASI", "FORC", "EXCI", "IRFT", "STRT", "TRAJ"]);
     let p = AlignedBytes::new(&lean);
@@ -198,6 +202,8 @@ fn structurally_bad_files_with_a_correct_checksum_are_malformed() {
     // A negative mode extent, and a box whose min exceeds its max (first IRF box).
     assert_eq!(open_edited(|b| { let (o, _) = section(b, "BNDS"); put_u32(b, o, (-1.0f32).to_bits()); }), MALFORMED);
     assert_eq!(open_edited(|b| { let (o, _) = section(b, "BNDS"); put_u32(b, o + 4 * (9 + 12), 1e9f32.to_bits()); }), MALFORMED);
+    // A normal basis one vertex short.
+    assert_eq!(open_edited(|b| { let at = format::HEADER_SIZE + section_index(b, "NBAS") * format::SECTION_ENTRY_SIZE + 16; let (_, size) = section(b, "NBAS"); b[at..at + 8].copy_from_slice(&(size as u64 - 48).to_le_bytes()); }), MALFORMED);
     // Extra bytes after the stated end.
     assert_eq!(open_edited(|b| b.extend_from_slice(&[0; 16])), MALFORMED);
 }
@@ -205,7 +211,7 @@ fn structurally_bad_files_with_a_correct_checksum_are_malformed() {
 #[test]
 fn non_finite_floats_are_rejected() {
     const NOT_FINITE: Result<(), Status> = Err(Status::QV_ERROR_NOT_FINITE);
-    for (name, nan_at) in [("REST", 4), ("BASI", 8), ("STRT", 0), ("TRAJ", 12), ("TVEL", 0), ("BNDS", 0), ("BNDS", 40)] {
+    for (name, nan_at) in [("REST", 4), ("BASI", 8), ("STRT", 0), ("TRAJ", 12), ("TVEL", 0), ("BNDS", 0), ("BNDS", 40), ("NBAS", 0), ("NBAS", 200)] {
         let edit = |b: &mut Vec<u8>| { let (o, _) = section(b, name); put_u32(b, o + nan_at, f32::NAN.to_bits()); };
         assert_eq!(open_edited(edit), NOT_FINITE, "NaN in {name}");
         let edit = |b: &mut Vec<u8>| { let (o, _) = section(b, name); put_u32(b, o + nan_at, f32::INFINITY.to_bits()); };

@@ -27,7 +27,7 @@ fn seeds_are_valid_portraits_that_play() {
     let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/fuzz/corpus/portrait_open");
     for (i, encoding) in [quaver::Encoding::F32, quaver::Encoding::F16, quaver::Encoding::Fixed16].into_iter().enumerate() {
         for velocities in [false, true] {
-            let portrait = pack::write(&data, PackOptions { encoding, velocities, names: velocities, normals: velocities, bounds: velocities }).unwrap();
+            let portrait = pack::write(&data, PackOptions { encoding, velocities, names: velocities, normals: velocities, bounds: velocities, normal_basis: velocities }).unwrap();
             let script = [0u8, 0, 1, 40, 3, 2, 0, 1, 1, 200, 2, 3, 4, 0, 1, 255, 5, 0];
             let mut case = vec![1u8, script.len() as u8];
             case.extend_from_slice(&script);

@@ -403,3 +403,36 @@ fn normals_match_the_triangles_of_the_reconstructed_mesh_for_any_range() {
         assert_eq!(p.bounds(), Err(Status::QV_ERROR_MISSING_SECTION));
     });
 }
+
+#[test]
+fn the_normal_basis_is_the_triangle_normals_to_first_order() {
+    // A 5 × 5 grid in the xy-plane with a random basis: flat at rest, bent by any q.
+    let spec = SyntheticSpec { vertices: 25, reduced_dim: 3, ..Default::default() };
+    let (mut data, _) = synthetic(&spec);
+    data.rest_positions = (0..25).flat_map(|i| [(i % 5) as f32 * 0.1, (i / 5) as f32 * 0.1, 0.0]).collect();
+    data.triangles = (0..4u32).flat_map(|y| (0..4u32).flat_map(move |x| { let a = 5 * y + x; [[a, a + 1, a + 5], [a + 1, a + 6, a + 5]] })).collect();
+    let exact = AlignedBytes::new(&pack::write(&data, PackOptions { normals: true, ..Default::default() }).unwrap());
+    let linear = AlignedBytes::new(&pack::write(&data, PackOptions { normal_basis: true, ..Default::default() }).unwrap());
+    let (exact, linear) = (Portrait::open(&exact).unwrap(), Portrait::open(&linear).unwrap());
+    assert!(linear.triangles().is_none() && linear.normal_basis().is_some());
+    let worst_angle = |scale: f32| -> f32 {
+        let q: Vec<f32> = [0.7f32, -0.4, 0.9].iter().map(|x| x * scale).collect();
+        let (mut a, mut b) = (vec![0.0f32; 75], vec![0.0f32; 75]);
+        quaver::surface::normals(&exact, &q, None, 0, 25, &mut a).unwrap();
+        quaver::surface::normals(&linear, &q, None, 0, 25, &mut b).unwrap();
+        // atan2(|x × y|, x · y): well conditioned near zero, unlike acos.
+        a.chunks_exact(3)
+            .zip(b.chunks_exact(3))
+            .map(|(x, y)| {
+                let c = [x[1] * y[2] - x[2] * y[1], x[2] * y[0] - x[0] * y[2], x[0] * y[1] - x[1] * y[0]];
+                (c[0] * c[0] + c[1] * c[1] + c[2] * c[2]).sqrt().atan2(x[0] * y[0] + x[1] * y[1] + x[2] * y[2])
+            })
+            .fold(0.0, f32::max)
+    };
+    // Equal at rest; the error of dropping the quadratic term falls as q² (10× smaller q,
+    // ~100× smaller angle).
+    assert!(worst_angle(0.0) < 1e-6);
+    let (big, small) = (worst_angle(0.2), worst_angle(0.02));
+    println!("normal basis vs triangles: worst angle {:.3e} rad at |q|·0.2, {:.3e} at |q|·0.02", big, small);
+    assert!(big > 1e-4 && small < big / 50.0, "{big} then {small}: not second order");
+}

@@ -776,10 +776,10 @@ pub fn preview_gif(truth: &Truth, portrait_bytes: &[u8], script: usize) -> Resul
     Ok(out)
 }
 
-/// How far a linear normal basis would be from the exact triangle normals the player
-/// computes: the angle, in degrees, between `qv_player_normals` and
-/// normalise(n_rest + Σᵢ qᵢ ∂n/∂qᵢ) (derivatives at rest by central differences), over
-/// every vertex on a triangle and every frame of `script` played back.
+/// How far the linear normal basis (`NBAS`, `[output] normal_basis`) is from the exact
+/// triangle normals: the angle, in degrees, between `qv_player_normals` from the
+/// triangles and normalise(n_rest + Σᵢ qᵢ Nᵢ), over every vertex on a triangle and every
+/// frame of `script` played back.
 #[derive(Clone, Copy, Debug)]
 pub struct NormalBasisStudy {
     pub mean_deg: f64,
@@ -789,34 +789,15 @@ pub struct NormalBasisStudy {
 
 pub fn normal_basis_study(truth: &Truth, portrait_bytes: &[u8], script: usize) -> Result<NormalBasisStudy, String> {
     let portrait = Portrait::open(portrait_bytes).map_err(|s| format!("portrait: {s}"))?;
-    if portrait.triangles().is_none() {
-        return Err("the portrait stores no triangles".into());
-    }
+    let Some(triangles) = portrait.triangles() else { return Err("the portrait stores no triangles".into()) };
     let (n, r) = (portrait.meta().vertex_count, portrait.reduced_dim());
-    let q0 = vec![0.0f32; r];
-    let rest = portrait.rest_positions();
-    let normals_of = |positions: &[f32]| -> Result<Vec<f32>, String> {
-        let mut out = vec![0.0f32; 3 * n as usize];
-        quaver::surface::normals(&portrait, &q0, Some(positions), 0, n, &mut out).map_err(|s| s.to_string())?;
-        Ok(out)
-    };
-    let n0 = normals_of(rest)?;
-    // ∂n/∂qᵢ at rest, with a step of 1e-3 of the body's size in the mode's own units.
-    let size = rest.chunks_exact(3).fold(0.0f32, |m, p| m.max(p[0].abs()).max(p[1].abs()).max(p[2].abs())).max(1e-6);
-    let mut derivatives = Vec::with_capacity(r);
-    for i in 0..r {
-        let column: Vec<f32> = portrait.basis().chunks_exact(3 * r).flat_map(|row| row[3 * i..3 * i + 3].to_vec()).collect();
-        let peak = column.iter().fold(0.0f32, |m, u| m.max(u.abs())).max(1e-12);
-        let h = 1e-3 * size / peak;
-        let shifted = |sign: f32| -> Vec<f32> { rest.iter().zip(&column).map(|(p, u)| p + sign * h * u).collect() };
-        let (plus, minus) = (normals_of(&shifted(1.0))?, normals_of(&shifted(-1.0))?);
-        derivatives.push(plus.iter().zip(&minus).map(|(a, b)| (a - b) / (2.0 * h)).collect::<Vec<f32>>());
-    }
+    let corners: Vec<[u32; 3]> = triangles.indices().chunks_exact(3).map(|t| [t[0], t[1], t[2]]).collect();
+    let (n0, derivatives) = crate::pack::normal_basis(portrait.rest_positions(), portrait.basis(), r, &corners);
     let played = played_frames(truth, portrait_bytes, script)?;
     let mut buffer = vec![0.0; Player::buffer_len(&portrait)];
     let mut player = Player::new(portrait, &mut buffer).map_err(|s| s.to_string())?;
     let plan = &truth.scripts[script];
-    let mut angles = Vec::new();
+    let (mut angles, mut exact) = (Vec::new(), vec![0.0f32; 3 * n as usize]);
     for (f, positions) in played.iter().enumerate() {
         for &(frame, e) in &plan.hits {
             if frame == f {
@@ -824,7 +805,7 @@ pub fn normal_basis_study(truth: &Truth, portrait_bytes: &[u8], script: usize) -
             }
         }
         player.advance(truth.frame_dt_s as f32).map_err(|s| s.to_string())?;
-        let exact = normals_of(positions)?;
+        player.normals(Some(positions), 0, n, &mut exact).map_err(|s| s.to_string())?;
         let q = player.reduced_state();
         for v in 0..n as usize {
             let e = Vector3::new(exact[3 * v] as f64, exact[3 * v + 1] as f64, exact[3 * v + 2] as f64);
@@ -832,11 +813,12 @@ pub fn normal_basis_study(truth: &Truth, portrait_bytes: &[u8], script: usize) -
                 continue; // on no triangle
             }
             let mut linear = Vector3::new(n0[3 * v] as f64, n0[3 * v + 1] as f64, n0[3 * v + 2] as f64);
-            for (d, &qi) in derivatives.iter().zip(q) {
-                linear += Vector3::new(d[3 * v] as f64, d[3 * v + 1] as f64, d[3 * v + 2] as f64) * qi as f64;
+            for (i, &qi) in q.iter().enumerate() {
+                let d = &derivatives[(v * r + i) * 3..(v * r + i) * 3 + 3];
+                linear += Vector3::new(d[0] as f64, d[1] as f64, d[2] as f64) * qi as f64;
             }
-            let cos = (linear.normalize().dot(&e)).clamp(-1.0, 1.0);
-            angles.push(cos.acos().to_degrees());
+            let linear = linear.normalize();
+            angles.push(linear.cross(&e).norm().atan2(linear.dot(&e)).to_degrees());
         }
     }
     let mean = angles.iter().sum::<f64>() / angles.len().max(1) as f64;

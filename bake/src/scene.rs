@@ -215,18 +215,20 @@ pub struct OutputSpec {
     pub normals: bool,
     /// Store extents for `qv_player_bounds`.
     pub bounds: bool,
+    /// Store a linear normal basis for normals on the GPU (`qv_basis.normal_basis`).
+    pub normal_basis: bool,
 }
 
 impl Default for OutputSpec {
     fn default() -> Self {
-        Self { encoding: EncodingSpec::F32, velocities: true, names: true, normals: true, bounds: true }
+        Self { encoding: EncodingSpec::F32, velocities: true, names: true, normals: true, bounds: true, normal_basis: false }
     }
 }
 
 impl OutputSpec {
     /// How to pack this scene's portrait in `encoding`.
     pub fn pack_options(&self, encoding: quaver::Encoding) -> crate::pack::PackOptions {
-        crate::pack::PackOptions { encoding, velocities: self.velocities, names: self.names, normals: self.normals, bounds: self.bounds }
+        crate::pack::PackOptions { encoding, velocities: self.velocities, names: self.names, normals: self.normals, bounds: self.bounds, normal_basis: self.normal_basis }
     }
 }
 

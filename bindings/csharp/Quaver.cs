@@ -51,6 +51,7 @@ namespace Quaver
         public uint HasNormals;
         public uint HasBounds;
         public uint TriangleCount;
+        public uint HasNormalBasis;
     }
 
     /// <summary>Where U and the rest positions lie in the portrait (qv_basis).</summary>
@@ -65,6 +66,9 @@ namespace Quaver
         public uint BasisVertexStride;
         public uint BasisModeStride;
         public uint RestVertexStride;
+        /// <summary>Unnormalised rest normals and their derivatives (IntPtr.Zero without a normal basis).</summary>
+        public IntPtr NormalRest;
+        public IntPtr NormalBasis;
     }
 
     /// <summary>Where a player is (qv_player_state).</summary>

@@ -6,6 +6,9 @@
 StructuredBuffer<float> quaver_basis : register(t0);
 StructuredBuffer<float> quaver_rest : register(t1);
 StructuredBuffer<float> quaver_q : register(t2);
+// The normal basis (vs_main_normals only): n = normalize(n_rest + N q).
+StructuredBuffer<float> quaver_normal_rest : register(t3);
+StructuredBuffer<float> quaver_normal_basis : register(t4);
 
 cbuffer QuaverParams : register(b0)
 {
@@ -27,6 +30,19 @@ float3 quaver_position(uint v)
     return p;
 }
 
+float3 quaver_normal(uint v)
+{
+    float3 n = float3(quaver_normal_rest[3 * v], quaver_normal_rest[3 * v + 1], quaver_normal_rest[3 * v + 2]);
+    uint row = 3 * reduced_dim * v;
+    for (uint i = 0; i < reduced_dim; i++)
+    {
+        float qi = quaver_q[q_offset + i];
+        uint at = row + 3 * i;
+        n += qi * float3(quaver_normal_basis[at], quaver_normal_basis[at + 1], quaver_normal_basis[at + 2]);
+    }
+    return normalize(n);
+}
+
 struct QuaverVertexOut
 {
     float4 clip : SV_Position;
@@ -38,6 +54,23 @@ QuaverVertexOut vs_main(uint v : SV_VertexID)
     QuaverVertexOut o;
     float3 p = quaver_position(v);
     o.world = p;
+    o.clip = mul(view_projection, float4(p, 1.0));
+    return o;
+}
+
+struct QuaverShadedOut
+{
+    float4 clip : SV_Position;
+    float3 world : TEXCOORD0;
+    float3 normal : NORMAL;
+};
+
+QuaverShadedOut vs_main_normals(uint v : SV_VertexID)
+{
+    QuaverShadedOut o;
+    float3 p = quaver_position(v);
+    o.world = p;
+    o.normal = quaver_normal(v);
     o.clip = mul(view_projection, float4(p, 1.0));
     return o;
 }

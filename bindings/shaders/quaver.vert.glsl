@@ -1,6 +1,7 @@
 #version 450
 // quaver vertex reconstruction on the GPU: p = p_rest + U q (see quaver.wgsl for the
-// buffer contents; the layout is the same std430 float arrays).
+// buffer contents; the layout is the same std430 float arrays). Define QUAVER_NORMALS
+// to also reconstruct normals from the portrait's normal basis (bindings 4 and 5).
 
 layout(std430, set = 0, binding = 0) readonly buffer QuaverBasis { float quaver_basis[]; };
 layout(std430, set = 0, binding = 1) readonly buffer QuaverRest { float quaver_rest[]; };
@@ -12,6 +13,22 @@ layout(std140, set = 0, binding = 3) uniform QuaverParams {
 };
 
 layout(location = 0) out vec3 world;
+#ifdef QUAVER_NORMALS
+layout(std430, set = 0, binding = 4) readonly buffer QuaverNormalRest { float quaver_normal_rest[]; };
+layout(std430, set = 0, binding = 5) readonly buffer QuaverNormalBasis { float quaver_normal_basis[]; };
+layout(location = 1) out vec3 normal;
+
+vec3 quaver_normal(uint v) {
+    vec3 n = vec3(quaver_normal_rest[3u * v], quaver_normal_rest[3u * v + 1u], quaver_normal_rest[3u * v + 2u]);
+    uint row = 3u * reduced_dim * v;
+    for (uint i = 0u; i < reduced_dim; i++) {
+        float qi = quaver_q[q_offset + i];
+        uint at = row + 3u * i;
+        n += qi * vec3(quaver_normal_basis[at], quaver_normal_basis[at + 1u], quaver_normal_basis[at + 2u]);
+    }
+    return normalize(n);
+}
+#endif
 
 vec3 quaver_position(uint v) {
     vec3 p = vec3(quaver_rest[3u * v], quaver_rest[3u * v + 1u], quaver_rest[3u * v + 2u]);
@@ -27,5 +44,8 @@ vec3 quaver_position(uint v) {
 void main() {
     vec3 p = quaver_position(uint(gl_VertexIndex));
     world = p;
+#ifdef QUAVER_NORMALS
+    normal = quaver_normal(uint(gl_VertexIndex));
+#endif
     gl_Position = view_projection * vec4(p, 1.0);
 }

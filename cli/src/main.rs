@@ -125,7 +125,7 @@ fn eval(scene_path: &Path, portrait_path: &Path, out: &Path, scripts: usize, swe
     if let (Some(dense), true) = (truth.scripts.iter().position(|s| s.regime == eval::Regime::Dense), portrait.triangles().is_some()) {
         let study = eval::normal_basis_study(&truth, &bytes, dense)?;
         let line = format!(
-            "normals: a linear normal basis (n_rest + N q, N at rest) would be off the triangle normals by {:.1} deg mean, {:.1} deg p95, {:.1} deg max on the first dense script\n",
+            "normals: the linear normal basis ([output] normal_basis, for GPU shading) is off the triangle normals by {:.1} deg mean, {:.1} deg p95, {:.1} deg max on the first dense script\n",
             study.mean_deg, study.p95_deg, study.max_deg
         );
         print!("{line}");

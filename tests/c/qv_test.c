@@ -281,6 +281,7 @@ static int run_errors(const char *path) {
     CHECK_STATUS(qv_portrait_basis(p, NULL), QV_ERROR_NULL_POINTER);
     CHECK_STATUS(qv_portrait_basis(p, &basis), QV_OK);
     CHECK(basis.element_type == QV_ELEMENT_F32 && basis.vertex_count == info.vertex_count && basis.reduced_dim == info.reduced_dim);
+    CHECK(info.has_normal_basis == 1 && basis.normal_rest != NULL && basis.normal_basis != NULL);
     CHECK_STATUS(qv_player_reduced_state(player, q, info.reduced_dim), QV_OK);
     for (uint32_t v = 0; v < info.vertex_count; v++) {
         for (int a = 0; a < 3; a++) {

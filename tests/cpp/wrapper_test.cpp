@@ -97,6 +97,7 @@ int main(int argc, char **argv) {
     std::vector<float> q(portrait.reduced_dim());
     CHECK(a.reduced_state(q) == QV_OK);
     auto basis = portrait.basis().value();
+    CHECK(portrait.info().has_normal_basis == 1 && basis.normal_rest != nullptr && basis.normal_basis != nullptr);
     for (std::uint32_t v = 0; v < basis.vertex_count; v++)
         for (int k = 0; k < 3; k++) {
             const char *rest = reinterpret_cast<const char *>(basis.rest) + v * basis.rest_vertex_stride + 4 * k;

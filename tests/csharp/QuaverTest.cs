@@ -68,6 +68,9 @@ static class QuaverTest
             var indices = new uint[3 * portrait.Info.TriangleCount];
             Check(portrait.Triangles(indices) == Status.Ok, "triangles");
             foreach (var i in indices) Check(i < portrait.VertexCount, "triangle index in range");
+            BasisLayout layout;
+            Check(portrait.Basis(out layout) == Status.Ok && layout.ReducedDim == portrait.ReducedDim && layout.BasisModeStride == 12, "basis layout");
+            Check(portrait.Info.HasNormalBasis == 1 && layout.NormalRest != IntPtr.Zero && layout.NormalBasis != IntPtr.Zero, "normal basis pointers");
             var xyz = new float[3 * portrait.VertexCount];
             var normals = new float[3 * portrait.VertexCount];
             var shortBuffer = new float[2];
