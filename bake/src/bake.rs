@@ -10,7 +10,7 @@ use quaver::{Encoding, Portrait};
 use rayon::prelude::*;
 
 use crate::aligned::AlignedBytes;
-use crate::pack::{self, Entry, ExcitationData, ForceData, IrfData, PortraitData};
+use crate::pack::{self, Entry, ExcitationData, ForceData, IrfData, PackOptions, PortraitData};
 use crate::reduce::{mass_pca, Basis, Snapshots};
 use crate::sample::{Checkpoints, RecordedIrf, Sampler};
 use crate::scene::{EncodingSpec, Scene};
@@ -262,7 +262,10 @@ pub fn bake(scene: &Scene, scene_text: &str, base_dir: &Path, output: &Path, opt
     let data = tabulate(scene, &stage.built, &basis, mass, &checkpoints, scene.sampling.walks, rest_u, &mut report);
     let options_for = |encoding| scene.output.pack_options(encoding);
     for encoding in [Encoding::F32, Encoding::F16, Encoding::Fixed16] {
-        let bytes = pack::write(&data, options_for(encoding)).map_err(|e| e.to_string())?;
+        // The report reads only the trajectories: skip the renderer sections (bounds
+        // reconstruct every vertex of every sample) in these three trial packs.
+        let trial = PackOptions { normals: false, bounds: false, normal_basis: false, ..options_for(encoding) };
+        let bytes = pack::write(&data, trial).map_err(|e| e.to_string())?;
         report.quantisation.push((encoding, quantisation_error(&data, &bytes)));
     }
     let chosen = match scene.output.encoding {
