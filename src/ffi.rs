@@ -191,6 +191,13 @@ unsafe fn player_parts<'a>(player: *const qv_player) -> QvResult<(&'a PlayerMemo
     Ok((memory, buffer))
 }
 
+/// The reduced coordinates q in an initialised player's float buffer (see
+/// `Player::reduced_state` for the layout).
+fn reduced_state<'a>(memory: &PlayerMemory, buffer: &'a [f32]) -> QvResult<&'a [f32]> {
+    let r = memory.portrait.reduced_dim();
+    buffer.get(2 * r..3 * r).ok_or(Status::QV_ERROR_BAD_PLAYER)
+}
+
 /// Runs `f` on a mutable player and stores its new state on success.
 ///
 /// # Safety
@@ -502,9 +509,8 @@ pub unsafe extern "C" fn qv_player_advance(player: *mut qv_player, dt: f32) -> q
 pub unsafe extern "C" fn qv_player_reduced_state(player: *const qv_player, q: *mut f32, q_len: usize) -> qv_status {
     // SAFETY: forwarded contract.
     let result = unsafe { player_parts(player) }.and_then(|(memory, buffer)| {
-        let r = memory.portrait.reduced_dim();
-        let current = buffer.get(2 * r..3 * r).ok_or(Status::QV_ERROR_BAD_PLAYER)?;
-        unsafe { out_slice(q, q_len, r) }?.copy_from_slice(current);
+        let current = reduced_state(memory, buffer)?;
+        unsafe { out_slice(q, q_len, current.len()) }?.copy_from_slice(current);
         Ok(())
     });
     status_of(result)
@@ -521,8 +527,7 @@ pub unsafe extern "C" fn qv_player_reduced_state(player: *const qv_player, q: *m
 pub unsafe extern "C" fn qv_player_positions(player: *const qv_player, first_vertex: u32, vertex_count: u32, xyz: *mut f32, xyz_len: usize) -> qv_status {
     // SAFETY: forwarded contract.
     let result = unsafe { player_parts(player) }.and_then(|(memory, buffer)| {
-        let r = memory.portrait.reduced_dim();
-        let q = buffer.get(2 * r..3 * r).ok_or(Status::QV_ERROR_BAD_PLAYER)?;
+        let q = reduced_state(memory, buffer)?;
         let count = (vertex_count as usize).checked_mul(3).ok_or(Status::QV_ERROR_OUT_OF_RANGE)?;
         let out = unsafe { out_slice(xyz, xyz_len, count) }?;
         reconstruct(&memory.portrait, q, first_vertex, vertex_count, out)
@@ -578,8 +583,7 @@ pub unsafe extern "C" fn qv_player_normals(
 ) -> qv_status {
     // SAFETY: forwarded contract.
     let result = unsafe { player_parts(player) }.and_then(|(memory, buffer)| {
-        let r = memory.portrait.reduced_dim();
-        let q = buffer.get(2 * r..3 * r).ok_or(Status::QV_ERROR_BAD_PLAYER)?;
+        let q = reduced_state(memory, buffer)?;
         let all = if positions.is_null() {
             None
         } else if (positions as usize) % align_of::<f32>() != 0 {
@@ -608,8 +612,7 @@ pub unsafe extern "C" fn qv_player_normals(
 pub unsafe extern "C" fn qv_player_bounds(player: *const qv_player, out: *mut qv_bounds) -> qv_status {
     // SAFETY: forwarded contract.
     let result = unsafe { player_parts(player) }.and_then(|(memory, buffer)| {
-        let r = memory.portrait.reduced_dim();
-        let q = buffer.get(2 * r..3 * r).ok_or(Status::QV_ERROR_BAD_PLAYER)?;
+        let q = reduced_state(memory, buffer)?;
         let b = crate::surface::bounds(&memory.portrait, q, memory.state.reference(&memory.portrait)?)?;
         unsafe { out_slice(out, 1, 1) }?[0] = qv_bounds { min: [b[0], b[1], b[2]], max: [b[3], b[4], b[5]] };
         Ok(())

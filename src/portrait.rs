@@ -516,7 +516,9 @@ fn record(table: &[u32], index: u32) -> Option<[u32; 4]> {
     }
 }
 
-fn plausible(x: f32) -> QvResult<()> {
+/// A stored float: finite (else NOT_FINITE) and at most `MAX_STORED_MAGNITUDE` (else
+/// MALFORMED).
+pub(crate) fn plausible(x: f32) -> QvResult<()> {
     if !x.is_finite() {
         Err(Status::QV_ERROR_NOT_FINITE)
     } else if x.abs() > MAX_STORED_MAGNITUDE {

@@ -6,7 +6,7 @@
 
 use crate::bytes::{f32s, u32_at, u32s};
 use crate::player::reconstruct;
-use crate::portrait::Portrait;
+use crate::portrait::{plausible, Portrait};
 use crate::status::{QvResult, Status};
 
 const MALFORMED: Status = Status::QV_ERROR_MALFORMED;
@@ -111,15 +111,14 @@ impl<'a> Bounds<'a> {
     }
 
     pub(crate) fn check(&self) -> QvResult<()> {
-        let finite = |x: f32| if x.is_finite() && x.abs() <= crate::portrait::MAX_STORED_MAGNITUDE { Ok(()) } else { Err(Status::QV_ERROR_NOT_FINITE) };
         for &e in self.mode_extent {
-            finite(e)?;
+            plausible(e)?;
             if e < 0.0 {
                 return Err(MALFORMED);
             }
         }
         for b in self.force_boxes.chunks_exact(6).chain(self.irf_boxes.chunks_exact(6)) {
-            b.iter().try_for_each(|&x| finite(x))?;
+            b.iter().try_for_each(|&x| plausible(x))?;
             if (0..3).any(|a| b[a] > b[a + 3]) {
                 return Err(MALFORMED);
             }
