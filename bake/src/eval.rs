@@ -101,6 +101,8 @@ pub struct Evaluation {
     pub frame_dt_s: f64,
     pub vertices: usize,
     pub r: usize,
+    /// The normal-basis study, when the caller ran one (`normal_basis_study`).
+    pub normal_basis: Option<NormalBasisStudy>,
 }
 
 /// Positions of the render vertices of a simulator state (f64).
@@ -273,7 +275,7 @@ pub fn score(truth: &Truth, portrait_bytes: &[u8]) -> Result<Evaluation, String>
         reconstruction_ns_per_frame: recon_ns / frames_total.max(1) as f64,
         simulator_ms_per_frame: truth.simulator_ms_per_frame,
     };
-    Ok(Evaluation { results, timings, frame_dt_s: truth.frame_dt_s, vertices: n, r: portrait.reduced_dim() })
+    Ok(Evaluation { results, timings, frame_dt_s: truth.frame_dt_s, vertices: n, r: portrait.reduced_dim(), normal_basis: None })
 }
 
 /// `prepare` at the portrait's sample step, then `score`.
@@ -330,6 +332,13 @@ impl Evaluation {
             t.simulator_ms_per_frame,
             1e6 * t.simulator_ms_per_frame / (t.player_ns_per_frame + t.reconstruction_ns_per_frame).max(1e-9)
         );
+        if let Some(n) = self.normal_basis {
+            let _ = writeln!(
+                s,
+                "\nnormals: the linear normal basis ([output] normal_basis, for GPU shading) is off the triangle normals by {:.1} deg mean, {:.1} deg p95, {:.1} deg max on the first dense script",
+                n.mean_deg, n.p95_deg, n.max_deg
+            );
+        }
         s
     }
 
@@ -647,8 +656,14 @@ pub fn reduced_simulation_baseline(truth: &Truth, scene: &Scene, base_dir: &Path
     })
 }
 
-/// Playback positions (xyz per render vertex) of every frame of one script of `truth`.
-fn played_frames(truth: &Truth, portrait_bytes: &[u8], script: usize) -> Result<Vec<Vec<f32>>, String> {
+/// One played-back frame: positions (xyz per render vertex) and the reduced state.
+struct Played {
+    xyz: Vec<f32>,
+    q: Vec<f32>,
+}
+
+/// Playback of every frame of one script of `truth`.
+fn played_frames(truth: &Truth, portrait_bytes: &[u8], script: usize) -> Result<Vec<Played>, String> {
     let portrait = Portrait::open(portrait_bytes).map_err(|s| format!("portrait: {s}"))?;
     let (Some(frames), Some(plan)) = (truth.frames.get(script), truth.scripts.get(script)) else {
         return Err(format!("no script {script}"));
@@ -666,7 +681,7 @@ fn played_frames(truth: &Truth, portrait_bytes: &[u8], script: usize) -> Result<
         player.advance(truth.frame_dt_s as f32).map_err(|s| s.to_string())?;
         let mut xyz = vec![0.0f32; 3 * n];
         player.positions(0, n as u32, &mut xyz).map_err(|s| s.to_string())?;
-        played.push(xyz);
+        played.push(Played { xyz, q: player.reduced_state().to_vec() });
     }
     Ok(played)
 }
@@ -695,7 +710,7 @@ pub fn preview_svg(truth: &Truth, portrait_bytes: &[u8], script: usize, panels: 
     let (w, h) = (size * panels as f64 + 10.0, size + 40.0);
     let mut svg = format!("<svg xmlns='http://www.w3.org/2000/svg' width='{w}' height='{h}' font-family='sans-serif' font-size='11'>\n<rect width='100%' height='100%' fill='white'/>\n");
     for (k, &f) in picks.iter().enumerate() {
-        let play = &played[f];
+        let play = &played[f].xyz;
         let ox = 5.0 + k as f64 * size;
         let map = |x: f64, z: f64| (ox + 10.0 + (size - 20.0) * (x - lo.x) / extent, 10.0 + (size - 20.0) * (1.0 - (z - lo.z) / extent));
         svg += &format!("<rect x='{ox}' y='5' width='{}' height='{}' fill='none' stroke='#ccc'/>\n", size - 4.0, size);
@@ -735,7 +750,7 @@ pub fn preview_gif(truth: &Truth, portrait_bytes: &[u8], script: usize) -> Resul
         let mut encoder = gif::Encoder::new(&mut out, w as u16, h as u16, &palette).map_err(|e| e.to_string())?;
         encoder.set_repeat(gif::Repeat::Infinite).map_err(|e| e.to_string())?;
         let delay = ((truth.frame_dt_s * 100.0).round() as u16).max(2);
-        for (f, (sim, play)) in frames.iter().zip(&played).enumerate() {
+        for (f, (sim, play)) in frames.iter().zip(played.iter().map(|p| &p.xyz)).enumerate() {
             let mut pixels = vec![WHITE; w * h];
             let mut dot = |ox: usize, x: f64, z: f64, color: u8| {
                 let px = ox as f64 + 5.0 + (SIZE as f64 - 10.0) * (x - lo.x) / extent;
@@ -793,20 +808,11 @@ pub fn normal_basis_study(truth: &Truth, portrait_bytes: &[u8], script: usize) -
     let (n, r) = (portrait.meta().vertex_count, portrait.reduced_dim());
     let corners: Vec<[u32; 3]> = triangles.indices().chunks_exact(3).map(|t| [t[0], t[1], t[2]]).collect();
     let (n0, derivatives) = crate::pack::normal_basis(portrait.rest_positions(), portrait.basis(), r, &corners);
-    let played = played_frames(truth, portrait_bytes, script)?;
-    let mut buffer = vec![0.0; Player::buffer_len(&portrait)];
-    let mut player = Player::new(portrait, &mut buffer).map_err(|s| s.to_string())?;
-    let plan = &truth.scripts[script];
-    let (mut angles, mut exact) = (Vec::new(), vec![0.0f32; 3 * n as usize]);
-    for (f, positions) in played.iter().enumerate() {
-        for &(frame, e) in &plan.hits {
-            if frame == f {
-                player.excite(e).map_err(|s| s.to_string())?;
-            }
-        }
-        player.advance(truth.frame_dt_s as f32).map_err(|s| s.to_string())?;
-        player.normals(Some(positions), 0, n, &mut exact).map_err(|s| s.to_string())?;
-        let q = player.reduced_state();
+    let mut exact = vec![0.0f32; 3 * n as usize];
+    let mut angles = Vec::new();
+    for frame in played_frames(truth, portrait_bytes, script)? {
+        quaver::surface::normals(&portrait, &frame.q, Some(&frame.xyz), 0, n, &mut exact).map_err(|s| s.to_string())?;
+        let q = &frame.q;
         for v in 0..n as usize {
             let e = Vector3::new(exact[3 * v] as f64, exact[3 * v + 1] as f64, exact[3 * v + 2] as f64);
             if e.norm() == 0.0 {

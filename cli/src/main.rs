@@ -101,10 +101,15 @@ fn bake(scene_path: &Path, out: &Path, shard: Option<(usize, usize)>, quiet: boo
     Ok(())
 }
 
-/// The first dense script (the hardest regime), simulation against playback: a strip of
-/// eight moments (preview.svg) and the whole script as an animation (preview.gif).
+/// The first dense script: the hardest regime, shown and studied.
+fn first_dense(truth: &eval::Truth) -> Option<usize> {
+    truth.scripts.iter().position(|s| s.regime == eval::Regime::Dense)
+}
+
+/// The first dense script, simulation against playback: a strip of eight moments
+/// (preview.svg) and the whole script as an animation (preview.gif).
 fn write_previews(out: &Path, truth: &eval::Truth, bytes: &[u8]) -> Result<(), String> {
-    let Some(dense) = truth.scripts.iter().position(|s| s.regime == eval::Regime::Dense) else { return Ok(()) };
+    let Some(dense) = first_dense(truth) else { return Ok(()) };
     let write = |name: &str, data: &[u8]| std::fs::write(out.join(name), data).map_err(|e| format!("{}: {e}", out.join(name).display()));
     write("preview.svg", eval::preview_svg(truth, bytes, dense, 8)?.as_bytes())?;
     write("preview.gif", &eval::preview_gif(truth, bytes, dense)?)
@@ -117,22 +122,14 @@ fn eval(scene_path: &Path, portrait_path: &Path, out: &Path, scripts: usize, swe
     let portrait = Portrait::open(&bytes).map_err(|s| format!("{}: {s}", portrait_path.display()))?;
     println!("simulating {} held-out scripts per regime (and each one frame late) ...", scripts);
     let truth = eval::prepare(&scene, base, portrait.meta().sample_dt_s as f64, scripts)?;
-    let evaluation = eval::score(&truth, &bytes)?;
+    let mut evaluation = eval::score(&truth, &bytes)?;
+    // What the stored triangles buy over a linear normal basis (for GPU shading).
+    if let (Some(dense), true) = (first_dense(&truth), portrait.triangles().is_some()) {
+        evaluation.normal_basis = Some(eval::normal_basis_study(&truth, &bytes, dense)?);
+    }
     evaluation.write(out)?;
     write_previews(out, &truth, &bytes)?;
     print!("{}", evaluation.markdown());
-    // What the stored triangles buy over a linear normal basis (for GPU shading).
-    if let (Some(dense), true) = (truth.scripts.iter().position(|s| s.regime == eval::Regime::Dense), portrait.triangles().is_some()) {
-        let study = eval::normal_basis_study(&truth, &bytes, dense)?;
-        let line = format!(
-            "normals: the linear normal basis ([output] normal_basis, for GPU shading) is off the triangle normals by {:.1} deg mean, {:.1} deg p95, {:.1} deg max on the first dense script\n",
-            study.mean_deg, study.p95_deg, study.max_deg
-        );
-        print!("{line}");
-        let report = out.join("report.md");
-        let text = std::fs::read_to_string(&report).map_err(|e| format!("{}: {e}", report.display()))?;
-        std::fs::write(&report, text + "\n" + &line).map_err(|e| format!("{}: {e}", report.display()))?;
-    }
     if sweep {
         let variants = quaver_bake::bake::standard_variants(&scene, portrait.reduced_dim());
         let mut points = Vec::new();
