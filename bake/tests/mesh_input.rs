@@ -9,7 +9,7 @@ use quaver_bake::sim::meshio::{embed_surface, load_gltf, load_msh, load_obj, loa
 use quaver_bake::sim::{FemSimulator, SimConfig, Simulator};
 
 fn teapot() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../shared/meshes/teapot.obj")
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/teapot.obj")
 }
 
 fn scratch(name: &str) -> PathBuf {
