@@ -8,6 +8,7 @@ use std::hint::black_box;
 use std::time::Duration;
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
+use quaver::sections::{bounds, normal_basis, triangles};
 use quaver::{Player, Portrait};
 use quaver_bake::aligned::AlignedBytes;
 use quaver_bake::pack::{self, Entry, ExcitationData, ForceData, IrfData, PackOptions, PortraitData};
@@ -16,7 +17,7 @@ use quaver_bake::synthetic::{synthetic, SplitMix, SyntheticSpec};
 /// One excitation with `irfs` random start states at dimension `r`, `vertices` vertices.
 /// Coordinate i has spread 1/(1 + i), as PCA coordinates' variances decay.
 fn portrait(irfs: usize, r: usize, vertices: usize) -> AlignedBytes {
-    portrait_with(irfs, r, vertices, PackOptions { normals: true, bounds: true, ..PackOptions::default() })
+    portrait_with(irfs, r, vertices, PackOptions::default().with(triangles::TAG).with(bounds::TAG))
 }
 
 fn portrait_with(irfs: usize, r: usize, vertices: usize, options: PackOptions) -> AlignedBytes {
@@ -39,7 +40,7 @@ fn portrait_with(irfs: usize, r: usize, vertices: usize, options: PackOptions) -
         irfs: list,
         triangles: grid_triangles(vertices),
     };
-    AlignedBytes::new(&pack::write(&data, options).unwrap())
+    AlignedBytes::new(&pack::write(&data, &options).unwrap())
 }
 
 /// Two triangles per cell of a square grid over the first w² vertices (w = ⌊√vertices⌋).
@@ -54,7 +55,7 @@ fn configure(c: &mut Criterion) -> Criterion {
 }
 
 fn advance(c: &mut Criterion) {
-    let bytes = AlignedBytes::new(&pack::write(&synthetic(&SyntheticSpec::default()).0, PackOptions::default()).unwrap());
+    let bytes = AlignedBytes::new(&pack::write(&synthetic(&SyntheticSpec::default()).0, &PackOptions::default()).unwrap());
     let p = Portrait::open(&bytes).unwrap();
     let mut buffer = vec![0.0; Player::buffer_len(&p)];
     let mut player = Player::new(p, &mut buffer).unwrap();
@@ -133,7 +134,7 @@ fn shading(c: &mut Criterion) {
     group.bench_function("normals_reconstructing", |b| b.iter(|| player.normals(None, 0, vertices as u32, black_box(&mut normals)).unwrap()));
     group.bench_function("bounds", |b| b.iter(|| black_box(player.bounds().unwrap())));
     // The same mesh with a normal basis instead of triangles.
-    let bytes = portrait_with(1, r, vertices, PackOptions { normal_basis: true, bounds: true, ..PackOptions::default() });
+    let bytes = portrait_with(1, r, vertices, PackOptions::default().with(normal_basis::TAG).with(bounds::TAG));
     let p = Portrait::open(&bytes).unwrap();
     let mut buffer = vec![0.0; Player::buffer_len(&p)];
     let mut basis_player = Player::new(p, &mut buffer).unwrap();

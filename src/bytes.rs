@@ -1,17 +1,54 @@
 //! Little-endian field reads and typed views of validated sections; every read is checked.
 
+pub(crate) use crate::format::RECORD_SIZE;
 use crate::status::{QvResult, Status};
+
+const MALFORMED: Status = Status::QV_ERROR_MALFORMED;
+
+fn to_usize(v: u64) -> QvResult<usize> {
+    usize::try_from(v).map_err(|_| MALFORMED)
+}
+
+/// The product of `factors` (a byte size) as usize, or malformed on overflow.
+pub(crate) fn product(factors: &[u64]) -> QvResult<usize> {
+    let mut p: u64 = 1;
+    for &f in factors {
+        p = p.checked_mul(f).ok_or(MALFORMED)?;
+    }
+    to_usize(p)
+}
+
+/// The section's bytes if it is present and exactly `size` long, else malformed.
+pub(crate) fn exact(section: Option<&[u8]>, size: usize) -> QvResult<&[u8]> {
+    match section {
+        Some(s) if s.len() == size => Ok(s),
+        _ => Err(MALFORMED),
+    }
+}
+
+/// Record `index` of a table of four-u32 records.
+pub(crate) fn record(table: &[u32], index: u32) -> Option<[u32; 4]> {
+    let start = (index as usize).checked_mul(4)?;
+    match table.get(start..start.checked_add(4)?)? {
+        &[a, b, c, d] => Some([a, b, c, d]),
+        _ => None,
+    }
+}
 
 pub(crate) fn u16_at(bytes: &[u8], offset: usize) -> QvResult<u16> {
     let end = offset.checked_add(2).ok_or(Status::QV_ERROR_MALFORMED)?;
-    let b = bytes.get(offset..end).ok_or(Status::QV_ERROR_TRUNCATED)?;
-    Ok(u16::from_le_bytes([b[0], b[1]]))
+    match bytes.get(offset..end) {
+        Some(&[a, b]) => Ok(u16::from_le_bytes([a, b])),
+        _ => Err(Status::QV_ERROR_TRUNCATED),
+    }
 }
 
 pub(crate) fn u32_at(bytes: &[u8], offset: usize) -> QvResult<u32> {
     let end = offset.checked_add(4).ok_or(Status::QV_ERROR_MALFORMED)?;
-    let b = bytes.get(offset..end).ok_or(Status::QV_ERROR_TRUNCATED)?;
-    Ok(u32::from_le_bytes([b[0], b[1], b[2], b[3]]))
+    match bytes.get(offset..end) {
+        Some(&[a, b, c, d]) => Ok(u32::from_le_bytes([a, b, c, d])),
+        _ => Err(Status::QV_ERROR_TRUNCATED),
+    }
 }
 
 pub(crate) fn u64_at(bytes: &[u8], offset: usize) -> QvResult<u64> {

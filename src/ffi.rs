@@ -9,8 +9,9 @@ use core::ptr;
 use core::slice;
 
 use crate::format;
-use crate::player::{reconstruct, Player, PlayerState};
+use crate::player::{Player, PlayerState};
 use crate::portrait::Portrait;
+use crate::reconstruct::reconstruct;
 use crate::status::{qv_status, QvResult, Status};
 
 /// Required alignment of the portrait bytes passed to `qv_portrait_open`.

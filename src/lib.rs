@@ -32,13 +32,18 @@ pub mod lookup;
 pub mod player;
 /// cbindgen:ignore
 pub mod portrait;
+/// cbindgen:ignore
+pub mod reconstruct;
+/// cbindgen:ignore
+pub mod sections;
 mod status;
 /// cbindgen:ignore
 pub mod surface;
 
 pub use format::Encoding;
-pub use player::{reconstruct, Player, PlayerState};
+pub use player::{Player, PlayerState};
 pub use portrait::{Excitation, Irf, Meta, Portrait};
+pub use reconstruct::reconstruct;
 pub use status::{qv_status, QvResult, Status};
 
 /// Library version: (major << 22) | (minor << 12) | patch.

@@ -1,140 +1,15 @@
-//! What a renderer needs beyond positions, from two optional sections (format v1.1):
-//! vertex normals from the render triangles (`TRIS`), and conservative bounds for
-//! culling from extents computed at bake time (`BNDS`). Both are allocation-free; a
+//! What a renderer needs beyond positions, from optional sections: vertex normals from
+//! the render triangles (`TRIS`) or the linear normal basis (`NBAS`), and conservative
+//! bounds for culling from extents computed at bake time (`BNDS`). Both are allocation-free; a
 //! build without the `normals` or `bounds` feature skips their sections and answers
 //! `UNSUPPORTED_FEATURE`.
 
-use crate::bytes::{f32s, u32_at, u32s};
-use crate::player::reconstruct;
-use crate::portrait::{plausible, Portrait};
+use crate::reconstruct::reconstruct;
+use crate::sections::bounds::Reference;
+use crate::sections::triangles::Triangles;
+use crate::sections::{Portrait, MALFORMED};
 use crate::status::{QvResult, Status};
 
-const MALFORMED: Status = Status::QV_ERROR_MALFORMED;
-
-/// The `TRIS` section: `[T: u32][indices: 3T u32][offsets: V + 1 u32][incident: 3T u32]`.
-/// Vertex v's triangles are `incident[offsets[v]..offsets[v + 1]]`.
-#[derive(Clone, Copy)]
-pub struct Triangles<'a> {
-    indices: &'a [u32],
-    offsets: &'a [u32],
-    incident: &'a [u32],
-}
-
-impl<'a> Triangles<'a> {
-    pub(crate) fn layout(bytes: &'a [u8], vertex_count: u32) -> QvResult<Self> {
-        let t = u32_at(bytes, 0)? as usize;
-        let v = vertex_count as usize;
-        let words = u32s(bytes)?;
-        let corners = t.checked_mul(3).ok_or(MALFORMED)?;
-        let need = corners.checked_mul(2).and_then(|n| n.checked_add(v + 2)).ok_or(MALFORMED)?;
-        if words.len() != need {
-            return Err(MALFORMED);
-        }
-        let (indices, rest) = words[1..].split_at(corners);
-        let (offsets, incident) = rest.split_at(v + 1);
-        Ok(Self { indices, offsets, incident })
-    }
-
-    /// Every index in range, offsets ascending from 0 to 3T, and every incident triangle
-    /// really has that vertex as a corner.
-    pub(crate) fn check(&self) -> QvResult<()> {
-        let v = self.offsets.len() - 1;
-        let t = self.indices.len() / 3;
-        if self.indices.iter().any(|&i| i as usize >= v) || self.offsets.first() != Some(&0) || self.offsets.last().copied() != Some(self.incident.len() as u32) {
-            return Err(MALFORMED);
-        }
-        for (vertex, pair) in self.offsets.windows(2).enumerate() {
-            let list = self.incident.get(pair[0] as usize..pair[1] as usize).ok_or(MALFORMED)?;
-            for &tri in list {
-                let corners = self.corners(tri).filter(|_| (tri as usize) < t).ok_or(MALFORMED)?;
-                if !corners.contains(&(vertex as u32)) {
-                    return Err(MALFORMED);
-                }
-            }
-        }
-        Ok(())
-    }
-
-    pub fn count(&self) -> usize {
-        self.indices.len() / 3
-    }
-
-    /// Corners of every triangle, 3 per triangle: the render mesh's index buffer.
-    pub fn indices(&self) -> &'a [u32] {
-        self.indices
-    }
-
-    /// Vertex indices of triangle `t`, counter-clockwise seen from outside.
-    pub fn corners(&self, t: u32) -> Option<[u32; 3]> {
-        let at = (t as usize).checked_mul(3)?;
-        match self.indices.get(at..at.checked_add(3)?)? {
-            &[a, b, c] => Some([a, b, c]),
-            _ => None,
-        }
-    }
-
-    fn around(&self, vertex: usize) -> Option<&'a [u32]> {
-        let (start, end) = (*self.offsets.get(vertex)? as usize, *self.offsets.get(vertex.checked_add(1)?)? as usize);
-        self.incident.get(start..end)
-    }
-}
-
-/// The `BNDS` section, f32: per mode i the largest |U_vi| per axis over all vertices
-/// (r × 3), then a box (min xyz, max xyz) per force rest state (K × 6) and per IRF over
-/// all its samples (N × 6), each as the player reconstructs them.
-#[derive(Clone, Copy)]
-pub struct Bounds<'a> {
-    mode_extent: &'a [f32],
-    force_boxes: &'a [f32],
-    irf_boxes: &'a [f32],
-}
-
-/// Which stored box the current state is measured from.
-#[derive(Clone, Copy)]
-pub enum Reference {
-    /// The rest state of a force.
-    Rest(u32),
-    /// Sample `s` of IRF `j`.
-    Sample { irf: u32, sample: u32 },
-}
-
-impl<'a> Bounds<'a> {
-    pub(crate) fn layout(bytes: &'a [u8], r: u32, forces: u32, irfs: u32) -> QvResult<Self> {
-        let floats = f32s(bytes)?;
-        let (r, k, n) = (r as usize * 3, forces as usize * 6, irfs as usize * 6);
-        if floats.len() != r + k + n {
-            return Err(MALFORMED);
-        }
-        let (mode_extent, rest) = floats.split_at(r);
-        let (force_boxes, irf_boxes) = rest.split_at(k);
-        Ok(Self { mode_extent, force_boxes, irf_boxes })
-    }
-
-    pub(crate) fn check(&self) -> QvResult<()> {
-        for &e in self.mode_extent {
-            plausible(e)?;
-            if e < 0.0 {
-                return Err(MALFORMED);
-            }
-        }
-        for b in self.force_boxes.chunks_exact(6).chain(self.irf_boxes.chunks_exact(6)) {
-            b.iter().try_for_each(|&x| plausible(x))?;
-            if (0..3).any(|a| b[a] > b[a + 3]) {
-                return Err(MALFORMED);
-            }
-        }
-        Ok(())
-    }
-
-    fn reference_box(&self, reference: Reference) -> Option<&'a [f32]> {
-        let (table, index) = match reference {
-            Reference::Rest(k) => (self.force_boxes, k),
-            Reference::Sample { irf, .. } => (self.irf_boxes, irf),
-        };
-        let at = (index as usize).checked_mul(6)?;
-        table.get(at..at.checked_add(6)?)
-    }
-}
 
 /// An axis-aligned box (min xyz, max xyz) that contains every vertex `reconstruct` gives
 /// for state `q`: the reference's stored box widened by Σᵢ |qᵢ − q_refᵢ| · extentᵢ per

@@ -45,18 +45,18 @@ fn shipped() -> &'static Shipped {
         std::fs::write(&portrait, portrait_bytes()).unwrap();
         let small_portrait = dir.join("small.qvp");
         let spec = SyntheticSpec { vertices: 8, reduced_dim: 2, irfs_per_excitation: 2, samples: 4, ..Default::default() };
-        std::fs::write(&small_portrait, pack::write(&synthetic(&spec).0, every_section()).unwrap()).unwrap();
+        std::fs::write(&small_portrait, pack::write(&synthetic(&spec).0, &every_section()).unwrap()).unwrap();
         Shipped { dir, archive: target.join("release/libquaver.a"), portrait, small_portrait }
     })
 }
 
 /// Every optional section, so the C tests reach normals and bounds too.
 fn every_section() -> PackOptions {
-    PackOptions { normals: true, bounds: true, normal_basis: true, ..PackOptions::default() }
+    PackOptions::all()
 }
 
 fn portrait_bytes() -> Vec<u8> {
-    pack::write(&synthetic(&SyntheticSpec::default()).0, every_section()).unwrap()
+    pack::write(&synthetic(&SyntheticSpec::default()).0, &every_section()).unwrap()
 }
 
 fn cc() -> String {

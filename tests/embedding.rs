@@ -62,7 +62,7 @@ fn package() -> &'static Package {
 }
 
 fn synthetic_bytes() -> Vec<u8> {
-    pack::write(&synthetic(&SyntheticSpec::default()).0, PackOptions { normals: true, bounds: true, normal_basis: true, ..PackOptions::default() }).unwrap()
+    pack::write(&synthetic(&SyntheticSpec::default()).0, &PackOptions::all()).unwrap()
 }
 
 fn run(cmd: &mut Command) -> String {

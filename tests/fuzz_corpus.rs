@@ -16,24 +16,28 @@ fn committed_fuzz_corpus_replays_cleanly() {
     assert!(count >= 4, "corpus has only {count} inputs");
 }
 
-/// The seeds: valid portraits of each encoding with call scripts, written by
-/// `QUAVER_BLESS=1 cargo test --test fuzz_corpus` (the fuzzer adds its own finds).
+/// The seeds: valid portraits of each encoding with call scripts, with no optional
+/// section, with every one, and with each one alone (the writers of `pack::OPTIONAL`, so
+/// a new section gets its seed), written by `QUAVER_BLESS=1 cargo test --test
+/// fuzz_corpus` (the fuzzer adds its own finds).
 #[test]
 fn seeds_are_valid_portraits_that_play() {
-    use quaver_bake::pack::{self, PackOptions};
+    use quaver_bake::pack::{self, PackOptions, OPTIONAL};
     use quaver_bake::synthetic::{synthetic, SyntheticSpec};
     let spec = SyntheticSpec { vertices: 6, reduced_dim: 2, excitations: 2, irfs_per_excitation: 2, samples: 4, ..Default::default() };
     let (data, _) = synthetic(&spec);
     let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/fuzz/corpus/portrait_open");
-    for (i, encoding) in [quaver::Encoding::F32, quaver::Encoding::F16, quaver::Encoding::Fixed16].into_iter().enumerate() {
-        for velocities in [false, true] {
-            let portrait = pack::write(&data, PackOptions { encoding, velocities, names: velocities, normals: velocities, bounds: velocities, normal_basis: velocities }).unwrap();
+    let mut variants = vec![("none".to_string(), PackOptions::none()), ("all".to_string(), PackOptions::all())];
+    variants.extend(OPTIONAL.iter().map(|w| (w.key.to_string(), PackOptions::none().with(w.tag))));
+    for encoding in [quaver::Encoding::F32, quaver::Encoding::F16, quaver::Encoding::Fixed16] {
+        for (label, options) in &variants {
+            let portrait = pack::write(&data, &options.clone().with_encoding(encoding)).unwrap();
             let script = [0u8, 0, 1, 40, 3, 2, 0, 1, 1, 200, 2, 3, 4, 0, 1, 255, 5, 0];
             let mut case = vec![1u8, script.len() as u8];
             case.extend_from_slice(&script);
             case.extend_from_slice(&portrait);
             fuzz_harness::run_case(&case);
-            let path = format!("{dir}/seed-{i}-{}", velocities as u8);
+            let path = format!("{dir}/seed-{encoding:?}-{label}");
             if std::env::var_os("QUAVER_BLESS").is_some() {
                 std::fs::create_dir_all(dir).unwrap();
                 std::fs::write(&path, &case).unwrap();

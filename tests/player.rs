@@ -2,6 +2,7 @@
 //! stored samples, within interpolation error between them, through continuation chains
 //! to rest; errors that change nothing; bit-identical determinism.
 
+use quaver::sections::{normal_basis, triangles, bounds, velocities};
 use quaver::{Player, Portrait, Status};
 use quaver_bake::aligned::AlignedBytes;
 use quaver_bake::pack::{self, PackOptions};
@@ -16,7 +17,7 @@ struct Fixture {
 fn fixture(options: PackOptions) -> Fixture {
     let spec = SyntheticSpec::default();
     let (data, system) = synthetic(&spec);
-    Fixture { bytes: AlignedBytes::new(&pack::write(&data, options).unwrap()), system, spec }
+    Fixture { bytes: AlignedBytes::new(&pack::write(&data, &options).unwrap()), system, spec }
 }
 
 fn with_player<R>(f: &Fixture, run: impl FnOnce(&mut Player<'_, '_>) -> R) -> R {
@@ -85,7 +86,7 @@ fn between_samples_the_error_is_the_interpolants() {
     let cubic_bound = (h * omega_max).powi(4) / 384.0 * amplitude * 2.0 + 1e-5;
     assert!(cubic < cubic_bound, "cubic error {cubic} > bound {cubic_bound}");
     // Linear (no stored velocities): |e| ≤ h²/8 · max|q̈| ≤ h²ω²/8 · A.
-    let (linear, _) = interpolation_error(PackOptions { velocities: false, ..Default::default() });
+    let (linear, _) = interpolation_error(PackOptions::default().without(velocities::TAG));
     let linear_bound = (h * omega_max).powi(2) / 8.0 * amplitude * 2.0;
     assert!(linear < linear_bound, "linear error {linear} > bound {linear_bound}");
     assert!(cubic < linear, "stored velocities must make playback more accurate");
@@ -275,7 +276,7 @@ fn same_calls_give_bit_identical_positions_and_the_golden_hash() {
 
 #[test]
 fn random_play_stays_finite_and_bounded() {
-    let f = fixture(PackOptions { encoding: quaver::Encoding::Fixed16, ..Default::default() });
+    let f = fixture(PackOptions::default().with_encoding(quaver::Encoding::Fixed16));
     with_player(&f, |p| {
         let mut rng = SplitMix(5);
         let mut peak: f32 = 0.0;
@@ -309,7 +310,7 @@ fn box_of(xyz: &[f32]) -> [f32; 6] {
 #[test]
 fn bounds_contain_every_vertex_through_random_play_in_every_encoding() {
     for encoding in [quaver::Encoding::F32, quaver::Encoding::F16, quaver::Encoding::Fixed16] {
-        let f = fixture(PackOptions { encoding, normals: true, bounds: true, ..Default::default() });
+        let f = fixture(PackOptions::default().with_encoding(encoding).with(triangles::TAG).with(bounds::TAG));
         let v = f.spec.vertices;
         let mut rng = SplitMix(21);
         let (mut worst_slack, mut frames) = (0.0f32, 0);
@@ -361,7 +362,7 @@ fn reference_normals(xyz: &[f32], triangles: &[[u32; 3]], v: usize) -> Vec<[f64;
 fn normals_match_the_triangles_of_the_reconstructed_mesh_for_any_range() {
     let spec = SyntheticSpec::default();
     let (data, _) = synthetic(&spec);
-    let f = fixture(PackOptions { normals: true, ..Default::default() });
+    let f = fixture(PackOptions::default().with(triangles::TAG));
     let v = spec.vertices;
     with_player(&f, |p| {
         p.excite(1).unwrap();
@@ -411,8 +412,8 @@ fn the_normal_basis_is_the_triangle_normals_to_first_order() {
     let (mut data, _) = synthetic(&spec);
     data.rest_positions = (0..25).flat_map(|i| [(i % 5) as f32 * 0.1, (i / 5) as f32 * 0.1, 0.0]).collect();
     data.triangles = (0..4u32).flat_map(|y| (0..4u32).flat_map(move |x| { let a = 5 * y + x; [[a, a + 1, a + 5], [a + 1, a + 6, a + 5]] })).collect();
-    let exact = AlignedBytes::new(&pack::write(&data, PackOptions { normals: true, ..Default::default() }).unwrap());
-    let linear = AlignedBytes::new(&pack::write(&data, PackOptions { normal_basis: true, ..Default::default() }).unwrap());
+    let exact = AlignedBytes::new(&pack::write(&data, &PackOptions::default().with(triangles::TAG)).unwrap());
+    let linear = AlignedBytes::new(&pack::write(&data, &PackOptions::default().with(normal_basis::TAG)).unwrap());
     let (exact, linear) = (Portrait::open(&exact).unwrap(), Portrait::open(&linear).unwrap());
     assert!(linear.triangles().is_none() && linear.normal_basis().is_some());
     let worst_angle = |scale: f32| -> f32 {

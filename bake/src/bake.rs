@@ -6,6 +6,7 @@ use std::time::Instant;
 
 use indicatif::{ProgressBar, ProgressStyle};
 use nalgebra::Vector3;
+use quaver::sections::{bounds, normal_basis, triangles};
 use quaver::{Encoding, Portrait};
 use rayon::prelude::*;
 
@@ -13,7 +14,7 @@ use crate::aligned::AlignedBytes;
 use crate::pack::{self, Entry, ExcitationData, ForceData, IrfData, PackOptions, PortraitData};
 use crate::reduce::{mass_pca, Basis, Snapshots};
 use crate::sample::{Checkpoints, RecordedIrf, Sampler};
-use crate::scene::{EncodingSpec, Scene};
+use crate::scene::Scene;
 use crate::sim::Simulator;
 
 /// How to run a bake.
@@ -190,7 +191,7 @@ pub fn variants(scene: &Scene, scene_text: &str, base_dir: &Path, output: &Path,
         let mut report = BakeReport::default();
         let mut data = tabulate(scene, &stage.built, &truncated, &stage.mass, &checkpoints, v.walks.clamp(1, scene.sampling.walks), &stage.rest_u, &mut report);
         data.lambda_per_s *= v.lambda_scale;
-        let bytes = pack::write(&data, scene.output.pack_options(v.encoding)).map_err(|e| e.to_string());
+        let bytes = pack::write(&data, &scene.output.pack_options(v.encoding)).map_err(|e| e.to_string());
         out.push((v.clone(), bytes));
     }
     Ok(Sweep { basis, portraits: out })
@@ -264,16 +265,11 @@ pub fn bake(scene: &Scene, scene_text: &str, base_dir: &Path, output: &Path, opt
     for encoding in [Encoding::F32, Encoding::F16, Encoding::Fixed16] {
         // The report reads only the trajectories: skip the renderer sections (bounds
         // reconstruct every vertex of every sample) in these three trial packs.
-        let trial = PackOptions { normals: false, bounds: false, normal_basis: false, ..options_for(encoding) };
-        let bytes = pack::write(&data, trial).map_err(|e| e.to_string())?;
+        let trial = [triangles::TAG, bounds::TAG, normal_basis::TAG].into_iter().fold(options_for(encoding), PackOptions::without);
+        let bytes = pack::write(&data, &trial).map_err(|e| e.to_string())?;
         report.quantisation.push((encoding, quantisation_error(&data, &bytes)));
     }
-    let chosen = match scene.output.encoding {
-        EncodingSpec::F32 => Encoding::F32,
-        EncodingSpec::F16 => Encoding::F16,
-        EncodingSpec::Fixed16 => Encoding::Fixed16,
-    };
-    let bytes = pack::write(&data, options_for(chosen)).map_err(|e| e.to_string())?;
+    let bytes = pack::write(&data, &options_for(scene.output.encoding())).map_err(|e| e.to_string())?;
     report.coverage = coverage(scene, &sampler, &basis, mass, &data, scene.sampling.coverage_walks)?;
     report.sections = pack::section_table(&bytes).into_iter().map(|(tag, _, _, size)| (tag, size)).collect();
     report.portrait_bytes = bytes.len();

@@ -2,7 +2,7 @@
 
 use std::fmt::Write;
 
-use quaver::Portrait;
+use quaver::{sections, Portrait};
 
 use crate::pack::section_table;
 
@@ -30,10 +30,15 @@ pub fn describe(portrait: &Portrait<'_>) -> String {
     );
     let covered_s = m.sample_count.saturating_sub(m.irf_count) as f64 * m.sample_dt_s as f64;
     let _ = writeln!(out, "covered motion {:.1} s ({:.0} bytes per second)", covered_s, total / covered_s.max(1e-9));
-    let _ = writeln!(out, "{:<6} {:>9} {:>12} {:>7}", "tag", "required", "bytes", "share");
+    let _ = writeln!(out, "{:<6} {:>9} {:>6} {:>12} {:>7}  read by this player", "tag", "required", "since", "bytes", "share");
     for (tag, flags, _, size) in section_table(bytes) {
         let required = if flags & quaver::format::FLAG_REQUIRED != 0 { "yes" } else { "no" };
-        let _ = writeln!(out, "{:<6} {:>9} {:>12} {:>6.1}%", tag, required, size, 100.0 * size as f64 / total);
+        let known = tag.as_bytes().try_into().ok().and_then(|b: [u8; 4]| sections::info(u32::from_le_bytes(b)));
+        let (since, read) = match known {
+            Some(info) => (format!("1.{}", info.minor), if info.built { "yes" } else { "no (feature off)" }),
+            None => ("?".to_string(), "no (unknown section)"),
+        };
+        let _ = writeln!(out, "{:<6} {:>9} {:>6} {:>12} {:>6.1}%  {read}", tag, required, since, size, 100.0 * size as f64 / total);
     }
     let _ = writeln!(out, "excitations:");
     for x in 0..m.excitation_count {

@@ -2,11 +2,13 @@
 //! sample, reduce and pack. Unknown keys and bad values are errors that name the key and
 //! its line.
 
+use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use nalgebra::Vector3;
 use serde::Deserialize;
 
+use crate::pack::{Choice, PackOptions};
 use crate::sim::fem::{ForceField, Region};
 use crate::sim::material::{Material, Model};
 use crate::sim::meshio::{self, Embedding};
@@ -205,30 +207,60 @@ pub enum EncodingSpec {
     Fixed16,
 }
 
+/// `[output]`: the trajectory encoding, and one key per optional portrait section
+/// (`pack::OPTIONAL`: `velocities`, `names`, `normals`, `bounds`, `normal_basis`, ...),
+/// each `true`, `false` or, where the section takes it, `"auto"`.
 #[derive(Deserialize, Debug, Clone, PartialEq)]
-#[serde(deny_unknown_fields, default)]
+#[serde(default)]
 pub struct OutputSpec {
     pub encoding: EncodingSpec,
-    pub velocities: bool,
-    pub names: bool,
-    /// Store render triangles for `qv_player_normals` (leave out when shading on the GPU).
-    pub normals: bool,
-    /// Store extents for `qv_player_bounds`.
-    pub bounds: bool,
-    /// Store a linear normal basis for normals on the GPU (`qv_basis.normal_basis`).
-    pub normal_basis: bool,
+    /// Section keys as written; checked against the writers by `Scene::check`.
+    #[serde(flatten)]
+    pub sections: BTreeMap<String, toml::Value>,
 }
 
 impl Default for OutputSpec {
     fn default() -> Self {
-        Self { encoding: EncodingSpec::F32, velocities: true, names: true, normals: true, bounds: true, normal_basis: false }
+        Self { encoding: EncodingSpec::F32, sections: BTreeMap::new() }
     }
 }
 
 impl OutputSpec {
+    /// The choice for one optional section: the scene's value, or the writer's default.
+    pub fn choice(&self, writer: &crate::pack::Writer) -> Result<Choice, String> {
+        match self.sections.get(writer.key) {
+            None => Ok(writer.scene_default),
+            Some(value) => match Choice::parse(value) {
+                Some(Choice::Auto) if !writer.accepts_auto => Err(format!("output.{}: expected true or false, got \"auto\"", writer.key)),
+                Some(choice) => Ok(choice),
+                None => Err(format!("output.{}: expected true, false{}, got {value}", writer.key, if writer.accepts_auto { " or \"auto\"" } else { "" })),
+            },
+        }
+    }
+
+    fn check(&self) -> Result<(), String> {
+        for key in self.sections.keys() {
+            let Some(writer) = crate::pack::OPTIONAL.iter().find(|w| w.key == key) else {
+                let known: Vec<&str> = crate::pack::OPTIONAL.iter().map(|w| w.key).collect();
+                return Err(format!("output.{key}: unknown key (known: encoding, {})", known.join(", ")));
+            };
+            self.choice(writer)?;
+        }
+        Ok(())
+    }
+
+    /// The trajectory encoding chosen.
+    pub fn encoding(&self) -> quaver::Encoding {
+        match self.encoding {
+            EncodingSpec::F32 => quaver::Encoding::F32,
+            EncodingSpec::F16 => quaver::Encoding::F16,
+            EncodingSpec::Fixed16 => quaver::Encoding::Fixed16,
+        }
+    }
+
     /// How to pack this scene's portrait in `encoding`.
-    pub fn pack_options(&self, encoding: quaver::Encoding) -> crate::pack::PackOptions {
-        crate::pack::PackOptions { encoding, velocities: self.velocities, names: self.names, normals: self.normals, bounds: self.bounds, normal_basis: self.normal_basis }
+    pub fn pack_options(&self, encoding: quaver::Encoding) -> PackOptions {
+        crate::pack::OPTIONAL.iter().fold(PackOptions::none().with_encoding(encoding), |o, w| o.choose(w.tag, self.choice(w).unwrap_or(w.scene_default)))
     }
 }
 
@@ -317,7 +349,7 @@ impl Scene {
         if !(self.simulation.dt_s > 0.0) {
             return Err(format!("simulation.dt_s must be positive, got {}", self.simulation.dt_s));
         }
-        Ok(())
+        self.output.check()
     }
 
     /// Builds the mesh (files resolved relative to `base_dir`) and the simulator.

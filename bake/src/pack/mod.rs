@@ -1,0 +1,314 @@
+//! Writes portrait format v1 (docs/FORMAT.md) from a tabulated phase portrait: the
+//! required sections (`core`), then each optional section that is asked for, by its own
+//! writer module, in the order of the player's `sections::REGISTRY`. The reader is
+//! `quaver::Portrait`; tests hold the two to one another.
+
+mod assemble;
+mod bounds;
+mod core;
+mod names;
+mod normal_basis;
+mod triangles;
+mod velocities;
+
+use std::collections::BTreeMap;
+
+use quaver::format::{Encoding, FLAG_REQUIRED};
+use quaver::sections::REGISTRY;
+
+pub use assemble::{seal, section_table};
+pub use normal_basis::normal_basis;
+
+/// The writers of the optional sections. Every optional tag of the player's registry
+/// has exactly one (a test checks).
+pub const OPTIONAL: [Writer; 5] = [velocities::WRITER, names::WRITER, triangles::WRITER, normal_basis::WRITER, bounds::WRITER];
+
+/// Which palette entry an IRF belongs to.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
+pub enum Entry {
+    /// The IRF of an excitation (index into `PortraitData::excitations`).
+    Excitation(u32),
+    /// A continuation IRF of a force (index into `PortraitData::forces`).
+    Continuation(u32),
+}
+
+/// One tabulated impulse response: start state and the sampled trajectory after it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct IrfData {
+    pub entry: Entry,
+    /// (q, q̇) just before the impulse, 2r floats.
+    pub start: Vec<f32>,
+    /// q at each sample, r floats per sample; at least two samples.
+    pub q: Vec<f32>,
+    /// q̇ at each sample, same shape as `q`.
+    pub qdot: Vec<f32>,
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct ExcitationData {
+    pub name: String,
+    pub force: u32,
+    pub duration_s: f32,
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct ForceData {
+    /// Reduced rest state q of R_k, r floats.
+    pub rest_q: Vec<f32>,
+}
+
+/// Everything a portrait holds, in plain vectors.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PortraitData {
+    pub reduced_dim: usize,
+    /// xyz per render vertex.
+    pub rest_positions: Vec<f32>,
+    /// Vertex-major basis: [vertex][mode][xyz].
+    pub basis: Vec<f32>,
+    pub sample_dt_s: f32,
+    pub tau_c_s: f32,
+    pub lambda_per_s: f32,
+    pub rest_tolerance: f32,
+    pub forces: Vec<ForceData>,
+    pub excitations: Vec<ExcitationData>,
+    pub irfs: Vec<IrfData>,
+    /// Render triangles (vertex indices, counter-clockwise from outside); may be empty.
+    pub triangles: Vec<[u32; 3]>,
+}
+
+/// What is wrong with a `PortraitData`, naming the field.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct PackError(pub String);
+
+impl std::fmt::Display for PackError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "cannot pack portrait: {}", self.0)
+    }
+}
+
+impl std::error::Error for PackError {}
+
+fn fail<T>(message: String) -> Result<T, PackError> {
+    Err(PackError(message))
+}
+
+impl PortraitData {
+    fn check(&self) -> Result<(), PackError> {
+        let r = self.reduced_dim;
+        if r == 0 {
+            return fail("reduced_dim is 0".into());
+        }
+        let v = self.rest_positions.len() / 3;
+        if v == 0 || self.rest_positions.len() % 3 != 0 {
+            return fail(format!("rest_positions has {} floats, not a positive multiple of 3", self.rest_positions.len()));
+        }
+        if self.basis.len() != v * r * 3 {
+            return fail(format!("basis has {} floats, expected vertices × r × 3 = {}", self.basis.len(), v * r * 3));
+        }
+        if self.forces.is_empty() || self.excitations.is_empty() || self.irfs.is_empty() {
+            return fail("forces, excitations and irfs must each be non-empty".into());
+        }
+        for (k, f) in self.forces.iter().enumerate() {
+            if f.rest_q.len() != r {
+                return fail(format!("forces[{k}].rest_q has {} floats, expected r = {r}", f.rest_q.len()));
+            }
+        }
+        for (e, x) in self.excitations.iter().enumerate() {
+            if x.force as usize >= self.forces.len() {
+                return fail(format!("excitations[{e}].force = {} but there are {} forces", x.force, self.forces.len()));
+            }
+            if x.name.is_empty() || x.name.contains('\0') {
+                return fail(format!("excitations[{e}].name must be non-empty and free of NUL"));
+            }
+            if !self.irfs.iter().any(|irf| irf.entry == Entry::Excitation(e as u32)) {
+                return fail(format!("excitations[{e}] ({}) has no IRF", x.name));
+            }
+        }
+        for (j, irf) in self.irfs.iter().enumerate() {
+            let bad_entry = match irf.entry {
+                Entry::Excitation(e) => e as usize >= self.excitations.len(),
+                Entry::Continuation(k) => k as usize >= self.forces.len(),
+            };
+            if bad_entry {
+                return fail(format!("irfs[{j}].entry {:?} is out of range", irf.entry));
+            }
+            if irf.start.len() != 2 * r || irf.q.len() % r != 0 || irf.q.len() < 2 * r || irf.qdot.len() != irf.q.len() {
+                return fail(format!("irfs[{j}]: start needs 2r floats, q and qdot at least two samples of r floats each"));
+            }
+        }
+        if let Some(t) = self.triangles.iter().position(|t| t.iter().any(|&i| i as usize >= v)) {
+            return fail(format!("triangles[{t}] = {:?} names a vertex past the {v} render vertices", self.triangles[t]));
+        }
+        let all = [&self.rest_positions, &self.basis].into_iter().chain(self.irfs.iter().flat_map(|i| [&i.start, &i.q, &i.qdot]));
+        if all.flat_map(|v| v.iter()).any(|x| !x.is_finite()) {
+            return fail("a stored value is NaN or infinite".into());
+        }
+        Ok(())
+    }
+}
+
+
+/// Whether to write an optional section.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Choice {
+    Off,
+    On,
+    /// The writer decides from the data (a lookup index only where it pays, say).
+    Auto,
+}
+
+impl Choice {
+    /// From a scene's `[output]` value: `true`, `false` or `"auto"`.
+    pub fn parse(value: &toml::Value) -> Option<Self> {
+        match value {
+            toml::Value::Boolean(true) => Some(Self::On),
+            toml::Value::Boolean(false) => Some(Self::Off),
+            toml::Value::String(s) if s == "auto" => Some(Self::Auto),
+            _ => None,
+        }
+    }
+}
+
+/// One optional section's writer.
+#[derive(Clone, Copy)]
+pub struct Writer {
+    pub tag: u32,
+    /// Its key in a scene's `[output]` table (docs/SCENE.md), and the default there.
+    pub key: &'static str,
+    pub scene_default: Choice,
+    /// Whether `Auto` is a meaningful choice for it.
+    pub accepts_auto: bool,
+    /// The section's bytes, or `None` when there is nothing to write (no triangles, or
+    /// `Auto` decided against it). `written` holds the sections laid out before it.
+    pub encode: fn(&Context<'_>, Choice, &[Section]) -> Result<Option<Vec<u8>>, PackError>,
+}
+
+/// The writer of optional section `tag`.
+pub fn writer(tag: u32) -> Option<&'static Writer> {
+    OPTIONAL.iter().find(|w| w.tag == tag)
+}
+
+/// How to store trajectories and which optional sections to write.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct PackOptions {
+    pub encoding: Encoding,
+    /// By tag; a missing tag is `Off`.
+    choices: BTreeMap<u32, Choice>,
+}
+
+impl Default for PackOptions {
+    /// What format v1.0 has: f32, velocities and names. Scenes add the renderer
+    /// sections by default (docs/SCENE.md).
+    fn default() -> Self {
+        Self::none().with(quaver::sections::velocities::TAG).with(quaver::sections::names::TAG)
+    }
+}
+
+impl PackOptions {
+    /// The required sections only, f32.
+    pub fn none() -> Self {
+        Self { encoding: Encoding::F32, choices: BTreeMap::new() }
+    }
+
+    /// Every optional section.
+    pub fn all() -> Self {
+        OPTIONAL.iter().fold(Self::none(), |o, w| o.with(w.tag))
+    }
+
+    pub fn with_encoding(mut self, encoding: Encoding) -> Self {
+        self.encoding = encoding;
+        self
+    }
+
+    pub fn with(self, tag: u32) -> Self {
+        self.choose(tag, Choice::On)
+    }
+
+    pub fn without(self, tag: u32) -> Self {
+        self.choose(tag, Choice::Off)
+    }
+
+    pub fn choose(mut self, tag: u32, choice: Choice) -> Self {
+        self.choices.insert(tag, choice);
+        self
+    }
+
+    pub fn choice(&self, tag: u32) -> Choice {
+        self.choices.get(&tag).copied().unwrap_or(Choice::Off)
+    }
+}
+
+/// What every section writer reads: the data, the options, and the IRFs in the order
+/// the portrait stores them (by palette entry, stably).
+pub struct Context<'a> {
+    pub data: &'a PortraitData,
+    pub options: &'a PackOptions,
+    pub irfs: Vec<&'a IrfData>,
+}
+
+impl Context<'_> {
+    /// A portrait of the sections written so far, opened by the player (for sections
+    /// computed from what the player itself reconstructs).
+    pub fn open_so_far(&self, written: &[Section]) -> Result<crate::aligned::AlignedBytes, PackError> {
+        let bytes = crate::aligned::AlignedBytes::new(&assemble::assemble(written));
+        match quaver::Portrait::open(&bytes) {
+            Ok(_) => Ok(bytes),
+            Err(s) => fail(format!("the portrait of the sections before does not open: {s}")),
+        }
+    }
+}
+
+/// One section to write: tag, flags, contents.
+#[derive(Clone, Debug)]
+pub struct Section {
+    pub tag: u32,
+    pub flags: u32,
+    pub bytes: Vec<u8>,
+}
+
+fn f32_bytes(values: &[f32]) -> Vec<u8> {
+    values.iter().flat_map(|v| v.to_le_bytes()).collect()
+}
+
+fn u32_bytes(values: &[u32]) -> Vec<u8> {
+    values.iter().flat_map(|v| v.to_le_bytes()).collect()
+}
+
+/// Packs `data` into portrait bytes, stamped with the highest format minor among the
+/// sections written. The same data and options give the same bytes.
+pub fn write(data: &PortraitData, options: &PackOptions) -> Result<Vec<u8>, PackError> {
+    data.check()?;
+    let mut irfs: Vec<&IrfData> = data.irfs.iter().collect();
+    irfs.sort_by_key(|irf| irf.entry); // stable: keeps the bake's order per entry
+    let context = Context { data, options, irfs };
+    let mut sections: Vec<Section> = Vec::new();
+    for info in &REGISTRY {
+        let bytes = match writer(info.tag) {
+            Some(w) => match options.choice(info.tag) {
+                Choice::Off => None,
+                choice => (w.encode)(&context, choice, &sections)?,
+            },
+            None => core::encode(info.tag, &context, &sections)?,
+        };
+        if let Some(bytes) = bytes {
+            sections.push(Section { tag: info.tag, flags: if info.required { FLAG_REQUIRED } else { 0 }, bytes });
+        }
+    }
+    Ok(assemble::assemble(&sections))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_optional_section_of_the_registry_has_one_writer() {
+        for info in &REGISTRY {
+            let writers = OPTIONAL.iter().filter(|w| w.tag == info.tag).count();
+            assert_eq!(writers, usize::from(!info.required), "section {:?}", info.name());
+        }
+        for w in &OPTIONAL {
+            assert!(quaver::sections::info(w.tag).is_some_and(|i| !i.required), "writer {} for an unknown or required tag", w.key);
+        }
+    }
+}

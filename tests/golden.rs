@@ -1,0 +1,88 @@
+//! The golden portraits under tests/golden/: committed once per format version and never
+//! changed. Each must keep its exact bytes, keep opening with the same contents, and the
+//! writer must still produce the newest golden of each set of sections from the same
+//! data. A format change adds a new golden (and a line below); it never re-blesses one.
+
+use quaver::format::header;
+use quaver::sections::{self, bounds, names, normal_basis, triangles, velocities};
+use quaver::Portrait;
+use quaver_bake::aligned::AlignedBytes;
+use quaver_bake::pack::{self, PackOptions};
+use quaver_bake::synthetic::{synthetic, SyntheticSpec};
+
+/// Every golden file: (name, length, CRC-32C of all its bytes). A golden whose bytes
+/// change fails here; a file in tests/golden/ missing from this list fails too.
+const GOLDENS: [(&str, usize, u32); 4] = [
+    ("v1.0.qvp", 46416, 0xebbe_9028),
+    ("v1.1.qvp", 52784, 0x0474_c943),
+    // Written when NBAS was added under minor 1, before sections carried their own
+    // minor; NBAS is minor 2 since, so the writer no longer reproduces this file.
+    ("v1.1-nbas.qvp", 53392, 0xc507_8cb4),
+    ("v1.2.qvp", 53392, 0xa004_adb8),
+];
+
+const DIR: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/golden");
+
+fn small_portrait(options: &PackOptions) -> Vec<u8> {
+    let spec = SyntheticSpec { vertices: 12, reduced_dim: 3, excitations: 2, irfs_per_excitation: 3, samples: 6, ..Default::default() };
+    pack::write(&synthetic(&spec).0, options).expect("pack")
+}
+
+fn read(name: &str) -> Vec<u8> {
+    std::fs::read(format!("{DIR}/{name}")).unwrap_or_else(|e| panic!("tests/golden/{name}: {e}"))
+}
+
+fn minor(bytes: &[u8]) -> u16 {
+    u16::from_le_bytes([bytes[header::MINOR], bytes[header::MINOR + 1]])
+}
+
+#[test]
+fn goldens_keep_their_bytes() {
+    for (name, len, crc) in GOLDENS {
+        let bytes = read(name);
+        assert_eq!((bytes.len(), quaver::crc32c::checksum(&bytes)), (len, crc), "tests/golden/{name} changed: goldens are immutable, add a new one instead");
+    }
+    for entry in std::fs::read_dir(DIR).unwrap() {
+        let name = entry.unwrap().file_name().into_string().unwrap();
+        if name.ends_with(".qvp") {
+            assert!(GOLDENS.iter().any(|g| g.0 == name), "tests/golden/{name} is not listed in GOLDENS");
+        }
+    }
+}
+
+/// Opens every golden and checks what it holds: (name, minor, optional sections present).
+#[test]
+fn goldens_open_with_their_contents() {
+    let expected: [(&str, u16, &[u32]); 4] = [
+        ("v1.0.qvp", 0, &[velocities::TAG, names::TAG]),
+        ("v1.1.qvp", 1, &[velocities::TAG, names::TAG, triangles::TAG, bounds::TAG]),
+        ("v1.1-nbas.qvp", 1, &[velocities::TAG, names::TAG, triangles::TAG, normal_basis::TAG, bounds::TAG]),
+        ("v1.2.qvp", 2, &[velocities::TAG, names::TAG, triangles::TAG, normal_basis::TAG, bounds::TAG]),
+    ];
+    for (name, want_minor, optional) in expected {
+        let bytes = AlignedBytes::new(&read(name));
+        let p = Portrait::open(&bytes).unwrap_or_else(|s| panic!("{name}: {s}"));
+        assert_eq!(minor(&bytes), want_minor, "{name}");
+        assert_eq!((p.meta().vertex_count, p.meta().reduced_dim, p.meta().irf_count), (12, 3, 246), "{name}");
+        assert_eq!(p.find_excitation(b"push0"), Ok(1), "{name}");
+        for info in sections::REGISTRY.iter().filter(|i| !i.required) {
+            assert_eq!(p.section(info.tag).is_some(), optional.contains(&info.tag), "{name}: section {:?}", info.name());
+        }
+        if optional.contains(&triangles::TAG) {
+            assert_eq!(p.triangles().map(|t| t.count()), Some(10), "{name}");
+        }
+    }
+}
+
+/// The writer still writes the newest golden of each set of sections, byte for byte.
+#[test]
+fn the_writer_reproduces_the_newest_goldens() {
+    let renderer = PackOptions::default().with(triangles::TAG).with(bounds::TAG);
+    for (name, options) in [("v1.0.qvp", PackOptions::default()), ("v1.1.qvp", renderer.clone()), ("v1.2.qvp", renderer.with(normal_basis::TAG))] {
+        let fresh = small_portrait(&options);
+        if std::env::var_os("QUAVER_BLESS_NEW").is_some() && !std::path::Path::new(&format!("{DIR}/{name}")).exists() {
+            std::fs::write(format!("{DIR}/{name}"), &fresh).unwrap();
+        }
+        assert!(read(name) == fresh, "the writer's output for {name} changed: a format change adds a new golden");
+    }
+}
