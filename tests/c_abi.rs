@@ -165,3 +165,92 @@ fn shipped_archive_contains_no_std_and_no_allocator() {
         assert!(defined || !allocator.contains(&name), "shipped libquaver.a calls {name}");
     }
 }
+
+/// The ABI growth rule (README, "C ABI"): a C program built against the frozen v0.1
+/// header, and never edited since, runs unchanged against this library.
+#[test]
+fn a_program_built_against_the_frozen_v0_1_header_still_runs() {
+    let s = shipped();
+    let exe = s.dir.join("abi_v0_1");
+    let mut cmd = Command::new(cc());
+    cmd.args(["-std=c99", "-D_POSIX_C_SOURCE=200112L", "-D_ISOC11_SOURCE", "-O1", "-g"])
+        .args(STRICT)
+        .arg(format!("-I{ROOT}/tests/abi/v0.1"))
+        .arg(format!("{ROOT}/tests/abi/v0.1/program.c"))
+        .arg(&s.archive)
+        .arg("-lm")
+        .arg("-o")
+        .arg(&exe);
+    run(&mut cmd);
+    let c_output = run(Command::new(&exe).arg("script").arg(&s.portrait).arg(script::SCRIPT));
+    assert!(c_output == rust_script_output(), "a v0.1 program plays back differently");
+    run(Command::new(&exe).arg("errors").arg(&s.portrait));
+}
+
+/// The header only grows: every struct, enum value, constant and function of the frozen
+/// v0.1 header is in include/quaver.h with the same text.
+#[test]
+fn the_header_only_grows_from_the_frozen_v0_1_header() {
+    let frozen = header_items(&std::fs::read_to_string(format!("{ROOT}/tests/abi/v0.1/quaver.h")).unwrap());
+    let current = header_items(&std::fs::read_to_string(format!("{ROOT}/include/quaver.h")).unwrap());
+    assert!(frozen.len() > 40, "parsed only {} items of the frozen header: {frozen:#?}", frozen.len());
+    for item in &frozen {
+        assert!(current.contains(item), "include/quaver.h changed or dropped, from the v0.1 header:\n  {item}");
+    }
+}
+
+/// Declarations of a cbindgen header, comments dropped and whitespace collapsed: each
+/// `#define`, each enumerator of an enum (so enums may gain values), and every other
+/// top-level declaration up to its `;` (a struct with its whole body).
+fn header_items(text: &str) -> Vec<String> {
+    let mut code = String::new();
+    let mut rest = text;
+    while let Some(start) = rest.find("/*") {
+        code.push_str(&rest[..start]);
+        rest = rest[start..].find("*/").map_or("", |end| &rest[start + end + 2..]);
+    }
+    code.push_str(rest);
+    let mut items = Vec::new();
+    let mut statement = String::new();
+    let mut depth = 0;
+    let mut enum_name: Option<String> = None;
+    for line in code.lines().map(|l| l.split("//").next().unwrap_or("").trim()) {
+        // The `extern "C" {` wrapper of the C++ guard does not nest declarations.
+        if line.starts_with("extern \"C\"") || line == "}" {
+            continue;
+        }
+        if line.starts_with('#') {
+            if line.starts_with("#define QV_") {
+                items.push(line.split_whitespace().collect::<Vec<_>>().join(" "));
+            }
+            continue;
+        }
+        if line.starts_with("enum ") && depth == 0 {
+            enum_name = Some(line.to_string());
+            statement.clear();
+        }
+        for ch in line.chars() {
+            match ch {
+                '{' => depth += 1,
+                '}' => depth -= 1,
+                _ => {}
+            }
+        }
+        if let Some(name) = &enum_name {
+            if let Some(value) = line.strip_suffix(',').filter(|l| l.contains('=')) {
+                items.push(format!("{name} :: {value}"));
+            }
+            if line.starts_with("};") {
+                enum_name = None;
+            }
+            continue;
+        }
+        statement.push_str(line);
+        statement.push(' ');
+        if depth == 0 && line.ends_with(';') {
+            items.push(statement.split_whitespace().collect::<Vec<_>>().join(" "));
+            statement.clear();
+        }
+    }
+    items
+}

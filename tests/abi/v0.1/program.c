@@ -1,0 +1,387 @@
+/* FROZEN: a program built against the v0.1 header (tests/abi/v0.1/quaver.h, the header
+ * as of the ABI growth rule), copied from tests/c/qv_test.c at that point and never
+ * edited since. tests/c_abi.rs builds it against every later libquaver.a and runs its
+ * `script` and `errors` modes: structs that cross the ABI never change, so it must keep
+ * working. Do not edit; a later ABI gets a frozen copy of its own. */
+#include "quaver.h"
+
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#define CHECK(cond)                                                              \
+    do {                                                                         \
+        if (!(cond)) {                                                           \
+            fprintf(stderr, "%s:%d: check failed: %s\n", __FILE__, __LINE__, #cond); \
+            exit(1);                                                             \
+        }                                                                        \
+    } while (0)
+
+#define CHECK_STATUS(call, expected)                                             \
+    do {                                                                         \
+        qv_status s_ = (call);                                                   \
+        if (s_ != (expected)) {                                                  \
+            fprintf(stderr, "%s:%d: %s returned %u (%s), expected %s\n", __FILE__, \
+                    __LINE__, #call, (unsigned)s_, qv_status_str(s_), #expected); \
+            exit(1);                                                             \
+        }                                                                        \
+    } while (0)
+
+/* Counting allocator hooks; only linked in when the test is built with --wrap. */
+#ifdef QV_WRAP_ALLOC
+static int counting = 0;
+static long allocations = 0;
+void *__real_malloc(size_t);
+void *__real_calloc(size_t, size_t);
+void *__real_realloc(void *, size_t);
+void __real_free(void *);
+void *__wrap_malloc(size_t n) { allocations += counting; return __real_malloc(n); }
+void *__wrap_calloc(size_t n, size_t m) { allocations += counting; return __real_calloc(n, m); }
+void *__wrap_realloc(void *p, size_t n) { allocations += counting; return __real_realloc(p, n); }
+void __wrap_free(void *p) { allocations += counting; __real_free(p); }
+#endif
+
+/* Reads a whole file into 16-byte aligned memory. */
+static void *read_file(const char *path, size_t *size) {
+    FILE *f = fopen(path, "rb");
+    CHECK(f != NULL);
+    CHECK(fseek(f, 0, SEEK_END) == 0);
+    long n = ftell(f);
+    CHECK(n > 0);
+    rewind(f);
+    void *data = aligned_alloc(QV_PORTRAIT_ALIGNMENT, ((size_t)n + 15) / 16 * 16);
+    CHECK(data != NULL);
+    CHECK(fread(data, 1, (size_t)n, f) == (size_t)n);
+    fclose(f);
+    *size = (size_t)n;
+    return data;
+}
+
+static void *new_player(const qv_portrait *p, qv_player **player) {
+    size_t size = qv_player_memory_size(p);
+    CHECK(size > 0);
+    void *memory = aligned_alloc(QV_PLAYER_ALIGNMENT, (size + 15) / 16 * 16);
+    CHECK(memory != NULL);
+    CHECK_STATUS(qv_player_init(p, memory, size, player), QV_OK);
+    return memory;
+}
+
+/* Floats as their bit patterns, one line: compared bit for bit with the Rust player. */
+static void print_bits(const float *values, size_t n) {
+    for (size_t i = 0; i < n; i++) {
+        uint32_t bits;
+        memcpy(&bits, &values[i], sizeof bits);
+        printf("%08x", (unsigned)bits);
+    }
+    printf("\n");
+}
+
+static int run_script(const char *path, const char *script) {
+    size_t size;
+    void *data = read_file(path, &size);
+    const qv_portrait *p;
+    CHECK_STATUS(qv_portrait_open(data, size, &p), QV_OK);
+    qv_portrait_info info;
+    CHECK_STATUS(qv_portrait_get_info(p, &info), QV_OK);
+    qv_player *player;
+    void *memory = new_player(p, &player);
+    float *xyz = malloc(sizeof(float) * 3 * info.vertex_count);
+    CHECK(xyz != NULL);
+    const char *c = script;
+    while (*c) {
+        char *end;
+        if (*c == ' ') {
+            c++;
+        } else if (*c == 'e') {
+            unsigned long e = strtoul(c + 1, &end, 10);
+            CHECK_STATUS(qv_player_excite(player, (uint32_t)e), QV_OK);
+            c = end;
+        } else if (*c == 'a') {
+            float dt = strtof(c + 1, &end);
+            CHECK_STATUS(qv_player_advance(player, dt), QV_OK);
+            c = end;
+        } else if (*c == 'p' || *c == 'n') {
+            size_t n = 3 * (size_t)info.vertex_count;
+            if (*c == 'p') {
+                CHECK_STATUS(qv_player_positions(player, 0, info.vertex_count, xyz, n), QV_OK);
+            } else {
+                CHECK_STATUS(qv_player_normals(player, NULL, 0, 0, info.vertex_count, xyz, n), QV_OK);
+            }
+            print_bits(xyz, n);
+            c++;
+        } else if (*c == 'b') {
+            qv_bounds b;
+            CHECK_STATUS(qv_player_bounds(player, &b), QV_OK);
+            float corners[6] = {b.min[0], b.min[1], b.min[2], b.max[0], b.max[1], b.max[2]};
+            print_bits(corners, 6);
+            c++;
+        } else {
+            fprintf(stderr, "bad script at '%s'\n", c);
+            return 1;
+        }
+    }
+    free(xyz);
+    free(memory);
+    free(data);
+    return 0;
+}
+
+static int run_errors(const char *path) {
+    size_t size;
+    void *data = read_file(path, &size);
+    const qv_portrait *p = NULL;
+
+    /* Versions and status strings. */
+    CHECK(qv_version() >> 22 == 0);
+    CHECK(strcmp(qv_status_str(QV_OK), "ok") == 0);
+    CHECK(qv_status_str(QV_ERROR_CHECKSUM) != NULL);
+    CHECK(strcmp(qv_status_str(12345u), "unknown status") == 0);
+
+    /* Opening: NULLs, misalignment, truncation, extra bytes, damage. */
+    CHECK_STATUS(qv_portrait_open(NULL, size, &p), QV_ERROR_NULL_POINTER);
+    CHECK_STATUS(qv_portrait_open(data, size, NULL), QV_ERROR_NULL_POINTER);
+    unsigned char *shifted = aligned_alloc(16, size + 16);
+    memcpy(shifted + 1, data, size);
+    CHECK_STATUS(qv_portrait_open(shifted + 1, size, &p), QV_ERROR_MISALIGNED);
+    CHECK(p == NULL); /* outputs untouched on failure */
+    CHECK_STATUS(qv_portrait_open(data, size - 1, &p), QV_ERROR_TRUNCATED);
+    memcpy(shifted, data, size);
+    shifted[size / 2] ^= 0x10;
+    CHECK_STATUS(qv_portrait_open(shifted, size, &p), QV_ERROR_CHECKSUM);
+    free(shifted);
+    CHECK_STATUS(qv_portrait_open(data, size, &p), QV_OK);
+    CHECK(p != NULL);
+
+    qv_portrait_info info;
+    memset(&info, 0, sizeof info);
+    CHECK_STATUS(qv_portrait_get_info(NULL, &info), QV_ERROR_NULL_POINTER);
+    CHECK_STATUS(qv_portrait_get_info(p, NULL), QV_ERROR_NULL_POINTER);
+    CHECK_STATUS(qv_portrait_get_info(p, &info), QV_OK);
+    CHECK(info.vertex_count > 0 && info.reduced_dim > 0 && info.excitation_count > 0);
+
+    /* Rest positions: short buffer leaves it untouched. */
+    size_t n = 3 * (size_t)info.vertex_count;
+    float *xyz = malloc(sizeof(float) * n);
+    for (size_t i = 0; i < n; i++) xyz[i] = -7.0f;
+    CHECK_STATUS(qv_portrait_rest_positions(p, xyz, n - 1), QV_ERROR_BUFFER_TOO_SMALL);
+    CHECK(xyz[0] == -7.0f);
+    CHECK_STATUS(qv_portrait_rest_positions(p, NULL, n), QV_ERROR_NULL_POINTER);
+    CHECK_STATUS(qv_portrait_rest_positions(p, xyz, n), QV_OK);
+
+    /* Names. */
+    uint32_t index = 77;
+    CHECK_STATUS(qv_portrait_find_excitation(p, "no such thing", &index), QV_ERROR_NOT_FOUND);
+    CHECK(index == 77);
+    CHECK_STATUS(qv_portrait_find_excitation(p, NULL, &index), QV_ERROR_NULL_POINTER);
+    CHECK_STATUS(qv_portrait_find_excitation(p, "push0", &index), QV_OK);
+    CHECK(index == 1);
+    const char *name = NULL;
+    size_t name_len = 0;
+    CHECK_STATUS(qv_portrait_excitation_name(p, info.excitation_count, &name, &name_len), QV_ERROR_OUT_OF_RANGE);
+    CHECK(name == NULL);
+    CHECK_STATUS(qv_portrait_excitation_name(p, 1, NULL, &name_len), QV_ERROR_NULL_POINTER);
+    CHECK_STATUS(qv_portrait_excitation_name(p, 1, &name, &name_len), QV_OK);
+    CHECK(name_len == 5 && memcmp(name, "push0", 5) == 0);
+
+    /* Player memory: NULL, too small, misaligned. */
+    CHECK(qv_player_memory_size(NULL) == 0);
+    size_t msize = qv_player_memory_size(p);
+    unsigned char *memory = aligned_alloc(QV_PLAYER_ALIGNMENT, msize + 32);
+    qv_player *player = NULL;
+    CHECK_STATUS(qv_player_init(NULL, memory, msize, &player), QV_ERROR_NULL_POINTER);
+    CHECK_STATUS(qv_player_init(p, NULL, msize, &player), QV_ERROR_NULL_POINTER);
+    CHECK_STATUS(qv_player_init(p, memory, msize, NULL), QV_ERROR_NULL_POINTER);
+    CHECK_STATUS(qv_player_init(p, memory, msize - 1, &player), QV_ERROR_BUFFER_TOO_SMALL);
+    CHECK_STATUS(qv_player_init(p, memory + 4, msize, &player), QV_ERROR_MISALIGNED);
+    CHECK(player == NULL);
+    /* Memory that was never initialised is refused, not trusted. */
+    memset(memory, 0xAB, msize);
+    CHECK_STATUS(qv_player_advance((qv_player *)memory, 0.01f), QV_ERROR_BAD_PLAYER);
+    CHECK_STATUS(qv_player_init(p, memory, msize, &player), QV_OK);
+
+    /* Player calls: NULL, bad index, bad dt; state unchanged after each failure. */
+    CHECK_STATUS(qv_player_excite(NULL, 0), QV_ERROR_NULL_POINTER);
+    CHECK_STATUS(qv_player_excite(player, info.excitation_count), QV_ERROR_OUT_OF_RANGE);
+    CHECK_STATUS(qv_player_excite(player, 0), QV_OK);
+    CHECK_STATUS(qv_player_advance(player, 0.05f), QV_OK);
+    qv_player_state before, after;
+    CHECK_STATUS(qv_player_get_state(player, &before), QV_OK);
+    CHECK(before.at_rest == 0);
+    float nan = strtof("nan", NULL), inf = strtof("inf", NULL);
+    CHECK_STATUS(qv_player_advance(player, nan), QV_ERROR_NOT_FINITE);
+    CHECK_STATUS(qv_player_advance(player, inf), QV_ERROR_NOT_FINITE);
+    CHECK_STATUS(qv_player_advance(player, -inf), QV_ERROR_NOT_FINITE);
+    CHECK_STATUS(qv_player_advance(player, -0.01f), QV_ERROR_OUT_OF_RANGE);
+    CHECK_STATUS(qv_player_advance(NULL, 0.01f), QV_ERROR_NULL_POINTER);
+    CHECK_STATUS(qv_player_get_state(player, &after), QV_OK);
+    CHECK(memcmp(&before, &after, sizeof before) == 0);
+
+    float q[64];
+    CHECK(info.reduced_dim <= 64);
+    q[0] = -7.0f;
+    CHECK_STATUS(qv_player_reduced_state(player, q, info.reduced_dim - 1), QV_ERROR_BUFFER_TOO_SMALL);
+    CHECK(q[0] == -7.0f);
+    CHECK_STATUS(qv_player_reduced_state(player, q, info.reduced_dim), QV_OK);
+
+    for (size_t i = 0; i < n; i++) xyz[i] = -7.0f;
+    CHECK_STATUS(qv_player_positions(player, 0, info.vertex_count, xyz, n - 1), QV_ERROR_BUFFER_TOO_SMALL);
+    CHECK_STATUS(qv_player_positions(player, 1, info.vertex_count, xyz, n), QV_ERROR_OUT_OF_RANGE);
+    CHECK_STATUS(qv_player_positions(player, UINT32_MAX, 2, xyz, n), QV_ERROR_OUT_OF_RANGE);
+    CHECK_STATUS(qv_player_positions(player, 0, info.vertex_count, NULL, n), QV_ERROR_NULL_POINTER);
+    CHECK_STATUS(qv_player_positions(player, 0, 1, (float *)((char *)xyz + 1), n - 1), QV_ERROR_MISALIGNED);
+    CHECK(xyz[0] == -7.0f && xyz[n - 1] == -7.0f);
+    CHECK_STATUS(qv_player_positions(player, 0, info.vertex_count, xyz, n), QV_OK);
+    CHECK_STATUS(qv_player_positions(player, info.vertex_count, 0, xyz, 0), QV_OK);
+
+    /* Normals: from this frame's positions or reconstructing their corners, the same
+       unit vectors; bad ranges, short buffers and NULLs change nothing. */
+    CHECK(info.has_normals == 1 && info.has_bounds == 1 && info.triangle_count > 0);
+    uint32_t *indices = malloc(sizeof(uint32_t) * 3 * info.triangle_count);
+    indices[0] = 77;
+    CHECK_STATUS(qv_portrait_triangles(p, indices, 3 * (size_t)info.triangle_count - 1), QV_ERROR_BUFFER_TOO_SMALL);
+    CHECK(indices[0] == 77);
+    CHECK_STATUS(qv_portrait_triangles(NULL, indices, 3 * (size_t)info.triangle_count), QV_ERROR_NULL_POINTER);
+    CHECK_STATUS(qv_portrait_triangles(p, indices, 3 * (size_t)info.triangle_count), QV_OK);
+    for (uint32_t i = 0; i < 3 * info.triangle_count; i++) CHECK(indices[i] < info.vertex_count);
+    free(indices);
+    float *normals = malloc(sizeof(float) * n);
+    float *own = malloc(sizeof(float) * n);
+    CHECK_STATUS(qv_player_normals(player, xyz, n, 0, info.vertex_count, normals, n), QV_OK);
+    CHECK_STATUS(qv_player_normals(player, NULL, 0, 0, info.vertex_count, own, n), QV_OK);
+    for (size_t i = 0; i < n; i += 3) {
+        float len = normals[i] * normals[i] + normals[i + 1] * normals[i + 1] + normals[i + 2] * normals[i + 2];
+        CHECK(len > 0.9999f && len < 1.0001f);
+        for (int a = 0; a < 3; a++) CHECK(fabsf(normals[i + a] - own[i + a]) < 1e-5f);
+    }
+    own[0] = -7.0f;
+    CHECK_STATUS(qv_player_normals(player, NULL, 0, 1, info.vertex_count, own, n), QV_ERROR_OUT_OF_RANGE);
+    CHECK_STATUS(qv_player_normals(player, NULL, 0, 0, info.vertex_count, own, n - 1), QV_ERROR_BUFFER_TOO_SMALL);
+    CHECK_STATUS(qv_player_normals(player, xyz, n - 1, 0, 1, own, n), QV_ERROR_BUFFER_TOO_SMALL);
+    CHECK_STATUS(qv_player_normals(player, NULL, 0, 0, 1, NULL, 3), QV_ERROR_NULL_POINTER);
+    CHECK_STATUS(qv_player_normals(NULL, NULL, 0, 0, 1, own, 3), QV_ERROR_NULL_POINTER);
+    CHECK(own[0] == -7.0f);
+    free(own);
+    free(normals);
+
+    /* Bounds contain every vertex; NULL is refused. */
+    qv_bounds box;
+    CHECK_STATUS(qv_player_bounds(player, NULL), QV_ERROR_NULL_POINTER);
+    CHECK_STATUS(qv_player_bounds(NULL, &box), QV_ERROR_NULL_POINTER);
+    CHECK_STATUS(qv_player_bounds(player, &box), QV_OK);
+    for (size_t i = 0; i < n; i += 3)
+        for (int a = 0; a < 3; a++) CHECK(box.min[a] <= xyz[i + a] && xyz[i + a] <= box.max[a]);
+
+    /* The basis as a GPU would read it: p = p_rest + U q, by strides, equals positions. */
+    qv_basis basis;
+    CHECK_STATUS(qv_portrait_basis(NULL, &basis), QV_ERROR_NULL_POINTER);
+    CHECK_STATUS(qv_portrait_basis(p, NULL), QV_ERROR_NULL_POINTER);
+    CHECK_STATUS(qv_portrait_basis(p, &basis), QV_OK);
+    CHECK(basis.element_type == QV_ELEMENT_F32 && basis.vertex_count == info.vertex_count && basis.reduced_dim == info.reduced_dim);
+    CHECK(info.has_normal_basis == 1 && basis.normal_rest != NULL && basis.normal_basis != NULL);
+    CHECK_STATUS(qv_player_reduced_state(player, q, info.reduced_dim), QV_OK);
+    for (uint32_t v = 0; v < info.vertex_count; v++) {
+        for (int a = 0; a < 3; a++) {
+            const char *rest = (const char *)basis.rest + v * basis.rest_vertex_stride + 4 * a;
+            float x = *(const float *)rest;
+            for (uint32_t i = 0; i < info.reduced_dim; i++)
+                x += *(const float *)((const char *)basis.basis + v * basis.basis_vertex_stride + i * basis.basis_mode_stride + 4 * a) * q[i];
+            CHECK(x == xyz[3 * v + a]);
+        }
+    }
+
+    /* Snapshot by memcpy, diverge, restore: the same future. */
+    unsigned char *snapshot = aligned_alloc(QV_PLAYER_ALIGNMENT, msize + 32);
+    memcpy(snapshot, memory, msize);
+    CHECK_STATUS(qv_player_advance(player, 0.3f), QV_OK);
+    float *later = malloc(sizeof(float) * n);
+    CHECK_STATUS(qv_player_positions(player, 0, info.vertex_count, later, n), QV_OK);
+    qv_player *restored = (qv_player *)snapshot;
+    CHECK_STATUS(qv_player_advance(restored, 0.3f), QV_OK);
+    CHECK_STATUS(qv_player_positions(restored, 0, info.vertex_count, xyz, n), QV_OK);
+    CHECK(memcmp(xyz, later, sizeof(float) * n) == 0);
+
+    /* Reset: back at rest, positions equal the rest positions. */
+    CHECK_STATUS(qv_player_reset(player), QV_OK);
+    CHECK_STATUS(qv_player_get_state(player, &after), QV_OK);
+    CHECK(after.at_rest == 1 && after.irf == UINT32_MAX && after.force == 0);
+    CHECK_STATUS(qv_player_positions(player, 0, info.vertex_count, xyz, n), QV_OK);
+    CHECK_STATUS(qv_portrait_rest_positions(p, later, n), QV_OK);
+    CHECK(memcmp(xyz, later, sizeof(float) * n) == 0);
+
+    free(later);
+    free(snapshot);
+    free(memory);
+    free(xyz);
+    free(data);
+    printf("errors: all checks passed\n");
+    return 0;
+}
+
+static int run_prefixes(const char *path) {
+    size_t size;
+    void *data = read_file(path, &size);
+    for (size_t len = 0; len < size; len++) {
+        /* Exact size, so AddressSanitizer traps any read past the prefix. */
+        void *copy = NULL;
+        if (len) {
+            CHECK(posix_memalign(&copy, QV_PORTRAIT_ALIGNMENT, len) == 0);
+            memcpy(copy, data, len);
+        }
+        const qv_portrait *p = NULL;
+        unsigned char empty[16] __attribute__((aligned(16)));
+        qv_status s = qv_portrait_open(len ? copy : (void *)empty, len, &p);
+        CHECK(s != QV_OK);
+        CHECK(p == NULL);
+        free(copy);
+    }
+    printf("prefixes: %zu truncated prefixes rejected\n", size);
+    free(data);
+    return 0;
+}
+
+#ifdef QV_WRAP_ALLOC
+static int run_noalloc(const char *path) {
+    size_t size;
+    void *data = read_file(path, &size);
+    qv_portrait_info info;
+    static float xyz[3 * 100000], normals[3 * 100000];
+    static unsigned char memory[1 << 16] __attribute__((aligned(16)));
+    qv_bounds box;
+    counting = 1;
+    const qv_portrait *p;
+    CHECK_STATUS(qv_portrait_open(data, size, &p), QV_OK);
+    CHECK_STATUS(qv_portrait_get_info(p, &info), QV_OK);
+    CHECK(qv_player_memory_size(p) <= sizeof memory && 3 * info.vertex_count <= 3 * 100000);
+    qv_player *player;
+    CHECK_STATUS(qv_player_init(p, memory, sizeof memory, &player), QV_OK);
+    uint32_t index;
+    CHECK_STATUS(qv_portrait_find_excitation(p, "poke0", &index), QV_OK);
+    for (int frame = 0; frame < 2000; frame++) {
+        if (frame % 40 == 0) CHECK_STATUS(qv_player_excite(player, (uint32_t)(frame / 40) % info.excitation_count), QV_OK);
+        CHECK_STATUS(qv_player_advance(player, frame % 7 == 0 ? 0.2f : 1.0f / 60.0f), QV_OK);
+        CHECK_STATUS(qv_player_positions(player, 0, info.vertex_count, xyz, 3 * (size_t)info.vertex_count), QV_OK);
+        CHECK_STATUS(qv_player_normals(player, xyz, 3 * (size_t)info.vertex_count, 0, info.vertex_count, normals, 3 * (size_t)info.vertex_count), QV_OK);
+        CHECK_STATUS(qv_player_bounds(player, &box), QV_OK);
+    }
+    (void)qv_player_advance(player, -1.0f); /* error paths must not allocate either */
+    (void)qv_portrait_open(data, size - 3, &p);
+    CHECK_STATUS(qv_player_reset(player), QV_OK);
+    counting = 0;
+    CHECK(allocations == 0);
+    printf("noalloc: 0 allocations in 2000 frames\n");
+    free(data);
+    return 0;
+}
+#endif
+
+int main(int argc, char **argv) {
+    if (argc >= 4 && strcmp(argv[1], "script") == 0) return run_script(argv[2], argv[3]);
+    if (argc >= 3 && strcmp(argv[1], "errors") == 0) return run_errors(argv[2]);
+    if (argc >= 3 && strcmp(argv[1], "prefixes") == 0) return run_prefixes(argv[2]);
+#ifdef QV_WRAP_ALLOC
+    if (argc >= 3 && strcmp(argv[1], "noalloc") == 0) return run_noalloc(argv[2]);
+#endif
+    fprintf(stderr, "usage: qv_test script|errors|prefixes|noalloc PORTRAIT [SCRIPT]\n");
+    return 2;
+}
