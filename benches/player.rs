@@ -23,9 +23,8 @@ fn portrait(irfs: usize, r: usize, vertices: usize) -> AlignedBytes {
 fn portrait_with(irfs: usize, r: usize, vertices: usize, options: PackOptions) -> AlignedBytes {
     let mut rng = SplitMix(9);
     let mut random = |n: usize| -> Vec<f32> { (0..n).map(|k| (rng.range(-1.0, 1.0) / (1 + k % r) as f64) as f32).collect() };
-    let mut list: Vec<IrfData> = (0..irfs)
-        .map(|_| IrfData { entry: Entry::Excitation(0), start: random(2 * r), q: random(4 * r), qdot: random(4 * r) })
-        .collect();
+    let mut list: Vec<IrfData> =
+        (0..irfs).map(|_| IrfData { entry: Entry::Excitation(0), start: random(2 * r), q: random(4 * r), qdot: random(4 * r) }).collect();
     list.push(IrfData { entry: Entry::Continuation(0), start: random(2 * r), q: random(4 * r), qdot: random(4 * r) });
     let data = PortraitData {
         reduced_dim: r,
@@ -47,7 +46,9 @@ fn portrait_with(irfs: usize, r: usize, vertices: usize, options: PackOptions) -
 fn grid_triangles(vertices: usize) -> Vec<[u32; 3]> {
     let w = (vertices as f64).sqrt() as u32;
     let at = |i: u32, j: u32| i * w + j;
-    (0..w.saturating_sub(1)).flat_map(|i| (0..w - 1).flat_map(move |j| [[at(i, j), at(i + 1, j), at(i, j + 1)], [at(i + 1, j), at(i + 1, j + 1), at(i, j + 1)]])).collect()
+    (0..w.saturating_sub(1))
+        .flat_map(|i| (0..w - 1).flat_map(move |j| [[at(i, j), at(i + 1, j), at(i, j + 1)], [at(i + 1, j), at(i + 1, j + 1), at(i, j + 1)]]))
+        .collect()
 }
 
 fn configure(c: &mut Criterion) -> Criterion {

@@ -274,6 +274,7 @@ pub unsafe extern "C" fn qv_portrait_open(data: *const c_void, size: usize, out:
 pub unsafe extern "C" fn qv_portrait_get_info(p: *const qv_portrait, out: *mut qv_portrait_info) -> qv_status {
     // SAFETY: forwarded contract.
     let result = unsafe { portrait(p) }.and_then(|p| {
+        // SAFETY: `out` is NULL or writable per the contract; out_slice checks NULL and alignment.
         let dst = unsafe { out_slice(out, 1, 1) }?;
         let m = p.meta();
         dst[0] = qv_portrait_info {
@@ -308,6 +309,7 @@ pub unsafe extern "C" fn qv_portrait_rest_positions(p: *const qv_portrait, xyz: 
     // SAFETY: forwarded contract.
     let result = unsafe { portrait(p) }.and_then(|p| {
         let rest = p.rest_positions();
+        // SAFETY: `xyz` is NULL or writable for `xyz_len` floats per the contract.
         unsafe { out_slice(xyz, xyz_len, rest.len()) }?.copy_from_slice(rest);
         Ok(())
     });
@@ -325,6 +327,7 @@ pub unsafe extern "C" fn qv_portrait_basis(p: *const qv_portrait, out: *mut qv_b
     let result = unsafe { portrait(p) }.and_then(|p| {
         let m = p.meta();
         let row = m.reduced_dim.checked_mul(12).ok_or(Status::QV_ERROR_MALFORMED)?;
+        // SAFETY: `out` is NULL or writable per the contract.
         unsafe { out_slice(out, 1, 1) }?[0] = qv_basis {
             basis: p.basis().as_ptr(),
             rest: p.rest_positions().as_ptr(),
@@ -356,6 +359,7 @@ pub unsafe extern "C" fn qv_portrait_triangles(p: *const qv_portrait, indices: *
             return Err(Status::QV_ERROR_UNSUPPORTED_FEATURE);
         }
         let corners = p.triangles().ok_or(Status::QV_ERROR_MISSING_SECTION)?.indices();
+        // SAFETY: `indices` is NULL or writable for `indices_len` per the contract.
         unsafe { out_slice(indices, indices_len, corners.len()) }?.copy_from_slice(corners);
         Ok(())
     });
@@ -376,8 +380,10 @@ pub unsafe extern "C" fn qv_portrait_find_excitation(p: *const qv_portrait, name
     }
     // SAFETY: forwarded contract.
     let result = unsafe { portrait(p) }.and_then(|p| {
+        // SAFETY: `name` is non-null (checked above) and NUL-terminated per the contract.
         let wanted = unsafe { CStr::from_ptr(name) }.to_bytes();
         let index = p.find_excitation(wanted)?;
+        // SAFETY: `out_index` is NULL or writable per the contract.
         unsafe { out_slice(out_index, 1, 1) }?[0] = index;
         Ok(())
     });
@@ -511,6 +517,7 @@ pub unsafe extern "C" fn qv_player_reduced_state(player: *const qv_player, q: *m
     // SAFETY: forwarded contract.
     let result = unsafe { player_parts(player) }.and_then(|(memory, buffer)| {
         let current = reduced_state(memory, buffer)?;
+        // SAFETY: `q` is NULL or writable for `q_len` floats per the contract.
         unsafe { out_slice(q, q_len, current.len()) }?.copy_from_slice(current);
         Ok(())
     });
@@ -530,6 +537,7 @@ pub unsafe extern "C" fn qv_player_positions(player: *const qv_player, first_ver
     let result = unsafe { player_parts(player) }.and_then(|(memory, buffer)| {
         let q = reduced_state(memory, buffer)?;
         let count = (vertex_count as usize).checked_mul(3).ok_or(Status::QV_ERROR_OUT_OF_RANGE)?;
+        // SAFETY: `xyz` is NULL or writable for `xyz_len` floats per the contract.
         let out = unsafe { out_slice(xyz, xyz_len, count) }?;
         reconstruct(&memory.portrait, q, first_vertex, vertex_count, out)
     });
@@ -546,12 +554,9 @@ pub unsafe extern "C" fn qv_player_get_state(player: *const qv_player, out: *mut
     // SAFETY: forwarded contract.
     let result = unsafe { player_parts(player) }.and_then(|(memory, _)| {
         let st = memory.state;
-        unsafe { out_slice(out, 1, 1) }?[0] = qv_player_state {
-            force: st.force(),
-            irf: st.irf().unwrap_or(u32::MAX),
-            local_time: st.local_time_s(),
-            at_rest: st.irf().is_none() as u32,
-        };
+        // SAFETY: `out` is NULL or writable per the contract.
+        unsafe { out_slice(out, 1, 1) }?[0] =
+            qv_player_state { force: st.force(), irf: st.irf().unwrap_or(u32::MAX), local_time: st.local_time_s(), at_rest: st.irf().is_none() as u32 };
         Ok(())
     });
     status_of(result)
@@ -594,6 +599,7 @@ pub unsafe extern "C" fn qv_player_normals(
             Some(unsafe { slice::from_raw_parts(positions, positions_len) })
         };
         let count = (vertex_count as usize).checked_mul(3).ok_or(Status::QV_ERROR_OUT_OF_RANGE)?;
+        // SAFETY: `normals` is NULL or writable for `normals_len` floats per the contract.
         let out = unsafe { out_slice(normals, normals_len, count) }?;
         crate::surface::normals(&memory.portrait, q, all, first_vertex, vertex_count, out)
     });
@@ -615,6 +621,7 @@ pub unsafe extern "C" fn qv_player_bounds(player: *const qv_player, out: *mut qv
     let result = unsafe { player_parts(player) }.and_then(|(memory, buffer)| {
         let q = reduced_state(memory, buffer)?;
         let b = crate::surface::bounds(&memory.portrait, q, memory.state.reference(&memory.portrait)?)?;
+        // SAFETY: `out` is NULL or writable per the contract.
         unsafe { out_slice(out, 1, 1) }?[0] = qv_bounds { min: [b[0], b[1], b[2]], max: [b[3], b[4], b[5]] };
         Ok(())
     });

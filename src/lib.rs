@@ -7,6 +7,9 @@
 //! The C ABI (`include/quaver.h`) lives in [`ffi`].
 #![no_std]
 #![deny(unsafe_op_in_unsafe_fn)]
+#![deny(clippy::undocumented_unsafe_blocks)]
+// The run-time path never panics: no unwrap, expect or panic outside the tests.
+#![cfg_attr(not(test), deny(clippy::unwrap_used, clippy::expect_used, clippy::panic))]
 
 #[cfg(target_endian = "big")]
 compile_error!("portraits are little-endian and read in place; big-endian targets are not supported");
@@ -48,6 +51,7 @@ pub use status::{qv_status, QvResult, Status};
 
 /// Library version: (major << 22) | (minor << 12) | patch.
 /// cbindgen:ignore
+#[allow(clippy::identity_op)] // major 0, written out
 pub const VERSION: u32 = (0 << 22) | (1 << 12);
 
 #[cfg(not(any(test, feature = "std", panic = "unwind")))]

@@ -207,12 +207,7 @@ impl<'p, 'b> Player<'p, 'b> {
         for ((d, &c), &s) in delta.iter_mut().zip(current).zip(start) {
             *d = clamp_mismatch(c - s);
         }
-        self.state = PlayerState {
-            force,
-            irf: j,
-            tau_s: 0.0,
-            duration_s: irf.sample_count.saturating_sub(1) as f32 * portrait.meta().sample_dt_s,
-        };
+        self.state = PlayerState { force, irf: j, tau_s: 0.0, duration_s: irf.sample_count.saturating_sub(1) as f32 * portrait.meta().sample_dt_s };
         Ok(())
     }
 

@@ -10,7 +10,6 @@ use crate::sections::triangles::Triangles;
 use crate::sections::{Portrait, MALFORMED};
 use crate::status::{QvResult, Status};
 
-
 /// An axis-aligned box (min xyz, max xyz) that contains every vertex `reconstruct` gives
 /// for state `q`: the reference's stored box widened by Σᵢ |qᵢ − q_refᵢ| · extentᵢ per
 /// axis (p = p_ref + U (q − q_ref)), plus the rounding of f32 reconstruction.
@@ -85,7 +84,14 @@ fn normalized(n: [f32; 3]) -> [f32; 3] {
     [n[0] * inv, n[1] * inv, n[2] * inv]
 }
 
-fn triangle_normals(portrait: &Portrait<'_>, triangles: &Triangles<'_>, q: &[f32], positions: Option<&[f32]>, range: core::ops::Range<u32>, out: &mut [f32]) -> QvResult<()> {
+fn triangle_normals(
+    portrait: &Portrait<'_>,
+    triangles: &Triangles<'_>,
+    q: &[f32],
+    positions: Option<&[f32]>,
+    range: core::ops::Range<u32>,
+    out: &mut [f32],
+) -> QvResult<()> {
     let position = |vertex: u32| -> QvResult<[f32; 3]> {
         let at = 3 * vertex as usize;
         match positions.map(|all| all.get(at..at + 3)) {

@@ -43,7 +43,8 @@ fn package() -> &'static Package {
         let work = target.join("embedding");
         let _ = std::fs::remove_dir_all(&work);
         std::fs::create_dir_all(&work).unwrap();
-        let out = run(Command::new("bash").arg(".ci/package").arg(work.join("package")).current_dir(ROOT).env("CARGO_TARGET_DIR", &target).env_remove("RUSTFLAGS"));
+        let out =
+            run(Command::new("bash").arg(".ci/package").arg(work.join("package")).current_dir(ROOT).env("CARGO_TARGET_DIR", &target).env_remove("RUSTFLAGS"));
         let staged = PathBuf::from(out.trim().lines().last().expect("package prints its folder"));
         // Unpack the archive itself, so the tests use exactly what ships.
         let archive = staged.with_file_name(format!("{}.tar.gz", staged.file_name().unwrap().to_string_lossy()));
@@ -67,13 +68,7 @@ fn synthetic_bytes() -> Vec<u8> {
 
 fn run(cmd: &mut Command) -> String {
     let out = cmd.output().unwrap_or_else(|e| panic!("cannot run {cmd:?}: {e}"));
-    assert!(
-        out.status.success(),
-        "{cmd:?} failed ({}):\n{}\n{}",
-        out.status,
-        String::from_utf8_lossy(&out.stdout),
-        String::from_utf8_lossy(&out.stderr)
-    );
+    assert!(out.status.success(), "{cmd:?} failed ({}):\n{}\n{}", out.status, String::from_utf8_lossy(&out.stdout), String::from_utf8_lossy(&out.stderr));
     String::from_utf8_lossy(&out.stdout).into_owned()
 }
 
@@ -92,7 +87,14 @@ fn cmake_sample(name: &str) -> PathBuf {
     let p = package();
     let build = p.work.join(format!("build-{name}"));
     let source = p.root.join("samples").join(name);
-    run(Command::new("cmake").arg("-S").arg(&source).arg("-B").arg(&build).arg(format!("-DCMAKE_PREFIX_PATH={}", p.root.display())).arg("-DCMAKE_BUILD_TYPE=Release").env("PATH", SYSTEM_PATH));
+    run(Command::new("cmake")
+        .arg("-S")
+        .arg(&source)
+        .arg("-B")
+        .arg(&build)
+        .arg(format!("-DCMAKE_PREFIX_PATH={}", p.root.display()))
+        .arg("-DCMAKE_BUILD_TYPE=Release")
+        .env("PATH", SYSTEM_PATH));
     run(Command::new("cmake").arg("--build").arg(&build).env("PATH", SYSTEM_PATH));
     build
 }
@@ -146,7 +148,15 @@ fn pkg_config_gives_the_flags_to_link_a_c_program() {
     let flags = run(Command::new("pkg-config").args(["--cflags", "--libs", "--static", "quaver"]).env("PKG_CONFIG_PATH", &pc));
     let exe = p.work.join("quaver_obj_pc");
     let mut cc = Command::new(std::env::var("CC").unwrap_or_else(|_| "cc".into()));
-    cc.args(["-std=c11", "-O2"]).arg(p.root.join("samples/c/main.c")).args(flags.split_whitespace()).arg("-Wl,-Bstatic").arg("-lquaver").arg("-Wl,-Bdynamic").arg("-Wl,--gc-sections").arg("-o").arg(&exe);
+    cc.args(["-std=c11", "-O2"])
+        .arg(p.root.join("samples/c/main.c"))
+        .args(flags.split_whitespace())
+        .arg("-Wl,-Bstatic")
+        .arg("-lquaver")
+        .arg("-Wl,-Bdynamic")
+        .arg("-Wl,--gc-sections")
+        .arg("-o")
+        .arg(&exe);
     run(&mut cc);
     let frames = p.work.join("frames-pc");
     std::fs::create_dir_all(&frames).unwrap();
@@ -239,7 +249,9 @@ fn shaders_validate_and_bind_the_layout_qv_portrait_basis_describes() {
     // Both bind U, p_rest and q as plain f32 arrays (stride 4) in bindings 0, 1, 2 of
     // group 0, and the normal basis in 4 and 5: the vertex-major layout with
     // basis_mode_stride 12 that qv_portrait_basis reports, uploaded as is.
-    for (name, m, bindings) in [("wgsl", &module, vec![0, 1, 2, 4, 5]), ("glsl", &glsl_module, vec![0, 1, 2]), ("glsl+normals", &glsl_normals, vec![0, 1, 2, 4, 5])] {
+    for (name, m, bindings) in
+        [("wgsl", &module, vec![0, 1, 2, 4, 5]), ("glsl", &glsl_module, vec![0, 1, 2]), ("glsl+normals", &glsl_normals, vec![0, 1, 2, 4, 5])]
+    {
         for binding in bindings {
             let var = m.global_variables.iter().find(|(_, v)| v.binding.as_ref().is_some_and(|b| b.group == 0 && b.binding == binding));
             let (_, var) = var.unwrap_or_else(|| panic!("{name}: nothing bound at 0/{binding}"));
@@ -259,7 +271,17 @@ fn shaders_validate_and_bind_the_layout_qv_portrait_basis_describes() {
     // The HLSL mirrors them; nothing here compiles HLSL, so at least it names the same
     // function and registers.
     let hlsl = std::fs::read_to_string(dir.join("quaver.hlsl")).unwrap();
-    for needle in ["float3 quaver_position(uint v)", "float3 quaver_normal(uint v)", "register(t0)", "register(t1)", "register(t2)", "register(t3)", "register(t4)", "SV_VertexID", "vs_main_normals"] {
+    for needle in [
+        "float3 quaver_position(uint v)",
+        "float3 quaver_normal(uint v)",
+        "register(t0)",
+        "register(t1)",
+        "register(t2)",
+        "register(t3)",
+        "register(t4)",
+        "SV_VertexID",
+        "vs_main_normals",
+    ] {
         assert!(hlsl.contains(needle), "quaver.hlsl lacks {needle}");
     }
 }

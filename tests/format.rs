@@ -56,9 +56,8 @@ fn reader_sees_what_the_writer_wrote() {
             assert_eq!(ex.irf_count as usize, originals.len());
             for original in &originals {
                 // The writer orders each entry's IRFs by start q₀; find this one by its start.
-                let j = (ex.irf_first..ex.irf_first + ex.irf_count)
-                    .find(|&j| p.start_states(j, 1).unwrap() == &original.start[..])
-                    .expect("every IRF is stored");
+                let j =
+                    (ex.irf_first..ex.irf_first + ex.irf_count).find(|&j| p.start_states(j, 1).unwrap() == &original.start[..]).expect("every IRF is stored");
                 for (s, want) in original.q.chunks_exact(r).enumerate() {
                     assert!(p.sample(j, s as u32, false, &mut row));
                     for (got, want) in row.iter().zip(want) {
@@ -150,15 +149,45 @@ fn structurally_bad_files_with_a_correct_checksum_are_malformed() {
     const MALFORMED: Result<(), Status> = Err(Status::QV_ERROR_MALFORMED);
     assert_eq!(open_edited(|_| {}), Ok(()));
     // An IRF whose samples run past the trajectory.
-    assert_eq!(open_edited(|b| { let (o, _) = section(b, "IRFT"); put_u32(b, o, 1 << 30); }), MALFORMED);
+    assert_eq!(
+        open_edited(|b| {
+            let (o, _) = section(b, "IRFT");
+            put_u32(b, o, 1 << 30);
+        }),
+        MALFORMED
+    );
     // An IRF with a single sample (no interval to interpolate).
-    assert_eq!(open_edited(|b| { let (o, _) = section(b, "IRFT"); put_u32(b, o + 4, 1); }), MALFORMED);
+    assert_eq!(
+        open_edited(|b| {
+            let (o, _) = section(b, "IRFT");
+            put_u32(b, o + 4, 1);
+        }),
+        MALFORMED
+    );
     // An IRF assigned to a palette entry that does not exist.
-    assert_eq!(open_edited(|b| { let (o, _) = section(b, "IRFT"); put_u32(b, o + 8, 99); }), MALFORMED);
+    assert_eq!(
+        open_edited(|b| {
+            let (o, _) = section(b, "IRFT");
+            put_u32(b, o + 8, 99);
+        }),
+        MALFORMED
+    );
     // An excitation that switches to a force that does not exist.
-    assert_eq!(open_edited(|b| { let (o, _) = section(b, "EXCI"); put_u32(b, o, 7); }), MALFORMED);
+    assert_eq!(
+        open_edited(|b| {
+            let (o, _) = section(b, "EXCI");
+            put_u32(b, o, 7);
+        }),
+        MALFORMED
+    );
     // An excitation whose IRF range includes another entry's IRFs.
-    assert_eq!(open_edited(|b| { let (o, _) = section(b, "EXCI"); put_u32(b, o + 8, 4); }), MALFORMED);
+    assert_eq!(
+        open_edited(|b| {
+            let (o, _) = section(b, "EXCI");
+            put_u32(b, o + 8, 4);
+        }),
+        MALFORMED
+    );
     // Overlapping sections: REST starts inside META.
     assert_eq!(
         open_edited(|b| {
@@ -186,24 +215,85 @@ fn structurally_bad_files_with_a_correct_checksum_are_malformed() {
         MALFORMED
     );
     // A reduced dimension that does not match the section sizes.
-    assert_eq!(open_edited(|b| { let (o, _) = section(b, "META"); put_u32(b, o + 4, 4); }), MALFORMED);
+    assert_eq!(
+        open_edited(|b| {
+            let (o, _) = section(b, "META");
+            put_u32(b, o + 4, 4);
+        }),
+        MALFORMED
+    );
     // Counts far beyond the limits.
-    assert_eq!(open_edited(|b| { let (o, _) = section(b, "META"); put_u32(b, o, u32::MAX); }), MALFORMED);
+    assert_eq!(
+        open_edited(|b| {
+            let (o, _) = section(b, "META");
+            put_u32(b, o, u32::MAX);
+        }),
+        MALFORMED
+    );
     // A name table whose offsets go backwards.
-    assert_eq!(open_edited(|b| { let (o, _) = section(b, "NAME"); put_u32(b, o + 4, 100); }), MALFORMED);
+    assert_eq!(
+        open_edited(|b| {
+            let (o, _) = section(b, "NAME");
+            put_u32(b, o + 4, 100);
+        }),
+        MALFORMED
+    );
     // The same tag twice.
-    assert_eq!(open_edited(|b| { let at = format::HEADER_SIZE + format::SECTION_ENTRY_SIZE; b[at..at + 4].copy_from_slice(b"META"); }), MALFORMED);
+    assert_eq!(
+        open_edited(|b| {
+            let at = format::HEADER_SIZE + format::SECTION_ENTRY_SIZE;
+            b[at..at + 4].copy_from_slice(b"META");
+        }),
+        MALFORMED
+    );
     // A render triangle with a corner past the last vertex (12 vertices, 10 triangles).
-    assert_eq!(open_edited(|b| { let (o, _) = section(b, "TRIS"); put_u32(b, o + 4, 12); }), MALFORMED);
+    assert_eq!(
+        open_edited(|b| {
+            let (o, _) = section(b, "TRIS");
+            put_u32(b, o + 4, 12);
+        }),
+        MALFORMED
+    );
     // Vertex 0's triangle list naming a triangle that does not touch it.
-    assert_eq!(open_edited(|b| { let (o, _) = section(b, "TRIS"); put_u32(b, o + 4 * (1 + 30 + 13), 9); }), MALFORMED);
+    assert_eq!(
+        open_edited(|b| {
+            let (o, _) = section(b, "TRIS");
+            put_u32(b, o + 4 * (1 + 30 + 13), 9);
+        }),
+        MALFORMED
+    );
     // Adjacency offsets that do not end at 3T.
-    assert_eq!(open_edited(|b| { let (o, _) = section(b, "TRIS"); put_u32(b, o + 4 * (1 + 30 + 12), 29); }), MALFORMED);
+    assert_eq!(
+        open_edited(|b| {
+            let (o, _) = section(b, "TRIS");
+            put_u32(b, o + 4 * (1 + 30 + 12), 29);
+        }),
+        MALFORMED
+    );
     // A negative mode extent, and a box whose min exceeds its max (first IRF box).
-    assert_eq!(open_edited(|b| { let (o, _) = section(b, "BNDS"); put_u32(b, o, (-1.0f32).to_bits()); }), MALFORMED);
-    assert_eq!(open_edited(|b| { let (o, _) = section(b, "BNDS"); put_u32(b, o + 4 * (9 + 12), 1e9f32.to_bits()); }), MALFORMED);
+    assert_eq!(
+        open_edited(|b| {
+            let (o, _) = section(b, "BNDS");
+            put_u32(b, o, (-1.0f32).to_bits());
+        }),
+        MALFORMED
+    );
+    assert_eq!(
+        open_edited(|b| {
+            let (o, _) = section(b, "BNDS");
+            put_u32(b, o + 4 * (9 + 12), 1e9f32.to_bits());
+        }),
+        MALFORMED
+    );
     // A normal basis one vertex short.
-    assert_eq!(open_edited(|b| { let at = format::HEADER_SIZE + section_index(b, "NBAS") * format::SECTION_ENTRY_SIZE + 16; let (_, size) = section(b, "NBAS"); b[at..at + 8].copy_from_slice(&(size as u64 - 48).to_le_bytes()); }), MALFORMED);
+    assert_eq!(
+        open_edited(|b| {
+            let at = format::HEADER_SIZE + section_index(b, "NBAS") * format::SECTION_ENTRY_SIZE + 16;
+            let (_, size) = section(b, "NBAS");
+            b[at..at + 8].copy_from_slice(&(size as u64 - 48).to_le_bytes());
+        }),
+        MALFORMED
+    );
     // Extra bytes after the stated end.
     assert_eq!(open_edited(|b| b.extend_from_slice(&[0; 16])), MALFORMED);
 }
@@ -212,15 +302,27 @@ fn structurally_bad_files_with_a_correct_checksum_are_malformed() {
 fn non_finite_floats_are_rejected() {
     const NOT_FINITE: Result<(), Status> = Err(Status::QV_ERROR_NOT_FINITE);
     for (name, nan_at) in [("REST", 4), ("BASI", 8), ("STRT", 0), ("TRAJ", 12), ("TVEL", 0), ("BNDS", 0), ("BNDS", 40), ("NBAS", 0), ("NBAS", 200)] {
-        let edit = |b: &mut Vec<u8>| { let (o, _) = section(b, name); put_u32(b, o + nan_at, f32::NAN.to_bits()); };
+        let edit = |b: &mut Vec<u8>| {
+            let (o, _) = section(b, name);
+            put_u32(b, o + nan_at, f32::NAN.to_bits());
+        };
         assert_eq!(open_edited(edit), NOT_FINITE, "NaN in {name}");
-        let edit = |b: &mut Vec<u8>| { let (o, _) = section(b, name); put_u32(b, o + nan_at, f32::INFINITY.to_bits()); };
+        let edit = |b: &mut Vec<u8>| {
+            let (o, _) = section(b, name);
+            put_u32(b, o + nan_at, f32::INFINITY.to_bits());
+        };
         assert_eq!(open_edited(edit), NOT_FINITE, "inf in {name}");
     }
-    let edit = |b: &mut Vec<u8>| { let (o, _) = section(b, "META"); put_u32(b, o + 24, f32::NAN.to_bits()); };
+    let edit = |b: &mut Vec<u8>| {
+        let (o, _) = section(b, "META");
+        put_u32(b, o + 24, f32::NAN.to_bits());
+    };
     assert_eq!(open_edited(edit), NOT_FINITE, "NaN sample dt");
     // Finite but absurd: past the plausibility bound.
-    let edit = |b: &mut Vec<u8>| { let (o, _) = section(b, "BASI"); put_u32(b, o, 1e30f32.to_bits()); };
+    let edit = |b: &mut Vec<u8>| {
+        let (o, _) = section(b, "BASI");
+        put_u32(b, o, 1e30f32.to_bits());
+    };
     assert_eq!(open_edited(edit), Err(Status::QV_ERROR_MALFORMED));
 }
 

@@ -8,12 +8,7 @@ fn committed_header_matches_a_fresh_generation() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
     let config = cbindgen::Config::from_file(root.join("cbindgen.toml")).expect("cbindgen.toml");
     let mut fresh = Vec::new();
-    cbindgen::Builder::new()
-        .with_crate(root)
-        .with_config(config)
-        .generate()
-        .expect("cbindgen generation")
-        .write(&mut fresh);
+    cbindgen::Builder::new().with_crate(root).with_config(config).generate().expect("cbindgen generation").write(&mut fresh);
     let path = root.join("include/quaver.h");
     if std::env::var_os("QUAVER_BLESS").is_some() {
         std::fs::write(&path, &fresh).expect("write include/quaver.h");

@@ -2,7 +2,7 @@
 //! stored samples, within interpolation error between them, through continuation chains
 //! to rest; errors that change nothing; bit-identical determinism.
 
-use quaver::sections::{normal_basis, triangles, bounds, velocities};
+use quaver::sections::{bounds, normal_basis, triangles, velocities};
 use quaver::{Player, Portrait, Status};
 use quaver_bake::aligned::AlignedBytes;
 use quaver_bake::pack::{self, PackOptions};
@@ -355,7 +355,16 @@ fn reference_normals(xyz: &[f32], triangles: &[[u32; 3]], v: usize) -> Vec<[f64;
             (0..3).for_each(|k| sum[i as usize][k] += n[k]);
         }
     }
-    sum.iter().map(|s| { let l = (s[0] * s[0] + s[1] * s[1] + s[2] * s[2]).sqrt(); if l > 0.0 { s.map(|x| x / l) } else { [0.0; 3] } }).collect()
+    sum.iter()
+        .map(|s| {
+            let l = (s[0] * s[0] + s[1] * s[1] + s[2] * s[2]).sqrt();
+            if l > 0.0 {
+                s.map(|x| x / l)
+            } else {
+                [0.0; 3]
+            }
+        })
+        .collect()
 }
 
 #[test]
@@ -411,7 +420,14 @@ fn the_normal_basis_is_the_triangle_normals_to_first_order() {
     let spec = SyntheticSpec { vertices: 25, reduced_dim: 3, ..Default::default() };
     let (mut data, _) = synthetic(&spec);
     data.rest_positions = (0..25).flat_map(|i| [(i % 5) as f32 * 0.1, (i / 5) as f32 * 0.1, 0.0]).collect();
-    data.triangles = (0..4u32).flat_map(|y| (0..4u32).flat_map(move |x| { let a = 5 * y + x; [[a, a + 1, a + 5], [a + 1, a + 6, a + 5]] })).collect();
+    data.triangles = (0..4u32)
+        .flat_map(|y| {
+            (0..4u32).flat_map(move |x| {
+                let a = 5 * y + x;
+                [[a, a + 1, a + 5], [a + 1, a + 6, a + 5]]
+            })
+        })
+        .collect();
     let exact = AlignedBytes::new(&pack::write(&data, &PackOptions::default().with(triangles::TAG)).unwrap());
     let linear = AlignedBytes::new(&pack::write(&data, &PackOptions::default().with(normal_basis::TAG)).unwrap());
     let (exact, linear) = (Portrait::open(&exact).unwrap(), Portrait::open(&linear).unwrap());

@@ -120,7 +120,15 @@ fn setup(scene: &Scene, base_dir: &Path) -> Result<Stage, String> {
     let rest = sim.rest_positions();
     let rest_u = rest_states
         .iter()
-        .map(|x| x.iter().zip(rest).flat_map(|(a, b)| { let d = a - b; [d.x as f32, d.y as f32, d.z as f32] }).collect())
+        .map(|x| {
+            x.iter()
+                .zip(rest)
+                .flat_map(|(a, b)| {
+                    let d = a - b;
+                    [d.x as f32, d.y as f32, d.z as f32]
+                })
+                .collect()
+        })
         .collect();
     let mass = sim.masses().iter().flat_map(|&m| [m, m, m]).collect();
     Ok(Stage { built, rest_states, rest_u, mass })
@@ -400,9 +408,8 @@ fn quantisation_error(data: &PortraitData, bytes: &[u8]) -> f64 {
 fn coverage(scene: &Scene, sampler: &Sampler<'_>, basis: &Basis, mass: &[f64], data: &PortraitData, walks: usize) -> Result<Vec<(String, f64, f64)>, String> {
     let r = basis.rank();
     let tau_c2 = (data.tau_c_s as f64).powi(2);
-    let metric = |a: &[f32], b: &[f32]| -> f64 {
-        (0..2 * r).map(|i| (a[i] as f64 - b[i] as f64).powi(2) * if i < r { 1.0 } else { tau_c2 }).sum::<f64>().sqrt()
-    };
+    let metric =
+        |a: &[f32], b: &[f32]| -> f64 { (0..2 * r).map(|i| (a[i] as f64 - b[i] as f64).powi(2) * if i < r { 1.0 } else { tau_c2 }).sum::<f64>().sqrt() };
     let norm = {
         let starts: Vec<&Vec<f32>> = data.irfs.iter().map(|i| &i.start).collect();
         let zero = vec![0.0f32; 2 * r];
@@ -444,13 +451,23 @@ impl BakeReport {
         let _ = writeln!(
             s,
             "time: setup {:.1} s, sampling {:.1} s ({} walks run, {} resumed, {} steps), reduction {:.1} s, tabulation {:.1} s",
-            self.seconds_setup, self.seconds_sampling, self.walks_run, self.walks_resumed, self.simulated_steps, self.seconds_reduction, self.seconds_tabulation
+            self.seconds_setup,
+            self.seconds_sampling,
+            self.walks_run,
+            self.walks_resumed,
+            self.simulated_steps,
+            self.seconds_reduction,
+            self.seconds_tabulation
         );
         if self.shard_only {
             let _ = writeln!(s, "shard sampled; run the bake without --shard once every shard is done to merge");
             return s;
         }
-        let _ = writeln!(s, "IRFs: {} excitation, {} continuation; {} samples in contact (walks simulated this run)", self.excitation_irfs, self.continuation_irfs, self.contact_samples);
+        let _ = writeln!(
+            s,
+            "IRFs: {} excitation, {} continuation; {} samples in contact (walks simulated this run)",
+            self.excitation_irfs, self.continuation_irfs, self.contact_samples
+        );
         let captured: Vec<String> = self.captured.iter().take(self.r + 3).enumerate().map(|(i, c)| format!("r={}: {:.5}", i + 1, c)).collect();
         let _ = writeln!(s, "reduction: r = {}; captured energy {}", self.r, captured.join(", "));
         let _ = writeln!(s, "lookup: tau_c {:.4} s, lambda {:.3} /s", self.tau_c_s, self.lambda_per_s);

@@ -114,7 +114,16 @@ fn render_positions(sim: &FemSimulator, embedding: &Option<crate::sim::meshio::E
 }
 
 #[allow(clippy::too_many_arguments)]
-fn simulate(sim: &FemSimulator, rest: &[Vector3<f64>], script: &Script, delay: usize, scene: &Scene, forces: &[usize], steps_per_frame: usize, embedding: &Option<crate::sim::meshio::Embedding>) -> Result<Vec<Vec<Vector3<f64>>>, String> {
+fn simulate(
+    sim: &FemSimulator,
+    rest: &[Vector3<f64>],
+    script: &Script,
+    delay: usize,
+    scene: &Scene,
+    forces: &[usize],
+    steps_per_frame: usize,
+    embedding: &Option<crate::sim::meshio::Embedding>,
+) -> Result<Vec<Vec<Vector3<f64>>>, String> {
     let mut s = sim.clone();
     s.set_state(rest, &vec![Vector3::zeros(); rest.len()]).map_err(|e| e.to_string())?;
     s.set_force(0).map_err(|e| e.to_string())?;
@@ -303,7 +312,10 @@ impl Evaluation {
     pub fn markdown(&self) -> String {
         use std::fmt::Write;
         let mut s = String::new();
-        let _ = writeln!(s, "| regime | scripts | rel. RMS error (mean) | p95 | max | RMS error (m) | 1-frame-late yardstick | error / yardstick | pop ratio (max) |");
+        let _ = writeln!(
+            s,
+            "| regime | scripts | rel. RMS error (mean) | p95 | max | RMS error (m) | 1-frame-late yardstick | error / yardstick | pop ratio (max) |"
+        );
         let _ = writeln!(s, "| --- | --- | --- | --- | --- | --- | --- | --- | --- |");
         for regime in [Regime::Single, Regime::Sparse, Regime::Dense] {
             let rows: Vec<&ScriptResult> = self.results.iter().filter(|r| r.regime == regime).collect();
@@ -317,7 +329,19 @@ impl Evaluation {
             let pops = rows.iter().map(|r| r.pop_ratio).fold(0.0, f64::max);
             let p95 = percentile(&mut errors, 0.95);
             let max = errors.iter().copied().fold(0.0, f64::max);
-            let _ = writeln!(s, "| {} | {} | {:.1}% | {:.1}% | {:.1}% | {:.2e} | {:.1}% | {:.2} | {:.2} |", regime.name(), rows.len(), 100.0 * mean, 100.0 * p95, 100.0 * max, metres, 100.0 * yard, mean / yard.max(1e-300), pops);
+            let _ = writeln!(
+                s,
+                "| {} | {} | {:.1}% | {:.1}% | {:.1}% | {:.2e} | {:.1}% | {:.2} | {:.2} |",
+                regime.name(),
+                rows.len(),
+                100.0 * mean,
+                100.0 * p95,
+                100.0 * max,
+                metres,
+                100.0 * yard,
+                mean / yard.max(1e-300),
+                pops
+            );
         }
         let t = &self.timings;
         let _ = writeln!(s);
@@ -370,7 +394,13 @@ impl Evaluation {
         let x = |f: usize| left + (w - left - 20.0) * f as f64 / (frames - 1) as f64;
         let y = |m: f64| (h - bottom) - (h - bottom - 20.0) * (m.min(top_m) / top_m);
         let mut svg = format!("<svg xmlns='http://www.w3.org/2000/svg' width='{w}' height='{h}' font-family='sans-serif' font-size='12'>\n<rect width='100%' height='100%' fill='white'/>\n");
-        svg += &format!("<line x1='{left}' y1='{}' x2='{}' y2='{}' stroke='black'/><line x1='{left}' y1='20' x2='{left}' y2='{}' stroke='black'/>\n", h - bottom, w - 20.0, h - bottom, h - bottom);
+        svg += &format!(
+            "<line x1='{left}' y1='{}' x2='{}' y2='{}' stroke='black'/><line x1='{left}' y1='20' x2='{left}' y2='{}' stroke='black'/>\n",
+            h - bottom,
+            w - 20.0,
+            h - bottom,
+            h - bottom
+        );
         for k in 0..=4 {
             let m = top_m * k as f64 / 4.0;
             svg += &format!("<text x='{}' y='{}' text-anchor='end'>{:.1}</text>\n", left - 5.0, y(m) + 4.0, 1e3 * m);
@@ -426,9 +456,18 @@ impl SweepPoint {
 }
 
 pub fn sweep_markdown(points: &[SweepPoint], simulator_ms_per_frame: f64) -> String {
-    let mut s = String::from("| variant | r | mean rel. error | player ns/frame | reconstruction ns/frame | portrait bytes |\n| --- | --- | --- | --- | --- | --- |\n");
+    let mut s =
+        String::from("| variant | r | mean rel. error | player ns/frame | reconstruction ns/frame | portrait bytes |\n| --- | --- | --- | --- | --- | --- |\n");
     for p in points {
-        s += &format!("| {} | {} | {:.1}% | {:.0} | {:.0} | {} |\n", p.label, p.r, 100.0 * p.mean_error, p.player_ns_per_frame, p.reconstruction_ns_per_frame, p.portrait_bytes);
+        s += &format!(
+            "| {} | {} | {:.1}% | {:.0} | {:.0} | {} |\n",
+            p.label,
+            p.r,
+            100.0 * p.mean_error,
+            p.player_ns_per_frame,
+            p.reconstruction_ns_per_frame,
+            p.portrait_bytes
+        );
     }
     s += &format!("| full simulator | - | 0 (reference) | {:.0} | - | - |\n", simulator_ms_per_frame * 1e6);
     s
@@ -453,7 +492,13 @@ pub fn error_vs_runtime_svg(points: &[SweepPoint], simulator_ms_per_frame: f64) 
     let x = |ns: f64| left + (w - left - 30.0) * (ns.log10() - lo) / (hi - lo);
     let y = |e: f64| (h - bottom) - (h - bottom - 20.0) * (e.min(top) / top);
     let mut svg = format!("<svg xmlns='http://www.w3.org/2000/svg' width='{w}' height='{h}' font-family='sans-serif' font-size='11'>\n<rect width='100%' height='100%' fill='white'/>\n");
-    svg += &format!("<line x1='{left}' y1='{}' x2='{}' y2='{}' stroke='black'/><line x1='{left}' y1='20' x2='{left}' y2='{}' stroke='black'/>\n", h - bottom, w - 30.0, h - bottom, h - bottom);
+    svg += &format!(
+        "<line x1='{left}' y1='{}' x2='{}' y2='{}' stroke='black'/><line x1='{left}' y1='20' x2='{left}' y2='{}' stroke='black'/>\n",
+        h - bottom,
+        w - 30.0,
+        h - bottom,
+        h - bottom
+    );
     let mut decade = lo;
     while decade <= hi {
         let ns = 10f64.powf(decade);
@@ -470,7 +515,13 @@ pub fn error_vs_runtime_svg(points: &[SweepPoint], simulator_ms_per_frame: f64) 
         let (px, py) = (x(total(p)), y(p.mean_error));
         svg += &format!("<circle cx='{px:.1}' cy='{py:.1}' r='4' fill='#1f77b4'/><text x='{:.1}' y='{:.1}'>{}</text>\n", px + 6.0, py - 4.0, p.label);
     }
-    svg += &format!("<circle cx='{:.1}' cy='{:.1}' r='5' fill='#d62728'/><text x='{:.1}' y='{:.1}' text-anchor='end'>full simulator</text>\n", x(sim_ns), y(0.0), x(sim_ns) - 6.0, y(0.0) - 6.0);
+    svg += &format!(
+        "<circle cx='{:.1}' cy='{:.1}' r='5' fill='#d62728'/><text x='{:.1}' y='{:.1}' text-anchor='end'>full simulator</text>\n",
+        x(sim_ns),
+        y(0.0),
+        x(sim_ns) - 6.0,
+        y(0.0) - 6.0
+    );
     svg + "</svg>\n"
 }
 
@@ -600,7 +651,12 @@ pub fn linear_modal_baseline(truth: &Truth, scene: &Scene, base_dir: &Path, r: u
 /// Scores a run-time baseline on the scripts of `truth`. `frame(first, hits)` applies this
 /// frame's hits and advances the model one frame (`first`: start the script from rest),
 /// returning render positions; its time is the baseline's run time per frame.
-fn score_baseline(truth: &Truth, label: &str, r: usize, mut frame: impl FnMut(bool, &[u32]) -> Result<Vec<Vector3<f64>>, String>) -> Result<SweepPoint, String> {
+fn score_baseline(
+    truth: &Truth,
+    label: &str,
+    r: usize,
+    mut frame: impl FnMut(bool, &[u32]) -> Result<Vec<Vector3<f64>>, String>,
+) -> Result<SweepPoint, String> {
     let (mut error_sum, mut seconds, mut frames_total) = (0.0, 0.0, 0usize);
     for (script, frames) in truth.scripts.iter().zip(&truth.frames) {
         let (mut err2, mut disp2) = (0.0, 0.0);

@@ -12,7 +12,8 @@ pub fn describe(portrait: &Portrait<'_>) -> String {
     let bytes = portrait.bytes();
     let mut out = String::new();
     let total = bytes.len() as f64;
-    let _ = writeln!(out, "portrait: {} bytes, format v{}.{}", bytes.len(), u16::from_le_bytes([bytes[8], bytes[9]]), u16::from_le_bytes([bytes[10], bytes[11]]));
+    let _ =
+        writeln!(out, "portrait: {} bytes, format v{}.{}", bytes.len(), u16::from_le_bytes([bytes[8], bytes[9]]), u16::from_le_bytes([bytes[10], bytes[11]]));
     let _ = writeln!(
         out,
         "vertices {}  r {}  excitations {}  forces {}  IRFs {}  samples {}",

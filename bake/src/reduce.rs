@@ -116,7 +116,11 @@ pub fn mass_pca(snapshots: &dyn Snapshots, mass: &[f64], max_r: usize, tolerance
                     for k in 0..l {
                         x += q[(i, k)] * w[(k, j)];
                     }
-                    if sqrt_m[i] > 0.0 { x / sqrt_m[i] } else { 0.0 }
+                    if sqrt_m[i] > 0.0 {
+                        x / sqrt_m[i]
+                    } else {
+                        0.0
+                    }
                 })
                 .collect()
         })

@@ -44,7 +44,13 @@ pub struct Sampler<'a> {
 }
 
 fn flatten(x: &[Vector3<f64>], reference: &[Vector3<f64>]) -> Vec<f32> {
-    x.iter().zip(reference).flat_map(|(a, b)| { let d = a - b; [d.x as f32, d.y as f32, d.z as f32] }).collect()
+    x.iter()
+        .zip(reference)
+        .flat_map(|(a, b)| {
+            let d = a - b;
+            [d.x as f32, d.y as f32, d.z as f32]
+        })
+        .collect()
 }
 
 fn flatten_v(v: &[Vector3<f64>]) -> Vec<f32> {

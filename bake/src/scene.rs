@@ -11,8 +11,8 @@ use serde::Deserialize;
 use crate::pack::{Choice, PackOptions};
 use crate::sim::fem::{ForceField, Region};
 use crate::sim::material::{Material, Model};
-use crate::sim::meshio::{self, Embedding};
 use crate::sim::mesh::TetMesh;
+use crate::sim::meshio::{self, Embedding};
 use crate::sim::obstacle::Obstacle;
 use crate::sim::{generate, FemSimulator, SimConfig};
 

@@ -77,7 +77,9 @@ pub fn markdown(rows: &[Row]) -> String {
     let mut s = String::from("| variant | result | r | mean rel. error | yardstick | pop ratio |\n| --- | --- | --- | --- | --- | --- |\n");
     for row in rows {
         match &row.outcome {
-            Ok((r, error, yardstick, pops)) => s += &format!("| {} | baked and evaluated | {r} | {:.1}% | {:.1}% | {:.2} |\n", row.name, 100.0 * error, 100.0 * yardstick, pops),
+            Ok((r, error, yardstick, pops)) => {
+                s += &format!("| {} | baked and evaluated | {r} | {:.1}% | {:.1}% | {:.2} |\n", row.name, 100.0 * error, 100.0 * yardstick, pops)
+            }
             Err(e) => s += &format!("| {} | failed: {} | | | | |\n", row.name, e.replace('|', "/")),
         }
     }

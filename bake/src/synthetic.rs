@@ -134,8 +134,7 @@ pub fn synthetic(spec: &SyntheticSpec) -> (PortraitData, SyntheticSystem) {
             irfs.push(IrfData { entry: Entry::Excitation(e as u32), start, q, qdot });
             // Continuation chain until near rest.
             for _ in 0..40 {
-                let dist: f64 = qe.iter().zip(&system.rest[force]).map(|(a, b)| (a - b) * (a - b)).sum::<f64>()
-                    + ve.iter().map(|v| v * v * 0.01).sum::<f64>();
+                let dist: f64 = qe.iter().zip(&system.rest[force]).map(|(a, b)| (a - b) * (a - b)).sum::<f64>() + ve.iter().map(|v| v * v * 0.01).sum::<f64>();
                 if dist.sqrt() < 1e-3 {
                     break;
                 }

@@ -54,7 +54,8 @@ fn tiny_scene_bakes_opens_in_c_and_replays_the_simulation() {
     let scene = Scene::parse(SCENE, Path::new("tiny.toml")).unwrap();
     let mut sim = scene.build(Path::new(".")).unwrap().simulator;
     sim.solve_static().unwrap();
-    let impulse: Vec<Vector3<f64>> = sim.rest_positions().iter().zip(sim.masses()).map(|(p, m)| if p.x >= 0.3 { Vector3::new(0.0, 0.0, 0.8 * m) } else { Vector3::zeros() }).collect();
+    let impulse: Vec<Vector3<f64>> =
+        sim.rest_positions().iter().zip(sim.masses()).map(|(p, m)| if p.x >= 0.3 { Vector3::new(0.0, 0.0, 0.8 * m) } else { Vector3::zeros() }).collect();
     sim.apply_impulse(&impulse).unwrap();
     let portrait = Portrait::open(&bytes).unwrap();
     let mut buffer = vec![0.0; Player::buffer_len(&portrait)];
@@ -179,7 +180,15 @@ fn sweeps_reuse_the_walks_and_the_player_survives_random_stress() {
     let full = made.iter().find(|(v, _)| v.label == format!("r={}", report.r)).unwrap();
     let truncated = made.iter().find(|(v, _)| v.label == "r=1").unwrap();
     assert!(truncated.1.as_ref().unwrap().len() < full.1.as_ref().unwrap().len());
-    let f32_full = quaver_bake::bake::variants(&scene, SCENE, Path::new("."), &out, &[quaver_bake::bake::Variant { encoding: quaver::Encoding::Fixed16, ..full.0.clone() }]).unwrap().portraits;
+    let f32_full = quaver_bake::bake::variants(
+        &scene,
+        SCENE,
+        Path::new("."),
+        &out,
+        &[quaver_bake::bake::Variant { encoding: quaver::Encoding::Fixed16, ..full.0.clone() }],
+    )
+    .unwrap()
+    .portraits;
     assert!(f32_full[0].1.as_ref().unwrap() == &bytes, "the unmodified variant is not the baked portrait");
     // Player stress: random dt in [0, 0.1] s and excitations, never a NaN.
     let aligned = AlignedBytes::new(&bytes);
@@ -204,7 +213,10 @@ fn a_baked_beam_has_outward_normals_and_bounds_that_hold_its_motion() {
     let mut normals = vec![0.0f32; 3 * v as usize];
     player.normals(Some(&rest), 0, v, &mut normals).unwrap();
     let (lo, hi) = rest.chunks_exact(3).fold(([f32::MAX; 3], [f32::MIN; 3]), |(mut lo, mut hi), p| {
-        (0..3).for_each(|a| { lo[a] = lo[a].min(p[a]); hi[a] = hi[a].max(p[a]); });
+        (0..3).for_each(|a| {
+            lo[a] = lo[a].min(p[a]);
+            hi[a] = hi[a].max(p[a]);
+        });
         (lo, hi)
     });
     let center: Vec<f32> = (0..3).map(|a| 0.5 * (lo[a] + hi[a])).collect();

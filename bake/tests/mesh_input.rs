@@ -54,7 +54,8 @@ fn the_open_teapot_embeds_with_every_render_vertex_carried_by_a_tet() {
 }
 
 /// A unit cube as five tets (corner ids 1..8 in Gmsh numbering).
-const CUBE_NODES: [[f64; 3]; 8] = [[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [1.0, 1.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [1.0, 0.0, 1.0], [1.0, 1.0, 1.0], [0.0, 1.0, 1.0]];
+const CUBE_NODES: [[f64; 3]; 8] =
+    [[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [1.0, 1.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [1.0, 0.0, 1.0], [1.0, 1.0, 1.0], [0.0, 1.0, 1.0]];
 const CUBE_TETS: [[usize; 4]; 5] = [[1, 2, 4, 5], [2, 3, 4, 7], [2, 5, 6, 7], [4, 5, 7, 8], [2, 4, 5, 7]];
 
 fn cube_volume(mesh: &quaver_bake::sim::mesh::TetMesh) -> f64 {
@@ -71,7 +72,8 @@ fn gmsh_2_and_4_and_tetgen_files_give_the_same_cube() {
     let tags: String = (1..=8).map(|i| format!("{i}\n")).collect();
     let coords: String = CUBE_NODES.iter().map(|p| format!("{} {} {}\n", p[0], p[1], p[2])).collect();
     let elems4: String = CUBE_TETS.iter().enumerate().map(|(i, t)| format!("{} {} {} {} {}\n", i + 1, t[0], t[1], t[2], t[3])).collect();
-    let v4 = format!("$MeshFormat\n4.1 0 8\n$EndMeshFormat\n$Nodes\n1 8 1 8\n3 1 0 8\n{tags}{coords}$EndNodes\n$Elements\n1 5 1 5\n3 1 4 5\n{elems4}$EndElements\n");
+    let v4 =
+        format!("$MeshFormat\n4.1 0 8\n$EndMeshFormat\n$Nodes\n1 8 1 8\n3 1 0 8\n{tags}{coords}$EndNodes\n$Elements\n1 5 1 5\n3 1 4 5\n{elems4}$EndElements\n");
     let p4 = scratch("cube4.msh");
     std::fs::write(&p4, v4).unwrap();
     let node = scratch("cube.node");

@@ -33,7 +33,11 @@ fn run(case: &Case) -> Result<(f64, f64), String> {
         .zip(sim.masses())
         .map(|(p, m)| {
             if case.crush {
-                if p.z > 0.0 { Vector3::new(0.0, 0.0, -case.kick_m_s * m) } else { Vector3::zeros() }
+                if p.z > 0.0 {
+                    Vector3::new(0.0, 0.0, -case.kick_m_s * m)
+                } else {
+                    Vector3::zeros()
+                }
             } else if p.x > 0.25 {
                 Vector3::new(0.0, 0.3, -1.0).normalize() * (case.kick_m_s * m)
             } else {

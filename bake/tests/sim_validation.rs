@@ -258,4 +258,3 @@ fn the_reduced_simulation_is_the_full_one_in_a_complete_basis_and_modal_in_a_mod
     println!("reduced simulation, 6 linear modes: {:.2}%", 100.0 * reduced.mean_error);
     assert!(reduced.mean_error < 0.10, "6-mode reduced simulation {:.1}% off a linear simulation", 100.0 * reduced.mean_error);
 }
-

@@ -148,7 +148,11 @@ fn eval(scene_path: &Path, portrait_path: &Path, out: &Path, scripts: usize, swe
         points.push(eval::reduced_simulation_baseline(&truth, &scene, base, &sweep.basis.modes)?);
         let sim_ms = truth.simulator_ms_per_frame;
         print!("{}", eval::sweep_markdown(&points, sim_ms));
-        for (name, text) in [("sweep.md", eval::sweep_markdown(&points, sim_ms)), ("sweep.csv", eval::sweep_csv(&points, sim_ms)), ("error_vs_runtime.svg", eval::error_vs_runtime_svg(&points, sim_ms))] {
+        for (name, text) in [
+            ("sweep.md", eval::sweep_markdown(&points, sim_ms)),
+            ("sweep.csv", eval::sweep_csv(&points, sim_ms)),
+            ("error_vs_runtime.svg", eval::error_vs_runtime_svg(&points, sim_ms)),
+        ] {
             std::fs::write(out.join(name), text).map_err(|e| format!("{}: {e}", out.join(name).display()))?;
         }
     }
@@ -162,7 +166,11 @@ fn eval(scene_path: &Path, portrait_path: &Path, out: &Path, scripts: usize, swe
             return Err("player stress produced a non-finite state".into());
         }
     }
-    println!("wrote {} (report.md, results.csv, error_over_time.svg, preview.svg, preview.gif{})", out.display(), if sweep { ", sweep.md, sweep.csv, error_vs_runtime.svg" } else { "" });
+    println!(
+        "wrote {} (report.md, results.csv, error_over_time.svg, preview.svg, preview.gif{})",
+        out.display(),
+        if sweep { ", sweep.md, sweep.csv, error_vs_runtime.svg" } else { "" }
+    );
     Ok(())
 }
 
@@ -233,7 +241,10 @@ fn demo(out: &Path) -> Result<(), String> {
     write_previews(out, &truth, &bytes)?;
     print!("{}", evaluation.markdown());
     let s = eval::stress(&bytes, 1_000_000, scene.sampling.seed)?;
-    println!("player stress: {} random advances and {} excitations in {:.2} s: all finite {}, largest |q| {:.3e}", s.advances, s.excitations, s.seconds, s.all_finite, s.max_abs_q);
+    println!(
+        "player stress: {} random advances and {} excitations in {:.2} s: all finite {}, largest |q| {:.3e}",
+        s.advances, s.excitations, s.seconds, s.all_finite, s.max_abs_q
+    );
     println!("wrote {}/report.md, results.csv, error_over_time.svg, preview.svg, preview.gif", out.display());
     Ok(())
 }

@@ -1,8 +1,8 @@
 //! `BASI`: the displacement basis U, f32 [V][r][3], vertex-major (required).
 
 use crate::bytes::{exact, f32s, product};
-use crate::sections::{all_plausible, Portrait};
 use crate::sections::meta::Meta;
+use crate::sections::{all_plausible, Portrait};
 use crate::sections::{fourcc, SectionInfo, Unbuilt};
 use crate::status::QvResult;
 

@@ -3,9 +3,9 @@
 //! and per IRF over all its samples (N × 6), each as the player reconstructs them.
 
 use crate::bytes::f32s;
-use crate::sections::{plausible, Portrait, MALFORMED};
 use crate::sections::meta::Meta;
 use crate::sections::{fourcc, slot, SectionInfo, Unbuilt};
+use crate::sections::{plausible, Portrait, MALFORMED};
 use crate::status::QvResult;
 
 pub const TAG: u32 = fourcc(b"BNDS");

@@ -1,9 +1,9 @@
 //! `EXCI`: per excitation its force, its IRF range and its duration (required).
 
 use crate::bytes::{exact, product, record, u32s, RECORD_SIZE};
-use crate::sections::{in_range, Portrait, MALFORMED};
 use crate::sections::meta::Meta;
 use crate::sections::{fourcc, SectionInfo, Unbuilt};
+use crate::sections::{in_range, Portrait, MALFORMED};
 use crate::status::{QvResult, Status};
 
 pub const TAG: u32 = fourcc(b"EXCI");

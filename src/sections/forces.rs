@@ -2,8 +2,8 @@
 //! R_k, f32 [K][r] (required).
 
 use crate::bytes::{exact, f32s, product, record, u32s, RECORD_SIZE};
-use crate::sections::{all_plausible, in_range, Portrait, MALFORMED};
 use crate::sections::meta::Meta;
+use crate::sections::{all_plausible, in_range, Portrait, MALFORMED};
 use crate::sections::{fourcc, SectionInfo, Unbuilt};
 use crate::status::QvResult;
 

@@ -1,9 +1,9 @@
 //! `IRFT`: per IRF its sample range and the palette entry it belongs to (required).
 
 use crate::bytes::{exact, product, record, u32s, RECORD_SIZE};
-use crate::sections::{in_range, Portrait, MALFORMED};
 use crate::sections::meta::Meta;
 use crate::sections::{fourcc, SectionInfo, Unbuilt};
+use crate::sections::{in_range, Portrait, MALFORMED};
 use crate::status::QvResult;
 
 pub const TAG: u32 = fourcc(b"IRFT");

@@ -182,6 +182,7 @@ pub fn info(tag: u32) -> Option<&'static SectionInfo> {
 
 /// Registry position of a registered tag, for the section modules' own constants;
 /// a tag missing from `REGISTRY` fails to compile.
+#[allow(clippy::panic)] // evaluated only in constants: a missing tag is a compile error
 pub(crate) const fn slot(tag: u32) -> usize {
     match slot_of(tag) {
         Some(i) => i,

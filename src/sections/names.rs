@@ -2,8 +2,8 @@
 //! `qv_portrait_find_excitation` and `qv_portrait_excitation_name`.
 
 use crate::bytes::u32_at;
-use crate::sections::{Portrait, MALFORMED};
 use crate::sections::{fourcc, slot, SectionInfo, Unbuilt};
+use crate::sections::{Portrait, MALFORMED};
 use crate::status::{QvResult, Status};
 
 pub const TAG: u32 = fourcc(b"NAME");

@@ -2,8 +2,8 @@
 //! (optional, v1.2): a vertex's normal is normalize(n_rest + N q).
 
 use crate::bytes::{exact, f32s, product};
-use crate::sections::{all_plausible, Portrait, MALFORMED};
 use crate::sections::meta::Meta;
+use crate::sections::{all_plausible, Portrait, MALFORMED};
 use crate::sections::{fourcc, slot, SectionInfo, Unbuilt};
 use crate::status::QvResult;
 

@@ -1,8 +1,8 @@
 //! `REST`: rest positions p_rest of the render vertices, f32 [V][3] (required).
 
 use crate::bytes::{exact, f32s, product};
-use crate::sections::{all_plausible, Portrait};
 use crate::sections::meta::Meta;
+use crate::sections::{all_plausible, Portrait};
 use crate::sections::{fourcc, SectionInfo, Unbuilt};
 use crate::status::QvResult;
 

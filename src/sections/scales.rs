@@ -3,8 +3,8 @@
 
 use crate::bytes::{exact, f32s, product};
 use crate::format::Encoding;
-use crate::sections::{all_plausible, plausible, Portrait, MALFORMED};
 use crate::sections::meta::Meta;
+use crate::sections::{all_plausible, plausible, Portrait, MALFORMED};
 use crate::sections::{fourcc, SectionInfo, Unbuilt};
 use crate::status::QvResult;
 

@@ -2,8 +2,8 @@
 //! (required).
 
 use crate::bytes::{exact, f32s, product};
-use crate::sections::{all_plausible, Portrait};
 use crate::sections::meta::Meta;
+use crate::sections::{all_plausible, Portrait};
 use crate::sections::{fourcc, SectionInfo, Unbuilt};
 use crate::status::QvResult;
 

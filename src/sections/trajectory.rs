@@ -3,9 +3,9 @@
 
 use crate::bytes::{exact, f16_to_f32, f32s, product, u16s};
 use crate::format::Encoding;
-use crate::sections::{plausible, Portrait};
 use crate::sections::meta::Meta;
 use crate::sections::{fourcc, SectionInfo, Unbuilt};
+use crate::sections::{plausible, Portrait};
 use crate::status::QvResult;
 
 pub const TAG: u32 = fourcc(b"TRAJ");

@@ -2,8 +2,8 @@
 //! v1.1): `[T: u32][corners: 3T u32][offsets: V + 1 u32][incident: 3T u32]`.
 
 use crate::bytes::{u32_at, u32s};
-use crate::sections::{Portrait, MALFORMED};
 use crate::sections::{fourcc, slot, SectionInfo, Unbuilt};
+use crate::sections::{Portrait, MALFORMED};
 use crate::status::QvResult;
 
 pub const TAG: u32 = fourcc(b"TRIS");

@@ -49,4 +49,3 @@ fn boxes(portrait: &quaver::Portrait<'_>) -> Vec<f32> {
     }
     out
 }
-

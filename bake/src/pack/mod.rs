@@ -147,7 +147,6 @@ impl PortraitData {
     }
 }
 
-
 /// Whether to write an optional section.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Choice {
@@ -180,8 +179,11 @@ pub struct Writer {
     pub accepts_auto: bool,
     /// The section's bytes, or `None` when there is nothing to write (no triangles, or
     /// `Auto` decided against it). `written` holds the sections laid out before it.
-    pub encode: fn(&Context<'_>, Choice, &[Section]) -> Result<Option<Vec<u8>>, PackError>,
+    pub encode: Encoder,
 }
+
+/// A section writer: the bytes, or `None` for nothing to write.
+pub type Encoder = fn(&Context<'_>, Choice, &[Section]) -> Result<Option<Vec<u8>>, PackError>;
 
 /// The writer of optional section `tag`.
 pub fn writer(tag: u32) -> Option<&'static Writer> {

@@ -3,7 +3,8 @@
 
 use super::{f32_bytes, Choice, Context, PackError, Section, Writer};
 
-pub(super) const WRITER: Writer = Writer { tag: quaver::sections::normal_basis::TAG, key: "normal_basis", scene_default: Choice::Off, accepts_auto: false, encode };
+pub(super) const WRITER: Writer =
+    Writer { tag: quaver::sections::normal_basis::TAG, key: "normal_basis", scene_default: Choice::Off, accepts_auto: false, encode };
 
 fn encode(cx: &Context<'_>, _: Choice, _: &[Section]) -> Result<Option<Vec<u8>>, PackError> {
     let data = cx.data;
@@ -47,4 +48,3 @@ pub fn normal_basis(rest_positions: &[f32], basis: &[f32], r: usize, triangles: 
     }
     (rest.iter().map(|&x| x as f32).collect(), derivatives.iter().map(|&x| x as f32).collect())
 }
-

@@ -518,7 +518,14 @@ impl FemSimulator {
     }
 
     /// Newton on E from `x`, over all free DOFs or, with `subspace`, within it.
-    fn minimize(&mut self, mut x: Vec<Vector3<f64>>, t: &StepTerms, max_iterations: usize, absolute_tolerance_m: f64, subspace: Option<&Subspace>) -> Result<(Vec<Vector3<f64>>, StepReport), SimError> {
+    fn minimize(
+        &mut self,
+        mut x: Vec<Vector3<f64>>,
+        t: &StepTerms,
+        max_iterations: usize,
+        absolute_tolerance_m: f64,
+        subspace: Option<&Subspace>,
+    ) -> Result<(Vec<Vector3<f64>>, StepReport), SimError> {
         let mut report = StepReport::default();
         let mut energy = self.objective(&x, t);
         if !energy.is_finite() {
@@ -532,7 +539,9 @@ impl FemSimulator {
                 return Err(SimError::NotFinite("forces or stiffness"));
             }
             let d = match subspace {
-                Some(s) => s.newton_direction(&self.pattern, &values, &gradient).ok_or(SimError::Solver("the reduced Newton system has no Cholesky factor".into()))?,
+                Some(s) => {
+                    s.newton_direction(&self.pattern, &values, &gradient).ok_or(SimError::Solver("the reduced Newton system has no Cholesky factor".into()))?
+                }
                 None => self.direction(&gradient, &mut values, &mut report),
             };
             let mut dx = vec![Vector3::zeros(); x.len()];
@@ -677,11 +686,7 @@ impl FemSimulator {
         // Start Newton from the inertial prediction when it is outside every obstacle.
         let predicted: Vec<Vector3<f64>> = terms.target.clone();
         let start = if self.objective(&predicted, &terms).is_finite() { predicted } else { self.x.clone() };
-        let start = start
-            .into_iter()
-            .enumerate()
-            .map(|(v, p)| if self.dof_of[v].is_some() { p } else { self.mesh.positions[v] })
-            .collect();
+        let start = start.into_iter().enumerate().map(|(v, p)| if self.dof_of[v].is_some() { p } else { self.mesh.positions[v] }).collect();
         let max = self.config.max_newton_iterations;
         let (x, report) = self.minimize(start, &terms, max, self.tolerance_m, subspace)?;
         let v: Vec<Vector3<f64>> = x.iter().zip(&self.x).map(|(a, b)| (a - b) / h).collect();

@@ -9,11 +9,8 @@ use super::mesh::{Lattice, TetMesh};
 pub fn beam(length_m: f64, width_m: f64, height_m: f64, cells_through: usize) -> TetMesh {
     let cell = height_m / cells_through.max(1) as f64;
     let lo = Vector3::new(0.0, -width_m / 2.0, -height_m / 2.0);
-    let lattice = Lattice {
-        origin: lo,
-        cell,
-        dims: [(length_m / cell).round().max(1.0) as usize, (width_m / cell).round().max(1.0) as usize, cells_through.max(1)],
-    };
+    let lattice =
+        Lattice { origin: lo, cell, dims: [(length_m / cell).round().max(1.0) as usize, (width_m / cell).round().max(1.0) as usize, cells_through.max(1)] };
     lattice.tetrahedralize(|_| true)
 }
 

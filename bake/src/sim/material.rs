@@ -147,7 +147,7 @@ fn project_psd(h: Matrix9) -> Matrix9 {
         return h;
     }
     let clamped = eig.eigenvalues.map(|l| l.max(0.0));
-    &eig.eigenvectors * SMatrix::<f64, 9, 9>::from_diagonal(&clamped) * eig.eigenvectors.transpose()
+    eig.eigenvectors * SMatrix::<f64, 9, 9>::from_diagonal(&clamped) * eig.eigenvectors.transpose()
 }
 
 /// Rotation-variant SVD F = U Σ Vᵀ with U, V proper rotations: for an inverted element

@@ -49,11 +49,7 @@ pub struct Embedding {
 impl Embedding {
     /// Render-vertex positions from tet-vertex positions.
     pub fn apply(&self, mesh: &TetMesh, x: &[Vector3<f64>]) -> Vec<Vector3<f64>> {
-        self.tet
-            .iter()
-            .zip(&self.weights)
-            .map(|(&t, w)| mesh.tets[t].iter().zip(w).map(|(&v, &wi)| x[v] * wi).sum())
-            .collect()
+        self.tet.iter().zip(&self.weights).map(|(&t, w)| mesh.tets[t].iter().zip(w).map(|(&v, &wi)| x[v] * wi).sum()).collect()
     }
 }
 
@@ -206,7 +202,10 @@ pub fn load_tetgen(node_path: &Path) -> Result<TetMesh, MeshError> {
         let mut tet = [0; 4];
         for (j, slot) in tet.iter_mut().enumerate() {
             let id: usize = number(&ele_path, l, t.get(1 + j), "vertex index")?;
-            *slot = id.checked_sub(base).filter(|&v| v < n).ok_or_else(|| error(&ele_path, Some(l), format!("vertex index {id} is not a node of {}", node_path.display())))?;
+            *slot = id
+                .checked_sub(base)
+                .filter(|&v| v < n)
+                .ok_or_else(|| error(&ele_path, Some(l), format!("vertex index {id} is not a node of {}", node_path.display())))?;
         }
         tets.push(tet);
     }
@@ -355,11 +354,8 @@ pub fn embed_surface(surface: &SurfaceMesh, cell_m: f64) -> Result<(TetMesh, Emb
     for p in &surface.positions {
         let candidates = by_cell.get(&cell_of(p)).ok_or("a render vertex fell outside the lattice")?;
         // The tet that contains p best (largest smallest barycentric weight).
-        let (tet, weights) = candidates
-            .iter()
-            .map(|&t| (t, barycentric(&mesh, t, p)))
-            .max_by(|a, b| min4(&a.1).total_cmp(&min4(&b.1)))
-            .ok_or("empty lattice cell")?;
+        let (tet, weights) =
+            candidates.iter().map(|&t| (t, barycentric(&mesh, t, p))).max_by(|a, b| min4(&a.1).total_cmp(&min4(&b.1))).ok_or("empty lattice cell")?;
         embedding.tet.push(tet);
         embedding.weights.push(weights);
     }

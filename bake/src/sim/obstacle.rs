@@ -7,10 +7,19 @@ use nalgebra::{Matrix3, Vector3};
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Obstacle {
     /// Half-space boundary: points with (x − point)·normal ≥ 0 are outside.
-    Plane { point: Vector3<f64>, normal: Vector3<f64> },
-    Sphere { center: Vector3<f64>, radius: f64 },
+    Plane {
+        point: Vector3<f64>,
+        normal: Vector3<f64>,
+    },
+    Sphere {
+        center: Vector3<f64>,
+        radius: f64,
+    },
     /// Axis-aligned solid box.
-    Box { min: Vector3<f64>, max: Vector3<f64> },
+    Box {
+        min: Vector3<f64>,
+        max: Vector3<f64>,
+    },
 }
 
 impl Obstacle {
@@ -101,7 +110,11 @@ impl Obstacle {
                         t1 = t1.min(ta.max(tb));
                     }
                 }
-                if t0 <= t1 { hit(t0) } else { None }
+                if t0 <= t1 {
+                    hit(t0)
+                } else {
+                    None
+                }
             }
         }
     }
