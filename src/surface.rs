@@ -4,6 +4,8 @@
 //! build without the `normals` or `bounds` feature skips their sections and answers
 //! `UNSUPPORTED_FEATURE`.
 
+use glam::Vec3;
+
 use crate::reconstruct::reconstruct;
 use crate::sections::bounds::Reference;
 use crate::sections::triangles::Triangles;
@@ -20,28 +22,31 @@ pub fn bounds(portrait: &Portrait<'_>, q: &[f32], reference: Reference) -> QvRes
     let table = portrait.bounds().ok_or(Status::QV_ERROR_MISSING_SECTION)?;
     let r = portrait.reduced_dim();
     let stored = table.reference_box(reference).ok_or(MALFORMED)?;
+    let (lo, hi) = (vec3(stored.get(..3)).ok_or(MALFORMED)?, vec3(stored.get(3..6)).ok_or(MALFORMED)?);
     let q = q.get(..r).ok_or(MALFORMED)?;
-    let (mut slack, mut scale) = ([0.0f32; 3], [0.0f32; 3]);
+    let (mut slack, mut scale) = (Vec3::ZERO, Vec3::ZERO);
     for (i, (&qi, extent)) in q.iter().zip(table.mode_extent.chunks_exact(3)).enumerate() {
         let q_ref = match reference {
             Reference::Rest(k) => portrait.force_rest(k).and_then(|rest| rest.get(i).copied()),
             Reference::Sample { irf, sample } => portrait.sample_value(irf, sample, i),
         }
         .ok_or(MALFORMED)?;
-        for a in 0..3 {
-            slack[a] += libm::fabsf(qi - q_ref) * extent[a];
-            scale[a] += (libm::fabsf(qi) + libm::fabsf(q_ref)) * extent[a];
-        }
+        let extent = vec3(Some(extent)).ok_or(MALFORMED)?;
+        slack += libm::fabsf(qi - q_ref) * extent;
+        scale += (libm::fabsf(qi) + libm::fabsf(q_ref)) * extent;
     }
     let rounding = 2.0 * (r as f32 + 2.0) * f32::EPSILON;
-    let mut out = [0.0f32; 6];
-    for a in 0..3 {
-        let magnitude = libm::fabsf(stored[a]).max(libm::fabsf(stored[a + 3]));
-        let pad = slack[a] + rounding * (magnitude + scale[a]);
-        out[a] = stored[a] - pad;
-        out[a + 3] = stored[a + 3] + pad;
+    let pad = slack + rounding * (lo.abs().max(hi.abs()) + scale);
+    let (lo, hi) = (lo - pad, hi + pad);
+    Ok([lo.x, lo.y, lo.z, hi.x, hi.y, hi.z])
+}
+
+/// Three floats as a vector; `None` unless exactly three.
+fn vec3(s: Option<&[f32]>) -> Option<Vec3> {
+    match s? {
+        &[x, y, z] => Some(Vec3::new(x, y, z)),
+        _ => None,
     }
-    Ok(out)
 }
 
 /// Unit normals of vertices [first, first + count), written to `out` (3 per vertex).
@@ -78,12 +83,6 @@ pub fn normals(portrait: &Portrait<'_>, q: &[f32], positions: Option<&[f32]>, fi
     }
 }
 
-fn normalized(n: [f32; 3]) -> [f32; 3] {
-    let length = libm::sqrtf(n[0] * n[0] + n[1] * n[1] + n[2] * n[2]);
-    let inv = if length > 0.0 && length.is_finite() { 1.0 / length } else { 0.0 };
-    [n[0] * inv, n[1] * inv, n[2] * inv]
-}
-
 fn triangle_normals(
     portrait: &Portrait<'_>,
     triangles: &Triangles<'_>,
@@ -92,30 +91,25 @@ fn triangle_normals(
     range: core::ops::Range<u32>,
     out: &mut [f32],
 ) -> QvResult<()> {
-    let position = |vertex: u32| -> QvResult<[f32; 3]> {
+    let position = |vertex: u32| -> QvResult<Vec3> {
         let at = 3 * vertex as usize;
-        match positions.map(|all| all.get(at..at + 3)) {
-            Some(Some(&[x, y, z])) => Ok([x, y, z]),
-            Some(_) => Err(MALFORMED),
+        match positions {
+            Some(all) => vec3(all.get(at..at + 3)).ok_or(MALFORMED),
             None => {
                 let mut p = [0.0f32; 3];
                 reconstruct(portrait, q, vertex, 1, &mut p)?;
-                Ok(p)
+                Ok(Vec3::from_array(p))
             }
         }
     };
     for (vertex, n) in range.zip(out.chunks_exact_mut(3)) {
-        let mut sum = [0.0f32; 3];
+        let mut sum = Vec3::ZERO;
         for &t in triangles.around(vertex as usize).unwrap_or(&[]) {
             let [a, b, c] = triangles.corners(t).ok_or(MALFORMED)?;
-            let (pa, pb, pc) = (position(a)?, position(b)?, position(c)?);
-            let e1 = [pb[0] - pa[0], pb[1] - pa[1], pb[2] - pa[2]];
-            let e2 = [pc[0] - pa[0], pc[1] - pa[1], pc[2] - pa[2]];
-            sum[0] += e1[1] * e2[2] - e1[2] * e2[1];
-            sum[1] += e1[2] * e2[0] - e1[0] * e2[2];
-            sum[2] += e1[0] * e2[1] - e1[1] * e2[0];
+            let pa = position(a)?;
+            sum += (position(b)? - pa).cross(position(c)? - pa);
         }
-        n.copy_from_slice(&normalized(sum));
+        n.copy_from_slice(&sum.normalize_or_zero().to_array());
     }
     Ok(())
 }
@@ -128,13 +122,11 @@ fn basis_normals(r: usize, (rest, derivatives): (&[f32], &[f32]), q: &[f32], ran
     let rest = rest.get(3 * first..3 * (first + count)).ok_or(MALFORMED)?;
     let rows = derivatives.get(3 * r * first..3 * r * (first + count)).ok_or(MALFORMED)?;
     for ((n, n0), row) in out.chunks_exact_mut(3).zip(rest.chunks_exact(3)).zip(rows.chunks_exact(3 * r)) {
-        let mut sum = [n0[0], n0[1], n0[2]];
+        let mut sum = vec3(Some(n0)).ok_or(MALFORMED)?;
         for (d, &qi) in row.chunks_exact(3).zip(q) {
-            sum[0] += d[0] * qi;
-            sum[1] += d[1] * qi;
-            sum[2] += d[2] * qi;
+            sum += vec3(Some(d)).ok_or(MALFORMED)? * qi;
         }
-        n.copy_from_slice(&normalized(sum));
+        n.copy_from_slice(&sum.normalize_or_zero().to_array());
     }
     Ok(())
 }
