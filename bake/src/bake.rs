@@ -14,7 +14,7 @@ use crate::aligned::AlignedBytes;
 use crate::pack::{self, Entry, ExcitationData, ForceData, IrfData, PackOptions, PortraitData};
 use crate::reduce::{mass_pca, Basis, Snapshots};
 use crate::sample::{Checkpoints, RecordedIrf, Sampler};
-use crate::scene::Scene;
+use crate::scene::{Scene, Setup};
 use crate::sim::Simulator;
 
 /// How to run a bake.
@@ -28,7 +28,8 @@ pub struct BakeOptions {
 /// What a bake did, stage by stage.
 #[derive(Clone, Debug, Default)]
 pub struct BakeReport {
-    pub tets: usize,
+    /// What simulated it (`Simulator::summary`).
+    pub simulator: String,
     pub render_vertices: usize,
     pub seconds_setup: f64,
     pub seconds_sampling: f64,
@@ -97,8 +98,8 @@ impl Snapshots for WalkSnapshots<'_> {
 }
 
 /// The simulator, the rest state of every force, and the reduction's inputs.
-struct Stage {
-    built: crate::scene::Built,
+struct Stage<S> {
+    setup: Setup<S>,
     rest_states: Vec<Vec<Vector3<f64>>>,
     /// Rest states as displacements from the rest shape (3V each).
     rest_u: Vec<Vec<f32>>,
@@ -106,9 +107,8 @@ struct Stage {
     mass: Vec<f64>,
 }
 
-fn setup(scene: &Scene, base_dir: &Path) -> Result<Stage, String> {
-    let built = scene.build(base_dir)?;
-    let sim = &built.simulator;
+fn stage<S: Simulator>(scene: &Scene, setup: Setup<S>) -> Result<Stage<S>, String> {
+    let sim = &setup.simulator;
     // Rest state of every force: static equilibrium from the rest shape.
     let mut rest_states = Vec::new();
     for k in 0..=scene.forces.len() {
@@ -131,10 +131,10 @@ fn setup(scene: &Scene, base_dir: &Path) -> Result<Stage, String> {
         })
         .collect();
     let mass = sim.masses().iter().flat_map(|&m| [m, m, m]).collect();
-    Ok(Stage { built, rest_states, rest_u, mass })
+    Ok(Stage { setup, rest_states, rest_u, mass })
 }
 
-fn reduce(scene: &Scene, stage: &Stage, checkpoints: &Checkpoints) -> Basis {
+fn reduce<S>(scene: &Scene, stage: &Stage<S>, checkpoints: &Checkpoints) -> Basis {
     let snapshots = WalkSnapshots { checkpoints, walks: scene.sampling.walks, extra: &stage.rest_u, dimension: stage.mass.len() };
     mass_pca(&snapshots, &stage.mass, scene.reduction.max_r, scene.reduction.energy_tolerance, scene.reduction.power_iterations, scene.sampling.seed)
 }
@@ -185,19 +185,19 @@ pub struct Sweep {
 
 /// Portraits of `variants`, from the walks a finished bake of `scene` left in
 /// `output`'s checkpoint directory (no simulation is rerun).
-pub fn variants(scene: &Scene, scene_text: &str, base_dir: &Path, output: &Path, variants: &[Variant]) -> Result<Sweep, String> {
+pub fn variants<S: Simulator>(scene: &Scene, scene_text: &str, setup: Setup<S>, output: &Path, variants: &[Variant]) -> Result<Sweep, String> {
     let checkpoints = Checkpoints::new(output, scene_text);
     if let Some(w) = (0..scene.sampling.walks).find(|&w| checkpoints.steps(w).is_none()) {
         return Err(format!("walk {w} has no checkpoint in {}: bake the scene first", checkpoints.dir.display()));
     }
-    let stage = setup(scene, base_dir)?;
+    let stage = stage(scene, setup)?;
     let basis = reduce(scene, &stage, &checkpoints);
     let mut out = Vec::new();
     for v in variants {
         let r = v.r.unwrap_or(basis.rank()).clamp(1, basis.rank());
         let truncated = Basis { modes: basis.modes[..r].to_vec(), captured: basis.captured.clone(), singular_values: basis.singular_values.clone() };
         let mut report = BakeReport::default();
-        let mut data = tabulate(scene, &stage.built, &truncated, &stage.mass, &checkpoints, v.walks.clamp(1, scene.sampling.walks), &stage.rest_u, &mut report);
+        let mut data = tabulate(scene, &stage.setup, &truncated, &stage.mass, &checkpoints, v.walks.clamp(1, scene.sampling.walks), &stage.rest_u, &mut report);
         data.lambda_per_s *= v.lambda_scale;
         let bytes = pack::write(&data, &scene.output.pack_options(v.encoding)).map_err(|e| e.to_string());
         out.push((v.clone(), bytes));
@@ -209,19 +209,34 @@ fn walk_seed(seed: u64, walk: usize) -> u64 {
     seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ (walk as u64 + 1).wrapping_mul(0xD1B5_4A32_D192_ED03)
 }
 
-/// Bakes `scene` into `output` (or, with a shard, only its walks' checkpoints).
+/// Bakes `scene` (simulated by the FEM) into `output` (or, with a shard, only its walks'
+/// checkpoints).
 pub fn bake(scene: &Scene, scene_text: &str, base_dir: &Path, output: &Path, options: BakeOptions) -> Result<BakeReport, String> {
-    let mut report = BakeReport::default();
     let t0 = Instant::now();
-    let stage = setup(scene, base_dir)?;
-    let (sim, rest_states) = (&stage.built.simulator, &stage.rest_states);
-    report.tets = sim.mesh().tets.len();
+    let setup = scene.build(base_dir)?;
+    bake_setup(scene, scene_text, setup, output, options, t0)
+}
+
+/// Bakes `scene` with the simulator of `setup`: the palette, sampling, reduction and
+/// output of the scene, whatever simulates it. `t0` is when setup began.
+pub fn bake_setup<S: Simulator>(
+    scene: &Scene,
+    scene_text: &str,
+    setup: Setup<S>,
+    output: &Path,
+    options: BakeOptions,
+    t0: Instant,
+) -> Result<BakeReport, String> {
+    let mut report = BakeReport::default();
+    let stage = stage(scene, setup)?;
+    let (sim, rest_states) = (&stage.setup.simulator, &stage.rest_states);
+    report.simulator = sim.summary();
     report.seconds_setup = t0.elapsed().as_secs_f64();
 
     // Sampling, resumable walk by walk.
     let t1 = Instant::now();
     let checkpoints = Checkpoints::new(output, scene_text);
-    let sampler = Sampler { scene, simulator: sim, excitation_force: &stage.built.excitation_force, rest_states };
+    let sampler = Sampler { scene, simulator: sim, excitation_force: &stage.setup.excitation_force, rest_states };
     let walks: Vec<usize> = (0..scene.sampling.walks).filter(|w| options.shard.is_none_or(|(i, n)| w % n == i)).collect();
     let hits = scene.sampling.hits_per_walk as u64;
     let progress = bar(options.quiet, walks.len() as u64 * hits, "sampling");
@@ -268,7 +283,7 @@ pub fn bake(scene: &Scene, scene_text: &str, base_dir: &Path, output: &Path, opt
 
     // Tabulation.
     let t3 = Instant::now();
-    let data = tabulate(scene, &stage.built, &basis, mass, &checkpoints, scene.sampling.walks, rest_u, &mut report);
+    let data = tabulate(scene, &stage.setup, &basis, mass, &checkpoints, scene.sampling.walks, rest_u, &mut report);
     let options_for = |encoding| scene.output.pack_options(encoding);
     for encoding in [Encoding::F32, Encoding::F16, Encoding::Fixed16] {
         // The report reads only the trajectories: skip the renderer sections (bounds
@@ -288,9 +303,9 @@ pub fn bake(scene: &Scene, scene_text: &str, base_dir: &Path, output: &Path, opt
 }
 
 #[allow(clippy::too_many_arguments)]
-fn tabulate(
+fn tabulate<S: Simulator>(
     scene: &Scene,
-    built: &crate::scene::Built,
+    setup: &Setup<S>,
     basis: &Basis,
     mass: &[f64],
     checkpoints: &Checkpoints,
@@ -298,7 +313,7 @@ fn tabulate(
     rest_u: &[Vec<f32>],
     report: &mut BakeReport,
 ) -> PortraitData {
-    let (sim, embedding) = (&built.simulator, &built.embedding);
+    let (sim, embedding) = (&setup.simulator, &setup.embedding);
     let r = basis.rank();
     let rest = sim.rest_positions();
     // Render vertices: the tet vertices, or the surface carried barycentrically.
@@ -308,14 +323,13 @@ fn tabulate(
             (0..rest.len()).flat_map(|v| (0..r).flat_map(move |i| (0..3).map(move |a| basis.modes[i][3 * v + a] as f32))).collect(),
         ),
         Some(e) => {
-            let tets = &sim.mesh().tets;
-            let carried = e.apply(sim.mesh(), rest);
+            let carried = e.apply(rest);
             let positions = carried.iter().flat_map(|p| [p.x as f32, p.y as f32, p.z as f32]).collect();
-            let mut u = Vec::with_capacity(e.tet.len() * r * 3);
-            for (t, w) in e.tet.iter().zip(&e.weights) {
+            let mut u = Vec::with_capacity(e.corners.len() * r * 3);
+            for vertex in 0..e.corners.len() {
                 for mode in &basis.modes {
                     for a in 0..3 {
-                        u.push(tets[*t].iter().zip(w).map(|(&v, wi)| wi * mode[3 * v + a]).sum::<f64>() as f32);
+                        u.push(e.apply_field(mode, a, vertex) as f32);
                     }
                 }
             }
@@ -357,7 +371,7 @@ fn tabulate(
     report.tau_c_s = tau_c;
     report.lambda_per_s = lambda;
     let total_mass: f64 = mass.iter().sum::<f64>() / 3.0;
-    let rest_tolerance = (2.0 * total_mass.sqrt() * scene.sampling.rest_fraction * sim.mesh().bounding_box_diagonal()) as f32;
+    let rest_tolerance = (2.0 * total_mass.sqrt() * scene.sampling.rest_fraction * sim.extent_m()) as f32;
     PortraitData {
         reduced_dim: r,
         rest_positions,
@@ -374,7 +388,7 @@ fn tabulate(
             .map(|(i, e)| ExcitationData { name: e.name.clone(), force: scene.force_index(i) as u32, duration_s: e.duration_s as f32 })
             .collect(),
         irfs: projected,
-        triangles: built.triangles.iter().map(|t| t.map(|v| v as u32)).collect(),
+        triangles: setup.triangles.iter().map(|t| t.map(|v| v as u32)).collect(),
     }
 }
 
@@ -405,7 +419,14 @@ fn quantisation_error(data: &PortraitData, bytes: &[u8]) -> f64 {
 
 /// Held-out walks (seeds apart from the bake's): how far their start states are from the
 /// nearest IRF start of the same excitation.
-fn coverage(scene: &Scene, sampler: &Sampler<'_>, basis: &Basis, mass: &[f64], data: &PortraitData, walks: usize) -> Result<Vec<(String, f64, f64)>, String> {
+fn coverage<S: Simulator>(
+    scene: &Scene,
+    sampler: &Sampler<'_, S>,
+    basis: &Basis,
+    mass: &[f64],
+    data: &PortraitData,
+    walks: usize,
+) -> Result<Vec<(String, f64, f64)>, String> {
     let r = basis.rank();
     let tau_c2 = (data.tau_c_s as f64).powi(2);
     let metric =
@@ -447,7 +468,7 @@ impl BakeReport {
     pub fn to_text(&self) -> String {
         use std::fmt::Write;
         let mut s = String::new();
-        let _ = writeln!(s, "mesh: {} tets, {} render vertices", self.tets, self.render_vertices);
+        let _ = writeln!(s, "mesh: {}, {} render vertices", self.simulator, self.render_vertices);
         let _ = writeln!(
             s,
             "time: setup {:.1} s, sampling {:.1} s ({} walks run, {} resumed, {} steps), reduction {:.1} s, tabulation {:.1} s",

@@ -4,6 +4,7 @@
 
 pub mod aligned;
 pub mod bake;
+pub mod demo;
 pub mod eval;
 pub mod inspect;
 pub mod pack;

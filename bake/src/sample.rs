@@ -10,7 +10,7 @@ use nalgebra::Vector3;
 
 use crate::pack::Entry;
 use crate::scene::Scene;
-use crate::sim::{FemSimulator, SimError, Simulator};
+use crate::sim::{SimError, Simulator};
 use crate::synthetic::SplitMix;
 
 /// One recorded IRF, in displacements from the rest shape (tet vertices, metres).
@@ -35,9 +35,9 @@ impl RecordedIrf {
 }
 
 /// What sampling needs besides the scene.
-pub struct Sampler<'a> {
+pub struct Sampler<'a, S> {
     pub scene: &'a Scene,
-    pub simulator: &'a FemSimulator,
+    pub simulator: &'a S,
     pub excitation_force: &'a [usize],
     /// Rest positions of each force (index 0 = no force).
     pub rest_states: &'a [Vec<Vector3<f64>>],
@@ -57,13 +57,13 @@ fn flatten_v(v: &[Vector3<f64>]) -> Vec<f32> {
     v.iter().flat_map(|d| [d.x as f32, d.y as f32, d.z as f32]).collect()
 }
 
-impl Sampler<'_> {
+impl<S: Simulator> Sampler<'_, S> {
     fn steps_per_sample(&self) -> usize {
         self.scene.sampling.sample_every
     }
 
     /// Records `duration_s` of motion from the simulator's current state.
-    fn record(&self, sim: &mut FemSimulator, entry: Entry, duration_s: f64, start_u: Vec<f32>, start_v: Vec<f32>) -> Result<(RecordedIrf, usize), SimError> {
+    fn record(&self, sim: &mut S, entry: Entry, duration_s: f64, start_u: Vec<f32>, start_v: Vec<f32>) -> Result<(RecordedIrf, usize), SimError> {
         let rest = sim.rest_positions().to_vec();
         let every = self.steps_per_sample();
         let intervals = ((duration_s / (sim.dt_s() * every as f64)).round() as usize).max(1);
@@ -83,8 +83,8 @@ impl Sampler<'_> {
         Ok((RecordedIrf { entry, start_u, start_v, u, v, contact_samples }, steps))
     }
 
-    fn near_rest(&self, sim: &FemSimulator, force: usize) -> bool {
-        let tolerance = self.scene.sampling.rest_fraction * sim.mesh().bounding_box_diagonal();
+    fn near_rest(&self, sim: &S, force: usize) -> bool {
+        let tolerance = self.scene.sampling.rest_fraction * sim.extent_m();
         let rest = &self.rest_states[force];
         sim.positions().iter().zip(rest).all(|(x, r)| (x - r).norm() < tolerance) && sim.velocities().iter().all(|v| v.norm() < tolerance)
     }

@@ -14,7 +14,7 @@ use crate::sim::material::{Material, Model};
 use crate::sim::mesh::TetMesh;
 use crate::sim::meshio::{self, Embedding};
 use crate::sim::obstacle::Obstacle;
-use crate::sim::{generate, FemSimulator, SimConfig};
+use crate::sim::{generate, FemSimulator, SimConfig, Simulator};
 
 #[derive(Deserialize, Debug, Clone, PartialEq)]
 #[serde(deny_unknown_fields)]
@@ -278,15 +278,34 @@ impl RegionSpec {
     }
 }
 
-/// What the pipeline builds from a scene: the simulator, and how render vertices follow.
-pub struct Built {
-    pub simulator: FemSimulator,
-    /// None: render vertices are the tet vertices.
+/// A simulator and what the pipeline needs around it: how render vertices follow the
+/// simulation vertices, the force each excitation switches on, the render triangles.
+/// `Scene::build` makes one with the FEM; any other `Simulator` works the same way.
+#[derive(Clone)]
+pub struct Setup<S> {
+    pub simulator: S,
+    /// None: render vertices are the simulation vertices.
     pub embedding: Option<Embedding>,
     /// Force index (1-based into `scene.forces`, 0 = none) of each excitation.
     pub excitation_force: Vec<usize>,
-    /// Render triangles: the surface's own, or the tet mesh's boundary faces.
+    /// Render triangles: the surface's own, or the tet mesh's boundary faces (may be
+    /// empty).
     pub triangles: Vec<[usize; 3]>,
+}
+
+impl<S: Simulator> Setup<S> {
+    /// Render-vertex positions of simulation-vertex positions `x`.
+    pub fn render_positions(&self, x: &[Vector3<f64>]) -> Vec<Vector3<f64>> {
+        match &self.embedding {
+            Some(e) => e.apply(x),
+            None => x.to_vec(),
+        }
+    }
+
+    /// Render-vertex count.
+    pub fn render_vertices(&self) -> usize {
+        self.embedding.as_ref().map_or(self.simulator.vertex_count(), |e| e.corners.len())
+    }
 }
 
 impl ExcitationSpec {
@@ -353,7 +372,7 @@ impl Scene {
     }
 
     /// Builds the mesh (files resolved relative to `base_dir`) and the simulator.
-    pub fn build(&self, base_dir: &Path) -> Result<Built, String> {
+    pub fn build(&self, base_dir: &Path) -> Result<Setup<FemSimulator>, String> {
         let (mesh, embedding, triangles): (TetMesh, Option<Embedding>, Option<Vec<[usize; 3]>>) = match &self.mesh {
             MeshSpec::Beam { length_m, width_m, height_m, cells_through } => (generate::beam(*length_m, *width_m, *height_m, *cells_through), None, None),
             MeshSpec::Plant { height_m, branches, cell_m } => (generate::plant(*height_m, *branches, *cell_m), None, None),
@@ -408,6 +427,6 @@ impl Scene {
         let excitation_force = (0..self.excitations.len()).map(|e| self.force_index(e)).collect();
         let triangles = triangles.unwrap_or_else(|| mesh.boundary_faces());
         let simulator = FemSimulator::new(mesh, config)?;
-        Ok(Built { simulator, embedding, excitation_force, triangles })
+        Ok(Setup { simulator, embedding, excitation_force, triangles })
     }
 }

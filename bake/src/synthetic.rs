@@ -48,6 +48,7 @@ impl SplitMix {
 }
 
 /// The oscillators: q̈_i = −ω_i²(q_i − c_i) − 2ζω_i q̇_i, with c the force's rest state.
+#[derive(Clone, Debug)]
 pub struct Oscillators {
     pub omega: Vec<f64>,
     pub zeta: f64,

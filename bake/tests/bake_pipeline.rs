@@ -141,11 +141,11 @@ fn eval_reports_error_against_run_time_for_each_regime() {
     let single: Vec<f64> = evaluation.results.iter().filter(|r| r.regime == quaver_bake::eval::Regime::Single).map(|r| r.relative_error).collect();
     assert!(single.iter().all(|&e| e < 0.05), "single-hit errors {single:?}");
     // The preview strip draws every vertex of the simulation and of the playback per panel.
-    let truth = quaver_bake::eval::prepare(&scene, Path::new("."), evaluation.frame_dt_s, 1).unwrap();
-    let svg = quaver_bake::eval::preview_svg(&truth, &bytes, 2, 4).unwrap();
+    let truth = quaver_bake::eval::prepare(&scene, &scene.build(Path::new(".")).unwrap(), evaluation.frame_dt_s, 1).unwrap();
+    let svg = quaver_bake::eval::preview::preview_svg(&truth, &bytes, 2, 4).unwrap();
     assert_eq!(svg.matches("<circle").count(), 4 * 2 * 24);
     // The animation: one GIF frame per simulated frame, simulation and playback drawn.
-    let gif = quaver_bake::eval::preview_gif(&truth, &bytes, 2).unwrap();
+    let gif = quaver_bake::eval::preview::preview_gif(&truth, &bytes, 2).unwrap();
     let mut decoder = gif::DecodeOptions::new();
     decoder.set_color_output(gif::ColorOutput::Indexed);
     let mut decoder = decoder.read_info(&gif[..]).unwrap();
@@ -158,7 +158,7 @@ fn eval_reports_error_against_run_time_for_each_regime() {
     }
     assert_eq!(count, truth.scripts[2].frames);
     // The normal-basis study compares against the exact normals on every frame.
-    let study = quaver_bake::eval::normal_basis_study(&truth, &bytes, 2).unwrap();
+    let study = quaver_bake::eval::normals::normal_basis_study(&truth, &bytes, 2).unwrap();
     assert!(study.max_deg.is_finite() && study.mean_deg <= study.p95_deg && study.p95_deg <= study.max_deg && study.max_deg <= 180.0, "{study:?}");
     let dir = scratch("eval-report");
     evaluation.write(&dir).unwrap();
@@ -173,7 +173,7 @@ fn sweeps_reuse_the_walks_and_the_player_survives_random_stress() {
     let report = run(&out);
     let scene = Scene::parse(SCENE, Path::new("tiny.toml")).unwrap();
     let variants = quaver_bake::bake::standard_variants(&scene, report.r);
-    let made = quaver_bake::bake::variants(&scene, SCENE, Path::new("."), &out, &variants).unwrap().portraits;
+    let made = quaver_bake::bake::variants(&scene, SCENE, scene.build(Path::new(".")).unwrap(), &out, &variants).unwrap().portraits;
     assert_eq!(made.len(), variants.len());
     // The full variant is the baked portrait itself; fewer modes give a smaller file.
     let bytes = std::fs::read(&out).unwrap();
@@ -183,7 +183,7 @@ fn sweeps_reuse_the_walks_and_the_player_survives_random_stress() {
     let f32_full = quaver_bake::bake::variants(
         &scene,
         SCENE,
-        Path::new("."),
+        scene.build(Path::new(".")).unwrap(),
         &out,
         &[quaver_bake::bake::Variant { encoding: quaver::Encoding::Fixed16, ..full.0.clone() }],
     )
@@ -192,7 +192,7 @@ fn sweeps_reuse_the_walks_and_the_player_survives_random_stress() {
     assert!(f32_full[0].1.as_ref().unwrap() == &bytes, "the unmodified variant is not the baked portrait");
     // Player stress: random dt in [0, 0.1] s and excitations, never a NaN.
     let aligned = AlignedBytes::new(&bytes);
-    let s = quaver_bake::eval::stress(&aligned, 200_000, 9).unwrap();
+    let s = quaver_bake::eval::stress::stress(&aligned, 200_000, 9).unwrap();
     assert!(s.all_finite && s.excitations > 10_000);
     assert!(s.max_abs_q < 1e3, "state grew to {}", s.max_abs_q);
 }

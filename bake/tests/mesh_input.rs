@@ -31,9 +31,9 @@ fn the_open_teapot_embeds_with_every_render_vertex_carried_by_a_tet() {
     let cell = (hi - lo).max() / 12.0;
     let (mesh, embedding) = embed_surface(&surface, cell).unwrap();
     mesh.validate().unwrap();
-    assert_eq!(embedding.tet.len(), surface.positions.len());
+    assert_eq!(embedding.corners.len(), surface.positions.len());
     // Barycentric weights reproduce every render vertex at rest and lie inside their tet.
-    let carried = embedding.apply(&mesh, &mesh.positions);
+    let carried = embedding.apply(&mesh.positions);
     for (p, q) in carried.iter().zip(&surface.positions) {
         assert!((p - q).norm() < 1e-9 * (hi - lo).norm());
     }

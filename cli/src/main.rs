@@ -4,7 +4,7 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
-use quaver::{Player, Portrait};
+use quaver::Portrait;
 use quaver_bake::aligned::AlignedBytes;
 use quaver_bake::bake::BakeOptions;
 use quaver_bake::eval;
@@ -101,82 +101,15 @@ fn bake(scene_path: &Path, out: &Path, shard: Option<(usize, usize)>, quiet: boo
     Ok(())
 }
 
-/// The first dense script: the hardest regime, shown and studied.
-fn first_dense(truth: &eval::Truth) -> Option<usize> {
-    truth.scripts.iter().position(|s| s.regime == eval::Regime::Dense)
-}
-
-/// The first dense script, simulation against playback: a strip of eight moments
-/// (preview.svg) and the whole script as an animation (preview.gif).
-fn write_previews(out: &Path, truth: &eval::Truth, bytes: &[u8]) -> Result<(), String> {
-    let Some(dense) = first_dense(truth) else { return Ok(()) };
-    let write = |name: &str, data: &[u8]| std::fs::write(out.join(name), data).map_err(|e| format!("{}: {e}", out.join(name).display()));
-    write("preview.svg", eval::preview_svg(truth, bytes, dense, 8)?.as_bytes())?;
-    write("preview.gif", &eval::preview_gif(truth, bytes, dense)?)
-}
-
 fn eval(scene_path: &Path, portrait_path: &Path, out: &Path, scripts: usize, sweep: bool, stress: u64) -> Result<(), String> {
     let (scene, text) = Scene::load(scene_path)?;
-    let bytes = load(portrait_path)?;
     let base = scene_path.parent().unwrap_or(Path::new("."));
-    let portrait = Portrait::open(&bytes).map_err(|s| format!("{}: {s}", portrait_path.display()))?;
-    println!("simulating {} held-out scripts per regime (and each one frame late) ...", scripts);
-    let truth = eval::prepare(&scene, base, portrait.meta().sample_dt_s as f64, scripts)?;
-    let mut evaluation = eval::score(&truth, &bytes)?;
-    // What the stored triangles buy over a linear normal basis (for GPU shading).
-    if let (Some(dense), true) = (first_dense(&truth), portrait.triangles().is_some()) {
-        evaluation.normal_basis = Some(eval::normal_basis_study(&truth, &bytes, dense)?);
-    }
-    evaluation.write(out)?;
-    write_previews(out, &truth, &bytes)?;
-    print!("{}", evaluation.markdown());
-    if sweep {
-        let variants = quaver_bake::bake::standard_variants(&scene, portrait.reduced_dim());
-        let mut points = Vec::new();
-        let sweep = quaver_bake::bake::variants(&scene, &text, base, portrait_path, &variants)?;
-        for (variant, portrait_bytes) in sweep.portraits {
-            match portrait_bytes {
-                Ok(b) => {
-                    let aligned = AlignedBytes::new(&b);
-                    points.push(eval::SweepPoint::of(&variant.label, &eval::score(&truth, &aligned)?, b.len()));
-                }
-                Err(e) => println!("sweep {}: skipped ({e})", variant.label),
-            }
-        }
-        points.push(eval::linear_modal_baseline(&truth, &scene, base, portrait.reduced_dim())?);
-        println!("running the reduced nonlinear simulation baseline (r = {}) ...", sweep.basis.modes.len());
-        points.push(eval::reduced_simulation_baseline(&truth, &scene, base, &sweep.basis.modes)?);
-        let sim_ms = truth.simulator_ms_per_frame;
-        print!("{}", eval::sweep_markdown(&points, sim_ms));
-        for (name, text) in [
-            ("sweep.md", eval::sweep_markdown(&points, sim_ms)),
-            ("sweep.csv", eval::sweep_csv(&points, sim_ms)),
-            ("error_vs_runtime.svg", eval::error_vs_runtime_svg(&points, sim_ms)),
-        ] {
-            std::fs::write(out.join(name), text).map_err(|e| format!("{}: {e}", out.join(name).display()))?;
-        }
-    }
-    if stress > 0 {
-        let s = eval::stress(&bytes, stress, scene.sampling.seed)?;
-        println!(
-            "player stress: {} advances (dt in [0, 0.1] s), {} excitations, {:.2} s: all finite {}, largest |q| {:.3e}",
-            s.advances, s.excitations, s.seconds, s.all_finite, s.max_abs_q
-        );
-        if !s.all_finite {
-            return Err("player stress produced a non-finite state".into());
-        }
-    }
-    println!(
-        "wrote {} (report.md, results.csv, error_over_time.svg, preview.svg, preview.gif{})",
-        out.display(),
-        if sweep { ", sweep.md, sweep.csv, error_vs_runtime.svg" } else { "" }
-    );
-    Ok(())
+    eval::run(&scene, &text, base, portrait_path, out, eval::Options { scripts, sweep, stress }, &mut |line| println!("{line}"))
 }
 
 fn stability(out: &Path) -> Result<(), String> {
     std::fs::create_dir_all(out).map_err(|e| format!("{}: {e}", out.display()))?;
-    let scene = Scene::parse(DEMO_SCENE, Path::new("demo.toml"))?;
+    let scene = Scene::parse(quaver_bake::demo::SCENE, Path::new("demo.toml"))?;
     println!("baking and evaluating the stability variants of the demo scene in {} ...", out.display());
     let rows = quaver_bake::stability::run(&scene, out);
     let table = quaver_bake::stability::markdown(&rows);
@@ -199,52 +132,6 @@ fn inspect(path: &Path) -> Result<(), String> {
     Ok(())
 }
 
-/// The demo scene file, built in so that `quaver demo` needs no files.
-const DEMO_SCENE: &str = include_str!("../../bake/scenes/demo.toml");
-
 fn demo(out: &Path) -> Result<(), String> {
-    std::fs::create_dir_all(out).map_err(|e| format!("{}: {e}", out.display()))?;
-    let scene_path = out.join("demo.toml");
-    std::fs::write(&scene_path, DEMO_SCENE).map_err(|e| format!("{}: {e}", scene_path.display()))?;
-    let scene = Scene::parse(DEMO_SCENE, &scene_path)?;
-    let portrait_path = out.join("demo.qvp");
-    println!("demo: baking {} (a soft plant swaying into a ball) ...", scene_path.display());
-    let report = quaver_bake::bake::bake(&scene, DEMO_SCENE, out, &portrait_path, BakeOptions::default())?;
-    print!("{}", report.to_text());
-    let bytes = load(&portrait_path)?;
-    let portrait = Portrait::open(&bytes).map_err(|s| format!("{}: {s}", portrait_path.display()))?;
-    let mut buffer = vec![0.0; Player::buffer_len(&portrait)];
-    let mut player = Player::new(portrait, &mut buffer).map_err(|s| s.to_string())?;
-    let vertices = portrait.meta().vertex_count;
-    let mut xyz = vec![0.0f32; 3 * vertices as usize];
-    let frames = 600u32;
-    let mut peak: f32 = 0.0;
-    let start = std::time::Instant::now();
-    for frame in 0..frames {
-        if frame % 90 == 0 {
-            player.excite((frame / 90) % portrait.meta().excitation_count).map_err(|s| s.to_string())?;
-        }
-        player.advance(1.0 / 60.0).map_err(|s| s.to_string())?;
-        player.positions(0, vertices, &mut xyz).map_err(|s| s.to_string())?;
-        peak = xyz.iter().zip(portrait.rest_positions()).fold(peak, |m, (p, r)| m.max((p - r).abs()));
-    }
-    let per_frame = start.elapsed().as_secs_f64() / frames as f64;
-    println!(
-        "played {frames} frames at 60 Hz through the player: largest displacement {peak:.3} m, {:.2} us per frame (advance + {vertices} vertices)",
-        per_frame * 1e6
-    );
-    println!("portrait: {}", portrait_path.display());
-    println!("quick evaluation (1 held-out script per regime; `quaver eval` runs more):");
-    let truth = eval::prepare(&scene, out, portrait.meta().sample_dt_s as f64, 1)?;
-    let evaluation = eval::score(&truth, &bytes)?;
-    evaluation.write(out)?;
-    write_previews(out, &truth, &bytes)?;
-    print!("{}", evaluation.markdown());
-    let s = eval::stress(&bytes, 1_000_000, scene.sampling.seed)?;
-    println!(
-        "player stress: {} random advances and {} excitations in {:.2} s: all finite {}, largest |q| {:.3e}",
-        s.advances, s.excitations, s.seconds, s.all_finite, s.max_abs_q
-    );
-    println!("wrote {}/report.md, results.csv, error_over_time.svg, preview.svg, preview.gif", out.display());
-    Ok(())
+    quaver_bake::demo::run(out, &mut |line| println!("{line}"))
 }

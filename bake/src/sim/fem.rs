@@ -14,7 +14,7 @@ use super::mesh::TetMesh;
 use super::obstacle::{Barrier, Obstacle};
 use super::sparse::Pattern;
 use super::subspace::Subspace;
-use super::{SimError, Simulator};
+use super::{SimError, Simulator, StepReport};
 
 /// A region of the rest shape (for fixed vertices, impulses and force fields).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -81,17 +81,6 @@ impl SimConfig {
             max_newton_iterations: 100,
         }
     }
-}
-
-/// What one step cost and did.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct StepReport {
-    pub newton_iterations: usize,
-    pub line_search_halvings: usize,
-    /// Factorisations that needed a diagonal shift before they succeeded.
-    pub regularised_factorizations: usize,
-    /// Newton directions replaced by a gradient step because no factorisation succeeded.
-    pub gradient_fallbacks: usize,
 }
 
 /// The FEM simulator. Cloning shares the symbolic factorisation.
@@ -185,11 +174,6 @@ impl FemSimulator {
         self.barrier
     }
 
-    /// True when some vertex is within the barrier's activation distance of an obstacle.
-    pub fn in_contact(&self) -> bool {
-        self.x.iter().any(|x| self.config.obstacles.iter().any(|o| o.distance(x).0 < self.barrier.d_hat_m))
-    }
-
     pub fn total_mass(&self) -> f64 {
         self.mass.iter().sum()
     }
@@ -216,28 +200,6 @@ impl FemSimulator {
                 a * m
             })
             .collect()
-    }
-
-    /// Static equilibrium under the current force field (no inertia, no damping), from
-    /// the current positions. Used for rest states and validation.
-    pub fn solve_static(&mut self) -> Result<StepReport, SimError> {
-        let terms = StepTerms {
-            inertia_weight: 0.0,
-            target: self.x.clone(),
-            start: self.x.clone(),
-            external: self.external_forces(),
-            damping_stiffness: Vec::new(),
-            damping_mass_weight: 0.0,
-        };
-        let x0 = self.x.clone();
-        let max = self.config.max_newton_iterations.max(200);
-        // An equilibrium needs no tighter than 1e-7 of the body's size: unlike a time
-        // step, no small correction here carries the motion.
-        let tolerance_m = self.tolerance_m.max(1e-7 * self.mesh.bounding_box_diagonal());
-        let (x, report) = self.minimize(x0, &terms, max, tolerance_m, None)?;
-        self.x = x;
-        self.v.iter_mut().for_each(|v| *v = Vector3::zeros());
-        Ok(report)
     }
 
     /// Stiffness of the system linearised at the current state (pattern values, lower
@@ -656,6 +618,41 @@ impl Simulator for FemSimulator {
 
     fn step(&mut self) -> Result<StepReport, SimError> {
         self.advance(None)
+    }
+
+    /// Static equilibrium under the current force field (no inertia, no damping), from
+    /// the current positions. Used for rest states and validation.
+    fn solve_static(&mut self) -> Result<StepReport, SimError> {
+        let terms = StepTerms {
+            inertia_weight: 0.0,
+            target: self.x.clone(),
+            start: self.x.clone(),
+            external: self.external_forces(),
+            damping_stiffness: Vec::new(),
+            damping_mass_weight: 0.0,
+        };
+        let x0 = self.x.clone();
+        let max = self.config.max_newton_iterations.max(200);
+        // An equilibrium needs no tighter than 1e-7 of the body's size: unlike a time
+        // step, no small correction here carries the motion.
+        let tolerance_m = self.tolerance_m.max(1e-7 * self.mesh.bounding_box_diagonal());
+        let (x, report) = self.minimize(x0, &terms, max, tolerance_m, None)?;
+        self.x = x;
+        self.v.iter_mut().for_each(|v| *v = Vector3::zeros());
+        Ok(report)
+    }
+
+    fn extent_m(&self) -> f64 {
+        self.mesh.bounding_box_diagonal()
+    }
+
+    fn summary(&self) -> String {
+        format!("{} tets, {} vertices", self.mesh.tets.len(), self.x.len())
+    }
+
+    /// True when some vertex is within the barrier's activation distance of an obstacle.
+    fn in_contact(&self) -> bool {
+        self.x.iter().any(|x| self.config.obstacles.iter().any(|o| o.distance(x).0 < self.barrier.d_hat_m))
     }
 }
 

@@ -39,17 +39,24 @@ pub struct SurfaceMesh {
     pub triangles: Vec<[usize; 3]>,
 }
 
-/// Each render vertex as barycentric weights on one tet: p = Σ wᵢ x_tᵢ.
+/// Each render vertex as barycentric weights on the four corners of one tet:
+/// p = Σ wᵢ x_cᵢ.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Embedding {
-    pub tet: Vec<usize>,
+    /// Simulation-vertex indices of each render vertex's tet.
+    pub corners: Vec<[usize; 4]>,
     pub weights: Vec<[f64; 4]>,
 }
 
 impl Embedding {
-    /// Render-vertex positions from tet-vertex positions.
-    pub fn apply(&self, mesh: &TetMesh, x: &[Vector3<f64>]) -> Vec<Vector3<f64>> {
-        self.tet.iter().zip(&self.weights).map(|(&t, w)| mesh.tets[t].iter().zip(w).map(|(&v, &wi)| x[v] * wi).sum()).collect()
+    /// Render-vertex positions from simulation-vertex positions.
+    pub fn apply(&self, x: &[Vector3<f64>]) -> Vec<Vector3<f64>> {
+        self.corners.iter().zip(&self.weights).map(|(c, w)| c.iter().zip(w).map(|(&v, &wi)| x[v] * wi).sum()).collect()
+    }
+
+    /// The same map applied to a field of 3 values per simulation vertex (a mode).
+    pub fn apply_field(&self, field: &[f64], axis: usize, render_vertex: usize) -> f64 {
+        self.corners[render_vertex].iter().zip(&self.weights[render_vertex]).map(|(&v, wi)| wi * field[3 * v + axis]).sum()
     }
 }
 
@@ -350,13 +357,13 @@ pub fn embed_surface(surface: &SurfaceMesh, cell_m: f64) -> Result<(TetMesh, Emb
     for (t, c) in tet_cells.iter().enumerate() {
         by_cell.entry(*c).or_default().push(t);
     }
-    let mut embedding = Embedding { tet: Vec::new(), weights: Vec::new() };
+    let mut embedding = Embedding { corners: Vec::new(), weights: Vec::new() };
     for p in &surface.positions {
         let candidates = by_cell.get(&cell_of(p)).ok_or("a render vertex fell outside the lattice")?;
         // The tet that contains p best (largest smallest barycentric weight).
         let (tet, weights) =
             candidates.iter().map(|&t| (t, barycentric(&mesh, t, p))).max_by(|a, b| min4(&a.1).total_cmp(&min4(&b.1))).ok_or("empty lattice cell")?;
-        embedding.tet.push(tet);
+        embedding.corners.push(mesh.tets[tet]);
         embedding.weights.push(weights);
     }
     Ok((mesh, embedding))

@@ -1,7 +1,9 @@
-//! The offline simulator: nonlinear tetrahedral FEM integrated by backward Euler, behind
-//! the small [`Simulator`] interface the bake pipeline drives (so another simulator can be
-//! plugged in later).
+//! The offline simulators, behind the [`Simulator`] interface that sampling, the bake
+//! setup and eval drive: the nonlinear tetrahedral FEM integrated by backward Euler
+//! (`fem`), and an exactly integrated linear chain (`chain`) that proves the interface
+//! and keeps the pipeline's tests independent of the FEM.
 
+pub mod chain;
 pub mod elements;
 pub mod fem;
 pub mod generate;
@@ -14,7 +16,18 @@ pub mod subspace;
 
 use nalgebra::Vector3;
 
-pub use fem::{FemSimulator, SimConfig, StepReport};
+pub use fem::{FemSimulator, SimConfig};
+
+/// What one step or static solve took.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct StepReport {
+    pub newton_iterations: usize,
+    pub line_search_halvings: usize,
+    /// Factorisations that needed a diagonal shift before they succeeded.
+    pub regularised_factorizations: usize,
+    /// Newton directions replaced by a gradient step because no factorisation succeeded.
+    pub gradient_fallbacks: usize,
+}
 
 /// Why a step failed; the simulator's state is left as it was before the step.
 #[derive(Clone, Debug, PartialEq)]
@@ -45,9 +58,13 @@ impl std::fmt::Display for SimError {
 
 impl std::error::Error for SimError {}
 
-/// What the bake pipeline needs of a simulator.
-pub trait Simulator {
-    fn vertex_count(&self) -> usize;
+/// What the bake pipeline needs of a simulator: a state of vertex positions and
+/// velocities it can set, kick, advance by its time step and relax to equilibrium.
+/// Cloning gives an independent simulator (walks run on clones in parallel).
+pub trait Simulator: Clone + Send + Sync {
+    fn vertex_count(&self) -> usize {
+        self.rest_positions().len()
+    }
     fn rest_positions(&self) -> &[Vector3<f64>];
     fn positions(&self) -> &[Vector3<f64>];
     fn velocities(&self) -> &[Vector3<f64>];
@@ -61,4 +78,25 @@ pub trait Simulator {
     fn set_force(&mut self, force: usize) -> Result<(), SimError>;
     /// Advances one time step.
     fn step(&mut self) -> Result<StepReport, SimError>;
+    /// Static equilibrium under the current force, from the current positions; the
+    /// velocities become zero.
+    fn solve_static(&mut self) -> Result<StepReport, SimError>;
+    /// Diagonal of the rest shape's bounding box, m: the scale of rest tolerances.
+    fn extent_m(&self) -> f64 {
+        let (lo, hi) =
+            self.rest_positions().iter().fold((Vector3::repeat(f64::INFINITY), Vector3::repeat(f64::NEG_INFINITY)), |(lo, hi), p| (lo.inf(p), hi.sup(p)));
+        if self.rest_positions().is_empty() {
+            0.0
+        } else {
+            (hi - lo).norm()
+        }
+    }
+    /// What it simulates, in a few words for reports ("930 tets, 312 vertices").
+    fn summary(&self) -> String {
+        format!("{} vertices", self.vertex_count())
+    }
+    /// True when some vertex touches an obstacle now (for the bake report only).
+    fn in_contact(&self) -> bool {
+        false
+    }
 }

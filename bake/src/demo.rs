@@ -1,0 +1,56 @@
+//! `quaver demo`: the built-in scene baked, played back through the player, and given a
+//! quick evaluation, all into one folder.
+
+use std::path::Path;
+use std::time::Instant;
+
+use quaver::Portrait;
+
+use crate::aligned::AlignedBytes;
+use crate::bake::{bake, BakeOptions};
+use crate::eval::{self, Script};
+use crate::scene::Scene;
+
+/// The demo scene file (bake/scenes/demo.toml), built in so the demo needs no files.
+pub const SCENE: &str = include_str!("../scenes/demo.toml");
+
+/// Bakes the demo scene into `out/demo.qvp` (writing `out/demo.toml` beside it), plays
+/// ten seconds at 60 Hz, evaluates one held-out script per regime and stresses the
+/// player; progress and results go to `log`.
+pub fn run(out: &Path, log: &mut dyn FnMut(&str)) -> Result<(), String> {
+    std::fs::create_dir_all(out).map_err(|e| format!("{}: {e}", out.display()))?;
+    let scene_path = out.join("demo.toml");
+    std::fs::write(&scene_path, SCENE).map_err(|e| format!("{}: {e}", scene_path.display()))?;
+    let scene = Scene::parse(SCENE, &scene_path)?;
+    let portrait_path = out.join("demo.qvp");
+    log(&format!("demo: baking {} (a soft plant swaying into a ball) ...", scene_path.display()));
+    let report = bake(&scene, SCENE, out, &portrait_path, BakeOptions::default())?;
+    log(report.to_text().trim_end());
+    let bytes = AlignedBytes::new(&std::fs::read(&portrait_path).map_err(|e| format!("{}: {e}", portrait_path.display()))?);
+    let portrait = Portrait::open(&bytes).map_err(|s| format!("{}: {s}", portrait_path.display()))?;
+    // Ten seconds at 60 Hz, the next palette entry every 1.5 s.
+    let script = Script::periodic(portrait.meta().excitation_count, 90, 600);
+    let vertices = portrait.meta().vertex_count;
+    let mut xyz = vec![0.0f32; 3 * vertices as usize];
+    let mut peak: f32 = 0.0;
+    let start = Instant::now();
+    eval::play(portrait, &script, 1.0 / 60.0, |_, player| {
+        player.positions(0, vertices, &mut xyz).map_err(|s| s.to_string())?;
+        peak = xyz.iter().zip(portrait.rest_positions()).fold(peak, |m, (p, r)| m.max((p - r).abs()));
+        Ok(())
+    })?;
+    let per_frame = start.elapsed().as_secs_f64() / script.frames as f64;
+    log(&format!(
+        "played {} frames at 60 Hz through the player: largest displacement {peak:.3} m, {:.2} us per frame (advance + {vertices} vertices)",
+        script.frames,
+        per_frame * 1e6
+    ));
+    log(&format!("portrait: {}", portrait_path.display()));
+    log("quick evaluation (1 held-out script per regime; `quaver eval` runs more):");
+    let truth = eval::prepare(&scene, &scene.build(out)?, portrait.meta().sample_dt_s as f64, 1)?;
+    let evaluation = eval::score(&truth, &bytes)?;
+    log(eval::write_all(&evaluation, &truth, &bytes, out)?.trim_end());
+    log(&eval::stress::stress(&bytes, 1_000_000, scene.sampling.seed)?.line());
+    log(&format!("wrote {}/report.md, results.csv, error_over_time.svg, preview.svg, preview.gif", out.display()));
+    Ok(())
+}

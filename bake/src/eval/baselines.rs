@@ -1,0 +1,157 @@
+//! Run-time baselines on the same scripts as playback: the system linearised at rest in
+//! r modes, integrated exactly, and the FEM itself restricted to the portrait's basis.
+//! Both need the FEM (its modes and its reduced step).
+
+use std::time::Instant;
+
+use nalgebra::Vector3;
+
+use super::sweep::SweepPoint;
+use super::truth::Truth;
+use crate::scene::{Scene, Setup};
+use crate::sim::{FemSimulator, Simulator};
+
+/// exp(A h) for the modal oscillator A = [[0, 1], [−ω², −c]] (c = 2ζω), by scaling and
+/// squaring of its Taylor series; row-major [a, b; c, d].
+fn oscillator_propagator(omega: f64, c: f64, h: f64) -> [f64; 4] {
+    let a = [0.0, 1.0, -omega * omega, -c];
+    let mul = |x: [f64; 4], y: [f64; 4]| [x[0] * y[0] + x[1] * y[2], x[0] * y[1] + x[1] * y[3], x[2] * y[0] + x[3] * y[2], x[2] * y[1] + x[3] * y[3]];
+    let squarings = 12;
+    let s = h / f64::from(1u32 << squarings);
+    let mut term = [1.0, 0.0, 0.0, 1.0];
+    let mut e = term;
+    for k in 1..14 {
+        term = mul(term, a.map(|v| v * s / k as f64));
+        e = [e[0] + term[0], e[1] + term[1], e[2] + term[2], e[3] + term[3]];
+    }
+    for _ in 0..squarings {
+        e = mul(e, e);
+    }
+    e
+}
+
+/// Run-time baseline: r modes of the system linearised at rest R₀, integrated exactly
+/// (modal Rayleigh damping; an impulse is a modal velocity jump Φᵀ I; a force field a
+/// modal static offset), on the scripts of `truth`.
+pub fn linear_modal_baseline(truth: &Truth, scene: &Scene, setup: &Setup<FemSimulator>, r: usize) -> Result<SweepPoint, String> {
+    let mut sim = setup.simulator.clone();
+    sim.solve_static().map_err(|e| format!("rest state: {e}"))?;
+    let rest0 = sim.positions().to_vec();
+    let (omegas, modes) = sim.linear_modes(r, 40).map_err(|e| e.to_string())?;
+    let (alpha, beta) = (scene.material.mass_damping_per_s, scene.material.stiffness_damping_s);
+    let propagators: Vec<[f64; 4]> = omegas.iter().map(|&w| oscillator_propagator(w, alpha + beta * w * w, truth.frame_dt_s)).collect();
+    let masses = sim.masses().to_vec();
+    let rest_shape = sim.rest_positions().to_vec();
+    let n = rest0.len();
+    // Modal projections of every excitation's impulse and every force field.
+    let project = |field: &dyn Fn(usize) -> Vector3<f64>| -> Vec<f64> {
+        modes.iter().map(|phi| (0..n).map(|v| masses[v] * (0..3).map(|a| phi[3 * v + a] * field(v)[a]).sum::<f64>()).sum()).collect()
+    };
+    let impulses: Vec<Vec<f64>> = scene
+        .excitations
+        .iter()
+        .map(|e| {
+            let region = e.region.region();
+            let dv = Vector3::new(e.delta_velocity_m_s[0], e.delta_velocity_m_s[1], e.delta_velocity_m_s[2]);
+            project(&|v| if region.contains(&rest_shape[v]) { dv } else { Vector3::zeros() })
+        })
+        .collect();
+    let mut offsets: Vec<Vec<f64>> = vec![vec![0.0; modes.len()]];
+    for f in &scene.forces {
+        let region = f.region.region();
+        let a = Vector3::new(f.acceleration_m_s2[0], f.acceleration_m_s2[1], f.acceleration_m_s2[2]);
+        let force = project(&|v| if region.contains(&rest_shape[v]) { a } else { Vector3::zeros() });
+        offsets.push(force.iter().zip(&omegas).map(|(f, w)| f / (w * w).max(1e-300)).collect());
+    }
+    let (mut eta, mut eta_dot, mut force) = (vec![0.0f64; modes.len()], vec![0.0f64; modes.len()], 0usize);
+    let mut tet = rest0.clone();
+    score_baseline(truth, &format!("linear modal r={}", modes.len()), modes.len(), |first, hits| {
+        if first {
+            eta.fill(0.0);
+            eta_dot.fill(0.0);
+            force = 0;
+        }
+        for &e in hits {
+            eta_dot.iter_mut().zip(&impulses[e as usize]).for_each(|(v, j)| *v += j);
+            force = setup.excitation_force[e as usize];
+        }
+        for i in 0..modes.len() {
+            let c = offsets[force][i];
+            let (x, v) = (eta[i] - c, eta_dot[i]);
+            let p = propagators[i];
+            eta[i] = c + p[0] * x + p[1] * v;
+            eta_dot[i] = p[2] * x + p[3] * v;
+        }
+        for v in 0..n {
+            let mut u = Vector3::zeros();
+            for (phi, &e) in modes.iter().zip(&eta) {
+                u += Vector3::new(phi[3 * v], phi[3 * v + 1], phi[3 * v + 2]) * e;
+            }
+            tet[v] = rest0[v] + u;
+        }
+        Ok(setup.render_positions(&tet))
+    })
+}
+
+/// Scores a run-time baseline on the scripts of `truth`. `frame(first, hits)` applies this
+/// frame's hits and advances the model one frame (`first`: start the script from rest),
+/// returning render positions; its time is the baseline's run time per frame.
+fn score_baseline(
+    truth: &Truth,
+    label: &str,
+    r: usize,
+    mut frame: impl FnMut(bool, &[u32]) -> Result<Vec<Vector3<f64>>, String>,
+) -> Result<SweepPoint, String> {
+    let (mut error_sum, mut seconds, mut frames_total) = (0.0, 0.0, 0usize);
+    for (script, frames) in truth.scripts.iter().zip(&truth.frames) {
+        let (mut err2, mut disp2) = (0.0, 0.0);
+        for (f, sim_frame) in frames.iter().enumerate() {
+            let hits: Vec<u32> = script.hits_at(f).collect();
+            let t = Instant::now();
+            let positions = frame(f == 0, &hits)?;
+            seconds += t.elapsed().as_secs_f64();
+            for (v, p) in positions.iter().enumerate() {
+                err2 += truth.weights[v] * (p - sim_frame[v]).norm_squared();
+                disp2 += truth.weights[v] * (sim_frame[v] - truth.render_rest[v]).norm_squared();
+            }
+        }
+        frames_total += frames.len();
+        error_sum += (err2 / disp2.max(1e-300)).sqrt();
+    }
+    Ok(SweepPoint {
+        label: label.to_string(),
+        mean_error: error_sum / truth.scripts.len().max(1) as f64,
+        player_ns_per_frame: 1e9 * seconds / frames_total.max(1) as f64,
+        reconstruction_ns_per_frame: 0.0,
+        portrait_bytes: 0,
+        r,
+    })
+}
+
+/// Run-time baseline: the full FEM restricted to the portrait's own basis (x = X + Φ q,
+/// Newton on the r × r projected system; impulses and the start state projected into the
+/// basis), on the scripts of `truth`. It evaluates every element each iteration (no
+/// cubature), so it shows what the basis alone buys without the precomputed library.
+pub fn reduced_simulation_baseline(truth: &Truth, scene: &Scene, setup: &Setup<FemSimulator>, modes: &[Vec<f64>]) -> Result<SweepPoint, String> {
+    let mut rest = setup.simulator.clone();
+    rest.solve_static().map_err(|e| format!("rest state: {e}"))?;
+    let subspace = rest.subspace(modes);
+    rest.restrict_state(&subspace);
+    let steps_per_frame = ((truth.frame_dt_s / rest.dt_s()).round() as usize).max(1);
+    let mut s = rest.clone();
+    score_baseline(truth, &format!("reduced simulation r={}", subspace.rank()), subspace.rank(), |first, hits| {
+        if first {
+            s = rest.clone();
+        }
+        for &e in hits {
+            let impulse = scene.excitations[e as usize].impulse(s.rest_positions(), s.masses());
+            s.apply_impulse(&impulse).map_err(|e| e.to_string())?;
+            s.restrict_state(&subspace);
+            s.set_force(setup.excitation_force[e as usize]).map_err(|e| e.to_string())?;
+        }
+        for _ in 0..steps_per_frame {
+            s.step_reduced(&subspace).map_err(|e| format!("reduced simulation: {e}"))?;
+        }
+        Ok(setup.render_positions(s.positions()))
+    })
+}

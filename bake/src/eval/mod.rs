@@ -1,0 +1,113 @@
+//! `quaver eval`: held-out interaction scripts run through the full simulator and
+//! through the player, with the error measures of docs/ARCHITECTURE.md (relative
+//! mass-weighted RMS error per regime, the one-frame-late yardstick, pops) next to the
+//! run time of both.
+//!
+//! `script` makes the scripts, `truth` simulates them, `playback` is the one loop that
+//! plays a script through the player, `score` compares, `report` writes tables and
+//! plots, `preview` pictures, `sweep` variants and `baselines` other run-time models,
+//! `stress` and `normals` two studies.
+
+pub mod baselines;
+pub mod normals;
+pub mod playback;
+pub mod preview;
+pub mod report;
+pub mod score;
+pub mod script;
+pub mod stress;
+pub mod sweep;
+pub mod truth;
+
+use std::path::Path;
+
+use quaver::Portrait;
+
+pub use playback::{play, played_frames, Played};
+pub use score::{score, Evaluation, ScriptResult, Timings};
+pub use script::{scripts, Regime, Script};
+pub use sweep::SweepPoint;
+pub use truth::{prepare, prepare_scripts, Truth};
+
+use crate::aligned::AlignedBytes;
+use crate::scene::Scene;
+
+/// What `run` does besides the basic evaluation.
+#[derive(Clone, Copy, Debug)]
+pub struct Options {
+    /// Scripts per regime.
+    pub scripts: usize,
+    /// Also sweep r, library size, quantisation and λ (needs the bake's checkpoints).
+    pub sweep: bool,
+    /// Random advances of the player stress (0: none).
+    pub stress: u64,
+}
+
+/// The first dense script: the hardest regime, shown and studied.
+pub fn first_dense(truth: &Truth) -> Option<usize> {
+    truth.scripts.iter().position(|s| s.regime == Regime::Dense)
+}
+
+/// `prepare` (FEM) at the portrait's sample step, then `score`.
+pub fn evaluate(scene: &Scene, base_dir: &Path, portrait_bytes: &[u8], per_regime: usize) -> Result<Evaluation, String> {
+    let portrait = Portrait::open(portrait_bytes).map_err(|s| format!("portrait: {s}"))?;
+    let truth = prepare(scene, &scene.build(base_dir)?, portrait.meta().sample_dt_s as f64, per_regime)?;
+    score(&truth, portrait_bytes)
+}
+
+/// Writes the report files of `evaluation` and the previews of the first dense script
+/// into `out`; returns the report's Markdown.
+pub fn write_all(evaluation: &Evaluation, truth: &Truth, portrait_bytes: &[u8], out: &Path) -> Result<String, String> {
+    evaluation.write(out)?;
+    if let Some(dense) = first_dense(truth) {
+        let write = |name: &str, data: &[u8]| std::fs::write(out.join(name), data).map_err(|e| format!("{}: {e}", out.join(name).display()));
+        write("preview.svg", preview::preview_svg(truth, portrait_bytes, dense, 8)?.as_bytes())?;
+        write("preview.gif", &preview::preview_gif(truth, portrait_bytes, dense)?)?;
+    }
+    Ok(evaluation.markdown())
+}
+
+/// `quaver eval`: the evaluation of the portrait at `portrait_path` against `scene`,
+/// written into `out` (report.md, results.csv, error_over_time.svg, preview.svg,
+/// preview.gif, and with `sweep` sweep.md, sweep.csv, error_vs_runtime.svg). Progress
+/// and results go to `log`, a line at a time.
+pub fn run(
+    scene: &Scene,
+    scene_text: &str,
+    base_dir: &Path,
+    portrait_path: &Path,
+    out: &Path,
+    options: Options,
+    log: &mut dyn FnMut(&str),
+) -> Result<(), String> {
+    let bytes = std::fs::read(portrait_path).map_err(|e| format!("{}: {e}", portrait_path.display()))?;
+    let bytes = AlignedBytes::new(&bytes);
+    let portrait = Portrait::open(&bytes).map_err(|s| format!("{}: {s}", portrait_path.display()))?;
+    std::fs::create_dir_all(out).map_err(|e| format!("{}: {e}", out.display()))?;
+    log(&format!("simulating {} held-out scripts per regime (and each one frame late) ...", options.scripts));
+    let truth = prepare(scene, &scene.build(base_dir)?, portrait.meta().sample_dt_s as f64, options.scripts)?;
+    let mut evaluation = score(&truth, &bytes)?;
+    // What the stored triangles buy over a linear normal basis (for GPU shading).
+    if let (Some(dense), true) = (first_dense(&truth), portrait.triangles().is_some()) {
+        evaluation.normal_basis = Some(normals::normal_basis_study(&truth, &bytes, dense)?);
+    }
+    log(&write_all(&evaluation, &truth, &bytes, out)?);
+    if options.sweep {
+        let points = sweep::run(&truth, scene, scene_text, base_dir, portrait_path, portrait.reduced_dim(), log)?;
+        log(&sweep::sweep_markdown(&points, truth.simulator_ms_per_frame));
+        sweep::write(&points, truth.simulator_ms_per_frame, out)?;
+    }
+    if options.stress > 0 {
+        let s = stress::stress(&bytes, options.stress, scene.sampling.seed)?;
+        log(&s.line());
+        if !s.all_finite {
+            return Err("player stress produced a non-finite state".into());
+        }
+    }
+    log(&format!(
+        "wrote {} (report.md, results.csv, error_over_time.svg, preview.svg, preview.gif{})",
+        out.display(),
+        if options.sweep { ", sweep.md, sweep.csv, error_vs_runtime.svg" } else { "" }
+    ));
+    Ok(())
+}

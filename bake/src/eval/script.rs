@@ -1,0 +1,76 @@
+//! Held-out interaction scripts: which excitation fires at which frame, by regime
+//! (single hits from rest, sparse hits, dense hits), seeded apart from the bake's walks.
+
+use crate::scene::Scene;
+use crate::synthetic::SplitMix;
+
+/// How hits are spaced in a script.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Regime {
+    /// One hit from rest.
+    Single,
+    /// Hits with gaps ≥ T.
+    Sparse,
+    /// Hits with gaps ≪ T, rapid repeats included.
+    Dense,
+}
+
+impl Regime {
+    pub const ALL: [Regime; 3] = [Regime::Single, Regime::Sparse, Regime::Dense];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Regime::Single => "single hit from rest",
+            Regime::Sparse => "sparse hits (gaps >= T)",
+            Regime::Dense => "dense hits (gaps << T)",
+        }
+    }
+}
+
+/// A script: (frame, excitation) hits over `frames` frames, hits in frame order.
+#[derive(Clone, Debug)]
+pub struct Script {
+    pub regime: Regime,
+    pub hits: Vec<(usize, u32)>,
+    pub frames: usize,
+}
+
+impl Script {
+    /// The excitations that fire at `frame`, in order (several may share a frame).
+    pub fn hits_at(&self, frame: usize) -> impl Iterator<Item = u32> + '_ {
+        self.hits.iter().filter(move |&&(at, _)| at == frame).map(|&(_, e)| e)
+    }
+
+    /// Every `period` frames the next excitation of the palette, over `frames` frames.
+    pub fn periodic(excitations: u32, period: usize, frames: usize) -> Self {
+        let hits = (0..frames).step_by(period.max(1)).enumerate().map(|(i, f)| (f, i as u32 % excitations.max(1))).collect();
+        Script { regime: Regime::Sparse, hits, frames }
+    }
+}
+
+/// `per_regime` held-out scripts of each regime at frame step `frame_dt_s`.
+pub fn scripts(scene: &Scene, frame_dt_s: f64, per_regime: usize, seed: u64) -> Vec<Script> {
+    let mut rng = SplitMix(seed ^ 0xE7A1_0000_0000_0001);
+    let e_count = scene.excitations.len() as u64;
+    let t_max = scene.excitations.iter().map(|e| e.duration_s).fold(0.0, f64::max);
+    let frames_of = |t: f64| (t / frame_dt_s).round() as usize;
+    let mut out = Vec::new();
+    for regime in Regime::ALL {
+        for _ in 0..per_regime {
+            let (count, gap_lo, gap_hi) = match regime {
+                Regime::Single => (1, 0.0, 0.0),
+                Regime::Sparse => (3, 1.0, 2.0),
+                Regime::Dense => (6, 0.02, 0.25),
+            };
+            let mut hits = Vec::new();
+            let mut frame = 1;
+            for _ in 0..count {
+                let e = (rng.next_u64() % e_count) as u32;
+                hits.push((frame, e));
+                frame += frames_of(t_max * rng.range(gap_lo, gap_hi)).max(if regime == Regime::Dense { 0 } else { 1 });
+            }
+            out.push(Script { regime, hits, frames: frame + frames_of(2.0 * t_max) });
+        }
+    }
+    out
+}

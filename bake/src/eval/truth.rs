@@ -1,0 +1,122 @@
+//! The simulator's side of an evaluation: every held-out script simulated (and again
+//! with every hit one frame late, the yardstick), once, to score any number of portraits
+//! of the scene against.
+
+use std::time::Instant;
+
+use nalgebra::Vector3;
+
+use super::script::{scripts, Regime, Script};
+use crate::scene::{Scene, Setup};
+use crate::sim::Simulator;
+
+/// Render-vertex positions of every frame of each script, with what scoring needs.
+pub struct Truth {
+    pub scripts: Vec<Script>,
+    /// Render-vertex positions of every frame of every script.
+    pub frames: Vec<Vec<Vec<Vector3<f64>>>>,
+    /// Per script: the one-frame-late yardstick and the simulation's largest frame jump.
+    pub yardstick: Vec<f64>,
+    pub jump_sim: Vec<f64>,
+    pub render_rest: Vec<Vector3<f64>>,
+    /// Mass of each render vertex (the simulation's, or uniform for embedded surfaces).
+    pub weights: Vec<f64>,
+    pub frame_dt_s: f64,
+    pub simulator_ms_per_frame: f64,
+}
+
+impl Truth {
+    /// The scripts of one regime only.
+    pub fn regime_only(&self, regime: Regime) -> Truth {
+        let keep: Vec<usize> = (0..self.scripts.len()).filter(|&i| self.scripts[i].regime == regime).collect();
+        Truth {
+            scripts: keep.iter().map(|&i| self.scripts[i].clone()).collect(),
+            frames: keep.iter().map(|&i| self.frames[i].clone()).collect(),
+            yardstick: keep.iter().map(|&i| self.yardstick[i]).collect(),
+            jump_sim: keep.iter().map(|&i| self.jump_sim[i]).collect(),
+            render_rest: self.render_rest.clone(),
+            weights: self.weights.clone(),
+            frame_dt_s: self.frame_dt_s,
+            simulator_ms_per_frame: self.simulator_ms_per_frame,
+        }
+    }
+
+    /// Total mass of the render vertices.
+    pub fn total_mass(&self) -> f64 {
+        self.weights.iter().sum()
+    }
+}
+
+/// Render positions of every frame of `script` from the rest state `rest`, each hit
+/// `delay` frames late.
+fn simulate<S: Simulator>(
+    setup: &Setup<S>,
+    rest: &[Vector3<f64>],
+    script: &Script,
+    delay: usize,
+    scene: &Scene,
+    steps_per_frame: usize,
+) -> Result<Vec<Vec<Vector3<f64>>>, String> {
+    let mut s = setup.simulator.clone();
+    s.set_state(rest, &vec![Vector3::zeros(); rest.len()]).map_err(|e| e.to_string())?;
+    s.set_force(0).map_err(|e| e.to_string())?;
+    let mut frames = Vec::with_capacity(script.frames);
+    for f in 0..script.frames {
+        for e in f.checked_sub(delay).map(|at| script.hits_at(at).collect::<Vec<_>>()).unwrap_or_default() {
+            let impulse = scene.excitations[e as usize].impulse(s.rest_positions(), s.masses());
+            s.apply_impulse(&impulse).map_err(|e| e.to_string())?;
+            s.set_force(setup.excitation_force[e as usize]).map_err(|e| e.to_string())?;
+        }
+        for _ in 0..steps_per_frame {
+            s.step().map_err(|e| e.to_string())?;
+        }
+        frames.push(setup.render_positions(s.positions()));
+    }
+    Ok(frames)
+}
+
+/// Simulates `per_regime` held-out scripts of each regime at frame step `frame_dt_s`
+/// (a multiple of the scene's dt), and each again with every hit one frame late.
+pub fn prepare<S: Simulator>(scene: &Scene, setup: &Setup<S>, frame_dt_s: f64, per_regime: usize) -> Result<Truth, String> {
+    prepare_scripts(scene, setup, frame_dt_s, scripts(scene, frame_dt_s, per_regime, scene.sampling.seed))
+}
+
+/// `prepare` for given scripts.
+pub fn prepare_scripts<S: Simulator>(scene: &Scene, setup: &Setup<S>, frame_dt_s: f64, scripts: Vec<Script>) -> Result<Truth, String> {
+    let sim = &setup.simulator;
+    let mut rest = sim.clone();
+    rest.solve_static().map_err(|e| format!("rest state: {e}"))?;
+    let rest0 = rest.positions().to_vec();
+    let steps_per_frame = ((frame_dt_s / sim.dt_s()).round() as usize).max(1);
+    let render_rest = setup.render_positions(&rest0);
+    let n = render_rest.len();
+    let weights: Vec<f64> = match setup.embedding {
+        None => sim.masses().to_vec(),
+        Some(_) => vec![sim.masses().iter().sum::<f64>() / n as f64; n],
+    };
+    let delay = ((1.0 / 60.0) / frame_dt_s - 1e-9).ceil().max(1.0) as usize;
+    let (mut frames, mut yardstick, mut jump_sim) = (Vec::new(), Vec::new(), Vec::new());
+    let mut sim_s = 0.0;
+    let mut frame_count = 0;
+    for script in &scripts {
+        let t = Instant::now();
+        let truth = simulate(setup, &rest0, script, 0, scene, steps_per_frame)?;
+        sim_s += t.elapsed().as_secs_f64();
+        frame_count += truth.len();
+        let late = simulate(setup, &rest0, script, delay, scene, steps_per_frame)?;
+        let (mut late2, mut disp2, mut jump) = (0.0, 0.0, 0.0f64);
+        for (f, frame) in truth.iter().enumerate() {
+            for v in 0..n {
+                late2 += weights[v] * (late[f][v] - frame[v]).norm_squared();
+                disp2 += weights[v] * (frame[v] - render_rest[v]).norm_squared();
+                if f > 0 {
+                    jump = jump.max((frame[v] - truth[f - 1][v]).norm());
+                }
+            }
+        }
+        yardstick.push((late2 / disp2.max(1e-300)).sqrt());
+        jump_sim.push(jump);
+        frames.push(truth);
+    }
+    Ok(Truth { scripts, frames, yardstick, jump_sim, render_rest, weights, frame_dt_s, simulator_ms_per_frame: 1e3 * sim_s / frame_count.max(1) as f64 })
+}
