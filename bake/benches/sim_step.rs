@@ -6,7 +6,7 @@
 
 use std::time::Instant;
 
-use nalgebra::Vector3;
+use glam::DVec3;
 use quaver_bake::sim::fem::Region;
 use quaver_bake::sim::generate::beam;
 use quaver_bake::sim::material::{Material, Model};
@@ -19,9 +19,9 @@ fn main() {
         let mesh = beam(0.5, 0.1, 0.1, cells);
         let tets = mesh.tets.len();
         let mut config = SimConfig::new(Material::new(Model::StableNeoHookean, 1e5, 0.4).unwrap(), 1000.0, 1.0 / 60.0);
-        config.fixed = vec![Region::Box { min: Vector3::repeat(-1.0), max: Vector3::new(1e-9, 1.0, 1.0) }];
+        config.fixed = vec![Region::Box { min: DVec3::splat(-1.0), max: DVec3::new(1e-9, 1.0, 1.0) }];
         let mut sim = FemSimulator::new(mesh, config).unwrap();
-        let kick: Vec<Vector3<f64>> = sim.rest_positions().iter().zip(sim.masses()).map(|(p, m)| Vector3::new(0.0, 1.0, 0.0) * (m * p.x * 2.0)).collect();
+        let kick: Vec<DVec3> = sim.rest_positions().iter().zip(sim.masses()).map(|(p, m)| DVec3::new(0.0, 1.0, 0.0) * (m * p.x * 2.0)).collect();
         sim.apply_impulse(&kick).unwrap();
         let steps = if tets > 20_000 { 3 } else { 10 };
         let start = Instant::now();

@@ -4,8 +4,8 @@
 use std::path::Path;
 use std::time::Instant;
 
+use glam::DVec3;
 use indicatif::{ProgressBar, ProgressStyle};
-use nalgebra::Vector3;
 use quaver::sections::{bounds, normal_basis, triangles};
 use quaver::{Encoding, Portrait};
 use rayon::prelude::*;
@@ -100,7 +100,7 @@ impl Snapshots for WalkSnapshots<'_> {
 /// The simulator, the rest state of every force, and the reduction's inputs.
 struct Stage<S> {
     setup: Setup<S>,
-    rest_states: Vec<Vec<Vector3<f64>>>,
+    rest_states: Vec<Vec<DVec3>>,
     /// Rest states as displacements from the rest shape (3V each).
     rest_u: Vec<Vec<f32>>,
     /// Lumped mass per DOF (3V).

@@ -6,7 +6,7 @@
 use std::io::{Read, Write};
 use std::path::{Path, PathBuf};
 
-use nalgebra::Vector3;
+use glam::DVec3;
 
 use crate::pack::Entry;
 use crate::scene::Scene;
@@ -40,10 +40,10 @@ pub struct Sampler<'a, S> {
     pub simulator: &'a S,
     pub excitation_force: &'a [usize],
     /// Rest positions of each force (index 0 = no force).
-    pub rest_states: &'a [Vec<Vector3<f64>>],
+    pub rest_states: &'a [Vec<DVec3>],
 }
 
-fn flatten(x: &[Vector3<f64>], reference: &[Vector3<f64>]) -> Vec<f32> {
+fn flatten(x: &[DVec3], reference: &[DVec3]) -> Vec<f32> {
     x.iter()
         .zip(reference)
         .flat_map(|(a, b)| {
@@ -53,7 +53,7 @@ fn flatten(x: &[Vector3<f64>], reference: &[Vector3<f64>]) -> Vec<f32> {
         .collect()
 }
 
-fn flatten_v(v: &[Vector3<f64>]) -> Vec<f32> {
+fn flatten_v(v: &[DVec3]) -> Vec<f32> {
     v.iter().flat_map(|d| [d.x as f32, d.y as f32, d.z as f32]).collect()
 }
 
@@ -86,7 +86,7 @@ impl<S: Simulator> Sampler<'_, S> {
     fn near_rest(&self, sim: &S, force: usize) -> bool {
         let tolerance = self.scene.sampling.rest_fraction * sim.extent_m();
         let rest = &self.rest_states[force];
-        sim.positions().iter().zip(rest).all(|(x, r)| (x - r).norm() < tolerance) && sim.velocities().iter().all(|v| v.norm() < tolerance)
+        sim.positions().iter().zip(rest).all(|(x, r)| (x - r).length() < tolerance) && sim.velocities().iter().all(|v| v.length() < tolerance)
     }
 
     /// One walk: from rest under no force, `hits_per_walk` random excitations, each next
@@ -94,7 +94,7 @@ impl<S: Simulator> Sampler<'_, S> {
     pub fn walk(&self, seed: u64, mut progress: impl FnMut(usize)) -> Result<(Vec<RecordedIrf>, usize), SimError> {
         let mut rng = SplitMix(seed);
         let mut sim = self.simulator.clone();
-        sim.set_state(&self.rest_states[0], &vec![Vector3::zeros(); sim.vertex_count()])?;
+        sim.set_state(&self.rest_states[0], &vec![DVec3::ZERO; sim.vertex_count()])?;
         sim.set_force(0)?;
         let rest = sim.rest_positions().to_vec();
         let mut irfs = Vec::new();
@@ -125,10 +125,10 @@ impl<S: Simulator> Sampler<'_, S> {
             let min_gap = ((self.scene.sampling.min_gap_fraction * (samples - 1) as f64).round() as usize).max(1);
             let gap = min_gap + (rng.next_u64() as usize) % (samples - min_gap).max(1);
             let gap = gap.min(samples - 1);
-            let at = |data: &[f32], s: usize| -> Vec<Vector3<f64>> {
-                data[s * 3 * rest.len()..(s + 1) * 3 * rest.len()].chunks_exact(3).map(|c| Vector3::new(c[0] as f64, c[1] as f64, c[2] as f64)).collect()
+            let at = |data: &[f32], s: usize| -> Vec<DVec3> {
+                data[s * 3 * rest.len()..(s + 1) * 3 * rest.len()].chunks_exact(3).map(|c| DVec3::new(c[0] as f64, c[1] as f64, c[2] as f64)).collect()
             };
-            let x: Vec<Vector3<f64>> = at(&irf.u, gap).iter().zip(&rest).map(|(d, r)| r + d).collect();
+            let x: Vec<DVec3> = at(&irf.u, gap).iter().zip(&rest).map(|(d, r)| r + d).collect();
             let v = at(&irf.v, gap);
             sim.set_state(&x, &v)?;
             irfs.push(irf);

@@ -5,7 +5,7 @@
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-use nalgebra::Vector3;
+use glam::DVec3;
 use serde::Deserialize;
 
 use crate::pack::{Choice, PackOptions};
@@ -264,8 +264,8 @@ impl OutputSpec {
     }
 }
 
-fn v3(a: [f64; 3]) -> Vector3<f64> {
-    Vector3::new(a[0], a[1], a[2])
+fn v3(a: [f64; 3]) -> DVec3 {
+    DVec3::new(a[0], a[1], a[2])
 }
 
 impl RegionSpec {
@@ -295,7 +295,7 @@ pub struct Setup<S> {
 
 impl<S: Simulator> Setup<S> {
     /// Render-vertex positions of simulation-vertex positions `x`.
-    pub fn render_positions(&self, x: &[Vector3<f64>]) -> Vec<Vector3<f64>> {
+    pub fn render_positions(&self, x: &[DVec3]) -> Vec<DVec3> {
         match &self.embedding {
             Some(e) => e.apply(x),
             None => x.to_vec(),
@@ -310,10 +310,10 @@ impl<S: Simulator> Setup<S> {
 
 impl ExcitationSpec {
     /// The impulse I = m Δv on the vertices of its region (zero elsewhere), N·s.
-    pub fn impulse(&self, rest_positions: &[Vector3<f64>], masses: &[f64]) -> Vec<Vector3<f64>> {
+    pub fn impulse(&self, rest_positions: &[DVec3], masses: &[f64]) -> Vec<DVec3> {
         let region = self.region.region();
         let dv = v3(self.delta_velocity_m_s);
-        rest_positions.iter().zip(masses).map(|(p, &m)| if region.contains(p) { dv * m } else { Vector3::zeros() }).collect()
+        rest_positions.iter().zip(masses).map(|(p, &m)| if region.contains(p) { dv * m } else { DVec3::ZERO }).collect()
     }
 }
 

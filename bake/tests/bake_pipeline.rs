@@ -5,7 +5,7 @@
 
 use std::path::{Path, PathBuf};
 
-use nalgebra::Vector3;
+use glam::DVec3;
 use quaver::ffi::{qv_portrait_get_info, qv_portrait_info, qv_portrait_open};
 use quaver::{qv_status, Player, Portrait};
 use quaver_bake::aligned::AlignedBytes;
@@ -54,8 +54,8 @@ fn tiny_scene_bakes_opens_in_c_and_replays_the_simulation() {
     let scene = Scene::parse(SCENE, Path::new("tiny.toml")).unwrap();
     let mut sim = scene.build(Path::new(".")).unwrap().simulator;
     sim.solve_static().unwrap();
-    let impulse: Vec<Vector3<f64>> =
-        sim.rest_positions().iter().zip(sim.masses()).map(|(p, m)| if p.x >= 0.3 { Vector3::new(0.0, 0.0, 0.8 * m) } else { Vector3::zeros() }).collect();
+    let impulse: Vec<DVec3> =
+        sim.rest_positions().iter().zip(sim.masses()).map(|(p, m)| if p.x >= 0.3 { DVec3::new(0.0, 0.0, 0.8 * m) } else { DVec3::ZERO }).collect();
     sim.apply_impulse(&impulse).unwrap();
     let portrait = Portrait::open(&bytes).unwrap();
     let mut buffer = vec![0.0; Player::buffer_len(&portrait)];

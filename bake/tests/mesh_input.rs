@@ -3,7 +3,7 @@
 
 use std::path::{Path, PathBuf};
 
-use nalgebra::Vector3;
+use glam::DVec3;
 use quaver_bake::sim::material::{Material, Model};
 use quaver_bake::sim::meshio::{embed_surface, load_gltf, load_msh, load_obj, load_tetgen, winding_number};
 use quaver_bake::sim::{FemSimulator, SimConfig, Simulator};
@@ -22,20 +22,20 @@ fn scratch(name: &str) -> PathBuf {
 fn the_open_teapot_embeds_with_every_render_vertex_carried_by_a_tet() {
     let surface = load_obj(&teapot()).expect("teapot.obj");
     assert!(surface.triangles.len() > 900);
-    let (lo, hi) = surface.positions.iter().fold((Vector3::repeat(f64::MAX), Vector3::repeat(f64::MIN)), |(lo, hi), p| (lo.inf(p), hi.sup(p)));
+    let (lo, hi) = surface.positions.iter().fold((DVec3::splat(f64::MAX), DVec3::splat(f64::MIN)), |(lo, hi), p| (lo.min(*p), hi.max(*p)));
     let center = (lo + hi) * 0.5;
     // Inside the body the winding number is about 1, far away about 0 — despite the holes.
-    let w_in = winding_number(&surface, &Vector3::new(center.x, lo.y + 0.4 * (hi.y - lo.y), center.z));
+    let w_in = winding_number(&surface, &DVec3::new(center.x, lo.y + 0.4 * (hi.y - lo.y), center.z));
     let w_out = winding_number(&surface, &(hi + (hi - lo)));
     assert!(w_in > 0.8 && w_out.abs() < 0.05, "winding numbers {w_in} inside, {w_out} outside");
-    let cell = (hi - lo).max() / 12.0;
+    let cell = (hi - lo).max_element() / 12.0;
     let (mesh, embedding) = embed_surface(&surface, cell).unwrap();
     mesh.validate().unwrap();
     assert_eq!(embedding.corners.len(), surface.positions.len());
     // Barycentric weights reproduce every render vertex at rest and lie inside their tet.
     let carried = embedding.apply(&mesh.positions);
     for (p, q) in carried.iter().zip(&surface.positions) {
-        assert!((p - q).norm() < 1e-9 * (hi - lo).norm());
+        assert!((p - q).length() < 1e-9 * (hi - lo).length());
     }
     for w in &embedding.weights {
         assert!((w.iter().sum::<f64>() - 1.0).abs() < 1e-12);
@@ -44,13 +44,13 @@ fn the_open_teapot_embeds_with_every_render_vertex_carried_by_a_tet() {
     // The lattice is solid where the teapot is: more than a shell of cells.
     let volume: f64 = (0..mesh.tets.len()).map(|i| mesh.volume(i)).sum();
     println!("teapot: {} tets, {:.3} m³ lattice volume, cell {cell:.3} m", mesh.tets.len(), volume);
-    assert!(volume > 0.2 * (hi - lo).product());
+    assert!(volume > 0.2 * (hi - lo).element_product());
     // And it simulates: a few steps of a soft teapot falling freely stay finite.
     let mut sim = FemSimulator::new(mesh, SimConfig::new(Material::new(Model::StableNeoHookean, 1e5, 0.3).unwrap(), 500.0, 1.0 / 60.0)).unwrap();
     for _ in 0..5 {
         sim.step().unwrap();
     }
-    assert!(sim.positions().iter().all(|p| p.iter().all(|c| c.is_finite())));
+    assert!(sim.positions().iter().all(|p| p.is_finite()));
 }
 
 /// A unit cube as five tets (corner ids 1..8 in Gmsh numbering).
@@ -127,7 +127,7 @@ fn gltf_with_a_separate_buffer_loads_its_triangles() {
     std::fs::write(&path, json).unwrap();
     let surface = load_gltf(&path).unwrap();
     assert_eq!(surface.triangles.len(), 4);
-    assert_eq!(surface.positions[1], Vector3::new(6.0, 0.0, 0.0));
+    assert_eq!(surface.positions[1], DVec3::new(6.0, 0.0, 0.0));
     // A closed surface: winding number 1 at its centroid.
-    assert!((winding_number(&surface, &Vector3::new(5.25, 0.25, 0.25)) - 1.0).abs() < 1e-9);
+    assert!((winding_number(&surface, &DVec3::new(5.25, 0.25, 0.25)) - 1.0).abs() < 1e-9);
 }

@@ -1,7 +1,7 @@
 //! Stiff and extreme cases: each either converges to a finite, plausible state or fails
 //! with an error that names the cause. Prints the table (run with --nocapture).
 
-use nalgebra::Vector3;
+use glam::DVec3;
 use quaver_bake::sim::fem::Region;
 use quaver_bake::sim::generate::beam;
 use quaver_bake::sim::material::{Material, Model};
@@ -24,24 +24,24 @@ fn run(case: &Case) -> Result<(f64, f64), String> {
     let mesh = beam(0.5, 0.1, 0.1, 2);
     let material = Material::new(case.model, case.youngs_pa, case.poisson)?;
     let mut config = SimConfig::new(material, 1000.0, case.dt_s);
-    config.fixed = vec![Region::Box { min: Vector3::repeat(-1.0), max: Vector3::new(1e-9, 1.0, 1.0) }];
+    config.fixed = vec![Region::Box { min: DVec3::splat(-1.0), max: DVec3::new(1e-9, 1.0, 1.0) }];
     config.mass_damping_per_s = 0.5;
     let mut sim = FemSimulator::new(mesh, config)?;
-    let impulse: Vec<Vector3<f64>> = sim
+    let impulse: Vec<DVec3> = sim
         .rest_positions()
         .iter()
         .zip(sim.masses())
         .map(|(p, m)| {
             if case.crush {
                 if p.z > 0.0 {
-                    Vector3::new(0.0, 0.0, -case.kick_m_s * m)
+                    DVec3::new(0.0, 0.0, -case.kick_m_s * m)
                 } else {
-                    Vector3::zeros()
+                    DVec3::ZERO
                 }
             } else if p.x > 0.25 {
-                Vector3::new(0.0, 0.3, -1.0).normalize() * (case.kick_m_s * m)
+                DVec3::new(0.0, 0.3, -1.0).normalize() * (case.kick_m_s * m)
             } else {
-                Vector3::zeros()
+                DVec3::ZERO
             }
         })
         .collect();
@@ -54,7 +54,7 @@ fn run(case: &Case) -> Result<(f64, f64), String> {
         min_j = min_j.min(j);
     }
     let rest = sim.rest_positions();
-    let max = sim.positions().iter().zip(rest).map(|(x, r)| (x - r).norm()).fold(0.0, f64::max);
+    let max = sim.positions().iter().zip(rest).map(|(x, r)| (x - r).length()).fold(0.0, f64::max);
     let t = steps as f64 * case.dt_s;
     // Plausible: nothing travels farther than free flight from the kick and gravity allow
     // (it is clamped, so far less), plus the beam's length for rotation about the clamp.

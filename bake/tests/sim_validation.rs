@@ -1,11 +1,12 @@
 //! The simulator against physics: beam theory, analytic frequencies, energy behaviour,
 //! the patch test, and resting contact.
 
-use nalgebra::{Matrix3, Vector3};
+use glam::DVec3;
+use nalgebra::Matrix3;
 use quaver_bake::sim::fem::Region;
 use quaver_bake::sim::generate::beam;
 use quaver_bake::sim::material::{Material, Model};
-use quaver_bake::sim::mesh::{Lattice, TetMesh};
+use quaver_bake::sim::mesh::{dv, na, Lattice, TetMesh};
 use quaver_bake::sim::obstacle::Obstacle;
 use quaver_bake::sim::{FemSimulator, SimConfig, Simulator};
 
@@ -18,7 +19,7 @@ const H: f64 = 0.1;
 fn cantilever(cells_through: usize, model: Model) -> FemSimulator {
     let mesh = beam(L, H, H, cells_through);
     let mut config = SimConfig::new(Material::new(model, E, 0.0).unwrap(), RHO, 1e-3);
-    config.fixed = vec![Region::Box { min: Vector3::repeat(-1.0), max: Vector3::new(1e-9, 1.0, 1.0) }];
+    config.fixed = vec![Region::Box { min: DVec3::splat(-1.0), max: DVec3::new(1e-9, 1.0, 1.0) }];
     FemSimulator::new(mesh, config).unwrap()
 }
 
@@ -68,10 +69,10 @@ fn without_damping_or_gravity_energy_after_an_impulse_never_grows() {
     for model in [Model::StableNeoHookean, Model::Corotational] {
         let mesh = beam(0.5, 0.1, 0.1, 2);
         let mut config = SimConfig::new(Material::new(model, 1e5, 0.3).unwrap(), RHO, 1.0 / 200.0);
-        config.gravity_m_s2 = Vector3::zeros();
-        config.fixed = vec![Region::Box { min: Vector3::repeat(-1.0), max: Vector3::new(1e-9, 1.0, 1.0) }];
+        config.gravity_m_s2 = DVec3::ZERO;
+        config.fixed = vec![Region::Box { min: DVec3::splat(-1.0), max: DVec3::new(1e-9, 1.0, 1.0) }];
         let mut sim = FemSimulator::new(mesh, config).unwrap();
-        let impulse: Vec<Vector3<f64>> = sim.rest_positions().iter().zip(sim.masses()).map(|(p, m)| Vector3::new(0.0, 0.0, 1.0) * (*m * p.x)).collect();
+        let impulse: Vec<DVec3> = sim.rest_positions().iter().zip(sim.masses()).map(|(p, m)| DVec3::new(0.0, 0.0, 1.0) * (*m * p.x)).collect();
         sim.apply_impulse(&impulse).unwrap();
         let e0 = sim.mechanical_energy();
         let mut previous = e0;
@@ -91,12 +92,12 @@ fn without_damping_or_gravity_energy_after_an_impulse_never_grows() {
 #[test]
 fn patch_test_uniform_stretch_gives_uniform_stress_and_no_interior_force() {
     // An irregular mesh: a lattice with interior vertices displaced.
-    let lattice = Lattice { origin: Vector3::zeros(), cell: 0.25, dims: [4, 4, 4] };
+    let lattice = Lattice { origin: DVec3::ZERO, cell: 0.25, dims: [4, 4, 4] };
     let mut mesh: TetMesh = lattice.tetrahedralize(|_| true);
-    let interior = |p: &Vector3<f64>| (0..3).all(|a| p[a] > 1e-9 && p[a] < 1.0 - 1e-9);
+    let interior = |p: &DVec3| (0..3).all(|a| p[a] > 1e-9 && p[a] < 1.0 - 1e-9);
     for (i, p) in mesh.positions.iter_mut().enumerate() {
         if interior(p) {
-            *p += Vector3::new(((i * 7) % 5) as f64 - 2.0, ((i * 3) % 5) as f64 - 2.0, ((i * 11) % 5) as f64 - 2.0) * 0.015;
+            *p += DVec3::new(((i * 7) % 5) as f64 - 2.0, ((i * 3) % 5) as f64 - 2.0, ((i * 11) % 5) as f64 - 2.0) * 0.015;
         }
     }
     mesh.validate().unwrap();
@@ -104,22 +105,22 @@ fn patch_test_uniform_stretch_gives_uniform_stress_and_no_interior_force() {
         let material = Material::new(model, 1e6, 0.3).unwrap();
         let sim = FemSimulator::new(mesh.clone(), SimConfig::new(material, RHO, 0.01)).unwrap();
         let a = Matrix3::new(1.2, 0.1, 0.0, 0.0, 0.9, 0.05, 0.0, 0.0, 1.1);
-        let x: Vec<Vector3<f64>> = mesh.positions.iter().map(|p| a * p).collect();
+        let x: Vec<DVec3> = mesh.positions.iter().map(|p| dv(&(a * na(*p)))).collect();
         let stresses: Vec<Matrix3<f64>> = sim.elements().iter().map(|e| e.stress(&material, &x)).collect();
         let reference = stresses[0];
         assert!(stresses.iter().all(|s| (s - reference).norm() <= 1e-9 * reference.norm()), "{model:?}: stress not uniform");
         // Interior vertices feel no net elastic force.
-        let mut force = vec![Vector3::zeros(); x.len()];
+        let mut force = vec![DVec3::ZERO; x.len()];
         for e in sim.elements() {
             let t = e.terms(&material, &x, false);
             for (k, &v) in e.vertices.iter().enumerate() {
-                force[v] += Vector3::new(t.gradient[3 * k], t.gradient[3 * k + 1], t.gradient[3 * k + 2]);
+                force[v] += DVec3::new(t.gradient[3 * k], t.gradient[3 * k + 1], t.gradient[3 * k + 2]);
             }
         }
         let scale = reference.norm() * 0.25 * 0.25;
         for (p, f) in mesh.positions.iter().zip(&force) {
             if interior(p) {
-                assert!(f.norm() <= 1e-9 * scale, "{model:?}: interior force {f}");
+                assert!(f.length() <= 1e-9 * scale, "{model:?}: interior force {f}");
             }
         }
     }
@@ -127,10 +128,10 @@ fn patch_test_uniform_stretch_gives_uniform_stress_and_no_interior_force() {
 
 #[test]
 fn a_dropped_cube_comes_to_rest_outside_the_plane() {
-    let lattice = Lattice { origin: Vector3::new(-0.1, -0.1, 0.05), cell: 0.2 / 3.0, dims: [3, 3, 3] };
+    let lattice = Lattice { origin: DVec3::new(-0.1, -0.1, 0.05), cell: 0.2 / 3.0, dims: [3, 3, 3] };
     let mesh = lattice.tetrahedralize(|_| true);
     let mut config = SimConfig::new(Material::new(Model::StableNeoHookean, 1e5, 0.3).unwrap(), RHO, 1.0 / 100.0);
-    config.obstacles = vec![Obstacle::Plane { point: Vector3::zeros(), normal: Vector3::z() }];
+    config.obstacles = vec![Obstacle::Plane { point: DVec3::ZERO, normal: DVec3::Z }];
     config.mass_damping_per_s = 2.0;
     let mut sim = FemSimulator::new(mesh, config).unwrap();
     let d_hat = sim.barrier().d_hat_m;
@@ -142,7 +143,7 @@ fn a_dropped_cube_comes_to_rest_outside_the_plane() {
         assert!(z > 0.0, "a vertex went through the plane: z = {z}");
     }
     let z = sim.positions().iter().map(|p| p.z).fold(f64::INFINITY, f64::min);
-    let speed = sim.velocities().iter().map(|v| v.norm()).fold(0.0, f64::max);
+    let speed = sim.velocities().iter().map(|v| v.length()).fold(0.0, f64::max);
     println!("cube at rest: lowest vertex {z:.3e} m above the plane (d̂ = {d_hat:.3e} m), max speed {speed:.2e} m/s, deepest {lowest:.3e} m");
     assert!(z > 0.0 && z < d_hat, "resting gap {z} m is not within the barrier band (0, {d_hat})");
     assert!(speed < 1e-2, "still moving at {speed} m/s");
@@ -152,7 +153,7 @@ fn a_dropped_cube_comes_to_rest_outside_the_plane() {
 fn the_same_input_gives_the_same_trajectory_bit_for_bit() {
     let run = || {
         let mut sim = cantilever(3, Model::StableNeoHookean);
-        let kick: Vec<Vector3<f64>> = sim.rest_positions().iter().zip(sim.masses()).map(|(p, m)| Vector3::new(0.0, 0.5, 1.0) * (m * p.x)).collect();
+        let kick: Vec<DVec3> = sim.rest_positions().iter().zip(sim.masses()).map(|(p, m)| DVec3::new(0.0, 0.5, 1.0) * (m * p.x)).collect();
         sim.apply_impulse(&kick).unwrap();
         for _ in 0..20 {
             sim.step().unwrap();

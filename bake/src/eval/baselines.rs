@@ -4,7 +4,7 @@
 
 use std::time::Instant;
 
-use nalgebra::Vector3;
+use glam::DVec3;
 
 use super::sweep::SweepPoint;
 use super::truth::Truth;
@@ -44,7 +44,7 @@ pub fn linear_modal_baseline(truth: &Truth, scene: &Scene, setup: &Setup<FemSimu
     let rest_shape = sim.rest_positions().to_vec();
     let n = rest0.len();
     // Modal projections of every excitation's impulse and every force field.
-    let project = |field: &dyn Fn(usize) -> Vector3<f64>| -> Vec<f64> {
+    let project = |field: &dyn Fn(usize) -> DVec3| -> Vec<f64> {
         modes.iter().map(|phi| (0..n).map(|v| masses[v] * (0..3).map(|a| phi[3 * v + a] * field(v)[a]).sum::<f64>()).sum()).collect()
     };
     let impulses: Vec<Vec<f64>> = scene
@@ -52,15 +52,15 @@ pub fn linear_modal_baseline(truth: &Truth, scene: &Scene, setup: &Setup<FemSimu
         .iter()
         .map(|e| {
             let region = e.region.region();
-            let dv = Vector3::new(e.delta_velocity_m_s[0], e.delta_velocity_m_s[1], e.delta_velocity_m_s[2]);
-            project(&|v| if region.contains(&rest_shape[v]) { dv } else { Vector3::zeros() })
+            let dv = DVec3::new(e.delta_velocity_m_s[0], e.delta_velocity_m_s[1], e.delta_velocity_m_s[2]);
+            project(&|v| if region.contains(&rest_shape[v]) { dv } else { DVec3::ZERO })
         })
         .collect();
     let mut offsets: Vec<Vec<f64>> = vec![vec![0.0; modes.len()]];
     for f in &scene.forces {
         let region = f.region.region();
-        let a = Vector3::new(f.acceleration_m_s2[0], f.acceleration_m_s2[1], f.acceleration_m_s2[2]);
-        let force = project(&|v| if region.contains(&rest_shape[v]) { a } else { Vector3::zeros() });
+        let a = DVec3::new(f.acceleration_m_s2[0], f.acceleration_m_s2[1], f.acceleration_m_s2[2]);
+        let force = project(&|v| if region.contains(&rest_shape[v]) { a } else { DVec3::ZERO });
         offsets.push(force.iter().zip(&omegas).map(|(f, w)| f / (w * w).max(1e-300)).collect());
     }
     let (mut eta, mut eta_dot, mut force) = (vec![0.0f64; modes.len()], vec![0.0f64; modes.len()], 0usize);
@@ -83,9 +83,9 @@ pub fn linear_modal_baseline(truth: &Truth, scene: &Scene, setup: &Setup<FemSimu
             eta_dot[i] = p[2] * x + p[3] * v;
         }
         for v in 0..n {
-            let mut u = Vector3::zeros();
+            let mut u = DVec3::ZERO;
             for (phi, &e) in modes.iter().zip(&eta) {
-                u += Vector3::new(phi[3 * v], phi[3 * v + 1], phi[3 * v + 2]) * e;
+                u += DVec3::new(phi[3 * v], phi[3 * v + 1], phi[3 * v + 2]) * e;
             }
             tet[v] = rest0[v] + u;
         }
@@ -96,12 +96,7 @@ pub fn linear_modal_baseline(truth: &Truth, scene: &Scene, setup: &Setup<FemSimu
 /// Scores a run-time baseline on the scripts of `truth`. `frame(first, hits)` applies this
 /// frame's hits and advances the model one frame (`first`: start the script from rest),
 /// returning render positions; its time is the baseline's run time per frame.
-fn score_baseline(
-    truth: &Truth,
-    label: &str,
-    r: usize,
-    mut frame: impl FnMut(bool, &[u32]) -> Result<Vec<Vector3<f64>>, String>,
-) -> Result<SweepPoint, String> {
+fn score_baseline(truth: &Truth, label: &str, r: usize, mut frame: impl FnMut(bool, &[u32]) -> Result<Vec<DVec3>, String>) -> Result<SweepPoint, String> {
     let (mut error_sum, mut seconds, mut frames_total) = (0.0, 0.0, 0usize);
     for (script, frames) in truth.scripts.iter().zip(&truth.frames) {
         let (mut err2, mut disp2) = (0.0, 0.0);
@@ -111,8 +106,8 @@ fn score_baseline(
             let positions = frame(f == 0, &hits)?;
             seconds += t.elapsed().as_secs_f64();
             for (v, p) in positions.iter().enumerate() {
-                err2 += truth.weights[v] * (p - sim_frame[v]).norm_squared();
-                disp2 += truth.weights[v] * (sim_frame[v] - truth.render_rest[v]).norm_squared();
+                err2 += truth.weights[v] * (p - sim_frame[v]).length_squared();
+                disp2 += truth.weights[v] * (sim_frame[v] - truth.render_rest[v]).length_squared();
             }
         }
         frames_total += frames.len();

@@ -1,7 +1,7 @@
 //! How far the linear normal basis (`NBAS`) is from the exact triangle normals, on a
 //! played-back script.
 
-use nalgebra::Vector3;
+use glam::DVec3;
 use quaver::Portrait;
 
 use super::playback::played_frames;
@@ -31,17 +31,17 @@ pub fn normal_basis_study(truth: &Truth, portrait_bytes: &[u8], script: usize) -
         quaver::surface::normals(&portrait, &frame.q, Some(&frame.xyz), 0, n, &mut exact).map_err(|s| s.to_string())?;
         let q = &frame.q;
         for v in 0..n as usize {
-            let e = Vector3::new(exact[3 * v] as f64, exact[3 * v + 1] as f64, exact[3 * v + 2] as f64);
-            if e.norm() == 0.0 {
+            let e = DVec3::new(exact[3 * v] as f64, exact[3 * v + 1] as f64, exact[3 * v + 2] as f64);
+            if e.length() == 0.0 {
                 continue; // on no triangle
             }
-            let mut linear = Vector3::new(n0[3 * v] as f64, n0[3 * v + 1] as f64, n0[3 * v + 2] as f64);
+            let mut linear = DVec3::new(n0[3 * v] as f64, n0[3 * v + 1] as f64, n0[3 * v + 2] as f64);
             for (i, &qi) in q.iter().enumerate() {
                 let d = &derivatives[(v * r + i) * 3..(v * r + i) * 3 + 3];
-                linear += Vector3::new(d[0] as f64, d[1] as f64, d[2] as f64) * qi as f64;
+                linear += DVec3::new(d[0] as f64, d[1] as f64, d[2] as f64) * qi as f64;
             }
             let linear = linear.normalize();
-            angles.push(linear.cross(&e).norm().atan2(linear.dot(&e)).to_degrees());
+            angles.push(linear.cross(e).length().atan2(linear.dot(e)).to_degrees());
         }
     }
     let mean = angles.iter().sum::<f64>() / angles.len().max(1) as f64;

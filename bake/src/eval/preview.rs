@@ -1,17 +1,17 @@
 //! Pictures of one script, simulation against playback, front view (x right, z up): a
 //! strip of moments (SVG) and the whole script in real time (GIF).
 
-use nalgebra::Vector3;
+use glam::DVec3;
 
 use super::playback::played_frames;
 use super::truth::Truth;
 
 /// Front-view box (x right, z up) around every simulated position of `frames`.
-fn front_extent(frames: &[&Vec<Vector3<f64>>]) -> (Vector3<f64>, f64) {
-    let (mut lo, mut hi) = (Vector3::repeat(f64::INFINITY), Vector3::repeat(f64::NEG_INFINITY));
+fn front_extent(frames: &[&Vec<DVec3>]) -> (DVec3, f64) {
+    let (mut lo, mut hi) = (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY));
     for p in frames.iter().flat_map(|f| f.iter()) {
-        lo = lo.inf(p);
-        hi = hi.sup(p);
+        lo = lo.min(*p);
+        hi = hi.max(*p);
     }
     (lo, (hi.x - lo.x).max(hi.z - lo.z).max(1e-9))
 }

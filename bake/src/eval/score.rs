@@ -3,7 +3,7 @@
 
 use std::time::Instant;
 
-use nalgebra::Vector3;
+use glam::DVec3;
 use quaver::Portrait;
 
 use super::normals::NormalBasisStudy;
@@ -61,8 +61,8 @@ impl Evaluation {
     }
 }
 
-fn vec3(xyz: &[f32]) -> Vector3<f64> {
-    Vector3::new(xyz[0] as f64, xyz[1] as f64, xyz[2] as f64)
+fn vec3(xyz: &[f32]) -> DVec3 {
+    DVec3::new(xyz[0] as f64, xyz[1] as f64, xyz[2] as f64)
 }
 
 /// Plays every script of `truth` through the portrait and compares, frame by frame.
@@ -89,10 +89,10 @@ pub fn score(truth: &Truth, portrait_bytes: &[u8]) -> Result<Evaluation, String>
             let (mut fe, mut fd) = (0.0, 0.0);
             for v in 0..n {
                 let p = vec3(&xyz[3 * v..]);
-                fe += truth.weights[v] * (p - sim_frame[v]).norm_squared();
-                fd += truth.weights[v] * (sim_frame[v] - truth.render_rest[v]).norm_squared();
+                fe += truth.weights[v] * (p - sim_frame[v]).length_squared();
+                fd += truth.weights[v] * (sim_frame[v] - truth.render_rest[v]).length_squared();
                 if f > 0 {
-                    jump_play = jump_play.max((p - vec3(&previous[3 * v..])).norm());
+                    jump_play = jump_play.max((p - vec3(&previous[3 * v..])).length());
                 }
             }
             err2 += fe;

@@ -4,7 +4,7 @@
 
 use std::time::Instant;
 
-use nalgebra::Vector3;
+use glam::DVec3;
 
 use super::script::{scripts, Regime, Script};
 use crate::scene::{Scene, Setup};
@@ -14,11 +14,11 @@ use crate::sim::Simulator;
 pub struct Truth {
     pub scripts: Vec<Script>,
     /// Render-vertex positions of every frame of every script.
-    pub frames: Vec<Vec<Vec<Vector3<f64>>>>,
+    pub frames: Vec<Vec<Vec<DVec3>>>,
     /// Per script: the one-frame-late yardstick and the simulation's largest frame jump.
     pub yardstick: Vec<f64>,
     pub jump_sim: Vec<f64>,
-    pub render_rest: Vec<Vector3<f64>>,
+    pub render_rest: Vec<DVec3>,
     /// Mass of each render vertex (the simulation's, or uniform for embedded surfaces).
     pub weights: Vec<f64>,
     pub frame_dt_s: f64,
@@ -51,14 +51,14 @@ impl Truth {
 /// `delay` frames late.
 fn simulate<S: Simulator>(
     setup: &Setup<S>,
-    rest: &[Vector3<f64>],
+    rest: &[DVec3],
     script: &Script,
     delay: usize,
     scene: &Scene,
     steps_per_frame: usize,
-) -> Result<Vec<Vec<Vector3<f64>>>, String> {
+) -> Result<Vec<Vec<DVec3>>, String> {
     let mut s = setup.simulator.clone();
-    s.set_state(rest, &vec![Vector3::zeros(); rest.len()]).map_err(|e| e.to_string())?;
+    s.set_state(rest, &vec![DVec3::ZERO; rest.len()]).map_err(|e| e.to_string())?;
     s.set_force(0).map_err(|e| e.to_string())?;
     let mut frames = Vec::with_capacity(script.frames);
     for f in 0..script.frames {
@@ -107,10 +107,10 @@ pub fn prepare_scripts<S: Simulator>(scene: &Scene, setup: &Setup<S>, frame_dt_s
         let (mut late2, mut disp2, mut jump) = (0.0, 0.0, 0.0f64);
         for (f, frame) in truth.iter().enumerate() {
             for v in 0..n {
-                late2 += weights[v] * (late[f][v] - frame[v]).norm_squared();
-                disp2 += weights[v] * (frame[v] - render_rest[v]).norm_squared();
+                late2 += weights[v] * (late[f][v] - frame[v]).length_squared();
+                disp2 += weights[v] * (frame[v] - render_rest[v]).length_squared();
                 if f > 0 {
-                    jump = jump.max((frame[v] - truth[f - 1][v]).norm());
+                    jump = jump.max((frame[v] - truth[f - 1][v]).length());
                 }
             }
         }

@@ -5,7 +5,7 @@
 //! error, nothing shared with the FEM. It proves the [`Simulator`] interface and gives
 //! the pipeline tests a system whose truth is known.
 
-use nalgebra::Vector3;
+use glam::DVec3;
 
 use super::fem::Region;
 use super::{SimError, Simulator, StepReport};
@@ -15,12 +15,12 @@ use crate::synthetic::Oscillators;
 #[derive(Clone, Debug, PartialEq)]
 pub struct ChainForce {
     pub region: Region,
-    pub acceleration_m_s2: Vector3<f64>,
+    pub acceleration_m_s2: DVec3,
 }
 
 #[derive(Clone)]
 pub struct ModalChain {
-    rest: Vec<Vector3<f64>>,
+    rest: Vec<DVec3>,
     mass: Vec<f64>,
     dt_s: f64,
     /// Mass-orthonormal sine modes over the vertices (the same for every axis).
@@ -28,8 +28,8 @@ pub struct ModalChain {
     oscillators: Oscillators,
     forces: Vec<ChainForce>,
     force: usize,
-    x: Vec<Vector3<f64>>,
-    v: Vec<Vector3<f64>>,
+    x: Vec<DVec3>,
+    v: Vec<DVec3>,
 }
 
 impl ModalChain {
@@ -38,7 +38,7 @@ impl ModalChain {
     /// at ratio `damping_ratio`.
     pub fn new(vertices: usize, spacing_m: f64, mass_kg: f64, lowest_hz: f64, damping_ratio: f64, dt_s: f64, forces: Vec<ChainForce>) -> Self {
         let n = vertices.max(1);
-        let rest: Vec<Vector3<f64>> = (0..n).map(|i| Vector3::new((i + 1) as f64 * spacing_m, 0.0, 0.0)).collect();
+        let rest: Vec<DVec3> = (0..n).map(|i| DVec3::new((i + 1) as f64 * spacing_m, 0.0, 0.0)).collect();
         // Fixed-fixed chain: ω_k = 2 √(κ/m) sin(kπ / (2(n + 1))), φ_k(i) ∝ sin(k π (i+1) / (n + 1)).
         let angle = |k: usize| k as f64 * std::f64::consts::PI / (2.0 * (n + 1) as f64);
         let scale = 2.0 * std::f64::consts::PI * lowest_hz / angle(1).sin();
@@ -47,7 +47,7 @@ impl ModalChain {
         let modes = (1..=n).map(|k| (0..n).map(|i| norm * (2.0 * angle(k) * (i + 1) as f64).sin()).collect()).collect();
         let x = rest.clone();
         Self {
-            v: vec![Vector3::zeros(); n],
+            v: vec![DVec3::ZERO; n],
             x,
             rest,
             mass: vec![mass_kg; n],
@@ -60,23 +60,23 @@ impl ModalChain {
     }
 
     /// Modal coordinates of a field over the vertices, per axis: η = Φᵀ M u.
-    fn modes_of_field(&self, field: &[Vector3<f64>]) -> [Vec<f64>; 3] {
+    fn modes_of_field(&self, field: &[DVec3]) -> [Vec<f64>; 3] {
         std::array::from_fn(|a| self.modes.iter().map(|phi| phi.iter().zip(field).zip(&self.mass).map(|((p, u), m)| p * m * u[a]).sum()).collect())
     }
 
-    fn field_of_modes(&self, eta: &[Vec<f64>; 3]) -> Vec<Vector3<f64>> {
-        (0..self.rest.len()).map(|i| Vector3::from_fn(|a, _| self.modes.iter().zip(&eta[a]).map(|(phi, e)| phi[i] * e).sum())).collect()
+    fn field_of_modes(&self, eta: &[Vec<f64>; 3]) -> Vec<DVec3> {
+        (0..self.rest.len()).map(|i| DVec3::from_array(std::array::from_fn(|a| self.modes.iter().zip(&eta[a]).map(|(phi, e)| phi[i] * e).sum()))).collect()
     }
 
     /// The static modal displacement of the current force: c = Φᵀ f / ω².
     fn offset(&self) -> [Vec<f64>; 3] {
         let field = self.force.checked_sub(1).and_then(|k| self.forces.get(k));
-        let f: Vec<Vector3<f64>> = self
+        let f: Vec<DVec3> = self
             .rest
             .iter()
             .map(|p| match field {
                 Some(f) if f.region.contains(p) => f.acceleration_m_s2,
-                _ => Vector3::zeros(),
+                _ => DVec3::ZERO,
             })
             .collect();
         // Φᵀ M a is the modal force per unit mass-normalised mode.
@@ -89,19 +89,19 @@ impl ModalChain {
         c
     }
 
-    fn displacement(&self) -> Vec<Vector3<f64>> {
+    fn displacement(&self) -> Vec<DVec3> {
         self.x.iter().zip(&self.rest).map(|(x, r)| x - r).collect()
     }
 }
 
 impl Simulator for ModalChain {
-    fn rest_positions(&self) -> &[Vector3<f64>] {
+    fn rest_positions(&self) -> &[DVec3] {
         &self.rest
     }
-    fn positions(&self) -> &[Vector3<f64>] {
+    fn positions(&self) -> &[DVec3] {
         &self.x
     }
-    fn velocities(&self) -> &[Vector3<f64>] {
+    fn velocities(&self) -> &[DVec3] {
         &self.v
     }
     fn masses(&self) -> &[f64] {
@@ -111,11 +111,11 @@ impl Simulator for ModalChain {
         self.dt_s
     }
 
-    fn set_state(&mut self, positions: &[Vector3<f64>], velocities: &[Vector3<f64>]) -> Result<(), SimError> {
+    fn set_state(&mut self, positions: &[DVec3], velocities: &[DVec3]) -> Result<(), SimError> {
         if positions.len() != self.rest.len() || velocities.len() != self.rest.len() {
             return Err(SimError::InvalidInput(format!("state needs {} positions and velocities", self.rest.len())));
         }
-        if positions.iter().chain(velocities).any(|p| !p.iter().all(|c| c.is_finite())) {
+        if positions.iter().chain(velocities).any(|p| !p.is_finite()) {
             return Err(SimError::NotFinite("the new state"));
         }
         self.x = positions.to_vec();
@@ -123,11 +123,11 @@ impl Simulator for ModalChain {
         Ok(())
     }
 
-    fn apply_impulse(&mut self, impulse: &[Vector3<f64>]) -> Result<(), SimError> {
+    fn apply_impulse(&mut self, impulse: &[DVec3]) -> Result<(), SimError> {
         if impulse.len() != self.rest.len() {
             return Err(SimError::InvalidInput(format!("impulse has {} vectors for {} vertices", impulse.len(), self.rest.len())));
         }
-        if impulse.iter().any(|i| !i.iter().all(|c| c.is_finite())) {
+        if impulse.iter().any(|i| !i.is_finite()) {
             return Err(SimError::NotFinite("the impulse"));
         }
         for ((v, i), m) in self.v.iter_mut().zip(impulse).zip(&self.mass) {
@@ -160,7 +160,7 @@ impl Simulator for ModalChain {
     fn solve_static(&mut self) -> Result<StepReport, SimError> {
         let u = self.field_of_modes(&self.offset());
         self.x = self.rest.iter().zip(&u).map(|(r, u)| r + u).collect();
-        self.v = vec![Vector3::zeros(); self.rest.len()];
+        self.v = vec![DVec3::ZERO; self.rest.len()];
         Ok(StepReport::default())
     }
 }
@@ -173,7 +173,7 @@ mod tests {
     fn a_kicked_chain_rings_at_its_lowest_frequency_and_decays() {
         let mut chain = ModalChain::new(9, 0.1, 0.5, 2.0, 0.0, 1.0 / 400.0, Vec::new());
         // The lowest mode's shape as a velocity: only that mode rings.
-        let shape: Vec<Vector3<f64>> = chain.modes[0].iter().zip(chain.masses()).map(|(p, m)| Vector3::new(0.0, 0.0, p * m)).collect();
+        let shape: Vec<DVec3> = chain.modes[0].iter().zip(chain.masses()).map(|(p, m)| DVec3::new(0.0, 0.0, p * m)).collect();
         chain.apply_impulse(&shape).unwrap();
         let mut crossings = 0;
         let mut previous = 0.0;

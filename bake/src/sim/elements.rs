@@ -2,6 +2,7 @@
 //! forces and PSD Hessian, evaluated in parallel and gathered in element order (so the
 //! result does not depend on how rayon split the work).
 
+use glam::DVec3;
 use nalgebra::{Matrix3, SMatrix, Vector3};
 use rayon::prelude::*;
 
@@ -49,7 +50,7 @@ pub fn lumped_mass(mesh: &TetMesh, elements: &[Element], density_kg_m3: f64) -> 
 }
 
 impl Element {
-    pub fn deformation_gradient(&self, x: &[Vector3<f64>]) -> Matrix3<f64> {
+    pub fn deformation_gradient(&self, x: &[DVec3]) -> Matrix3<f64> {
         edge_matrix(x, &self.vertices) * self.rest_inverse
     }
 
@@ -67,11 +68,11 @@ impl Element {
         c
     }
 
-    pub fn energy(&self, material: &Material, x: &[Vector3<f64>]) -> f64 {
+    pub fn energy(&self, material: &Material, x: &[DVec3]) -> f64 {
         self.rest_volume_m3 * material.energy(&self.deformation_gradient(x))
     }
 
-    pub fn terms(&self, material: &Material, x: &[Vector3<f64>], with_hessian: bool) -> ElementTerms {
+    pub fn terms(&self, material: &Material, x: &[DVec3], with_hessian: bool) -> ElementTerms {
         let f = self.deformation_gradient(x);
         let v = self.rest_volume_m3;
         let p = material.stress(&f);
@@ -104,18 +105,18 @@ impl Element {
     }
 
     /// First Piola stress (for the patch test and reports).
-    pub fn stress(&self, material: &Material, x: &[Vector3<f64>]) -> Matrix3<f64> {
+    pub fn stress(&self, material: &Material, x: &[DVec3]) -> Matrix3<f64> {
         material.stress(&self.deformation_gradient(x))
     }
 }
 
 /// Terms of every element, in element order.
-pub fn all_terms(elements: &[Element], material: &Material, x: &[Vector3<f64>], with_hessian: bool) -> Vec<ElementTerms> {
+pub fn all_terms(elements: &[Element], material: &Material, x: &[DVec3], with_hessian: bool) -> Vec<ElementTerms> {
     elements.par_iter().map(|e| e.terms(material, x, with_hessian)).collect()
 }
 
 /// Total elastic energy, summed in element order (deterministic).
-pub fn elastic_energy(elements: &[Element], material: &Material, x: &[Vector3<f64>]) -> f64 {
+pub fn elastic_energy(elements: &[Element], material: &Material, x: &[DVec3]) -> f64 {
     let energies: Vec<f64> = elements.par_iter().map(|e| e.energy(material, x)).collect();
     energies.iter().sum()
 }

@@ -6,7 +6,7 @@
 //! with Rayleigh damping D = αM + βK(xₙ) frozen over the step. Its minimiser satisfies
 //! M(vₙ₊₁ − vₙ)/h = f − ∇Ψ − ∇B − D vₙ₊₁, with vₙ₊₁ = (x − xₙ)/h.
 
-use nalgebra::Vector3;
+use glam::DVec3;
 
 use super::elements::{all_terms, elastic_energy, elements, lumped_mass, Element};
 use super::material::Material;
@@ -20,16 +20,16 @@ use super::{SimError, Simulator, StepReport};
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Region {
     All,
-    Box { min: Vector3<f64>, max: Vector3<f64> },
-    Sphere { center: Vector3<f64>, radius: f64 },
+    Box { min: DVec3, max: DVec3 },
+    Sphere { center: DVec3, radius: f64 },
 }
 
 impl Region {
-    pub fn contains(&self, p: &Vector3<f64>) -> bool {
+    pub fn contains(&self, p: &DVec3) -> bool {
         match self {
             Region::All => true,
             Region::Box { min, max } => (0..3).all(|a| p[a] >= min[a] && p[a] <= max[a]),
-            Region::Sphere { center, radius } => (p - center).norm() <= *radius,
+            Region::Sphere { center, radius } => (p - center).length() <= *radius,
         }
     }
 }
@@ -38,7 +38,7 @@ impl Region {
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ForceField {
     pub region: Region,
-    pub acceleration_m_s2: Vector3<f64>,
+    pub acceleration_m_s2: DVec3,
 }
 
 /// Everything about a simulation except the mesh.
@@ -47,7 +47,7 @@ pub struct SimConfig {
     pub material: Material,
     pub density_kg_m3: f64,
     pub dt_s: f64,
-    pub gravity_m_s2: Vector3<f64>,
+    pub gravity_m_s2: DVec3,
     /// Rayleigh damping: α (1/s) on mass, β (s) on stiffness.
     pub mass_damping_per_s: f64,
     pub stiffness_damping_s: f64,
@@ -70,7 +70,7 @@ impl SimConfig {
             material,
             density_kg_m3,
             dt_s,
-            gravity_m_s2: Vector3::new(0.0, 0.0, -9.81),
+            gravity_m_s2: DVec3::new(0.0, 0.0, -9.81),
             mass_damping_per_s: 0.0,
             stiffness_damping_s: 0.0,
             fixed: Vec::new(),
@@ -95,16 +95,16 @@ pub struct FemSimulator {
     barrier: Barrier,
     tolerance_m: f64,
     force: usize,
-    x: Vec<Vector3<f64>>,
-    v: Vec<Vector3<f64>>,
+    x: Vec<DVec3>,
+    v: Vec<DVec3>,
 }
 
 /// Objective pieces that stay fixed during one step.
 struct StepTerms {
     inertia_weight: f64,
-    target: Vec<Vector3<f64>>,
-    start: Vec<Vector3<f64>>,
-    external: Vec<Vector3<f64>>,
+    target: Vec<DVec3>,
+    start: Vec<DVec3>,
+    external: Vec<DVec3>,
     /// β K(xₙ)/h values on the pattern (empty without stiffness damping).
     damping_stiffness: Vec<f64>,
     damping_mass_weight: f64,
@@ -145,12 +145,12 @@ impl FemSimulator {
         let diagonal = mesh.bounding_box_diagonal();
         let d_hat = if config.contact_distance_m > 0.0 { config.contact_distance_m } else { 1e-3 * diagonal };
         // Resting equilibrium d ≈ κ d̂²/g: κ = 0.1 g/d̂ settles at a tenth of d̂.
-        let g = config.gravity_m_s2.norm().max(9.81);
+        let g = config.gravity_m_s2.length().max(9.81);
         let barrier = Barrier { d_hat_m: d_hat, stiffness_per_s2: 0.1 * g / d_hat };
         let tolerance_m = if config.tolerance_m > 0.0 { config.tolerance_m } else { 1e-10 * diagonal };
         let pattern = Pattern::new(&mesh.tets, &dof_of, dofs);
         let x = mesh.positions.clone();
-        let v = vec![Vector3::zeros(); x.len()];
+        let v = vec![DVec3::ZERO; x.len()];
         Ok(Self { config, mesh, elements, mass, dof_of, pattern, barrier, tolerance_m, force: 0, x, v })
     }
 
@@ -180,11 +180,11 @@ impl FemSimulator {
 
     /// Kinetic plus elastic energy (J), without gravity or barrier.
     pub fn mechanical_energy(&self) -> f64 {
-        let kinetic: f64 = self.v.iter().zip(&self.mass).map(|(v, m)| 0.5 * m * v.norm_squared()).sum();
+        let kinetic: f64 = self.v.iter().zip(&self.mass).map(|(v, m)| 0.5 * m * v.length_squared()).sum();
         kinetic + elastic_energy(&self.elements, &self.config.material, &self.x)
     }
 
-    fn external_forces(&self) -> Vec<Vector3<f64>> {
+    fn external_forces(&self) -> Vec<DVec3> {
         let field = self.force.checked_sub(1).and_then(|k| self.config.forces.get(k));
         self.mesh
             .positions
@@ -209,7 +209,7 @@ impl FemSimulator {
             inertia_weight: 0.0,
             target: self.x.clone(),
             start: self.x.clone(),
-            external: vec![Vector3::zeros(); self.x.len()],
+            external: vec![DVec3::ZERO; self.x.len()],
             damping_stiffness: Vec::new(),
             damping_mass_weight: 0.0,
         };
@@ -341,13 +341,13 @@ impl FemSimulator {
     }
 
     /// E(x); infinite when a vertex is inside an obstacle.
-    fn objective(&self, x: &[Vector3<f64>], t: &StepTerms) -> f64 {
+    fn objective(&self, x: &[DVec3], t: &StepTerms) -> f64 {
         let mut e = elastic_energy(&self.elements, &self.config.material, x);
         for (i, xi) in x.iter().enumerate() {
             let m = self.mass[i];
-            e += 0.5 * t.inertia_weight * m * (xi - t.target[i]).norm_squared();
-            e += 0.5 * t.damping_mass_weight * m * (xi - t.start[i]).norm_squared();
-            e -= t.external[i].dot(xi);
+            e += 0.5 * t.inertia_weight * m * (xi - t.target[i]).length_squared();
+            e += 0.5 * t.damping_mass_weight * m * (xi - t.start[i]).length_squared();
+            e -= t.external[i].dot(*xi);
             for o in &self.config.obstacles {
                 let (d, _) = o.distance(xi);
                 if d < self.barrier.d_hat_m {
@@ -363,11 +363,11 @@ impl FemSimulator {
     }
 
     /// Gathers per-vertex vectors into a free-DOF vector.
-    fn free_vector(&self, per_vertex: &[Vector3<f64>]) -> Vec<f64> {
+    fn free_vector(&self, per_vertex: &[DVec3]) -> Vec<f64> {
         let mut out = vec![0.0; self.pattern.dofs];
         for (v, d) in self.dof_of.iter().enumerate() {
             if let Some(d) = d {
-                out[*d..*d + 3].copy_from_slice(per_vertex[v].as_slice());
+                out[*d..*d + 3].copy_from_slice(&per_vertex[v].to_array());
             }
         }
         out
@@ -387,7 +387,7 @@ impl FemSimulator {
     }
 
     /// Gradient (free DOFs) and Hessian values of E at x.
-    fn assemble(&self, x: &[Vector3<f64>], t: &StepTerms) -> (Vec<f64>, Vec<f64>) {
+    fn assemble(&self, x: &[DVec3], t: &StepTerms) -> (Vec<f64>, Vec<f64>) {
         let mut gradient = vec![0.0; self.pattern.dofs];
         let mut values = if t.damping_stiffness.is_empty() { vec![0.0; self.pattern.nonzeros()] } else { t.damping_stiffness.clone() };
         let terms = all_terms(&self.elements, &self.config.material, x, true);
@@ -421,7 +421,7 @@ impl FemSimulator {
             let m = self.mass[v];
             let w = t.inertia_weight + t.damping_mass_weight;
             let mut g = (x[v] - t.target[v]) * (m * t.inertia_weight) + (x[v] - t.start[v]) * (m * t.damping_mass_weight) - t.external[v];
-            let mut h = nalgebra::Matrix3::<f64>::identity() * (m * w);
+            let mut h = glam::DMat3::IDENTITY * (m * w);
             for o in &self.config.obstacles {
                 if let Some((_, bg, bh)) = self.barrier.vertex_terms(o, &x[v], m) {
                     g += bg;
@@ -433,7 +433,7 @@ impl FemSimulator {
                 for j in 0..=i {
                     // Lower triangle of the diagonal block: row d+i ≥ column d+j.
                     let at = self.pattern.col_ptr[d + j] + (i - j);
-                    values[at] += h[(i, j)];
+                    values[at] += h.col(j)[i];
                 }
             }
         }
@@ -467,7 +467,7 @@ impl FemSimulator {
     }
 
     /// Largest step fraction (≤ 1) that keeps every vertex outside every obstacle.
-    fn feasible_fraction(&self, x: &[Vector3<f64>], dx: &[Vector3<f64>]) -> f64 {
+    fn feasible_fraction(&self, x: &[DVec3], dx: &[DVec3]) -> f64 {
         let mut alpha: f64 = 1.0;
         for (xi, di) in x.iter().zip(dx) {
             for o in &self.config.obstacles {
@@ -482,12 +482,12 @@ impl FemSimulator {
     /// Newton on E from `x`, over all free DOFs or, with `subspace`, within it.
     fn minimize(
         &mut self,
-        mut x: Vec<Vector3<f64>>,
+        mut x: Vec<DVec3>,
         t: &StepTerms,
         max_iterations: usize,
         absolute_tolerance_m: f64,
         subspace: Option<&Subspace>,
-    ) -> Result<(Vec<Vector3<f64>>, StepReport), SimError> {
+    ) -> Result<(Vec<DVec3>, StepReport), SimError> {
         let mut report = StepReport::default();
         let mut energy = self.objective(&x, t);
         if !energy.is_finite() {
@@ -506,20 +506,20 @@ impl FemSimulator {
                 }
                 None => self.direction(&gradient, &mut values, &mut report),
             };
-            let mut dx = vec![Vector3::zeros(); x.len()];
+            let mut dx = vec![DVec3::ZERO; x.len()];
             for (v, dof) in self.dof_of.iter().enumerate() {
                 if let Some(k) = dof {
-                    dx[v] = Vector3::new(d[*k], d[k + 1], d[k + 2]);
+                    dx[v] = DVec3::new(d[*k], d[k + 1], d[k + 2]);
                 }
             }
-            let step_m = dx.iter().map(|d| d.norm()).fold(0.0, f64::max);
+            let step_m = dx.iter().map(|d| d.length()).fold(0.0, f64::max);
             let slope: f64 = gradient.iter().zip(&d).map(|(g, d)| g * d).sum();
             // Converged when no vertex would move more than the absolute tolerance, or
             // more than 1e-5 of how far the body moves in this step (a relative velocity
             // error of 1e-5). Both are relative to motion that is really there: an
             // absolute threshold on energy or on a coarse length would accept the
             // inertial prediction of a small vibration and drop its elastic forces.
-            let motion_m = if t.inertia_weight > 0.0 { x.iter().zip(&t.start).map(|(a, b)| (a - b).norm()).fold(0.0, f64::max) } else { 0.0 };
+            let motion_m = if t.inertia_weight > 0.0 { x.iter().zip(&t.start).map(|(a, b)| (a - b).length()).fold(0.0, f64::max) } else { 0.0 };
             let tolerance_m = absolute_tolerance_m.max(1e-5 * motion_m);
             if step_m <= tolerance_m {
                 return Ok((x, report));
@@ -527,7 +527,7 @@ impl FemSimulator {
             let mut alpha = self.feasible_fraction(&x, &dx);
             let mut accepted = None;
             for _ in 0..40 {
-                let trial: Vec<Vector3<f64>> = x.iter().zip(&dx).map(|(a, b)| a + b * alpha).collect();
+                let trial: Vec<DVec3> = x.iter().zip(&dx).map(|(a, b)| a + b * alpha).collect();
                 let e = self.objective(&trial, t);
                 if e.is_finite() && e <= energy + 1e-4 * alpha * slope.min(0.0) + 1e-12 * energy.abs() {
                     accepted = Some((trial, e));
@@ -558,13 +558,13 @@ impl Simulator for FemSimulator {
     fn vertex_count(&self) -> usize {
         self.x.len()
     }
-    fn rest_positions(&self) -> &[Vector3<f64>] {
+    fn rest_positions(&self) -> &[DVec3] {
         &self.mesh.positions
     }
-    fn positions(&self) -> &[Vector3<f64>] {
+    fn positions(&self) -> &[DVec3] {
         &self.x
     }
-    fn velocities(&self) -> &[Vector3<f64>] {
+    fn velocities(&self) -> &[DVec3] {
         &self.v
     }
     fn masses(&self) -> &[f64] {
@@ -574,12 +574,12 @@ impl Simulator for FemSimulator {
         self.config.dt_s
     }
 
-    fn set_state(&mut self, positions: &[Vector3<f64>], velocities: &[Vector3<f64>]) -> Result<(), SimError> {
+    fn set_state(&mut self, positions: &[DVec3], velocities: &[DVec3]) -> Result<(), SimError> {
         let n = self.x.len();
         if positions.len() != n || velocities.len() != n {
             return Err(SimError::InvalidInput(format!("state needs {n} positions and velocities")));
         }
-        if positions.iter().chain(velocities).any(|p| !p.iter().all(|c| c.is_finite())) {
+        if positions.iter().chain(velocities).any(|p| !p.is_finite()) {
             return Err(SimError::NotFinite("the new state"));
         }
         self.x = positions.to_vec();
@@ -587,17 +587,17 @@ impl Simulator for FemSimulator {
         for (v, d) in self.dof_of.iter().enumerate() {
             if d.is_none() {
                 self.x[v] = self.mesh.positions[v];
-                self.v[v] = Vector3::zeros();
+                self.v[v] = DVec3::ZERO;
             }
         }
         Ok(())
     }
 
-    fn apply_impulse(&mut self, impulse: &[Vector3<f64>]) -> Result<(), SimError> {
+    fn apply_impulse(&mut self, impulse: &[DVec3]) -> Result<(), SimError> {
         if impulse.len() != self.x.len() {
             return Err(SimError::InvalidInput(format!("impulse has {} vectors for {} vertices", impulse.len(), self.x.len())));
         }
-        if impulse.iter().any(|i| !i.iter().all(|c| c.is_finite())) {
+        if impulse.iter().any(|i| !i.is_finite()) {
             return Err(SimError::NotFinite("the impulse"));
         }
         for (v, i) in impulse.iter().enumerate() {
@@ -638,7 +638,7 @@ impl Simulator for FemSimulator {
         let tolerance_m = self.tolerance_m.max(1e-7 * self.mesh.bounding_box_diagonal());
         let (x, report) = self.minimize(x0, &terms, max, tolerance_m, None)?;
         self.x = x;
-        self.v.iter_mut().for_each(|v| *v = Vector3::zeros());
+        self.v.iter_mut().for_each(|v| *v = DVec3::ZERO);
         Ok(report)
     }
 
@@ -665,7 +665,7 @@ impl FemSimulator {
 
     /// Moves the state into `subspace`: x = X + Φ Φᵀ M (x − X), v = Φ Φᵀ M v.
     pub fn restrict_state(&mut self, subspace: &Subspace) {
-        let u: Vec<Vector3<f64>> = self.x.iter().zip(&self.mesh.positions).map(|(x, r)| x - r).collect();
+        let u: Vec<DVec3> = self.x.iter().zip(&self.mesh.positions).map(|(x, r)| x - r).collect();
         let u = subspace.restrict(&u);
         self.x = self.mesh.positions.iter().zip(&u).map(|(r, u)| r + u).collect();
         self.v = subspace.restrict(&self.v);
@@ -681,13 +681,13 @@ impl FemSimulator {
         let terms = self.step_terms();
         let h = self.config.dt_s;
         // Start Newton from the inertial prediction when it is outside every obstacle.
-        let predicted: Vec<Vector3<f64>> = terms.target.clone();
+        let predicted: Vec<DVec3> = terms.target.clone();
         let start = if self.objective(&predicted, &terms).is_finite() { predicted } else { self.x.clone() };
         let start = start.into_iter().enumerate().map(|(v, p)| if self.dof_of[v].is_some() { p } else { self.mesh.positions[v] }).collect();
         let max = self.config.max_newton_iterations;
         let (x, report) = self.minimize(start, &terms, max, self.tolerance_m, subspace)?;
-        let v: Vec<Vector3<f64>> = x.iter().zip(&self.x).map(|(a, b)| (a - b) / h).collect();
-        if x.iter().chain(&v).any(|p| !p.iter().all(|c| c.is_finite())) {
+        let v: Vec<DVec3> = x.iter().zip(&self.x).map(|(a, b)| (a - b) / h).collect();
+        if x.iter().chain(&v).any(|p| !p.is_finite()) {
             return Err(SimError::NotFinite("the new state"));
         }
         self.x = x;

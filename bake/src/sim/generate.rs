@@ -1,6 +1,6 @@
 //! Procedural meshes: a clamped beam and a branching plant, both on the voxel lattice.
 
-use nalgebra::Vector3;
+use glam::DVec3;
 
 use super::mesh::{Lattice, TetMesh};
 
@@ -8,7 +8,7 @@ use super::mesh::{Lattice, TetMesh};
 /// `height / cells_through` (so `cells_through` elements through the thickness).
 pub fn beam(length_m: f64, width_m: f64, height_m: f64, cells_through: usize) -> TetMesh {
     let cell = height_m / cells_through.max(1) as f64;
-    let lo = Vector3::new(0.0, -width_m / 2.0, -height_m / 2.0);
+    let lo = DVec3::new(0.0, -width_m / 2.0, -height_m / 2.0);
     let lattice =
         Lattice { origin: lo, cell, dims: [(length_m / cell).round().max(1.0) as usize, (width_m / cell).round().max(1.0) as usize, cells_through.max(1)] };
     lattice.tetrahedralize(|_| true)
@@ -17,29 +17,29 @@ pub fn beam(length_m: f64, width_m: f64, height_m: f64, cells_through: usize) ->
 /// A segment of a plant: a capsule from `a` to `b` of radius `radius_m`.
 #[derive(Clone, Copy, Debug)]
 pub struct Stem {
-    pub a: Vector3<f64>,
-    pub b: Vector3<f64>,
+    pub a: DVec3,
+    pub b: DVec3,
     pub radius_m: f64,
 }
 
-fn distance_to_segment(p: &Vector3<f64>, s: &Stem) -> f64 {
+fn distance_to_segment(p: &DVec3, s: &Stem) -> f64 {
     let ab = s.b - s.a;
-    let t = ((p - s.a).dot(&ab) / ab.norm_squared().max(1e-300)).clamp(0.0, 1.0);
-    (p - (s.a + ab * t)).norm()
+    let t = ((p - s.a).dot(ab) / ab.length_squared().max(1e-300)).clamp(0.0, 1.0);
+    (p - (s.a + ab * t)).length()
 }
 
 /// The stems of a plant `height_m` tall: a trunk from the origin up +z and `branches`
 /// side branches rising outwards at evenly spaced heights and angles.
 pub fn plant_stems(height_m: f64, branches: usize) -> Vec<Stem> {
     let trunk_r = 0.06 * height_m;
-    let mut stems = vec![Stem { a: Vector3::zeros(), b: Vector3::new(0.0, 0.0, height_m), radius_m: trunk_r }];
+    let mut stems = vec![Stem { a: DVec3::ZERO, b: DVec3::new(0.0, 0.0, height_m), radius_m: trunk_r }];
     for i in 0..branches {
         let z = height_m * (0.35 + 0.5 * i as f64 / branches.max(1) as f64);
         let angle = i as f64 * 2.399_963; // golden angle
         let reach = 0.45 * height_m * (1.0 - 0.4 * i as f64 / branches.max(1) as f64);
-        let dir = Vector3::new(angle.cos(), angle.sin(), 0.0);
-        let a = Vector3::new(0.0, 0.0, z);
-        let b = a + dir * reach + Vector3::new(0.0, 0.0, 0.35 * reach);
+        let dir = DVec3::new(angle.cos(), angle.sin(), 0.0);
+        let a = DVec3::new(0.0, 0.0, z);
+        let b = a + dir * reach + DVec3::new(0.0, 0.0, 0.35 * reach);
         stems.push(Stem { a, b, radius_m: 0.7 * trunk_r });
     }
     stems
@@ -47,12 +47,12 @@ pub fn plant_stems(height_m: f64, branches: usize) -> Vec<Stem> {
 
 /// Tet mesh of a union of stems on a lattice of cell edge `cell_m`.
 pub fn stems_mesh(stems: &[Stem], cell_m: f64) -> TetMesh {
-    let mut lo = Vector3::repeat(f64::INFINITY);
-    let mut hi = Vector3::repeat(f64::NEG_INFINITY);
+    let mut lo = DVec3::splat(f64::INFINITY);
+    let mut hi = DVec3::splat(f64::NEG_INFINITY);
     for s in stems {
         for p in [s.a, s.b] {
-            lo = lo.inf(&(p - Vector3::repeat(s.radius_m)));
-            hi = hi.sup(&(p + Vector3::repeat(s.radius_m)));
+            lo = lo.min(p - DVec3::splat(s.radius_m));
+            hi = hi.max(p + DVec3::splat(s.radius_m));
         }
     }
     let lattice = Lattice::covering(lo, hi, cell_m);

@@ -1,18 +1,29 @@
 //! Tetrahedral meshes: storage, element quality, and the conforming voxel-lattice
 //! tetrahedralisation that the procedural generators and surface embedding share.
 
-use nalgebra::{Matrix3, Vector3};
+use glam::DVec3;
+use nalgebra::Matrix3;
 
 /// A tetrahedral mesh in metres. Tets are vertex indices with positive orientation.
 #[derive(Clone, Debug, PartialEq)]
 pub struct TetMesh {
-    pub positions: Vec<Vector3<f64>>,
+    pub positions: Vec<DVec3>,
     pub tets: Vec<[usize; 4]>,
 }
 
 /// Edge matrix [x1 − x0, x2 − x0, x3 − x0] of a tet.
-pub fn edge_matrix(p: &[Vector3<f64>], t: &[usize; 4]) -> Matrix3<f64> {
-    Matrix3::from_columns(&[p[t[1]] - p[t[0]], p[t[2]] - p[t[0]], p[t[3]] - p[t[0]]])
+pub fn edge_matrix(p: &[DVec3], t: &[usize; 4]) -> Matrix3<f64> {
+    Matrix3::from_columns(&[na(p[t[1]] - p[t[0]]), na(p[t[2]] - p[t[0]]), na(p[t[3]] - p[t[0]])])
+}
+
+/// A glam vector as nalgebra's, where the FEM's matrices take over.
+pub fn na(v: DVec3) -> nalgebra::Vector3<f64> {
+    nalgebra::Vector3::new(v.x, v.y, v.z)
+}
+
+/// A nalgebra vector as glam's.
+pub fn dv(v: &nalgebra::Vector3<f64>) -> DVec3 {
+    DVec3::new(v.x, v.y, v.z)
 }
 
 impl TetMesh {
@@ -37,7 +48,7 @@ impl TetMesh {
                 return Err(format!("tet {i} is inverted or degenerate (volume {v:e} m³)"));
             }
         }
-        if self.positions.iter().any(|p| !p.iter().all(|c| c.is_finite())) {
+        if self.positions.iter().any(|p| !p.is_finite()) {
             return Err("a vertex position is not finite".into());
         }
         Ok(())
@@ -71,19 +82,19 @@ impl TetMesh {
         self.tets.iter().flat_map(|t| faces(*t)).filter(|f| uses[&key(f)] == 1).collect()
     }
 
-    pub fn bounding_box(&self) -> (Vector3<f64>, Vector3<f64>) {
-        let mut lo = Vector3::repeat(f64::INFINITY);
-        let mut hi = Vector3::repeat(f64::NEG_INFINITY);
+    pub fn bounding_box(&self) -> (DVec3, DVec3) {
+        let mut lo = DVec3::splat(f64::INFINITY);
+        let mut hi = DVec3::splat(f64::NEG_INFINITY);
         for p in &self.positions {
-            lo = lo.inf(p);
-            hi = hi.sup(p);
+            lo = lo.min(*p);
+            hi = hi.max(*p);
         }
         (lo, hi)
     }
 
     pub fn bounding_box_diagonal(&self) -> f64 {
         let (lo, hi) = self.bounding_box();
-        (hi - lo).norm()
+        (hi - lo).length()
     }
 
     /// Keeps only the largest piece of tets connected through shared faces. Voxelised
@@ -156,21 +167,21 @@ impl TetMesh {
 /// into six tets along its main diagonal (Kuhn/Freudenthal), so neighbouring cubes share
 /// faces exactly.
 pub struct Lattice {
-    pub origin: Vector3<f64>,
+    pub origin: DVec3,
     pub cell: f64,
     pub dims: [usize; 3],
 }
 
 impl Lattice {
     /// Smallest lattice of cubes of edge `cell` covering [lo, hi].
-    pub fn covering(lo: Vector3<f64>, hi: Vector3<f64>, cell: f64) -> Self {
+    pub fn covering(lo: DVec3, hi: DVec3, cell: f64) -> Self {
         let extent = hi - lo;
         let dims = [0, 1, 2].map(|a| ((extent[a] / cell).ceil() as usize).max(1));
         Self { origin: lo, cell, dims }
     }
 
-    pub fn cell_center(&self, c: [usize; 3]) -> Vector3<f64> {
-        self.origin + Vector3::new(c[0] as f64 + 0.5, c[1] as f64 + 0.5, c[2] as f64 + 0.5) * self.cell
+    pub fn cell_center(&self, c: [usize; 3]) -> DVec3 {
+        self.origin + DVec3::new(c[0] as f64 + 0.5, c[1] as f64 + 0.5, c[2] as f64 + 0.5) * self.cell
     }
 
     /// Tet mesh of the cells for which `inside(cell)` is true.
@@ -186,7 +197,7 @@ impl Lattice {
         for k in 0..=nz {
             for j in 0..=ny {
                 for i in 0..=nx {
-                    positions.push(self.origin + Vector3::new(i as f64, j as f64, k as f64) * self.cell);
+                    positions.push(self.origin + DVec3::new(i as f64, j as f64, k as f64) * self.cell);
                 }
             }
         }
@@ -227,7 +238,7 @@ mod tests {
     #[test]
     fn pieces_hanging_on_by_an_edge_are_dropped() {
         // Cells (0,0,0) and (1,1,0) touch only along an edge: a hinge, not a solid joint.
-        let lattice = Lattice { origin: Vector3::zeros(), cell: 1.0, dims: [2, 2, 1] };
+        let lattice = Lattice { origin: DVec3::ZERO, cell: 1.0, dims: [2, 2, 1] };
         let mut mesh = lattice.tetrahedralize(|c| c == [0, 0, 0] || c == [1, 1, 0] || c == [1, 0, 0]);
         assert_eq!(mesh.tets.len(), 18);
         mesh.keep_largest_component();
@@ -240,7 +251,7 @@ mod tests {
 
     #[test]
     fn lattice_tets_fill_the_cells_exactly() {
-        let lattice = Lattice { origin: Vector3::zeros(), cell: 0.5, dims: [3, 2, 2] };
+        let lattice = Lattice { origin: DVec3::ZERO, cell: 0.5, dims: [3, 2, 2] };
         let mesh = lattice.tetrahedralize(|_| true);
         mesh.validate().unwrap();
         let volume: f64 = (0..mesh.tets.len()).map(|i| mesh.volume(i)).sum();

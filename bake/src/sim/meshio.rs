@@ -5,7 +5,7 @@
 
 use std::path::{Path, PathBuf};
 
-use nalgebra::{Matrix4, Vector3, Vector4};
+use glam::{DMat4, DVec3};
 
 use super::mesh::{Lattice, TetMesh};
 
@@ -35,7 +35,7 @@ fn error(path: &Path, line: Option<usize>, message: impl Into<String>) -> MeshEr
 /// A triangle surface (render mesh).
 #[derive(Clone, Debug, PartialEq)]
 pub struct SurfaceMesh {
-    pub positions: Vec<Vector3<f64>>,
+    pub positions: Vec<DVec3>,
     pub triangles: Vec<[usize; 3]>,
 }
 
@@ -50,7 +50,7 @@ pub struct Embedding {
 
 impl Embedding {
     /// Render-vertex positions from simulation-vertex positions.
-    pub fn apply(&self, x: &[Vector3<f64>]) -> Vec<Vector3<f64>> {
+    pub fn apply(&self, x: &[DVec3]) -> Vec<DVec3> {
         self.corners.iter().zip(&self.weights).map(|(c, w)| c.iter().zip(w).map(|(&v, &wi)| x[v] * wi).sum()).collect()
     }
 
@@ -77,7 +77,7 @@ fn number<T: std::str::FromStr>(path: &Path, line: usize, token: Option<&&str>, 
     token.parse().map_err(|_| error(path, Some(line), format!("{what} '{token}' is not a number")))
 }
 
-fn finish(path: &Path, positions: Vec<Vector3<f64>>, tets: Vec<[usize; 4]>) -> Result<TetMesh, MeshError> {
+fn finish(path: &Path, positions: Vec<DVec3>, tets: Vec<[usize; 4]>) -> Result<TetMesh, MeshError> {
     if tets.is_empty() {
         return Err(error(path, None, "no tetrahedra in file"));
     }
@@ -121,7 +121,7 @@ pub fn load_msh(path: &Path) -> Result<TetMesh, MeshError> {
         for k in 0..n {
             let (l, t) = get(nodes_at + 2 + k)?;
             let id: usize = number(path, *l, t.first(), "node id")?;
-            let p = Vector3::new(number(path, *l, t.get(1), "x")?, number(path, *l, t.get(2), "y")?, number(path, *l, t.get(3), "z")?);
+            let p = DVec3::new(number(path, *l, t.get(1), "x")?, number(path, *l, t.get(2), "y")?, number(path, *l, t.get(3), "z")?);
             ids.insert(id, positions.len());
             positions.push(p);
         }
@@ -145,7 +145,7 @@ pub fn load_msh(path: &Path) -> Result<TetMesh, MeshError> {
             let tags: Vec<usize> = (0..count).map(|k| get(at + 1 + k).and_then(|(l, t)| number(path, *l, t.first(), "node tag"))).collect::<Result<_, _>>()?;
             for (k, id) in tags.into_iter().enumerate() {
                 let (l, t) = get(at + 1 + count + k)?;
-                let p = Vector3::new(number(path, *l, t.first(), "x")?, number(path, *l, t.get(1), "y")?, number(path, *l, t.get(2), "z")?);
+                let p = DVec3::new(number(path, *l, t.first(), "x")?, number(path, *l, t.get(1), "y")?, number(path, *l, t.get(2), "z")?);
                 ids.insert(id, positions.len());
                 positions.push(p);
             }
@@ -193,7 +193,7 @@ pub fn load_tetgen(node_path: &Path) -> Result<TetMesh, MeshError> {
         if id != base + positions.len() {
             return Err(error(node_path, Some(l), format!("node index {id} out of sequence")));
         }
-        positions.push(Vector3::new(number(node_path, l, t.get(1), "x")?, number(node_path, l, t.get(2), "y")?, number(node_path, l, t.get(3), "z")?));
+        positions.push(DVec3::new(number(node_path, l, t.get(1), "x")?, number(node_path, l, t.get(2), "y")?, number(node_path, l, t.get(3), "z")?));
     }
     let base = first_index.unwrap_or(0);
     let mut ele_lines = lines(&ele_text);
@@ -226,7 +226,7 @@ pub fn load_obj(path: &Path) -> Result<SurfaceMesh, MeshError> {
     let mut surface = SurfaceMesh { positions: Vec::new(), triangles: Vec::new() };
     for m in models {
         let base = surface.positions.len();
-        surface.positions.extend(m.mesh.positions.chunks_exact(3).map(|p| Vector3::new(p[0] as f64, p[1] as f64, p[2] as f64)));
+        surface.positions.extend(m.mesh.positions.chunks_exact(3).map(|p| DVec3::new(p[0] as f64, p[1] as f64, p[2] as f64)));
         surface.triangles.extend(m.mesh.indices.chunks_exact(3).map(|t| [base + t[0] as usize, base + t[1] as usize, base + t[2] as usize]));
     }
     check_surface(path, surface)
@@ -257,9 +257,9 @@ pub fn load_gltf(path: &Path) -> Result<SurfaceMesh, MeshError> {
     let document = gltf.document;
     let mut surface = SurfaceMesh { positions: Vec::new(), triangles: Vec::new() };
     let scene = document.default_scene().or_else(|| document.scenes().next()).ok_or_else(|| error(path, None, "no scene"))?;
-    let mut stack: Vec<(gltf::Node, Matrix4<f64>)> = scene.nodes().map(|n| (n, Matrix4::identity())).collect();
+    let mut stack: Vec<(gltf::Node, DMat4)> = scene.nodes().map(|n| (n, DMat4::IDENTITY)).collect();
     while let Some((node, parent)) = stack.pop() {
-        let local = Matrix4::from_column_slice(&node.transform().matrix().iter().flatten().map(|&x| x as f64).collect::<Vec<_>>());
+        let local = DMat4::from_cols_array_2d(&node.transform().matrix().map(|column| column.map(f64::from)));
         let world = parent * local;
         if let Some(mesh) = node.mesh() {
             for primitive in mesh.primitives() {
@@ -269,10 +269,7 @@ pub fn load_gltf(path: &Path) -> Result<SurfaceMesh, MeshError> {
                 let reader = primitive.reader(|b| buffers.get(b.index()).map(|d| &d[..]));
                 let Some(positions) = reader.read_positions() else { continue };
                 let base = surface.positions.len();
-                surface.positions.extend(positions.map(|p| {
-                    let h = world * Vector4::new(p[0] as f64, p[1] as f64, p[2] as f64, 1.0);
-                    Vector3::new(h.x, h.y, h.z)
-                }));
+                surface.positions.extend(positions.map(|p| world.transform_point3(DVec3::new(p[0] as f64, p[1] as f64, p[2] as f64))));
                 let count = surface.positions.len() - base;
                 let indices: Vec<usize> = match reader.read_indices() {
                     Some(i) => i.into_u32().map(|i| i as usize).collect(),
@@ -293,7 +290,7 @@ fn check_surface(path: &Path, surface: SurfaceMesh) -> Result<SurfaceMesh, MeshE
     if surface.triangles.is_empty() {
         return Err(error(path, None, "no triangles"));
     }
-    if surface.positions.iter().any(|p| !p.iter().all(|c| c.is_finite())) {
+    if surface.positions.iter().any(|p| !p.is_finite()) {
         return Err(error(path, None, "a vertex position is not finite"));
     }
     Ok(surface)
@@ -302,16 +299,16 @@ fn check_surface(path: &Path, surface: SurfaceMesh) -> Result<SurfaceMesh, MeshE
 /// Generalised winding number of `surface` at `p` (Jacobson et al. 2013): the sum of the
 /// signed solid angles of its triangles over 4π. ≈1 inside, ≈0 outside, and a smooth
 /// in-between near holes, so open surfaces still have a usable inside.
-pub fn winding_number(surface: &SurfaceMesh, p: &Vector3<f64>) -> f64 {
+pub fn winding_number(surface: &SurfaceMesh, p: &DVec3) -> f64 {
     let mut total = 0.0;
     for t in &surface.triangles {
         let a = surface.positions[t[0]] - p;
         let b = surface.positions[t[1]] - p;
         let c = surface.positions[t[2]] - p;
-        let (la, lb, lc) = (a.norm(), b.norm(), c.norm());
+        let (la, lb, lc) = (a.length(), b.length(), c.length());
         // Van Oosterom–Strackee solid angle.
-        let numerator = a.dot(&b.cross(&c));
-        let denominator = la * lb * lc + a.dot(&b) * lc + b.dot(&c) * la + c.dot(&a) * lb;
+        let numerator = a.dot(b.cross(c));
+        let denominator = la * lb * lc + a.dot(b) * lc + b.dot(c) * la + c.dot(a) * lb;
         total += 2.0 * numerator.atan2(denominator);
     }
     total / (4.0 * std::f64::consts::PI)
@@ -320,19 +317,19 @@ pub fn winding_number(surface: &SurfaceMesh, p: &Vector3<f64>) -> f64 {
 /// A tet lattice of cell edge `cell_m` around `surface`: cells whose centre has winding
 /// number ≥ ½, plus every cell holding a render vertex (so each is carried by a tet).
 pub fn embed_surface(surface: &SurfaceMesh, cell_m: f64) -> Result<(TetMesh, Embedding), String> {
-    let mut lo = Vector3::repeat(f64::INFINITY);
-    let mut hi = Vector3::repeat(f64::NEG_INFINITY);
+    let mut lo = DVec3::splat(f64::INFINITY);
+    let mut hi = DVec3::splat(f64::NEG_INFINITY);
     for p in &surface.positions {
-        lo = lo.inf(p);
-        hi = hi.sup(p);
+        lo = lo.min(*p);
+        hi = hi.max(*p);
     }
-    let lo = lo - Vector3::repeat(0.5 * cell_m);
-    let lattice = Lattice::covering(lo, hi + Vector3::repeat(0.5 * cell_m), cell_m);
+    let lo = lo - DVec3::splat(0.5 * cell_m);
+    let lattice = Lattice::covering(lo, hi + DVec3::splat(0.5 * cell_m), cell_m);
     let [nx, ny, nz] = lattice.dims;
     if nx * ny * nz > 4_000_000 {
         return Err(format!("cell size {cell_m} m makes {} lattice cells; use a larger cell", nx * ny * nz));
     }
-    let cell_of = |p: &Vector3<f64>| -> [usize; 3] {
+    let cell_of = |p: &DVec3| -> [usize; 3] {
         let c = (p - lattice.origin) / cell_m;
         [0, 1, 2].map(|a| (c[a].floor().max(0.0) as usize).min(lattice.dims[a] - 1))
     };
@@ -373,9 +370,9 @@ fn min4(w: &[f64; 4]) -> f64 {
     w.iter().copied().fold(f64::INFINITY, f64::min)
 }
 
-fn barycentric(mesh: &TetMesh, t: usize, p: &Vector3<f64>) -> [f64; 4] {
+fn barycentric(mesh: &TetMesh, t: usize, p: &DVec3) -> [f64; 4] {
     let v = mesh.tets[t].map(|i| mesh.positions[i]);
-    let m = nalgebra::Matrix3::from_columns(&[v[1] - v[0], v[2] - v[0], v[3] - v[0]]);
-    let l = m.try_inverse().map(|inv| inv * (p - v[0])).unwrap_or_else(Vector3::zeros);
+    let m = glam::DMat3::from_cols(v[1] - v[0], v[2] - v[0], v[3] - v[0]);
+    let l = if m.determinant() != 0.0 { m.inverse() * (*p - v[0]) } else { DVec3::ZERO };
     [1.0 - l.x - l.y - l.z, l.x, l.y, l.z]
 }

@@ -14,7 +14,7 @@ pub mod obstacle;
 pub mod sparse;
 pub mod subspace;
 
-use nalgebra::Vector3;
+use glam::DVec3;
 
 pub use fem::{FemSimulator, SimConfig};
 
@@ -65,15 +65,15 @@ pub trait Simulator: Clone + Send + Sync {
     fn vertex_count(&self) -> usize {
         self.rest_positions().len()
     }
-    fn rest_positions(&self) -> &[Vector3<f64>];
-    fn positions(&self) -> &[Vector3<f64>];
-    fn velocities(&self) -> &[Vector3<f64>];
+    fn rest_positions(&self) -> &[DVec3];
+    fn positions(&self) -> &[DVec3];
+    fn velocities(&self) -> &[DVec3];
     /// Lumped vertex masses in kg (the metric of the reduction).
     fn masses(&self) -> &[f64];
     fn dt_s(&self) -> f64;
-    fn set_state(&mut self, positions: &[Vector3<f64>], velocities: &[Vector3<f64>]) -> Result<(), SimError>;
+    fn set_state(&mut self, positions: &[DVec3], velocities: &[DVec3]) -> Result<(), SimError>;
     /// Instantaneous impulse (N·s per vertex): v += M⁻¹ I. Fixed vertices ignore it.
-    fn apply_impulse(&mut self, impulse: &[Vector3<f64>]) -> Result<(), SimError>;
+    fn apply_impulse(&mut self, impulse: &[DVec3]) -> Result<(), SimError>;
     /// Switches the persistent force field (0 = none beyond gravity).
     fn set_force(&mut self, force: usize) -> Result<(), SimError>;
     /// Advances one time step.
@@ -84,11 +84,11 @@ pub trait Simulator: Clone + Send + Sync {
     /// Diagonal of the rest shape's bounding box, m: the scale of rest tolerances.
     fn extent_m(&self) -> f64 {
         let (lo, hi) =
-            self.rest_positions().iter().fold((Vector3::repeat(f64::INFINITY), Vector3::repeat(f64::NEG_INFINITY)), |(lo, hi), p| (lo.inf(p), hi.sup(p)));
+            self.rest_positions().iter().fold((DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY)), |(lo, hi), p| (lo.min(*p), hi.max(*p)));
         if self.rest_positions().is_empty() {
             0.0
         } else {
-            (hi - lo).norm()
+            (hi - lo).length()
         }
     }
     /// What it simulates, in a few words for reports ("930 tets, 312 vertices").

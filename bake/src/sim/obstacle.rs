@@ -1,39 +1,39 @@
 //! Static obstacles and the smooth barrier that keeps vertices outside them (IPC's
 //! log barrier on the vertex–obstacle distance), with exact ray casts for the line search.
 
-use nalgebra::{Matrix3, Vector3};
+use glam::{DMat3, DVec3};
 
 /// A static obstacle; the body stays on its outside.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Obstacle {
     /// Half-space boundary: points with (x − point)·normal ≥ 0 are outside.
     Plane {
-        point: Vector3<f64>,
-        normal: Vector3<f64>,
+        point: DVec3,
+        normal: DVec3,
     },
     Sphere {
-        center: Vector3<f64>,
+        center: DVec3,
         radius: f64,
     },
     /// Axis-aligned solid box.
     Box {
-        min: Vector3<f64>,
-        max: Vector3<f64>,
+        min: DVec3,
+        max: DVec3,
     },
 }
 
 impl Obstacle {
     /// Signed distance (positive outside) and its gradient.
-    pub fn distance(&self, x: &Vector3<f64>) -> (f64, Vector3<f64>) {
+    pub fn distance(&self, x: &DVec3) -> (f64, DVec3) {
         match *self {
             Obstacle::Plane { point, normal } => {
                 let n = normal.normalize();
-                ((x - point).dot(&n), n)
+                ((x - point).dot(n), n)
             }
             Obstacle::Sphere { center, radius } => {
                 let d = x - center;
-                let len = d.norm();
-                let n = if len > 0.0 { d / len } else { Vector3::z() };
+                let len = d.length();
+                let n = if len > 0.0 { d / len } else { DVec3::Z };
                 (len - radius, n)
             }
             Obstacle::Box { min, max } => {
@@ -42,13 +42,13 @@ impl Obstacle {
                 let q = (x - center).abs() - half;
                 let sign = (x - center).map(|c| if c < 0.0 { -1.0 } else { 1.0 });
                 let outside = q.map(|c| c.max(0.0));
-                let len = outside.norm();
+                let len = outside.length();
                 if len > 0.0 {
-                    (len, outside.component_mul(&sign) / len)
+                    (len, outside * sign / len)
                 } else {
                     // Inside: distance to the nearest face (negative).
                     let axis = (0..3).max_by(|&a, &b| q[a].total_cmp(&q[b])).unwrap_or(0);
-                    let mut n = Vector3::zeros();
+                    let mut n = DVec3::ZERO;
                     n[axis] = sign[axis];
                     (q[axis], n)
                 }
@@ -57,30 +57,30 @@ impl Obstacle {
     }
 
     /// Second derivative of the distance (the obstacle's curvature), PSD for convex ones.
-    fn curvature(&self, x: &Vector3<f64>) -> Matrix3<f64> {
+    fn curvature(&self, x: &DVec3) -> DMat3 {
         match *self {
             Obstacle::Sphere { center, .. } => {
                 let d = x - center;
-                let len = d.norm();
+                let len = d.length();
                 if len <= 0.0 {
-                    return Matrix3::zeros();
+                    return DMat3::ZERO;
                 }
                 let n = d / len;
-                (Matrix3::identity() - n * n.transpose()) / len
+                (DMat3::IDENTITY - outer(n, n)) * (1.0 / len)
             }
-            _ => Matrix3::zeros(),
+            _ => DMat3::ZERO,
         }
     }
 
     /// Fraction t ∈ (0, 1] of the move from `x` to `x + dx` at which the point first
     /// touches the obstacle, or `None` if it stays outside along the whole segment.
-    pub fn first_contact(&self, x: &Vector3<f64>, dx: &Vector3<f64>) -> Option<f64> {
+    pub fn first_contact(&self, x: &DVec3, dx: &DVec3) -> Option<f64> {
         let hit = |t: f64| (t > 0.0 && t <= 1.0).then_some(t);
         match *self {
             Obstacle::Plane { point, normal } => {
                 let n = normal.normalize();
-                let d0 = (x - point).dot(&n);
-                let rate = dx.dot(&n);
+                let d0 = (x - point).dot(n);
+                let rate = dx.dot(n);
                 if rate >= 0.0 {
                     None
                 } else {
@@ -89,7 +89,7 @@ impl Obstacle {
             }
             Obstacle::Sphere { center, radius } => {
                 let o = x - center;
-                let (a, b, c) = (dx.dot(dx), 2.0 * o.dot(dx), o.dot(&o) - radius * radius);
+                let (a, b, c) = (dx.dot(*dx), 2.0 * o.dot(*dx), o.dot(o) - radius * radius);
                 let disc = b * b - 4.0 * a * c;
                 if a == 0.0 || disc < 0.0 {
                     return None;
@@ -118,6 +118,11 @@ impl Obstacle {
             }
         }
     }
+}
+
+/// The outer product a bᵀ.
+fn outer(a: DVec3, b: DVec3) -> DMat3 {
+    DMat3::from_cols(a * b.x, a * b.y, a * b.z)
 }
 
 /// IPC barrier b(d) = −(d − d̂)² ln(d / d̂) for 0 < d < d̂, zero beyond; C² at d̂.
@@ -160,14 +165,14 @@ impl Barrier {
     }
 
     /// Energy, gradient and PSD Hessian of one vertex of mass `m` against `obstacle`.
-    pub fn vertex_terms(&self, obstacle: &Obstacle, x: &Vector3<f64>, m: f64) -> Option<(f64, Vector3<f64>, Matrix3<f64>)> {
+    pub fn vertex_terms(&self, obstacle: &Obstacle, x: &DVec3, m: f64) -> Option<(f64, DVec3, DMat3)> {
         let (d, n) = obstacle.distance(x);
         if d >= self.d_hat_m {
             return None;
         }
         let k = m * self.stiffness_per_s2;
         let (b1, b2) = (self.first(d), self.second(d));
-        let mut h = n * n.transpose() * (k * b2.max(0.0));
+        let mut h = outer(n, n) * (k * b2.max(0.0));
         // b′ ≤ 0 inside the band; the curvature term is PSD only with a positive weight.
         if b1 > 0.0 {
             h += obstacle.curvature(x) * (k * b1);
@@ -194,13 +199,13 @@ mod tests {
 
     #[test]
     fn ray_casts_find_the_first_contact() {
-        let x = Vector3::new(0.0, 0.0, 1.0);
-        let down = Vector3::new(0.0, 0.0, -2.0);
-        let plane = Obstacle::Plane { point: Vector3::zeros(), normal: Vector3::z() };
+        let x = DVec3::new(0.0, 0.0, 1.0);
+        let down = DVec3::new(0.0, 0.0, -2.0);
+        let plane = Obstacle::Plane { point: DVec3::ZERO, normal: DVec3::Z };
         assert!((plane.first_contact(&x, &down).unwrap() - 0.5).abs() < 1e-12);
-        let sphere = Obstacle::Sphere { center: Vector3::zeros(), radius: 0.5 };
+        let sphere = Obstacle::Sphere { center: DVec3::ZERO, radius: 0.5 };
         assert!((sphere.first_contact(&x, &down).unwrap() - 0.25).abs() < 1e-12);
-        let cube = Obstacle::Box { min: Vector3::repeat(-0.5), max: Vector3::repeat(0.5) };
+        let cube = Obstacle::Box { min: DVec3::splat(-0.5), max: DVec3::splat(0.5) };
         assert!((cube.first_contact(&x, &down).unwrap() - 0.25).abs() < 1e-12);
         assert_eq!(cube.first_contact(&x, &-down), None);
         assert!((cube.distance(&x).0 - 0.5).abs() < 1e-12);

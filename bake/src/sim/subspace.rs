@@ -5,7 +5,8 @@
 //! stiffness are still evaluated on every element (no cubature), so its cost per step is
 //! the full assembly plus r sparse products, without the sparse factorisation.
 
-use nalgebra::{DMatrix, DVector, Vector3};
+use glam::DVec3;
+use nalgebra::{DMatrix, DVector};
 
 use super::sparse::Pattern;
 
@@ -41,7 +42,7 @@ impl Subspace {
     }
 
     /// q = Φᵀ M u for a per-vertex field u.
-    pub fn project(&self, u: &[Vector3<f64>]) -> Vec<f64> {
+    pub fn project(&self, u: &[DVec3]) -> Vec<f64> {
         self.full
             .iter()
             .map(|phi| u.iter().enumerate().map(|(v, u)| self.mass[v] * (phi[3 * v] * u.x + phi[3 * v + 1] * u.y + phi[3 * v + 2] * u.z)).sum())
@@ -49,14 +50,14 @@ impl Subspace {
     }
 
     /// u = Φ q per vertex.
-    pub fn expand(&self, q: &[f64]) -> Vec<Vector3<f64>> {
+    pub fn expand(&self, q: &[f64]) -> Vec<DVec3> {
         (0..self.mass.len())
-            .map(|v| self.full.iter().zip(q).fold(Vector3::zeros(), |u, (phi, &q)| u + Vector3::new(phi[3 * v], phi[3 * v + 1], phi[3 * v + 2]) * q))
+            .map(|v| self.full.iter().zip(q).fold(DVec3::ZERO, |u, (phi, &q)| u + DVec3::new(phi[3 * v], phi[3 * v + 1], phi[3 * v + 2]) * q))
             .collect()
     }
 
     /// The field's closest member of the subspace in the mass norm: Φ Φᵀ M u.
-    pub fn restrict(&self, u: &[Vector3<f64>]) -> Vec<Vector3<f64>> {
+    pub fn restrict(&self, u: &[DVec3]) -> Vec<DVec3> {
         self.expand(&self.project(u))
     }
 
