@@ -11,6 +11,7 @@ use quaver::{Encoding, Portrait};
 use rayon::prelude::*;
 
 use crate::aligned::AlignedBytes;
+use crate::error::{Error, Result};
 use crate::pack::{self, Entry, ExcitationData, ForceData, IrfData, PackOptions, PortraitData};
 use crate::reduce::{mass_pca, Basis, Snapshots};
 use crate::sample::{Checkpoints, RecordedIrf, Sampler};
@@ -107,14 +108,15 @@ struct Stage<S> {
     mass: Vec<f64>,
 }
 
-fn stage<S: Simulator>(scene: &Scene, setup: Setup<S>) -> Result<Stage<S>, String> {
+fn stage<S: Simulator>(scene: &Scene, setup: Setup<S>) -> Result<Stage<S>> {
     let sim = &setup.simulator;
     // Rest state of every force: static equilibrium from the rest shape.
     let mut rest_states = Vec::new();
     for k in 0..=scene.forces.len() {
         let mut s = sim.clone();
-        s.set_force(k).map_err(|e| e.to_string())?;
-        s.solve_static().map_err(|e| format!("rest state of force {k}: {e}"))?;
+        let during = || format!("rest state of force {k}");
+        s.set_force(k).map_err(|e| Error::simulation(during(), e))?;
+        s.solve_static().map_err(|e| Error::simulation(during(), e))?;
         rest_states.push(s.positions().to_vec());
     }
     let rest = sim.rest_positions();
@@ -180,15 +182,16 @@ pub fn standard_variants(scene: &Scene, baked_r: usize) -> Vec<Variant> {
 pub struct Sweep {
     pub basis: Basis,
     /// A variant whose library lacks an excitation (too few walks) comes back as an error.
-    pub portraits: Vec<(Variant, Result<Vec<u8>, String>)>,
+    pub portraits: Vec<(Variant, Result<Vec<u8>>)>,
 }
 
 /// Portraits of `variants`, from the walks a finished bake of `scene` left in
 /// `output`'s checkpoint directory (no simulation is rerun).
-pub fn variants<S: Simulator>(scene: &Scene, scene_text: &str, setup: Setup<S>, output: &Path, variants: &[Variant]) -> Result<Sweep, String> {
+pub fn variants<S: Simulator>(scene: &Scene, scene_text: &str, setup: Setup<S>, output: &Path, variants: &[Variant]) -> Result<Sweep> {
     let checkpoints = Checkpoints::new(output, scene_text);
-    if let Some(w) = (0..scene.sampling.walks).find(|&w| checkpoints.steps(w).is_none()) {
-        return Err(format!("walk {w} has no checkpoint in {}: bake the scene first", checkpoints.dir.display()));
+    let missing: Vec<usize> = (0..scene.sampling.walks).filter(|&w| checkpoints.steps(w).is_none()).collect();
+    if !missing.is_empty() {
+        return Err(Error::MissingWalks { dir: checkpoints.dir.clone(), walks: missing });
     }
     let stage = stage(scene, setup)?;
     let basis = reduce(scene, &stage, &checkpoints);
@@ -199,7 +202,7 @@ pub fn variants<S: Simulator>(scene: &Scene, scene_text: &str, setup: Setup<S>, 
         let mut report = BakeReport::default();
         let mut data = tabulate(scene, &stage.setup, &truncated, &stage.mass, &checkpoints, v.walks.clamp(1, scene.sampling.walks), &stage.rest_u, &mut report);
         data.lambda_per_s *= v.lambda_scale;
-        let bytes = pack::write(&data, &scene.output.pack_options(v.encoding)).map_err(|e| e.to_string());
+        let bytes = pack::write(&data, &scene.output.pack_options(v.encoding)).map_err(Error::from);
         out.push((v.clone(), bytes));
     }
     Ok(Sweep { basis, portraits: out })
@@ -211,7 +214,7 @@ fn walk_seed(seed: u64, walk: usize) -> u64 {
 
 /// Bakes `scene` (simulated by the FEM) into `output` (or, with a shard, only its walks'
 /// checkpoints).
-pub fn bake(scene: &Scene, scene_text: &str, base_dir: &Path, output: &Path, options: BakeOptions) -> Result<BakeReport, String> {
+pub fn bake(scene: &Scene, scene_text: &str, base_dir: &Path, output: &Path, options: BakeOptions) -> Result<BakeReport> {
     let t0 = Instant::now();
     let setup = scene.build(base_dir)?;
     bake_setup(scene, scene_text, setup, output, options, t0)
@@ -219,14 +222,7 @@ pub fn bake(scene: &Scene, scene_text: &str, base_dir: &Path, output: &Path, opt
 
 /// Bakes `scene` with the simulator of `setup`: the palette, sampling, reduction and
 /// output of the scene, whatever simulates it. `t0` is when setup began.
-pub fn bake_setup<S: Simulator>(
-    scene: &Scene,
-    scene_text: &str,
-    setup: Setup<S>,
-    output: &Path,
-    options: BakeOptions,
-    t0: Instant,
-) -> Result<BakeReport, String> {
+pub fn bake_setup<S: Simulator>(scene: &Scene, scene_text: &str, setup: Setup<S>, output: &Path, options: BakeOptions, t0: Instant) -> Result<BakeReport> {
     let mut report = BakeReport::default();
     let stage = stage(scene, setup)?;
     let (sim, rest_states) = (&stage.setup.simulator, &stage.rest_states);
@@ -242,15 +238,16 @@ pub fn bake_setup<S: Simulator>(
     let progress = bar(options.quiet, walks.len() as u64 * hits, "sampling");
     // Each walk: resumed from its checkpoint, or simulated and checkpointed. Only its
     // step count stays in memory; the trajectories are read back from disk when needed.
-    let results: Vec<Result<(usize, bool, usize), String>> = walks
+    let results: Vec<Result<(usize, bool, usize)>> = walks
         .par_iter()
         .map(|&w| {
             if let Some(steps) = checkpoints.steps(w) {
                 progress.inc(hits);
                 return Ok((steps, true, 0));
             }
-            let (irfs, steps) = sampler.walk(walk_seed(scene.sampling.seed, w), |n| progress.inc(n as u64)).map_err(|e| format!("walk {w}: {e}"))?;
-            checkpoints.store(w, &irfs, steps).map_err(|e| format!("checkpoint {}: {e}", checkpoints.dir.display()))?;
+            let (irfs, steps) =
+                sampler.walk(walk_seed(scene.sampling.seed, w), |n| progress.inc(n as u64)).map_err(|e| Error::simulation(format!("walk {w}"), e))?;
+            checkpoints.store(w, &irfs, steps).map_err(|e| Error::io(&checkpoints.dir, e))?;
             Ok((steps, false, irfs.iter().map(|i| i.contact_samples).sum()))
         })
         .collect();
@@ -270,7 +267,7 @@ pub fn bake_setup<S: Simulator>(
     // Every walk must be on disk and readable before the streaming passes rely on it.
     let missing: Vec<usize> = (0..scene.sampling.walks).filter(|&w| checkpoints.load(w).is_none()).collect();
     if !missing.is_empty() {
-        return Err(format!("walks {missing:?} are missing or unreadable in {}: sample their shards (or delete them to resample)", checkpoints.dir.display()));
+        return Err(Error::MissingWalks { dir: checkpoints.dir.clone(), walks: missing });
     }
 
     // Reduction: mass-weighted PCA of all sampled displacements and the rest states.
@@ -289,15 +286,15 @@ pub fn bake_setup<S: Simulator>(
         // The report reads only the trajectories: skip the renderer sections (bounds
         // reconstruct every vertex of every sample) in these three trial packs.
         let trial = [triangles::TAG, bounds::TAG, normal_basis::TAG].into_iter().fold(options_for(encoding), PackOptions::without);
-        let bytes = pack::write(&data, &trial).map_err(|e| e.to_string())?;
+        let bytes = pack::write(&data, &trial)?;
         report.quantisation.push((encoding, quantisation_error(&data, &bytes)));
     }
-    let bytes = pack::write(&data, &options_for(scene.output.encoding())).map_err(|e| e.to_string())?;
+    let bytes = pack::write(&data, &options_for(scene.output.encoding()))?;
     report.coverage = coverage(scene, &sampler, &basis, mass, &data, scene.sampling.coverage_walks)?;
     report.sections = pack::section_table(&bytes).into_iter().map(|(tag, _, _, size)| (tag, size)).collect();
     report.portrait_bytes = bytes.len();
     let tmp = output.with_extension("qvp.tmp");
-    std::fs::write(&tmp, &bytes).and_then(|_| std::fs::rename(&tmp, output)).map_err(|e| format!("{}: {e}", output.display()))?;
+    std::fs::write(&tmp, &bytes).and_then(|_| std::fs::rename(&tmp, output)).map_err(|e| Error::io(output, e))?;
     report.seconds_tabulation = t3.elapsed().as_secs_f64();
     Ok(report)
 }
@@ -426,7 +423,7 @@ fn coverage<S: Simulator>(
     mass: &[f64],
     data: &PortraitData,
     walks: usize,
-) -> Result<Vec<(String, f64, f64)>, String> {
+) -> Result<Vec<(String, f64, f64)>> {
     let r = basis.rank();
     let tau_c2 = (data.tau_c_s as f64).powi(2);
     let metric =
@@ -438,7 +435,12 @@ fn coverage<S: Simulator>(
     };
     let held_out: Vec<RecordedIrf> = (0..walks)
         .into_par_iter()
-        .map(|w| sampler.walk(walk_seed(scene.sampling.seed ^ 0x5EED_C0FF_EE00_0001, w), |_| {}).map(|(irfs, _)| irfs).map_err(|e| e.to_string()))
+        .map(|w| {
+            sampler
+                .walk(walk_seed(scene.sampling.seed ^ 0x5EED_C0FF_EE00_0001, w), |_| {})
+                .map(|(irfs, _)| irfs)
+                .map_err(|e| Error::simulation(format!("coverage walk {w}"), e))
+        })
         .collect::<Result<Vec<_>, _>>()?
         .into_iter()
         .flatten()

@@ -8,6 +8,7 @@ use quaver::Portrait;
 
 use crate::aligned::AlignedBytes;
 use crate::bake::{bake, BakeOptions};
+use crate::error::{Error, Result};
 use crate::eval::{self, Script};
 use crate::scene::Scene;
 
@@ -17,17 +18,17 @@ pub const SCENE: &str = include_str!("../scenes/demo.toml");
 /// Bakes the demo scene into `out/demo.qvp` (writing `out/demo.toml` beside it), plays
 /// ten seconds at 60 Hz, evaluates one held-out script per regime and stresses the
 /// player; progress and results go to `log`.
-pub fn run(out: &Path, log: &mut dyn FnMut(&str)) -> Result<(), String> {
-    std::fs::create_dir_all(out).map_err(|e| format!("{}: {e}", out.display()))?;
+pub fn run(out: &Path, log: &mut dyn FnMut(&str)) -> Result<()> {
+    crate::error::create_dir_all(out)?;
     let scene_path = out.join("demo.toml");
-    std::fs::write(&scene_path, SCENE).map_err(|e| format!("{}: {e}", scene_path.display()))?;
+    crate::error::write(&scene_path, SCENE)?;
     let scene = Scene::parse(SCENE, &scene_path)?;
     let portrait_path = out.join("demo.qvp");
     log(&format!("demo: baking {} (a soft plant swaying into a ball) ...", scene_path.display()));
     let report = bake(&scene, SCENE, out, &portrait_path, BakeOptions::default())?;
     log(report.to_text().trim_end());
-    let bytes = AlignedBytes::new(&std::fs::read(&portrait_path).map_err(|e| format!("{}: {e}", portrait_path.display()))?);
-    let portrait = Portrait::open(&bytes).map_err(|s| format!("{}: {s}", portrait_path.display()))?;
+    let bytes = AlignedBytes::new(&crate::error::read(&portrait_path)?);
+    let portrait = Portrait::open(&bytes).map_err(|s| Error::player(portrait_path.display().to_string(), s))?;
     // Ten seconds at 60 Hz, the next palette entry every 1.5 s.
     let script = Script::periodic(portrait.meta().excitation_count, 90, 600);
     let vertices = portrait.meta().vertex_count;
@@ -35,7 +36,7 @@ pub fn run(out: &Path, log: &mut dyn FnMut(&str)) -> Result<(), String> {
     let mut peak: f32 = 0.0;
     let start = Instant::now();
     eval::play(portrait, &script, 1.0 / 60.0, |_, player| {
-        player.positions(0, vertices, &mut xyz).map_err(|s| s.to_string())?;
+        player.positions(0, vertices, &mut xyz).map_err(|s| Error::player("positions", s))?;
         peak = xyz.iter().zip(portrait.rest_positions()).fold(peak, |m, (p, r)| m.max((p - r).abs()));
         Ok(())
     })?;

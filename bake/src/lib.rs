@@ -5,6 +5,7 @@
 pub mod aligned;
 pub mod bake;
 pub mod demo;
+pub mod error;
 pub mod eval;
 pub mod inspect;
 pub mod pack;

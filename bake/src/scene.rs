@@ -8,6 +8,7 @@ use std::path::{Path, PathBuf};
 use glam::DVec3;
 use serde::Deserialize;
 
+use crate::error::Error;
 use crate::pack::{Choice, PackOptions};
 use crate::sim::fem::{ForceField, Region};
 use crate::sim::material::{Material, Model};
@@ -329,14 +330,15 @@ impl Scene {
     }
 
     /// Parses TOML; errors carry the key and line (from the toml crate's spans).
-    pub fn parse(text: &str, path: &Path) -> Result<Self, String> {
-        let scene: Scene = toml::from_str(text).map_err(|e| format!("{}: {e}", path.display()))?;
-        scene.check().map_err(|e| format!("{}: {e}", path.display()))?;
+    pub fn parse(text: &str, path: &Path) -> Result<Self, Error> {
+        let invalid = |message: String| Error::Scene { path: path.to_path_buf(), message };
+        let scene: Scene = toml::from_str(text).map_err(|e| invalid(e.to_string()))?;
+        scene.check().map_err(invalid)?;
         Ok(scene)
     }
 
-    pub fn load(path: &Path) -> Result<(Self, String), String> {
-        let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
+    pub fn load(path: &Path) -> Result<(Self, String), Error> {
+        let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
         Ok((Self::parse(&text, path)?, text))
     }
 
@@ -372,7 +374,7 @@ impl Scene {
     }
 
     /// Builds the mesh (files resolved relative to `base_dir`) and the simulator.
-    pub fn build(&self, base_dir: &Path) -> Result<Setup<FemSimulator>, String> {
+    pub fn build(&self, base_dir: &Path) -> Result<Setup<FemSimulator>, Error> {
         let (mesh, embedding, triangles): (TetMesh, Option<Embedding>, Option<Vec<[usize; 3]>>) = match &self.mesh {
             MeshSpec::Beam { length_m, width_m, height_m, cells_through } => (generate::beam(*length_m, *width_m, *height_m, *cells_through), None, None),
             MeshSpec::Plant { height_m, branches, cell_m } => (generate::plant(*height_m, *branches, *cell_m), None, None),
@@ -382,11 +384,10 @@ impl Scene {
                 let mut surface = match ext.as_str() {
                     "obj" => meshio::load_obj(&file),
                     "gltf" | "glb" => meshio::load_gltf(&file),
-                    _ => return Err(format!("mesh.path {}: expected .obj, .gltf or .glb", file.display())),
-                }
-                .map_err(|e| e.to_string())?;
+                    _ => return Err(Error::Setup(format!("mesh.path {}: expected .obj, .gltf or .glb", file.display()))),
+                }?;
                 surface.positions.iter_mut().for_each(|p| *p *= *scale);
-                let (mesh, embedding) = meshio::embed_surface(&surface, *cell_m)?;
+                let (mesh, embedding) = meshio::embed_surface(&surface, *cell_m).map_err(|e| Error::Setup(format!("mesh.path {}: {e}", file.display())))?;
                 (mesh, Some(embedding), Some(surface.triangles))
             }
             MeshSpec::Tets { path, scale } => {
@@ -395,9 +396,8 @@ impl Scene {
                 let mut mesh = match ext {
                     "msh" => meshio::load_msh(&file),
                     "node" => meshio::load_tetgen(&file),
-                    _ => return Err(format!("mesh.path {}: expected .msh or .node", file.display())),
-                }
-                .map_err(|e| e.to_string())?;
+                    _ => return Err(Error::Setup(format!("mesh.path {}: expected .msh or .node", file.display()))),
+                }?;
                 mesh.positions.iter_mut().for_each(|p| *p *= *scale);
                 (mesh, None, None)
             }
@@ -407,7 +407,7 @@ impl Scene {
             ModelSpec::StableNeoHookean => Model::StableNeoHookean,
             ModelSpec::Corotational => Model::Corotational,
         };
-        let material = Material::new(model, m.youngs_modulus_pa, m.poisson_ratio).map_err(|e| format!("material: {e}"))?;
+        let material = Material::new(model, m.youngs_modulus_pa, m.poisson_ratio).map_err(|e| Error::Setup(format!("material: {e}")))?;
         let mut config = SimConfig::new(material, m.density_kg_m3, self.simulation.dt_s);
         config.gravity_m_s2 = v3(self.simulation.gravity_m_s2);
         config.mass_damping_per_s = m.mass_damping_per_s;
@@ -426,7 +426,7 @@ impl Scene {
         config.forces = self.forces.iter().map(|f| ForceField { region: f.region.region(), acceleration_m_s2: v3(f.acceleration_m_s2) }).collect();
         let excitation_force = (0..self.excitations.len()).map(|e| self.force_index(e)).collect();
         let triangles = triangles.unwrap_or_else(|| mesh.boundary_faces());
-        let simulator = FemSimulator::new(mesh, config)?;
+        let simulator = FemSimulator::new(mesh, config).map_err(Error::Setup)?;
         Ok(Setup { simulator, embedding, excitation_force, triangles })
     }
 }

@@ -6,13 +6,14 @@ use std::path::Path;
 
 use crate::aligned::AlignedBytes;
 use crate::bake::{bake, BakeOptions};
+use crate::error::Result;
 use crate::eval;
 use crate::scene::{MeshSpec, Scene};
 
 /// One row of the matrix.
 pub struct Row {
     pub name: String,
-    pub outcome: Result<(usize, f64, f64, f64), String>,
+    pub outcome: Result<(usize, f64, f64, f64)>,
 }
 
 fn variants(base: &Scene) -> Vec<(String, Scene)> {
@@ -62,7 +63,7 @@ pub fn run(base: &Scene, work_dir: &Path) -> Vec<Row> {
         let text = format!("{scene:?}");
         let out = work_dir.join(format!("variant-{i}.qvp"));
         let outcome = bake(&scene, &text, work_dir, &out, BakeOptions { shard: None, quiet: true }).and_then(|report| {
-            let bytes = AlignedBytes::new(&std::fs::read(&out).map_err(|e| e.to_string())?);
+            let bytes = AlignedBytes::new(&crate::error::read(&out)?);
             let evaluation = eval::evaluate(&scene, work_dir, &bytes, 1)?;
             let yardstick = evaluation.results.iter().map(|r| r.yardstick).sum::<f64>() / evaluation.results.len().max(1) as f64;
             let pops = evaluation.results.iter().map(|r| r.pop_ratio).fold(0.0, f64::max);
@@ -80,7 +81,7 @@ pub fn markdown(rows: &[Row]) -> String {
             Ok((r, error, yardstick, pops)) => {
                 s += &format!("| {} | baked and evaluated | {r} | {:.1}% | {:.1}% | {:.2} |\n", row.name, 100.0 * error, 100.0 * yardstick, pops)
             }
-            Err(e) => s += &format!("| {} | failed: {} | | | | |\n", row.name, e.replace('|', "/")),
+            Err(e) => s += &format!("| {} | failed: {} | | | | |\n", row.name, e.to_string().replace('|', "/")),
         }
     }
     s

@@ -104,17 +104,32 @@ fn rerun_resumes_from_checkpoints_and_the_same_seed_gives_the_same_bytes() {
     assert!(bytes_a == std::fs::read(&c).unwrap(), "sharded and merged bake differs");
 }
 
+/// The scene error a library user matches on: the file, and the message naming the key.
+fn scene_error(text: &str, file: &str) -> String {
+    match Scene::parse(text, Path::new(file)) {
+        Err(quaver_bake::error::Error::Scene { path, message }) => {
+            assert_eq!(path, Path::new(file));
+            let shown = quaver_bake::error::Error::Scene { path, message: message.clone() }.to_string();
+            assert!(shown.starts_with(file), "{shown}");
+            message
+        }
+        other => panic!("expected a scene error, got {:?}", other.map(|_| ())),
+    }
+}
+
 #[test]
 fn bad_scene_files_name_the_key_and_line() {
-    let typo = SCENE.replace("poisson_ratio", "poison_ratio");
-    let e = Scene::parse(&typo, Path::new("typo.toml")).unwrap_err();
-    assert!(e.contains("typo.toml") && e.contains("poison_ratio") && e.contains("line"), "{e}");
-    let bad = SCENE.replace("duration_s = 0.4", "duration_s = \"long\"");
-    let e = Scene::parse(&bad, Path::new("bad.toml")).unwrap_err();
+    let e = scene_error(&SCENE.replace("poisson_ratio", "poison_ratio"), "typo.toml");
+    assert!(e.contains("poison_ratio") && e.contains("line"), "{e}");
+    let e = scene_error(&SCENE.replace("duration_s = 0.4", "duration_s = \"long\""), "bad.toml");
     assert!(e.contains("line") && e.contains("duration_s"), "{e}");
     let missing = SCENE.replace("[[excitations]]\nname = \"tip\"", "[[excitations]]\nname = \"tip\"\nforce = \"storm\"");
-    let e = Scene::parse(&missing, Path::new("m.toml")).unwrap_err();
-    assert!(e.contains("storm"), "{e}");
+    assert!(scene_error(&missing, "m.toml").contains("storm"));
+    // An [output] key no section writer knows, and a value a writer does not take.
+    let e = scene_error(&SCENE.replace("[output]", "[output]\nnormalz = true"), "o.toml");
+    assert!(e.contains("output.normalz") && e.contains("normal_basis"), "{e}");
+    let e = scene_error(&SCENE.replace("[output]", "[output]\nbounds = \"auto\""), "o.toml");
+    assert!(e.contains("output.bounds"), "{e}");
 }
 
 #[test]

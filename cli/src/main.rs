@@ -7,6 +7,7 @@ use clap::{Parser, Subcommand};
 use quaver::Portrait;
 use quaver_bake::aligned::AlignedBytes;
 use quaver_bake::bake::BakeOptions;
+use quaver_bake::error::{self, Error};
 use quaver_bake::eval;
 use quaver_bake::scene::Scene;
 
@@ -90,7 +91,7 @@ fn parse_shard(text: &str) -> Result<(usize, usize), String> {
     Ok((i, n))
 }
 
-fn bake(scene_path: &Path, out: &Path, shard: Option<(usize, usize)>, quiet: bool) -> Result<(), String> {
+fn bake(scene_path: &Path, out: &Path, shard: Option<(usize, usize)>, quiet: bool) -> Result<(), Error> {
     let (scene, text) = Scene::load(scene_path)?;
     let base = scene_path.parent().unwrap_or(Path::new("."));
     let report = quaver_bake::bake::bake(&scene, &text, base, out, BakeOptions { shard, quiet })?;
@@ -101,37 +102,32 @@ fn bake(scene_path: &Path, out: &Path, shard: Option<(usize, usize)>, quiet: boo
     Ok(())
 }
 
-fn eval(scene_path: &Path, portrait_path: &Path, out: &Path, scripts: usize, sweep: bool, stress: u64) -> Result<(), String> {
+fn eval(scene_path: &Path, portrait_path: &Path, out: &Path, scripts: usize, sweep: bool, stress: u64) -> Result<(), Error> {
     let (scene, text) = Scene::load(scene_path)?;
     let base = scene_path.parent().unwrap_or(Path::new("."));
     eval::run(&scene, &text, base, portrait_path, out, eval::Options { scripts, sweep, stress }, &mut |line| println!("{line}"))
 }
 
-fn stability(out: &Path) -> Result<(), String> {
-    std::fs::create_dir_all(out).map_err(|e| format!("{}: {e}", out.display()))?;
+fn stability(out: &Path) -> Result<(), Error> {
+    error::create_dir_all(out)?;
     let scene = Scene::parse(quaver_bake::demo::SCENE, Path::new("demo.toml"))?;
     println!("baking and evaluating the stability variants of the demo scene in {} ...", out.display());
     let rows = quaver_bake::stability::run(&scene, out);
     let table = quaver_bake::stability::markdown(&rows);
     print!("{table}");
     let path = out.join("stability.md");
-    std::fs::write(&path, &table).map_err(|e| format!("{}: {e}", path.display()))?;
+    error::write(&path, &table)?;
     println!("wrote {}", path.display());
     Ok(())
 }
 
-fn load(path: &Path) -> Result<AlignedBytes, String> {
-    let bytes = std::fs::read(path).map_err(|e| format!("{}: {e}", path.display()))?;
-    Ok(AlignedBytes::new(&bytes))
-}
-
-fn inspect(path: &Path) -> Result<(), String> {
-    let bytes = load(path)?;
-    let portrait = Portrait::open(&bytes).map_err(|s| format!("{}: {s}", path.display()))?;
+fn inspect(path: &Path) -> Result<(), Error> {
+    let bytes = AlignedBytes::new(&error::read(path)?);
+    let portrait = Portrait::open(&bytes).map_err(|s| Error::player(path.display().to_string(), s))?;
     print!("{}", quaver_bake::inspect::describe(&portrait));
     Ok(())
 }
 
-fn demo(out: &Path) -> Result<(), String> {
+fn demo(out: &Path) -> Result<(), Error> {
     quaver_bake::demo::run(out, &mut |line| println!("{line}"))
 }

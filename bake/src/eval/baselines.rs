@@ -8,6 +8,7 @@ use glam::DVec3;
 
 use super::sweep::SweepPoint;
 use super::truth::Truth;
+use crate::error::{Error, Result};
 use crate::scene::{Scene, Setup};
 use crate::sim::{FemSimulator, Simulator};
 
@@ -33,11 +34,11 @@ fn oscillator_propagator(omega: f64, c: f64, h: f64) -> [f64; 4] {
 /// Run-time baseline: r modes of the system linearised at rest R₀, integrated exactly
 /// (modal Rayleigh damping; an impulse is a modal velocity jump Φᵀ I; a force field a
 /// modal static offset), on the scripts of `truth`.
-pub fn linear_modal_baseline(truth: &Truth, scene: &Scene, setup: &Setup<FemSimulator>, r: usize) -> Result<SweepPoint, String> {
+pub fn linear_modal_baseline(truth: &Truth, scene: &Scene, setup: &Setup<FemSimulator>, r: usize) -> Result<SweepPoint> {
     let mut sim = setup.simulator.clone();
-    sim.solve_static().map_err(|e| format!("rest state: {e}"))?;
+    sim.solve_static().map_err(|e| Error::simulation("rest state", e))?;
     let rest0 = sim.positions().to_vec();
-    let (omegas, modes) = sim.linear_modes(r, 40).map_err(|e| e.to_string())?;
+    let (omegas, modes) = sim.linear_modes(r, 40).map_err(|e| Error::simulation("linear modes", e))?;
     let (alpha, beta) = (scene.material.mass_damping_per_s, scene.material.stiffness_damping_s);
     let propagators: Vec<[f64; 4]> = omegas.iter().map(|&w| oscillator_propagator(w, alpha + beta * w * w, truth.frame_dt_s)).collect();
     let masses = sim.masses().to_vec();
@@ -96,7 +97,7 @@ pub fn linear_modal_baseline(truth: &Truth, scene: &Scene, setup: &Setup<FemSimu
 /// Scores a run-time baseline on the scripts of `truth`. `frame(first, hits)` applies this
 /// frame's hits and advances the model one frame (`first`: start the script from rest),
 /// returning render positions; its time is the baseline's run time per frame.
-fn score_baseline(truth: &Truth, label: &str, r: usize, mut frame: impl FnMut(bool, &[u32]) -> Result<Vec<DVec3>, String>) -> Result<SweepPoint, String> {
+fn score_baseline(truth: &Truth, label: &str, r: usize, mut frame: impl FnMut(bool, &[u32]) -> Result<Vec<DVec3>>) -> Result<SweepPoint> {
     let (mut error_sum, mut seconds, mut frames_total) = (0.0, 0.0, 0usize);
     for (script, frames) in truth.scripts.iter().zip(&truth.frames) {
         let (mut err2, mut disp2) = (0.0, 0.0);
@@ -127,9 +128,9 @@ fn score_baseline(truth: &Truth, label: &str, r: usize, mut frame: impl FnMut(bo
 /// Newton on the r × r projected system; impulses and the start state projected into the
 /// basis), on the scripts of `truth`. It evaluates every element each iteration (no
 /// cubature), so it shows what the basis alone buys without the precomputed library.
-pub fn reduced_simulation_baseline(truth: &Truth, scene: &Scene, setup: &Setup<FemSimulator>, modes: &[Vec<f64>]) -> Result<SweepPoint, String> {
+pub fn reduced_simulation_baseline(truth: &Truth, scene: &Scene, setup: &Setup<FemSimulator>, modes: &[Vec<f64>]) -> Result<SweepPoint> {
     let mut rest = setup.simulator.clone();
-    rest.solve_static().map_err(|e| format!("rest state: {e}"))?;
+    rest.solve_static().map_err(|e| Error::simulation("rest state", e))?;
     let subspace = rest.subspace(modes);
     rest.restrict_state(&subspace);
     let steps_per_frame = ((truth.frame_dt_s / rest.dt_s()).round() as usize).max(1);
@@ -140,12 +141,12 @@ pub fn reduced_simulation_baseline(truth: &Truth, scene: &Scene, setup: &Setup<F
         }
         for &e in hits {
             let impulse = scene.excitations[e as usize].impulse(s.rest_positions(), s.masses());
-            s.apply_impulse(&impulse).map_err(|e| e.to_string())?;
+            s.apply_impulse(&impulse).map_err(|e| Error::simulation(format!("hit {e_index}", e_index = e), e))?;
             s.restrict_state(&subspace);
-            s.set_force(setup.excitation_force[e as usize]).map_err(|e| e.to_string())?;
+            s.set_force(setup.excitation_force[e as usize]).map_err(|e| Error::simulation("force", e))?;
         }
         for _ in 0..steps_per_frame {
-            s.step_reduced(&subspace).map_err(|e| format!("reduced simulation: {e}"))?;
+            s.step_reduced(&subspace).map_err(|e| Error::simulation("reduced simulation", e))?;
         }
         Ok(setup.render_positions(s.positions()))
     })

@@ -30,6 +30,7 @@ pub use sweep::SweepPoint;
 pub use truth::{prepare, prepare_scripts, Truth};
 
 use crate::aligned::AlignedBytes;
+use crate::error::{Error, Result};
 use crate::scene::Scene;
 
 /// What `run` does besides the basic evaluation.
@@ -49,18 +50,18 @@ pub fn first_dense(truth: &Truth) -> Option<usize> {
 }
 
 /// `prepare` (FEM) at the portrait's sample step, then `score`.
-pub fn evaluate(scene: &Scene, base_dir: &Path, portrait_bytes: &[u8], per_regime: usize) -> Result<Evaluation, String> {
-    let portrait = Portrait::open(portrait_bytes).map_err(|s| format!("portrait: {s}"))?;
+pub fn evaluate(scene: &Scene, base_dir: &Path, portrait_bytes: &[u8], per_regime: usize) -> Result<Evaluation> {
+    let portrait = Portrait::open(portrait_bytes).map_err(|s| Error::player("portrait", s))?;
     let truth = prepare(scene, &scene.build(base_dir)?, portrait.meta().sample_dt_s as f64, per_regime)?;
     score(&truth, portrait_bytes)
 }
 
 /// Writes the report files of `evaluation` and the previews of the first dense script
 /// into `out`; returns the report's Markdown.
-pub fn write_all(evaluation: &Evaluation, truth: &Truth, portrait_bytes: &[u8], out: &Path) -> Result<String, String> {
+pub fn write_all(evaluation: &Evaluation, truth: &Truth, portrait_bytes: &[u8], out: &Path) -> Result<String> {
     evaluation.write(out)?;
     if let Some(dense) = first_dense(truth) {
-        let write = |name: &str, data: &[u8]| std::fs::write(out.join(name), data).map_err(|e| format!("{}: {e}", out.join(name).display()));
+        let write = |name: &str, data: &[u8]| crate::error::write(&out.join(name), data);
         write("preview.svg", preview::preview_svg(truth, portrait_bytes, dense, 8)?.as_bytes())?;
         write("preview.gif", &preview::preview_gif(truth, portrait_bytes, dense)?)?;
     }
@@ -71,19 +72,11 @@ pub fn write_all(evaluation: &Evaluation, truth: &Truth, portrait_bytes: &[u8], 
 /// written into `out` (report.md, results.csv, error_over_time.svg, preview.svg,
 /// preview.gif, and with `sweep` sweep.md, sweep.csv, error_vs_runtime.svg). Progress
 /// and results go to `log`, a line at a time.
-pub fn run(
-    scene: &Scene,
-    scene_text: &str,
-    base_dir: &Path,
-    portrait_path: &Path,
-    out: &Path,
-    options: Options,
-    log: &mut dyn FnMut(&str),
-) -> Result<(), String> {
-    let bytes = std::fs::read(portrait_path).map_err(|e| format!("{}: {e}", portrait_path.display()))?;
+pub fn run(scene: &Scene, scene_text: &str, base_dir: &Path, portrait_path: &Path, out: &Path, options: Options, log: &mut dyn FnMut(&str)) -> Result<()> {
+    let bytes = crate::error::read(portrait_path)?;
     let bytes = AlignedBytes::new(&bytes);
-    let portrait = Portrait::open(&bytes).map_err(|s| format!("{}: {s}", portrait_path.display()))?;
-    std::fs::create_dir_all(out).map_err(|e| format!("{}: {e}", out.display()))?;
+    let portrait = Portrait::open(&bytes).map_err(|s| Error::player(portrait_path.display().to_string(), s))?;
+    crate::error::create_dir_all(out)?;
     log(&format!("simulating {} held-out scripts per regime (and each one frame late) ...", options.scripts));
     let truth = prepare(scene, &scene.build(base_dir)?, portrait.meta().sample_dt_s as f64, options.scripts)?;
     let mut evaluation = score(&truth, &bytes)?;
@@ -101,7 +94,7 @@ pub fn run(
         let s = stress::stress(&bytes, options.stress, scene.sampling.seed)?;
         log(&s.line());
         if !s.all_finite {
-            return Err("player stress produced a non-finite state".into());
+            return Err(Error::Mismatch("player stress produced a non-finite state".into()));
         }
     }
     log(&format!(

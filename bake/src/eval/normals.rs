@@ -7,6 +7,7 @@ use quaver::Portrait;
 use super::playback::played_frames;
 use super::score::percentile;
 use super::truth::Truth;
+use crate::error::{Error, Result};
 
 /// How far the linear normal basis (`NBAS`, `[output] normal_basis`) is from the exact
 /// triangle normals: the angle, in degrees, between `qv_player_normals` from the
@@ -19,16 +20,16 @@ pub struct NormalBasisStudy {
     pub max_deg: f64,
 }
 
-pub fn normal_basis_study(truth: &Truth, portrait_bytes: &[u8], script: usize) -> Result<NormalBasisStudy, String> {
-    let portrait = Portrait::open(portrait_bytes).map_err(|s| format!("portrait: {s}"))?;
-    let Some(triangles) = portrait.triangles() else { return Err("the portrait stores no triangles".into()) };
+pub fn normal_basis_study(truth: &Truth, portrait_bytes: &[u8], script: usize) -> Result<NormalBasisStudy> {
+    let portrait = Portrait::open(portrait_bytes).map_err(|s| Error::player("portrait", s))?;
+    let Some(triangles) = portrait.triangles() else { return Err(Error::Mismatch("the portrait stores no triangles".into())) };
     let (n, r) = (portrait.meta().vertex_count, portrait.reduced_dim());
     let corners: Vec<[u32; 3]> = triangles.indices().chunks_exact(3).map(|t| [t[0], t[1], t[2]]).collect();
     let (n0, derivatives) = crate::pack::normal_basis(portrait.rest_positions(), portrait.basis(), r, &corners);
     let mut exact = vec![0.0f32; 3 * n as usize];
     let mut angles = Vec::new();
     for frame in played_frames(portrait_bytes, &truth.scripts[script], truth.frame_dt_s as f32)? {
-        quaver::surface::normals(&portrait, &frame.q, Some(&frame.xyz), 0, n, &mut exact).map_err(|s| s.to_string())?;
+        quaver::surface::normals(&portrait, &frame.q, Some(&frame.xyz), 0, n, &mut exact).map_err(|s| Error::player("normals", s))?;
         let q = &frame.q;
         for v in 0..n as usize {
             let e = DVec3::new(exact[3 * v] as f64, exact[3 * v + 1] as f64, exact[3 * v + 2] as f64);

@@ -6,25 +6,21 @@ use std::time::Instant;
 use quaver::{Player, Portrait};
 
 use super::script::Script;
+use crate::error::{Error, Result};
 
 /// Plays `script` through a new player of `portrait` at `frame_dt_s` per frame, calling
 /// `each(frame, player)` after each frame's hits and advance. Returns the seconds spent
 /// in the player's excite and advance calls (not in `each`).
-pub fn play(
-    portrait: Portrait<'_>,
-    script: &Script,
-    frame_dt_s: f32,
-    mut each: impl FnMut(usize, &Player<'_, '_>) -> Result<(), String>,
-) -> Result<f64, String> {
+pub fn play(portrait: Portrait<'_>, script: &Script, frame_dt_s: f32, mut each: impl FnMut(usize, &Player<'_, '_>) -> Result<()>) -> Result<f64> {
     let mut buffer = vec![0.0; Player::buffer_len(&portrait)];
-    let mut player = Player::new(portrait, &mut buffer).map_err(|s| s.to_string())?;
+    let mut player = Player::new(portrait, &mut buffer).map_err(|s| Error::player("player", s))?;
     let mut seconds = 0.0;
     for f in 0..script.frames {
         let t = Instant::now();
         for e in script.hits_at(f) {
-            player.excite(e).map_err(|s| format!("frame {f}: excite {e}: {s}"))?;
+            player.excite(e).map_err(|s| Error::player(format!("frame {f}: excite {e}"), s))?;
         }
-        player.advance(frame_dt_s).map_err(|s| format!("frame {f}: advance: {s}"))?;
+        player.advance(frame_dt_s).map_err(|s| Error::player(format!("frame {f}: advance"), s))?;
         seconds += t.elapsed().as_secs_f64();
         each(f, &player)?;
     }
@@ -38,13 +34,13 @@ pub struct Played {
 }
 
 /// Every frame of `script` played back, positions and reduced state.
-pub fn played_frames(portrait_bytes: &[u8], script: &Script, frame_dt_s: f32) -> Result<Vec<Played>, String> {
-    let portrait = Portrait::open(portrait_bytes).map_err(|s| format!("portrait: {s}"))?;
+pub fn played_frames(portrait_bytes: &[u8], script: &Script, frame_dt_s: f32) -> Result<Vec<Played>> {
+    let portrait = Portrait::open(portrait_bytes).map_err(|s| Error::player("portrait", s))?;
     let n = portrait.meta().vertex_count;
     let mut played = Vec::with_capacity(script.frames);
     play(portrait, script, frame_dt_s, |_, player| {
         let mut xyz = vec![0.0f32; 3 * n as usize];
-        player.positions(0, n, &mut xyz).map_err(|s| s.to_string())?;
+        player.positions(0, n, &mut xyz).map_err(|s| Error::player("positions", s))?;
         played.push(Played { xyz, q: player.reduced_state().to_vec() });
         Ok(())
     })?;

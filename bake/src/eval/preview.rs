@@ -5,6 +5,7 @@ use glam::DVec3;
 
 use super::playback::played_frames;
 use super::truth::Truth;
+use crate::error::{Error, Result};
 
 /// Front-view box (x right, z up) around every simulated position of `frames`.
 fn front_extent(frames: &[&Vec<DVec3>]) -> (DVec3, f64) {
@@ -19,7 +20,7 @@ fn front_extent(frames: &[&Vec<DVec3>]) -> (DVec3, f64) {
 /// A strip of `panels` moments of one script, front view (x right, z up): the simulation
 /// in blue and the playback in orange, drawn over each other, so a person can see where
 /// they part.
-pub fn preview_svg(truth: &Truth, portrait_bytes: &[u8], script: usize, panels: usize) -> Result<String, String> {
+pub fn preview_svg(truth: &Truth, portrait_bytes: &[u8], script: usize, panels: usize) -> Result<String> {
     let played = played_frames(portrait_bytes, &truth.scripts[script], truth.frame_dt_s as f32)?;
     let frames = &truth.frames[script];
     let n = truth.render_rest.len();
@@ -51,7 +52,7 @@ pub fn preview_svg(truth: &Truth, portrait_bytes: &[u8], script: usize, panels: 
 /// An animated GIF of one script in real time, front view: the simulation (blue, left)
 /// beside the playback (orange, right, over the simulation in grey), with a bar under
 /// each frame marking time and the hits.
-pub fn preview_gif(truth: &Truth, portrait_bytes: &[u8], script: usize) -> Result<Vec<u8>, String> {
+pub fn preview_gif(truth: &Truth, portrait_bytes: &[u8], script: usize) -> Result<Vec<u8>> {
     const SIZE: usize = 220;
     // Palette indices.
     const WHITE: u8 = 0;
@@ -67,8 +68,8 @@ pub fn preview_gif(truth: &Truth, portrait_bytes: &[u8], script: usize) -> Resul
     let (w, h) = (2 * SIZE + 30, SIZE + 30);
     let mut out = Vec::new();
     {
-        let mut encoder = gif::Encoder::new(&mut out, w as u16, h as u16, &palette).map_err(|e| e.to_string())?;
-        encoder.set_repeat(gif::Repeat::Infinite).map_err(|e| e.to_string())?;
+        let mut encoder = gif::Encoder::new(&mut out, w as u16, h as u16, &palette).map_err(|e| Error::Mismatch(format!("preview.gif: {e}")))?;
+        encoder.set_repeat(gif::Repeat::Infinite).map_err(|e| Error::Mismatch(format!("preview.gif: {e}")))?;
         let delay = ((truth.frame_dt_s * 100.0).round() as u16).max(2);
         for (f, (sim, play)) in frames.iter().zip(played.iter().map(|p| &p.xyz)).enumerate() {
             let mut pixels = vec![WHITE; w * h];
@@ -105,7 +106,7 @@ pub fn preview_gif(truth: &Truth, portrait_bytes: &[u8], script: usize) -> Resul
             }
             let mut frame = gif::Frame::from_indexed_pixels(w as u16, h as u16, pixels, None);
             frame.delay = delay;
-            encoder.write_frame(&frame).map_err(|e| e.to_string())?;
+            encoder.write_frame(&frame).map_err(|e| Error::Mismatch(format!("preview.gif: {e}")))?;
         }
     }
     Ok(out)

@@ -5,6 +5,7 @@ use std::path::Path;
 
 use super::score::{percentile, Evaluation, ScriptResult};
 use super::script::Regime;
+use crate::error::Result;
 
 impl Evaluation {
     /// The Markdown report: one row per regime, then the run times.
@@ -121,10 +122,10 @@ impl Evaluation {
     }
 
     /// Writes report.md, results.csv and error_over_time.svg into `dir`.
-    pub fn write(&self, dir: &Path) -> Result<(), String> {
-        std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+    pub fn write(&self, dir: &Path) -> Result<()> {
+        crate::error::create_dir_all(dir)?;
         for (name, text) in [("report.md", self.markdown()), ("results.csv", self.csv()), ("error_over_time.svg", self.error_over_time_svg())] {
-            std::fs::write(dir.join(name), text).map_err(|e| format!("{}: {e}", dir.join(name).display()))?;
+            crate::error::write(&dir.join(name), text)?;
         }
         Ok(())
     }

@@ -10,6 +10,7 @@ use super::normals::NormalBasisStudy;
 use super::playback::play;
 use super::script::Regime;
 use super::truth::Truth;
+use crate::error::{Error, Result};
 
 /// Per-script results.
 #[derive(Clone, Debug)]
@@ -66,11 +67,11 @@ fn vec3(xyz: &[f32]) -> DVec3 {
 }
 
 /// Plays every script of `truth` through the portrait and compares, frame by frame.
-pub fn score(truth: &Truth, portrait_bytes: &[u8]) -> Result<Evaluation, String> {
-    let portrait = Portrait::open(portrait_bytes).map_err(|s| format!("portrait: {s}"))?;
+pub fn score(truth: &Truth, portrait_bytes: &[u8]) -> Result<Evaluation> {
+    let portrait = Portrait::open(portrait_bytes).map_err(|s| Error::player("portrait", s))?;
     let n = truth.render_rest.len();
     if n != portrait.meta().vertex_count as usize {
-        return Err(format!("portrait has {} vertices, the scene {n}: not this scene's portrait", portrait.meta().vertex_count));
+        return Err(Error::Mismatch(format!("portrait has {} vertices, the scene {n}: not this scene's portrait", portrait.meta().vertex_count)));
     }
     let total_mass = truth.total_mass();
     let mut results = Vec::new();
@@ -83,7 +84,7 @@ pub fn score(truth: &Truth, portrait_bytes: &[u8]) -> Result<Evaluation, String>
         let mut displacement = Vec::with_capacity(frames.len());
         player_s += play(portrait, script, truth.frame_dt_s as f32, |f, player| {
             let t = Instant::now();
-            player.positions(0, n as u32, &mut xyz).map_err(|s| s.to_string())?;
+            player.positions(0, n as u32, &mut xyz).map_err(|s| Error::player("positions", s))?;
             recon_s += t.elapsed().as_secs_f64();
             let sim_frame = &frames[f];
             let (mut fe, mut fd) = (0.0, 0.0);

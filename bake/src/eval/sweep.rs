@@ -8,6 +8,7 @@ use super::baselines::{linear_modal_baseline, reduced_simulation_baseline};
 use super::score::{score, Evaluation};
 use super::truth::Truth;
 use crate::aligned::AlignedBytes;
+use crate::error::Result;
 use crate::scene::Scene;
 
 /// Every variant of `bake::standard_variants` for the bake of `scene` whose checkpoints
@@ -21,7 +22,7 @@ pub fn run(
     portrait_path: &Path,
     baked_r: usize,
     log: &mut dyn FnMut(&str),
-) -> Result<Vec<SweepPoint>, String> {
+) -> Result<Vec<SweepPoint>> {
     let setup = scene.build(base_dir)?;
     let variants = crate::bake::standard_variants(scene, baked_r);
     let sweep = crate::bake::variants(scene, scene_text, setup.clone(), portrait_path, &variants)?;
@@ -39,14 +40,14 @@ pub fn run(
 }
 
 /// Writes sweep.md, sweep.csv and error_vs_runtime.svg into `dir`.
-pub fn write(points: &[SweepPoint], simulator_ms_per_frame: f64, dir: &Path) -> Result<(), String> {
+pub fn write(points: &[SweepPoint], simulator_ms_per_frame: f64, dir: &Path) -> Result<()> {
     let files = [
         ("sweep.md", sweep_markdown(points, simulator_ms_per_frame)),
         ("sweep.csv", sweep_csv(points, simulator_ms_per_frame)),
         ("error_vs_runtime.svg", error_vs_runtime_svg(points, simulator_ms_per_frame)),
     ];
     for (name, text) in files {
-        std::fs::write(dir.join(name), text).map_err(|e| format!("{}: {e}", dir.join(name).display()))?;
+        crate::error::write(&dir.join(name), text)?;
     }
     Ok(())
 }

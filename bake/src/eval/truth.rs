@@ -7,6 +7,7 @@ use std::time::Instant;
 use glam::DVec3;
 
 use super::script::{scripts, Regime, Script};
+use crate::error::{Error, Result};
 use crate::scene::{Scene, Setup};
 use crate::sim::Simulator;
 
@@ -49,26 +50,19 @@ impl Truth {
 
 /// Render positions of every frame of `script` from the rest state `rest`, each hit
 /// `delay` frames late.
-fn simulate<S: Simulator>(
-    setup: &Setup<S>,
-    rest: &[DVec3],
-    script: &Script,
-    delay: usize,
-    scene: &Scene,
-    steps_per_frame: usize,
-) -> Result<Vec<Vec<DVec3>>, String> {
+fn simulate<S: Simulator>(setup: &Setup<S>, rest: &[DVec3], script: &Script, delay: usize, scene: &Scene, steps_per_frame: usize) -> Result<Vec<Vec<DVec3>>> {
     let mut s = setup.simulator.clone();
-    s.set_state(rest, &vec![DVec3::ZERO; rest.len()]).map_err(|e| e.to_string())?;
-    s.set_force(0).map_err(|e| e.to_string())?;
+    s.set_state(rest, &vec![DVec3::ZERO; rest.len()]).map_err(|e| Error::simulation("script start", e))?;
+    s.set_force(0).map_err(|e| Error::simulation("script start", e))?;
     let mut frames = Vec::with_capacity(script.frames);
     for f in 0..script.frames {
         for e in f.checked_sub(delay).map(|at| script.hits_at(at).collect::<Vec<_>>()).unwrap_or_default() {
             let impulse = scene.excitations[e as usize].impulse(s.rest_positions(), s.masses());
-            s.apply_impulse(&impulse).map_err(|e| e.to_string())?;
-            s.set_force(setup.excitation_force[e as usize]).map_err(|e| e.to_string())?;
+            s.apply_impulse(&impulse).map_err(|e| Error::simulation(format!("hit {e_index}", e_index = e), e))?;
+            s.set_force(setup.excitation_force[e as usize]).map_err(|e| Error::simulation("force", e))?;
         }
         for _ in 0..steps_per_frame {
-            s.step().map_err(|e| e.to_string())?;
+            s.step().map_err(|e| Error::simulation(format!("script frame {f}"), e))?;
         }
         frames.push(setup.render_positions(s.positions()));
     }
@@ -77,15 +71,15 @@ fn simulate<S: Simulator>(
 
 /// Simulates `per_regime` held-out scripts of each regime at frame step `frame_dt_s`
 /// (a multiple of the scene's dt), and each again with every hit one frame late.
-pub fn prepare<S: Simulator>(scene: &Scene, setup: &Setup<S>, frame_dt_s: f64, per_regime: usize) -> Result<Truth, String> {
+pub fn prepare<S: Simulator>(scene: &Scene, setup: &Setup<S>, frame_dt_s: f64, per_regime: usize) -> Result<Truth> {
     prepare_scripts(scene, setup, frame_dt_s, scripts(scene, frame_dt_s, per_regime, scene.sampling.seed))
 }
 
 /// `prepare` for given scripts.
-pub fn prepare_scripts<S: Simulator>(scene: &Scene, setup: &Setup<S>, frame_dt_s: f64, scripts: Vec<Script>) -> Result<Truth, String> {
+pub fn prepare_scripts<S: Simulator>(scene: &Scene, setup: &Setup<S>, frame_dt_s: f64, scripts: Vec<Script>) -> Result<Truth> {
     let sim = &setup.simulator;
     let mut rest = sim.clone();
-    rest.solve_static().map_err(|e| format!("rest state: {e}"))?;
+    rest.solve_static().map_err(|e| Error::simulation("rest state", e))?;
     let rest0 = rest.positions().to_vec();
     let steps_per_frame = ((frame_dt_s / sim.dt_s()).round() as usize).max(1);
     let render_rest = setup.render_positions(&rest0);
