@@ -1,4 +1,4 @@
-//! The C ABI: the contract in DESIGN.md, exported unmangled and mirrored by
+//! The C ABI (docs/ARCHITECTURE.md; README, "C ABI"), exported unmangled and mirrored by
 //! `include/quaver.h` (cbindgen). Every function checks its pointers, returns a
 //! `qv_status`, writes outputs only on success, and never panics or allocates.
 #![allow(non_camel_case_types)]

@@ -151,8 +151,8 @@ fn eval_reports_error_against_run_time_for_each_regime() {
     for r in &evaluation.results {
         assert!(r.relative_error.is_finite() && r.yardstick.is_finite() && r.pop_ratio.is_finite());
     }
-    // A single hit from rest replays a sampled IRF: well under the 2–4 % DESIGN.md
-    // reports for a well-sampled single hit.
+    // A single hit from rest replays a sampled IRF: its error is the basis and the
+    // fixed16 quantisation, a few per cent at most.
     let single: Vec<f64> = evaluation.results.iter().filter(|r| r.regime == quaver_bake::eval::Regime::Single).map(|r| r.relative_error).collect();
     assert!(single.iter().all(|&e| e < 0.05), "single-hit errors {single:?}");
     // The preview strip draws every vertex of the simulation and of the playback per panel.
