@@ -122,9 +122,9 @@ fn basis_normals(r: usize, (rest, derivatives): (&[f32], &[f32]), q: &[f32], ran
     let rest = rest.get(3 * first..3 * (first + count)).ok_or(MALFORMED)?;
     let rows = derivatives.get(3 * r * first..3 * r * (first + count)).ok_or(MALFORMED)?;
     for ((n, n0), row) in out.chunks_exact_mut(3).zip(rest.chunks_exact(3)).zip(rows.chunks_exact(3 * r)) {
-        let mut sum = vec3(Some(n0)).ok_or(MALFORMED)?;
+        let mut sum = Vec3::new(n0[0], n0[1], n0[2]);
         for (d, &qi) in row.chunks_exact(3).zip(q) {
-            sum += vec3(Some(d)).ok_or(MALFORMED)? * qi;
+            sum += Vec3::new(d[0], d[1], d[2]) * qi;
         }
         n.copy_from_slice(&sum.normalize_or_zero().to_array());
     }
