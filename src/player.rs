@@ -127,7 +127,7 @@ impl<'p, 'b> Player<'p, 'b> {
     /// state, blending the mismatch away at rate λ.
     pub fn excite(&mut self, index: u32) -> QvResult<()> {
         let ex = self.portrait.excitation(index).ok_or(Status::QV_ERROR_OUT_OF_RANGE)?;
-        self.enter_nearest(ex.irf_first, ex.irf_count, ex.force)?;
+        self.enter_nearest(index, ex.force)?;
         self.refresh()
     }
 
@@ -174,11 +174,11 @@ impl<'p, 'b> Player<'p, 'b> {
     /// come to rest when close enough to R_k (or when the force has no continuations).
     fn continue_from_current(&mut self) -> QvResult<()> {
         let force = self.state.force;
-        let (first, count) = self.portrait.continuations(force).ok_or(Status::QV_ERROR_MALFORMED)?;
+        let (_, count) = self.portrait.continuations(force).ok_or(Status::QV_ERROR_MALFORMED)?;
         if count == 0 || self.rest_distance()? <= self.portrait.meta().rest_tolerance {
             return self.enter_rest();
         }
-        self.enter_nearest(first, count, force)
+        self.enter_nearest(self.portrait.meta().excitation_count.checked_add(force).ok_or(Status::QV_ERROR_MALFORMED)?, force)
     }
 
     fn rest_distance(&self) -> QvResult<f32> {
@@ -192,15 +192,15 @@ impl<'p, 'b> Player<'p, 'b> {
         Ok(libm::sqrtf(dq + tau_c * tau_c * dv))
     }
 
-    /// Starts the IRF of `[first, first + count)` nearest the current state.
-    fn enter_nearest(&mut self, first: u32, count: u32, force: u32) -> QvResult<()> {
+    /// Starts the IRF of palette entry `entry` (an excitation, or E + force) nearest
+    /// the current state.
+    fn enter_nearest(&mut self, entry: u32, force: u32) -> QvResult<()> {
         let portrait = self.portrait;
         let r = portrait.reduced_dim();
-        let starts = portrait.start_states(first, count).ok_or(Status::QV_ERROR_MALFORMED)?;
+        let (first, _) = portrait.entry_irfs(entry).ok_or(Status::QV_ERROR_MALFORMED)?;
         let (delta, rest) = self.buffer.split_at_mut(2 * r);
         let current = rest.get(..2 * r).ok_or(Status::QV_ERROR_MALFORMED)?;
-        let tau_c = portrait.meta().tau_c_s;
-        let (offset, _) = lookup::nearest(starts, current, tau_c).ok_or(Status::QV_ERROR_MALFORMED)?;
+        let (offset, _, _) = lookup::nearest_in(&portrait, entry, current).ok_or(Status::QV_ERROR_MALFORMED)?;
         let j = first.checked_add(offset).ok_or(Status::QV_ERROR_MALFORMED)?;
         let irf = portrait.irf(j).ok_or(Status::QV_ERROR_MALFORMED)?;
         let start = portrait.start_states(j, 1).ok_or(Status::QV_ERROR_MALFORMED)?;

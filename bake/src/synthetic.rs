@@ -173,3 +173,74 @@ pub fn synthetic(spec: &SyntheticSpec) -> (PortraitData, SyntheticSystem) {
     };
     (data, system)
 }
+
+/// Shape of a synthetic library of many IRFs along random walks.
+#[derive(Clone, Copy, Debug)]
+pub struct WalkLibrarySpec {
+    pub reduced_dim: usize,
+    pub excitations: usize,
+    /// Excitation IRFs in all (the walks' hits); continuations are not recorded.
+    pub irfs: usize,
+    pub hits_per_walk: usize,
+    pub samples: usize,
+    pub sample_dt_s: f32,
+    pub seed: u64,
+}
+
+impl Default for WalkLibrarySpec {
+    fn default() -> Self {
+        Self { reduced_dim: 32, excitations: 1, irfs: 16_384, hits_per_walk: 8, samples: 8, sample_dt_s: 1.0 / 30.0, seed: 5 }
+    }
+}
+
+/// A library shaped like a bake's: walks from rest through random hits of the analytic
+/// oscillators, each next hit at a random moment of the previous IRF, so start states lie
+/// along trajectories (and every walk's first start is the rest state: exact ties).
+/// Modes are damped faster the higher they are, as PCA coordinates' motion is. The IRFs
+/// are as long as `samples`, each with one continuation so every force has one.
+pub fn walk_library(spec: &WalkLibrarySpec) -> (PortraitData, SyntheticSystem) {
+    let mut rng = SplitMix(spec.seed);
+    let r = spec.reduced_dim;
+    let oscillators = Oscillators { omega: (0..r).map(|i| 4.0 + 3.0 * i as f64).collect(), zeta: 0.2 };
+    let rest = vec![vec![0.0; r]];
+    let kicks: Vec<Vec<f64>> = (0..spec.excitations).map(|_| (0..r).map(|i| rng.range(-1.0, 1.0) / (1.0 + i as f64)).collect()).collect();
+    let system = SyntheticSystem { oscillators, kicks, excitation_force: vec![0; spec.excitations], rest };
+    let dt = spec.sample_dt_s as f64;
+    let duration = dt * (spec.samples - 1) as f64;
+    let zero = vec![0.0; r];
+    let mut irfs = Vec::with_capacity(spec.irfs + 1);
+    let (mut q0, mut v0) = (zero.clone(), zero.clone());
+    for n in 0..spec.irfs {
+        if n % spec.hits_per_walk.max(1) == 0 {
+            (q0, v0) = (zero.clone(), zero.clone());
+        }
+        let e = (rng.next_u64() % spec.excitations as u64) as usize;
+        let v_after: Vec<f64> = v0.iter().zip(&system.kicks[e]).map(|(v, k)| v + k).collect();
+        let (mut q, mut qdot) = (Vec::new(), Vec::new());
+        for s in 0..spec.samples {
+            let (qs, vs) = system.oscillators.evolve(&q0, &v_after, &zero, s as f64 * dt);
+            q.extend(f32s(&qs));
+            qdot.extend(f32s(&vs));
+        }
+        irfs.push(IrfData { entry: Entry::Excitation(e as u32), start: f32s(&q0).into_iter().chain(f32s(&v0)).collect(), q, qdot });
+        // The next hit lands at a random moment of this one.
+        (q0, v0) = system.oscillators.evolve(&q0, &v_after, &zero, rng.range(0.05, 1.0) * duration);
+    }
+    let (q, qdot): (Vec<f32>, Vec<f32>) = (vec![0.0; 2 * r], vec![0.0; 2 * r]);
+    irfs.push(IrfData { entry: Entry::Continuation(0), start: vec![0.0; 2 * r], q, qdot });
+    let vertices = 8;
+    let data = PortraitData {
+        reduced_dim: r,
+        rest_positions: (0..vertices).flat_map(|v| [v as f32 * 0.05, 0.0, 0.0]).collect(),
+        basis: (0..vertices * r * 3).map(|_| rng.range(-0.1, 0.1) as f32).collect(),
+        sample_dt_s: spec.sample_dt_s,
+        tau_c_s: 0.1,
+        lambda_per_s: 8.0,
+        rest_tolerance: 1e-3,
+        forces: vec![ForceData { rest_q: vec![0.0; r] }],
+        excitations: (0..spec.excitations).map(|e| ExcitationData { name: format!("hit{e}"), force: 0, duration_s: duration as f32 }).collect(),
+        irfs,
+        triangles: Vec::new(),
+    };
+    (data, system)
+}

@@ -12,6 +12,7 @@ pub mod bounds;
 pub mod excitations;
 pub mod forces;
 pub mod irfs;
+pub mod lookup_index;
 pub mod meta;
 pub mod names;
 pub mod normal_basis;
@@ -143,7 +144,7 @@ pub const fn fourcc(s: &[u8; 4]) -> u32 {
 
 /// Every section this player knows, in the order the writer lays them out and the
 /// reader validates them (a later section may rely on an earlier one).
-pub const REGISTRY: [SectionInfo; 14] = [
+pub const REGISTRY: [SectionInfo; 15] = [
     meta::INFO,
     rest::INFO,
     basis::INFO,
@@ -158,6 +159,7 @@ pub const REGISTRY: [SectionInfo; 14] = [
     triangles::INFO,
     normal_basis::INFO,
     bounds::INFO,
+    lookup_index::INFO,
 ];
 
 /// Number of registered sections (slots in a `Portrait`).

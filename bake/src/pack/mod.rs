@@ -6,6 +6,7 @@
 mod assemble;
 mod bounds;
 mod core;
+pub mod lookup_index;
 mod names;
 mod normal_basis;
 mod triangles;
@@ -21,7 +22,7 @@ pub use normal_basis::normal_basis;
 
 /// The writers of the optional sections. Every optional tag of the player's registry
 /// has exactly one (a test checks).
-pub const OPTIONAL: [Writer; 5] = [velocities::WRITER, names::WRITER, triangles::WRITER, normal_basis::WRITER, bounds::WRITER];
+pub const OPTIONAL: [Writer; 6] = [velocities::WRITER, names::WRITER, triangles::WRITER, normal_basis::WRITER, bounds::WRITER, lookup_index::WRITER];
 
 /// Which palette entry an IRF belongs to.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
@@ -241,11 +242,14 @@ impl PackOptions {
 }
 
 /// What every section writer reads: the data, the options, and the IRFs in the order
-/// the portrait stores them (by palette entry, stably).
+/// the portrait stores them: by palette entry, stably, except that an entry with a
+/// lookup tree is in the tree's leaf order (`lookup`).
 pub struct Context<'a> {
     pub data: &'a PortraitData,
     pub options: &'a PackOptions,
     pub irfs: Vec<&'a IrfData>,
+    /// The lookup trees, when `LKIX` is written.
+    pub lookup: Option<lookup_index::Plan>,
 }
 
 impl Context<'_> {
@@ -282,7 +286,10 @@ pub fn write(data: &PortraitData, options: &PackOptions) -> Result<Vec<u8>, Pack
     data.check()?;
     let mut irfs: Vec<&IrfData> = data.irfs.iter().collect();
     irfs.sort_by_key(|irf| irf.entry); // stable: keeps the bake's order per entry
-    let context = Context { data, options, irfs };
+    let mut context = Context { data, options, irfs, lookup: None };
+    // The lookup trees decide the order of IRFs within their entries, which every
+    // section below follows.
+    context.lookup = lookup_index::plan(&mut context, options.choice(quaver::sections::lookup_index::TAG));
     let mut sections: Vec<Section> = Vec::new();
     for info in &REGISTRY {
         let bytes = match writer(info.tag) {
