@@ -34,18 +34,29 @@ fn percentiles(mut ns: Vec<f64>) -> (f64, f64, f64) {
 
 /// Per-call times of `excite` during random play: a hit every few frames, 1/60 s frames.
 fn excite_times(bytes: &[u8], calls: usize, seed: u64) -> Vec<f64> {
+    excite_times_of(bytes, 0, calls, seed)
+}
+
+/// `excite_times` for excitation `excitation` (every other hit a random one).
+fn excite_times_of(bytes: &[u8], excitation: u32, calls: usize, seed: u64) -> Vec<f64> {
     let p = Portrait::open(bytes).unwrap();
     let mut buffer = vec![0.0; Player::buffer_len(&p)];
     let mut player = Player::new(p, &mut buffer).unwrap();
     let mut rng = SplitMix(seed);
     let mut times = Vec::with_capacity(calls);
-    while times.len() < calls {
+    for n in 0.. {
+        if times.len() == calls {
+            break;
+        }
         for _ in 0..1 + rng.next_u64() % 8 {
             player.advance(1.0 / 60.0).unwrap();
         }
+        let e = if n % 2 == 0 { excitation } else { (rng.next_u64() % p.meta().excitation_count as u64) as u32 };
         let t = Instant::now();
-        player.excite(black_box(0)).unwrap();
-        times.push(t.elapsed().as_nanos() as f64);
+        player.excite(black_box(e)).unwrap();
+        if e == excitation {
+            times.push(t.elapsed().as_nanos() as f64);
+        }
     }
     times
 }
@@ -65,7 +76,41 @@ fn uniform_times(bytes: &[u8], calls: usize, seed: u64) -> Vec<f64> {
         .collect()
 }
 
+/// The real baked library (benches/scenes/lookup_library.toml), baked once into
+/// target/bench-lookup (later runs resume from its checkpoints): excite during random
+/// play with its index and with the same portrait without it.
+fn baked_library() {
+    let text = include_str!("scenes/lookup_library.toml");
+    let scene = quaver_bake::scene::Scene::parse(text, std::path::Path::new("lookup_library.toml")).unwrap();
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("target/bench-lookup");
+    std::fs::create_dir_all(&dir).unwrap();
+    let out = dir.join("library.qvp");
+    let t = Instant::now();
+    let report = quaver_bake::bake::bake(&scene, text, std::path::Path::new("."), &out, quaver_bake::bake::BakeOptions { shard: None, quiet: true }).unwrap();
+    let index = AlignedBytes::new(&std::fs::read(&out).unwrap());
+    let scan = AlignedBytes::new(&pack::without_section(&index, LKIX));
+    let p = Portrait::open(&index).unwrap();
+    let sizes: Vec<String> = (0..p.meta().excitation_count + p.meta().force_count).map(|e| p.entry_irfs(e).unwrap().1.to_string()).collect();
+    println!(
+        "\nbaked library ({}; {} IRFs, r = {}, entries of {} IRFs; baked or resumed in {:.0} s):",
+        report.simulator,
+        p.meta().irf_count,
+        p.reduced_dim(),
+        sizes.join(" / "),
+        t.elapsed().as_secs_f64()
+    );
+    println!("| excitation | scan p50 | scan p99 | index p50 | index p99 |\n| --- | --- | --- | --- | --- |");
+    for e in 0..p.meta().excitation_count {
+        let (s50, s99, _) = percentiles(excite_times_of(&scan, e, 3_000, 5));
+        let (i50, i99, _) = percentiles(excite_times_of(&index, e, 3_000, 5));
+        println!("| {} | {:.2} µs | {:.2} µs | {:.2} µs | {:.2} µs |", p.name(e).unwrap_or("?"), s50 / 1e3, s99 / 1e3, i50 / 1e3, i99 / 1e3);
+    }
+}
+
 fn main() {
+    if std::env::var_os("QUAVER_LOOKUP_SKIP_BAKED").is_none() {
+        baked_library();
+    }
     let list = |name: &str, default: &[usize]| -> Vec<usize> {
         std::env::var(name).map_or(default.to_vec(), |v| v.split(',').filter_map(|s| s.trim().parse().ok()).collect())
     };

@@ -4,7 +4,7 @@
 //! data. A format change adds a new golden (and a line below); it never re-blesses one.
 
 use quaver::format::header;
-use quaver::sections::{self, bounds, names, normal_basis, triangles, velocities};
+use quaver::sections::{self, bounds, lookup_index, names, normal_basis, triangles, velocities};
 use quaver::Portrait;
 use quaver_bake::aligned::AlignedBytes;
 use quaver_bake::pack::{self, PackOptions};
@@ -12,13 +12,14 @@ use quaver_bake::synthetic::{synthetic, SyntheticSpec};
 
 /// Every golden file: (name, length, CRC-32C of all its bytes). A golden whose bytes
 /// change fails here; a file in tests/golden/ missing from this list fails too.
-const GOLDENS: [(&str, usize, u32); 4] = [
+const GOLDENS: [(&str, usize, u32); 5] = [
     ("v1.0.qvp", 46416, 0xebbe_9028),
     ("v1.1.qvp", 52784, 0x0474_c943),
     // Written when NBAS was added under minor 1, before sections carried their own
     // minor; NBAS is minor 2 since, so the writer no longer reproduces this file.
     ("v1.1-nbas.qvp", 53392, 0xc507_8cb4),
     ("v1.2.qvp", 53392, 0xa004_adb8),
+    ("v1.3.qvp", 61552, 0x0ef4_6a17),
 ];
 
 const DIR: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/golden");
@@ -53,11 +54,12 @@ fn goldens_keep_their_bytes() {
 /// Opens every golden and checks what it holds: (name, minor, optional sections present).
 #[test]
 fn goldens_open_with_their_contents() {
-    let expected: [(&str, u16, &[u32]); 4] = [
+    let expected: [(&str, u16, &[u32]); 5] = [
         ("v1.0.qvp", 0, &[velocities::TAG, names::TAG]),
         ("v1.1.qvp", 1, &[velocities::TAG, names::TAG, triangles::TAG, bounds::TAG]),
         ("v1.1-nbas.qvp", 1, &[velocities::TAG, names::TAG, triangles::TAG, normal_basis::TAG, bounds::TAG]),
         ("v1.2.qvp", 2, &[velocities::TAG, names::TAG, triangles::TAG, normal_basis::TAG, bounds::TAG]),
+        ("v1.3.qvp", 3, &[velocities::TAG, names::TAG, triangles::TAG, normal_basis::TAG, bounds::TAG, lookup_index::TAG]),
     ];
     for (name, want_minor, optional) in expected {
         let bytes = AlignedBytes::new(&read(name));
@@ -78,7 +80,10 @@ fn goldens_open_with_their_contents() {
 #[test]
 fn the_writer_reproduces_the_newest_goldens() {
     let renderer = PackOptions::default().with(triangles::TAG).with(bounds::TAG);
-    for (name, options) in [("v1.0.qvp", PackOptions::default()), ("v1.1.qvp", renderer.clone()), ("v1.2.qvp", renderer.with(normal_basis::TAG))] {
+    let v1_2 = renderer.clone().with(normal_basis::TAG);
+    for (name, options) in
+        [("v1.0.qvp", PackOptions::default()), ("v1.1.qvp", renderer), ("v1.2.qvp", v1_2.clone()), ("v1.3.qvp", v1_2.with(lookup_index::TAG))]
+    {
         let fresh = small_portrait(&options);
         if std::env::var_os("QUAVER_BLESS_NEW").is_some() && !std::path::Path::new(&format!("{DIR}/{name}")).exists() {
             std::fs::write(format!("{DIR}/{name}"), &fresh).unwrap();

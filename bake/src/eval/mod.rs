@@ -9,6 +9,7 @@
 //! `stress` and `normals` two studies.
 
 pub mod baselines;
+pub mod lookup;
 pub mod normals;
 pub mod playback;
 pub mod preview;
@@ -85,6 +86,11 @@ pub fn run(scene: &Scene, scene_text: &str, base_dir: &Path, portrait_path: &Pat
         evaluation.normal_basis = Some(normals::normal_basis_study(&truth, &bytes, dense)?);
     }
     log(&write_all(&evaluation, &truth, &bytes, out)?);
+    if let Some(rows) = lookup::lookup_study(&truth.scripts, truth.frame_dt_s, &bytes)? {
+        let table = lookup::markdown(&rows);
+        log(&format!("\nlookup index (LKIX), same scripts, with and without it:\n{table}"));
+        crate::error::write(&out.join("lookup.md"), table)?;
+    }
     if options.sweep {
         let points = sweep::run(&truth, scene, scene_text, base_dir, portrait_path, portrait.reduced_dim(), log)?;
         log(&sweep::sweep_markdown(&points, truth.simulator_ms_per_frame));

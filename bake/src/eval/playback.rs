@@ -11,14 +11,27 @@ use crate::error::{Error, Result};
 /// Plays `script` through a new player of `portrait` at `frame_dt_s` per frame, calling
 /// `each(frame, player)` after each frame's hits and advance. Returns the seconds spent
 /// in the player's excite and advance calls (not in `each`).
-pub fn play(portrait: Portrait<'_>, script: &Script, frame_dt_s: f32, mut each: impl FnMut(usize, &Player<'_, '_>) -> Result<()>) -> Result<f64> {
+pub fn play(portrait: Portrait<'_>, script: &Script, frame_dt_s: f32, each: impl FnMut(usize, &Player<'_, '_>) -> Result<()>) -> Result<f64> {
+    play_timing_hits(portrait, script, frame_dt_s, &mut Vec::new(), each)
+}
+
+/// `play`, also pushing the seconds of every excite call (its lookup) onto `hits`.
+pub fn play_timing_hits(
+    portrait: Portrait<'_>,
+    script: &Script,
+    frame_dt_s: f32,
+    hits: &mut Vec<(u32, f64)>,
+    mut each: impl FnMut(usize, &Player<'_, '_>) -> Result<()>,
+) -> Result<f64> {
     let mut buffer = vec![0.0; Player::buffer_len(&portrait)];
     let mut player = Player::new(portrait, &mut buffer).map_err(|s| Error::player("player", s))?;
     let mut seconds = 0.0;
     for f in 0..script.frames {
         let t = Instant::now();
         for e in script.hits_at(f) {
+            let hit = Instant::now();
             player.excite(e).map_err(|s| Error::player(format!("frame {f}: excite {e}"), s))?;
+            hits.push((e, hit.elapsed().as_secs_f64()));
         }
         player.advance(frame_dt_s).map_err(|s| Error::player(format!("frame {f}: advance"), s))?;
         seconds += t.elapsed().as_secs_f64();

@@ -65,3 +65,18 @@ pub fn section_table(bytes: &[u8]) -> Vec<(String, u32, u64, u64)> {
         })
         .collect()
 }
+
+/// The same portrait without section `tag` (re-laid out, resealed, the minor stamped
+/// anew); unchanged when it has no such section. `bytes` must be a valid portrait.
+pub fn without_section(bytes: &[u8], tag: u32) -> Vec<u8> {
+    let sections: Vec<Section> = section_table(bytes)
+        .into_iter()
+        .filter(|(name, ..)| name.as_bytes() != tag.to_le_bytes())
+        .filter_map(|(name, flags, offset, size)| {
+            let body = bytes.get(offset as usize..(offset + size) as usize)?;
+            let tag = u32::from_le_bytes(name.as_bytes().try_into().ok()?);
+            Some(Section { tag, flags, bytes: body.to_vec() })
+        })
+        .collect();
+    assemble(&sections)
+}

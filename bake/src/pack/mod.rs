@@ -17,7 +17,7 @@ use std::collections::BTreeMap;
 use quaver::format::{Encoding, FLAG_REQUIRED};
 use quaver::sections::REGISTRY;
 
-pub use assemble::{seal, section_table};
+pub use assemble::{seal, section_table, without_section};
 pub use normal_basis::normal_basis;
 
 /// The writers of the optional sections. Every optional tag of the player's registry

@@ -1,0 +1,68 @@
+//! The demo scene baked with a lookup tree for every entry: on every hit of the held-out
+//! eval scripts (and every continuation hand-over between them) the tree picks the
+//! scan's IRF; `quaver eval`'s lookup study reports it.
+
+use std::path::{Path, PathBuf};
+
+use quaver::lookup::{self, Route};
+use quaver::{Player, Portrait};
+use quaver_bake::aligned::AlignedBytes;
+use quaver_bake::bake::{bake, BakeOptions};
+use quaver_bake::eval;
+use quaver_bake::scene::Scene;
+
+fn scratch(name: &str) -> PathBuf {
+    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("demo_lookup");
+    std::fs::create_dir_all(&dir).unwrap();
+    dir.join(name)
+}
+
+/// Asserts the tree and the scan agree for `entry` at the player's current state.
+fn agree(p: &Portrait<'_>, player: &Player<'_, '_>, entry: u32) -> bool {
+    let x: Vec<f32> = player.reduced_state().iter().chain(player.reduced_velocity()).copied().collect();
+    let (first, count) = p.entry_irfs(entry).unwrap();
+    let scan = lookup::nearest(p.start_states(first, count).unwrap(), &x, p.meta().tau_c_s).unwrap();
+    let (offset, d, route) = lookup::nearest_in(p, entry, &x).unwrap();
+    assert_eq!((offset, d.to_bits()), (scan.0, scan.1.to_bits()), "entry {entry}: the tree and the scan differ");
+    route == Route::Tree
+}
+
+#[test]
+fn on_the_demo_every_lookup_of_the_eval_scripts_is_the_scans() {
+    let text = quaver_bake::demo::SCENE.replace("[output]", "[output]\nlookup_index = true");
+    let scene = Scene::parse(&text, Path::new("demo.toml")).unwrap();
+    let out = scratch("demo.qvp");
+    bake(&scene, &text, Path::new("."), &out, BakeOptions { shard: None, quiet: true }).unwrap();
+    let bytes = AlignedBytes::new(&std::fs::read(&out).unwrap());
+    let p = Portrait::open(&bytes).unwrap();
+    let e_count = p.meta().excitation_count;
+    assert!((0..e_count).all(|e| p.lookup_index().unwrap().tree(e).is_some()), "every excitation has a tree");
+    // The held-out scripts `quaver eval` plays (4 per regime), without simulating them.
+    let frame_dt_s = p.meta().sample_dt_s as f64;
+    let scripts = eval::scripts(&scene, frame_dt_s, 4, scene.sampling.seed);
+    let (mut hits, mut hand_overs) = (0, 0);
+    for script in &scripts {
+        let mut buffer = vec![0.0; Player::buffer_len(&p)];
+        let mut player = Player::new(p, &mut buffer).unwrap();
+        for f in 0..script.frames {
+            for e in script.hits_at(f) {
+                assert!(agree(&p, &player, e));
+                hits += 1;
+                player.excite(e).unwrap();
+            }
+            // The continuation lookup an advance may make: at the current force.
+            let force = player.state().force();
+            if p.continuations(force).unwrap().1 > 0 {
+                agree(&p, &player, e_count + force);
+                hand_overs += 1;
+            }
+            player.advance(frame_dt_s as f32).unwrap();
+        }
+    }
+    assert!(hits >= 12 * 3, "{hits} hits");
+    println!("{hits} hits and {hand_overs} continuation states checked");
+    let rows = eval::lookup::lookup_study(&scripts, frame_dt_s, &bytes).unwrap().expect("the portrait has an index");
+    println!("{}", eval::lookup::markdown(&rows));
+    assert_eq!(rows.iter().map(|r| r.hits).sum::<usize>(), hits);
+    assert!(rows.iter().all(|r| r.tree_hits == r.hits));
+}
