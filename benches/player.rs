@@ -7,7 +7,7 @@
 use std::hint::black_box;
 use std::time::Duration;
 
-use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
+use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
 use quaver::sections::{bounds, normal_basis, triangles};
 use quaver::{Player, Portrait};
 use quaver_bake::aligned::AlignedBytes;
@@ -91,30 +91,6 @@ fn excite(c: &mut Criterion) {
     group.finish();
 }
 
-fn positions(c: &mut Criterion) {
-    let r = 32;
-    let mut group = c.benchmark_group("positions_r32");
-    for vertices in [1_000usize, 10_000, 100_000] {
-        let bytes = portrait(1, r, vertices);
-        let p = Portrait::open(&bytes).unwrap();
-        let mut buffer = vec![0.0; Player::buffer_len(&p)];
-        let mut player = Player::new(p, &mut buffer).unwrap();
-        player.excite(0).unwrap();
-        let mut xyz = vec![0.0f32; 3 * vertices];
-        let basis_bytes = (vertices * r * 3 * 4) as u64;
-        group.throughput(Throughput::Bytes(basis_bytes));
-        group.bench_with_input(BenchmarkId::new("positions", vertices), &vertices, |b, _| {
-            b.iter(|| player.positions(0, vertices as u32, black_box(&mut xyz)).unwrap())
-        });
-        let source = p.basis();
-        let mut copy = vec![0.0f32; source.len()];
-        group.bench_with_input(BenchmarkId::new("copy_same_bytes", vertices), &vertices, |b, _| {
-            b.iter(|| black_box(&mut copy).copy_from_slice(black_box(source)))
-        });
-    }
-    group.finish();
-}
-
 /// What a renderer adds per frame, next to positions of the same mesh (r = 8, a grid
 /// of 10,000 vertices): normals from this frame's positions, normals reconstructing
 /// their own corners, and bounds.
@@ -145,5 +121,5 @@ fn shading(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group! { name = benches; config = configure(&mut Criterion::default()); targets = advance, excite, positions, shading }
+criterion_group! { name = benches; config = configure(&mut Criterion::default()); targets = advance, excite, shading }
 criterion_main!(benches);

@@ -29,9 +29,29 @@
 #define QV_PLAYER_ALIGNMENT 16
 
 /**
- * Element type of `qv_basis` arrays: IEEE binary32.
+ * Element type of `qv_basis` and `qv_basis_layout` arrays: IEEE binary32.
  */
 #define QV_ELEMENT_F32 0
+
+/**
+ * Element type of a `qv_basis_layout` basis: IEEE binary16.
+ */
+#define QV_ELEMENT_F16 1
+
+/**
+ * `qv_basis_layout.layout`: [vertex][mode][xyz] (block = 1).
+ */
+#define QV_LAYOUT_VERTEX_MAJOR 0
+
+/**
+ * `qv_basis_layout.layout`: blocks of `block` vertices, [block][mode][xyz][lane].
+ */
+#define QV_LAYOUT_BLOCKED 1
+
+/**
+ * Most players one `qv_players_positions` call reconstructs.
+ */
+#define QV_MAX_BATCH 256
 
 /**
  * Result of every fallible `qv_` call. `QV_OK` is zero.
@@ -101,6 +121,15 @@ enum qv_status
    * The player memory does not hold an initialised player.
    */
   QV_ERROR_BAD_PLAYER = 14,
+  /**
+   * The data is stored in a layout this call cannot describe (a blocked basis asked
+   * for by `qv_portrait_basis`: use `qv_portrait_basis_layout`).
+   */
+  QV_ERROR_UNSUPPORTED_LAYOUT = 15,
+  /**
+   * Players passed together belong to different portraits.
+   */
+  QV_ERROR_PORTRAIT_MISMATCH = 16,
 };
 #ifndef __cplusplus
 #if __STDC_VERSION__ >= 202311L
@@ -230,6 +259,57 @@ typedef struct {
 } qv_basis;
 
 /**
+ * Where the basis U and the rest positions lie inside the portrait bytes, in whichever
+ * layout and element type the portrait stores them, for uploading them to the GPU and
+ * reconstructing p = p_rest + U q in a vertex shader (`bindings/shaders`). Element
+ * (vertex v, mode i, axis a) of U is at byte
+ * `(v / block) * block_stride + i * mode_stride + a * axis_stride + (v % block) * lane_stride`
+ * from `basis`; a vertex-major basis has block 1.
+ */
+typedef struct {
+  /**
+   * U. Points into the portrait's bytes.
+   */
+  const void *basis;
+  /**
+   * p_rest: [vertex][xyz] f32. Points into the portrait's bytes.
+   */
+  const float *rest;
+  /**
+   * QV_LAYOUT_VERTEX_MAJOR or QV_LAYOUT_BLOCKED.
+   */
+  uint32_t layout;
+  /**
+   * QV_ELEMENT_F32 or QV_ELEMENT_F16.
+   */
+  uint32_t element_type;
+  /**
+   * Vertices per block (1 for vertex-major).
+   */
+  uint32_t block;
+  uint32_t vertex_count;
+  uint32_t reduced_dim;
+  /**
+   * Bytes, as in the formula above.
+   */
+  uint32_t block_stride;
+  uint32_t mode_stride;
+  uint32_t axis_stride;
+  uint32_t lane_stride;
+  /**
+   * Bytes from one rest position to the next (12).
+   */
+  uint32_t rest_vertex_stride;
+  /**
+   * The linear normal basis, or NULL when the portrait stores none: unnormalised rest
+   * normals [vertex][xyz] f32 and their derivatives N [vertex][mode][xyz] f32 (always
+   * vertex-major, 12 × reduced_dim bytes per vertex).
+   */
+  const float *normal_rest;
+  const float *normal_basis;
+} qv_basis_layout;
+
+/**
  * Where a player is, for debugging and for skipping work at rest.
  */
 typedef struct {
@@ -305,13 +385,24 @@ qv_status qv_portrait_get_info(const qv_portrait *p, qv_portrait_info *out);
 qv_status qv_portrait_rest_positions(const qv_portrait *p, float *xyz, size_t xyz_len);
 
 /**
- * Where U and p_rest lie in the portrait's bytes, and their layout (see `qv_basis`).
- * The pointers stay valid as long as the portrait's bytes do.
+ * Where U and p_rest lie in the portrait's bytes, and their layout (see `qv_basis`),
+ * for a portrait whose basis is vertex-major f32. QV_ERROR_UNSUPPORTED_LAYOUT for a
+ * blocked basis (the default of newer bakes): `qv_portrait_basis_layout` describes
+ * every layout. The pointers stay valid as long as the portrait's bytes do.
  *
  * # Safety
  * `p` is NULL or an open portrait; `out` is NULL or writable.
  */
 qv_status qv_portrait_basis(const qv_portrait *p, qv_basis *out);
+
+/**
+ * Where U and p_rest lie in the portrait's bytes, in any layout (see
+ * `qv_basis_layout`). The pointers stay valid as long as the portrait's bytes do.
+ *
+ * # Safety
+ * `p` is NULL or an open portrait; `out` is NULL or writable.
+ */
+qv_status qv_portrait_basis_layout(const qv_portrait *p, qv_basis_layout *out);
 
 /**
  * Copies the render mesh's triangles (3 × triangle_count vertex indices, counter-
@@ -418,6 +509,27 @@ qv_status qv_player_positions(const qv_player *player,
                               uint32_t vertex_count,
                               float *xyz,
                               size_t xyz_len);
+
+/**
+ * Positions of vertices [first_vertex, first_vertex + vertex_count) for each of the
+ * `count` players (all of one portrait), player k's 3 × vertex_count floats at
+ * `xyz + k * stride` (stride ≥ 3 × vertex_count floats; xyz_len ≥ (count − 1) × stride
+ * + 3 × vertex_count). Reads the basis once for all of them, so it costs far less than
+ * `count` calls of `qv_player_positions`, and gives the same bits. At most QV_MAX_BATCH
+ * players a call (QV_ERROR_OUT_OF_RANGE beyond); QV_ERROR_PORTRAIT_MISMATCH when the
+ * players are of different portraits.
+ *
+ * # Safety
+ * `players` is NULL or readable for `count` pointers, each NULL or an initialised
+ * player not being mutated meanwhile; `xyz` is NULL or writable for `xyz_len` floats.
+ */
+qv_status qv_players_positions(const qv_player *const *players,
+                               size_t count,
+                               uint32_t first_vertex,
+                               uint32_t vertex_count,
+                               float *xyz,
+                               size_t xyz_len,
+                               size_t stride);
 
 /**
  * Where the player is: force, IRF, local time, whether at rest.

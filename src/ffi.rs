@@ -11,7 +11,8 @@ use core::slice;
 use crate::format;
 use crate::player::{Player, PlayerState};
 use crate::portrait::Portrait;
-use crate::reconstruct::reconstruct;
+use crate::reconstruct::{reconstruct, reconstruct_many};
+use crate::sections::basis::{Basis, Blocks, BLOCK};
 use crate::status::{qv_status, QvResult, Status};
 
 /// Required alignment of the portrait bytes passed to `qv_portrait_open`.
@@ -64,8 +65,14 @@ pub struct qv_portrait_info {
     pub has_normal_basis: u32,
 }
 
-/// Element type of `qv_basis` arrays: IEEE binary32.
+/// Element type of `qv_basis` and `qv_basis_layout` arrays: IEEE binary32.
 pub const QV_ELEMENT_F32: u32 = 0;
+/// Element type of a `qv_basis_layout` basis: IEEE binary16.
+pub const QV_ELEMENT_F16: u32 = 1;
+/// `qv_basis_layout.layout`: [vertex][mode][xyz] (block = 1).
+pub const QV_LAYOUT_VERTEX_MAJOR: u32 = 0;
+/// `qv_basis_layout.layout`: blocks of `block` vertices, [block][mode][xyz][lane].
+pub const QV_LAYOUT_BLOCKED: u32 = 1;
 
 /// Where the basis U and the rest positions lie inside the portrait bytes, for
 /// uploading them to the GPU and reconstructing p = p_rest + U q in a vertex shader.
@@ -92,6 +99,41 @@ pub struct qv_basis {
     /// normals [vertex][xyz] (stride rest_vertex_stride) and their derivatives N
     /// [vertex][mode][xyz] (strides as U); a vertex's normal is
     /// normalize(normal_rest + N q).
+    pub normal_rest: *const f32,
+    pub normal_basis: *const f32,
+}
+
+/// Where the basis U and the rest positions lie inside the portrait bytes, in whichever
+/// layout and element type the portrait stores them, for uploading them to the GPU and
+/// reconstructing p = p_rest + U q in a vertex shader (`bindings/shaders`). Element
+/// (vertex v, mode i, axis a) of U is at byte
+/// `(v / block) * block_stride + i * mode_stride + a * axis_stride + (v % block) * lane_stride`
+/// from `basis`; a vertex-major basis has block 1.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct qv_basis_layout {
+    /// U. Points into the portrait's bytes.
+    pub basis: *const c_void,
+    /// p_rest: [vertex][xyz] f32. Points into the portrait's bytes.
+    pub rest: *const f32,
+    /// QV_LAYOUT_VERTEX_MAJOR or QV_LAYOUT_BLOCKED.
+    pub layout: u32,
+    /// QV_ELEMENT_F32 or QV_ELEMENT_F16.
+    pub element_type: u32,
+    /// Vertices per block (1 for vertex-major).
+    pub block: u32,
+    pub vertex_count: u32,
+    pub reduced_dim: u32,
+    /// Bytes, as in the formula above.
+    pub block_stride: u32,
+    pub mode_stride: u32,
+    pub axis_stride: u32,
+    pub lane_stride: u32,
+    /// Bytes from one rest position to the next (12).
+    pub rest_vertex_stride: u32,
+    /// The linear normal basis, or NULL when the portrait stores none: unnormalised rest
+    /// normals [vertex][xyz] f32 and their derivatives N [vertex][mode][xyz] f32 (always
+    /// vertex-major, 12 × reduced_dim bytes per vertex).
     pub normal_rest: *const f32,
     pub normal_basis: *const f32,
 }
@@ -316,8 +358,10 @@ pub unsafe extern "C" fn qv_portrait_rest_positions(p: *const qv_portrait, xyz: 
     status_of(result)
 }
 
-/// Where U and p_rest lie in the portrait's bytes, and their layout (see `qv_basis`).
-/// The pointers stay valid as long as the portrait's bytes do.
+/// Where U and p_rest lie in the portrait's bytes, and their layout (see `qv_basis`),
+/// for a portrait whose basis is vertex-major f32. QV_ERROR_UNSUPPORTED_LAYOUT for a
+/// blocked basis (the default of newer bakes): `qv_portrait_basis_layout` describes
+/// every layout. The pointers stay valid as long as the portrait's bytes do.
 ///
 /// # Safety
 /// `p` is NULL or an open portrait; `out` is NULL or writable.
@@ -327,15 +371,60 @@ pub unsafe extern "C" fn qv_portrait_basis(p: *const qv_portrait, out: *mut qv_b
     let result = unsafe { portrait(p) }.and_then(|p| {
         let m = p.meta();
         let row = m.reduced_dim.checked_mul(12).ok_or(Status::QV_ERROR_MALFORMED)?;
+        let Basis::Vertex(values) = p.basis() else { return Err(Status::QV_ERROR_UNSUPPORTED_LAYOUT) };
         // SAFETY: `out` is NULL or writable per the contract.
         unsafe { out_slice(out, 1, 1) }?[0] = qv_basis {
-            basis: p.basis().as_ptr(),
+            basis: values.as_ptr(),
             rest: p.rest_positions().as_ptr(),
             element_type: QV_ELEMENT_F32,
             vertex_count: m.vertex_count,
             reduced_dim: m.reduced_dim,
             basis_vertex_stride: row,
             basis_mode_stride: 12,
+            rest_vertex_stride: 12,
+            normal_rest: p.normal_basis().map_or(ptr::null(), |(n0, _)| n0.as_ptr()),
+            normal_basis: p.normal_basis().map_or(ptr::null(), |(_, n)| n.as_ptr()),
+        };
+        Ok(())
+    });
+    status_of(result)
+}
+
+/// Where U and p_rest lie in the portrait's bytes, in any layout (see
+/// `qv_basis_layout`). The pointers stay valid as long as the portrait's bytes do.
+///
+/// # Safety
+/// `p` is NULL or an open portrait; `out` is NULL or writable.
+#[no_mangle]
+pub unsafe extern "C" fn qv_portrait_basis_layout(p: *const qv_portrait, out: *mut qv_basis_layout) -> qv_status {
+    // SAFETY: forwarded contract.
+    let result = unsafe { portrait(p) }.and_then(|p| {
+        let m = p.meta();
+        let r = m.reduced_dim;
+        let overflow = Status::QV_ERROR_MALFORMED;
+        let (basis, layout, element_type, block, element): (*const c_void, u32, u32, u32, u32) = match p.basis() {
+            Basis::Vertex(values) => (values.as_ptr().cast(), QV_LAYOUT_VERTEX_MAJOR, QV_ELEMENT_F32, 1, 4),
+            Basis::Blocked(Blocks::F32(values)) => (values.as_ptr().cast(), QV_LAYOUT_BLOCKED, QV_ELEMENT_F32, BLOCK as u32, 4),
+            Basis::Blocked(Blocks::F16(values)) => (values.as_ptr().cast(), QV_LAYOUT_BLOCKED, QV_ELEMENT_F16, BLOCK as u32, 2),
+        };
+        // Vertex-major: a block is one vertex and its lane stride unused; blocked: the
+        // lanes of one mode and axis are contiguous.
+        let (axis_stride, lane_stride) = if block == 1 { (element, 0) } else { (element * block, element) };
+        let mode_stride = axis_stride.checked_mul(3).ok_or(overflow)?;
+        let block_stride = mode_stride.checked_mul(r).ok_or(overflow)?;
+        // SAFETY: `out` is NULL or writable per the contract.
+        unsafe { out_slice(out, 1, 1) }?[0] = qv_basis_layout {
+            basis,
+            rest: p.rest_positions().as_ptr(),
+            layout,
+            element_type,
+            block,
+            vertex_count: m.vertex_count,
+            reduced_dim: r,
+            block_stride,
+            mode_stride,
+            axis_stride,
+            lane_stride,
             rest_vertex_stride: 12,
             normal_rest: p.normal_basis().map_or(ptr::null(), |(n0, _)| n0.as_ptr()),
             normal_basis: p.normal_basis().map_or(ptr::null(), |(_, n)| n.as_ptr()),
@@ -541,6 +630,71 @@ pub unsafe extern "C" fn qv_player_positions(player: *const qv_player, first_ver
         let out = unsafe { out_slice(xyz, xyz_len, count) }?;
         reconstruct(&memory.portrait, q, first_vertex, vertex_count, out)
     });
+    status_of(result)
+}
+
+/// Most players one `qv_players_positions` call reconstructs.
+pub const QV_MAX_BATCH: usize = 256;
+
+/// Positions of vertices [first_vertex, first_vertex + vertex_count) for each of the
+/// `count` players (all of one portrait), player k's 3 × vertex_count floats at
+/// `xyz + k * stride` (stride ≥ 3 × vertex_count floats; xyz_len at least (count − 1) ×
+/// stride plus 3 × vertex_count). Reads the basis once for all of them, so it costs less
+/// than `count` calls of `qv_player_positions`, and gives the same bits. At most QV_MAX_BATCH
+/// players a call (QV_ERROR_OUT_OF_RANGE beyond); QV_ERROR_PORTRAIT_MISMATCH when the
+/// players are of different portraits.
+///
+/// # Safety
+/// `players` is NULL or readable for `count` pointers, each NULL or an initialised
+/// player not being mutated meanwhile; `xyz` is NULL or writable for `xyz_len` floats.
+#[no_mangle]
+pub unsafe extern "C" fn qv_players_positions(
+    players: *const *const qv_player,
+    count: usize,
+    first_vertex: u32,
+    vertex_count: u32,
+    xyz: *mut f32,
+    xyz_len: usize,
+    stride: usize,
+) -> qv_status {
+    if players.is_null() {
+        return qv_status::QV_ERROR_NULL_POINTER;
+    }
+    if count > QV_MAX_BATCH {
+        return qv_status::QV_ERROR_OUT_OF_RANGE;
+    }
+    // SAFETY: the caller guarantees `count` readable pointers.
+    let handles = unsafe { slice::from_raw_parts(players, count) };
+    let mut states: [&[f32]; QV_MAX_BATCH] = [&[]; QV_MAX_BATCH];
+    let mut portrait_bytes: Option<*const u8> = None;
+    let mut view = None;
+    for (slot, &handle) in states.iter_mut().zip(handles) {
+        // SAFETY: forwarded contract, per player.
+        let (memory, buffer) = match unsafe { player_parts(handle) } {
+            Ok(parts) => parts,
+            Err(status) => return status,
+        };
+        let here = memory.portrait.bytes().as_ptr();
+        if portrait_bytes.is_some_and(|first| first != here) {
+            return qv_status::QV_ERROR_PORTRAIT_MISMATCH;
+        }
+        portrait_bytes = Some(here);
+        view = Some(memory.portrait);
+        *slot = match reduced_state(memory, buffer) {
+            Ok(q) => q,
+            Err(status) => return status,
+        };
+    }
+    let Some(portrait) = view else { return qv_status::QV_OK };
+    let result = (|| {
+        let need = match count {
+            0 => 0,
+            k => (k - 1).checked_mul(stride).and_then(|a| a.checked_add(3 * vertex_count as usize)).ok_or(Status::QV_ERROR_OUT_OF_RANGE)?,
+        };
+        // SAFETY: `xyz` is NULL or writable for `xyz_len` floats per the contract.
+        let out = unsafe { out_slice(xyz, xyz_len, need) }?;
+        reconstruct_many(&portrait, states.get(..count).ok_or(Status::QV_ERROR_OUT_OF_RANGE)?, first_vertex, vertex_count, out, stride)
+    })();
     status_of(result)
 }
 

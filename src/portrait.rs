@@ -52,7 +52,7 @@ impl<'a> Portrait<'a> {
             meta: m,
             slots,
             rest: rest::layout(at(rest::TAG), &m)?,
-            basis: basis::layout(at(basis::TAG), &m)?,
+            basis: basis::layout(at(basis::TAG), at(basis::BLOCKED_TAG), &m)?,
             forces,
             force_rest,
             excitations: excitations::layout(at(excitations::TAG), &m)?,

@@ -1,25 +1,63 @@
-//! Positions from a reduced state: p = p_rest + U q over any vertex range, so several
-//! threads can fill one mesh.
+//! Positions from reduced states: p = p_rest + U q over any vertex range (so several
+//! threads can fill one mesh), for one state or for many instances of one portrait in
+//! one pass over U.
+//!
+//! A blocked basis (`BBLK`) is read 8 vertices at a time: per mode one vector per axis,
+//! times q_i broadcast, into eight x, eight y and eight z sums; the same loop compiles to
+//! SSE2 or NEON lanes, and on x86-64 CPUs with AVX to 8-wide vectors (detected at run
+//! time, without std). Every lane adds the same products in the same order as the
+//! scalar loop over a vertex-major basis (no fused multiply-add), so every path gives
+//! the same bits.
 
+use crate::sections::basis::{Basis, Blocks, BLOCK};
 use crate::sections::Portrait;
 use crate::status::{QvResult, Status};
 
 /// Positions p = p_rest + U q for a vertex range, from any reduced state `q`.
 /// `xyz` must hold at least `3 * count` floats; it is written only on success.
 pub fn reconstruct(portrait: &Portrait<'_>, q: &[f32], first: u32, count: u32, xyz: &mut [f32]) -> QvResult<()> {
+    reconstruct_many(portrait, &[q], first, count, xyz, 3 * count as usize)
+}
+
+/// Positions of `count` vertices from `first` for each state of `states` (one per
+/// instance), instance k's at `xyz[k * stride ..]` (stride ≥ 3 × count), reading U once
+/// for all of them. Bit for bit what `reconstruct` gives each state alone. `xyz` is
+/// written only on success.
+pub fn reconstruct_many(portrait: &Portrait<'_>, states: &[&[f32]], first: u32, count: u32, xyz: &mut [f32], stride: usize) -> QvResult<()> {
     let r = portrait.reduced_dim();
     let end = first.checked_add(count).ok_or(Status::QV_ERROR_OUT_OF_RANGE)?;
-    if end > portrait.meta().vertex_count || q.len() < r {
+    if end > portrait.meta().vertex_count || states.iter().any(|q| q.len() < r) {
         return Err(Status::QV_ERROR_OUT_OF_RANGE);
     }
     let n = count as usize;
-    let out = xyz.get_mut(..3 * n).ok_or(Status::QV_ERROR_BUFFER_TOO_SMALL)?;
+    if stride < 3 * n {
+        return Err(Status::QV_ERROR_OUT_OF_RANGE);
+    }
+    let need = match states.len() {
+        0 => 0,
+        k => (k - 1).checked_mul(stride).and_then(|a| a.checked_add(3 * n)).ok_or(Status::QV_ERROR_OUT_OF_RANGE)?,
+    };
+    let out = xyz.get_mut(..need).ok_or(Status::QV_ERROR_BUFFER_TOO_SMALL)?;
     let rest = portrait.rest_positions().get(3 * first as usize..3 * end as usize).ok_or(Status::QV_ERROR_MALFORMED)?;
-    let basis = portrait.basis_rows(first as usize, n).ok_or(Status::QV_ERROR_MALFORMED)?;
-    let q = q.get(..r).ok_or(Status::QV_ERROR_OUT_OF_RANGE)?;
-    for ((p, p0), rows) in out.chunks_exact_mut(3).zip(rest.chunks_exact(3)).zip(basis.chunks_exact(3 * r)) {
+    match portrait.basis() {
+        Basis::Vertex(_) => {
+            let rows = portrait.basis_rows(first as usize, n).ok_or(Status::QV_ERROR_MALFORMED)?;
+            for (k, q) in states.iter().enumerate() {
+                let dst = out.get_mut(k * stride..k * stride + 3 * n).ok_or(Status::QV_ERROR_MALFORMED)?;
+                vertex_major(rows, rest, q.get(..r).ok_or(Status::QV_ERROR_OUT_OF_RANGE)?, dst);
+            }
+            Ok(())
+        }
+        Basis::Blocked(blocks) => blocked(blocks, r, rest, states, first as usize, n, out, stride),
+    }
+}
+
+/// The scalar loop over [vertex][mode][xyz] rows: x = p₀ + Σᵢ uᵢ qᵢ, mode by mode.
+fn vertex_major(rows: &[f32], rest: &[f32], q: &[f32], out: &mut [f32]) {
+    let r = q.len();
+    for ((p, p0), row) in out.chunks_exact_mut(3).zip(rest.chunks_exact(3)).zip(rows.chunks_exact(3 * r)) {
         let (mut x, mut y, mut z) = (p0[0], p0[1], p0[2]);
-        for (u, &qi) in rows.chunks_exact(3).zip(q) {
+        for (u, &qi) in row.chunks_exact(3).zip(q) {
             x += u[0] * qi;
             y += u[1] * qi;
             z += u[2] * qi;
@@ -28,5 +66,353 @@ pub fn reconstruct(portrait: &Portrait<'_>, q: &[f32], first: u32, count: u32, x
         p[1] = y;
         p[2] = z;
     }
-    Ok(())
+}
+
+/// Lanes of one block: eight vertices' x, y and z.
+type Lanes = [[f32; BLOCK]; 3];
+
+/// Every block that overlaps [first, first + n), each state in turn while the block's
+/// basis is in cache. The loop is compiled three times around its block kernel: portable,
+/// SSE2 (the x86-64 baseline) and AVX with F16C (chosen at run time); every kernel adds
+/// the products lane by lane in mode order without fusing, so all give the same bits.
+#[allow(clippy::too_many_arguments)]
+fn blocked(blocks: Blocks<'_>, r: usize, rest: &[f32], states: &[&[f32]], first: usize, n: usize, out: &mut [f32], stride: usize) -> QvResult<()> {
+    let job = Job { blocks, r, rest, states, first, n, stride };
+    #[cfg(target_arch = "x86_64")]
+    {
+        if cpu::has_avx_f16c() {
+            // SAFETY: the CPU and the OS support AVX and F16C (checked just above).
+            return unsafe { x86::blocked_avx(&job, out) };
+        }
+        x86::blocked_sse2(&job, out)
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    portable::blocked(&job, out)
+}
+
+/// One call's work.
+struct Job<'a, 'b> {
+    blocks: Blocks<'a>,
+    r: usize,
+    rest: &'b [f32],
+    states: &'b [&'b [f32]],
+    first: usize,
+    n: usize,
+    stride: usize,
+}
+
+/// The block loop around `$f32` and `$f16`: block kernels (u, q, start) -> Lanes over
+/// r × 3 × 8 elements.
+macro_rules! block_loop {
+    ($job:expr, $out:expr, $f32:expr, $f16:expr) => {{
+        let job: &Job<'_, '_> = $job;
+        let out: &mut [f32] = $out;
+        let r = job.r;
+        let block_len = r * 3 * BLOCK;
+        let (first, n) = (job.first, job.n);
+        let (first_block, end_block) = (first / BLOCK, (first + n).div_ceil(BLOCK));
+        for b in first_block..end_block {
+            // The lanes of this block inside the range, and where they go.
+            let lane_lo = first.max(b * BLOCK) - b * BLOCK;
+            let lane_hi = (first + n).min((b + 1) * BLOCK) - b * BLOCK;
+            let base = 3 * (b * BLOCK + lane_lo - first);
+            let here = job.rest.get(base..base + 3 * (lane_hi - lane_lo)).ok_or(Status::QV_ERROR_MALFORMED)?;
+            let start = gather(here, lane_lo);
+            let range = b * block_len..(b + 1) * block_len;
+            for (k, q) in job.states.iter().enumerate() {
+                let q = q.get(..r).ok_or(Status::QV_ERROR_OUT_OF_RANGE)?;
+                let lanes = match job.blocks {
+                    Blocks::F32(v) => $f32(v.get(range.clone()).ok_or(Status::QV_ERROR_MALFORMED)?, q, &start),
+                    Blocks::F16(v) => $f16(v.get(range.clone()).ok_or(Status::QV_ERROR_MALFORMED)?, q, &start),
+                };
+                let at = k * job.stride + base;
+                scatter(&lanes, lane_lo, out.get_mut(at..at + 3 * (lane_hi - lane_lo)).ok_or(Status::QV_ERROR_MALFORMED)?);
+            }
+        }
+        Ok(())
+    }};
+}
+
+/// xyz triples of lanes [lane_lo, ..) into lanes (the others zero).
+#[inline(always)]
+fn gather(xyz: &[f32], lane_lo: usize) -> Lanes {
+    let mut start: Lanes = [[0.0; BLOCK]; 3];
+    if let (0, Ok(all)) = (lane_lo, <&[f32; 3 * BLOCK]>::try_from(xyz)) {
+        for lane in 0..BLOCK {
+            for axis in 0..3 {
+                start[axis][lane] = all[3 * lane + axis];
+            }
+        }
+        return start;
+    }
+    for (lane, p0) in (lane_lo..BLOCK).zip(xyz.chunks_exact(3)) {
+        for axis in 0..3 {
+            start[axis][lane] = p0[axis];
+        }
+    }
+    start
+}
+
+/// Lanes [lane_lo, ..) back to xyz triples.
+#[inline(always)]
+fn scatter(lanes: &Lanes, lane_lo: usize, xyz: &mut [f32]) {
+    if let (0, Ok(all)) = (lane_lo, <&mut [f32; 3 * BLOCK]>::try_from(&mut *xyz)) {
+        for lane in 0..BLOCK {
+            for axis in 0..3 {
+                all[3 * lane + axis] = lanes[axis][lane];
+            }
+        }
+        return;
+    }
+    for (lane, p) in (lane_lo..BLOCK).zip(xyz.chunks_exact_mut(3)) {
+        for axis in 0..3 {
+            p[axis] = lanes[axis][lane];
+        }
+    }
+}
+
+/// The kernel in plain Rust (what other targets compile, NEON on aarch64).
+#[cfg_attr(target_arch = "x86_64", allow(dead_code))]
+mod portable {
+    use super::*;
+
+    pub(super) fn blocked(job: &Job<'_, '_>, out: &mut [f32]) -> QvResult<()> {
+        block_loop!(job, out, |u: &[f32], q, start| block(u, q, start, |x| x), |u: &[u16], q, start| block(u, q, start, decode_f16))
+    }
+
+    #[inline(always)]
+    fn block<T: Copy>(u: &[T], q: &[f32], start: &Lanes, decode: impl Fn(T) -> f32) -> Lanes {
+        let mut lanes = *start;
+        for (mode, &qi) in u.chunks_exact(3 * BLOCK).zip(q) {
+            for (axis, sums) in lanes.iter_mut().enumerate() {
+                for (lane, s) in sums.iter_mut().enumerate() {
+                    *s += decode(mode[axis * BLOCK + lane]) * qi;
+                }
+            }
+        }
+        lanes
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+mod x86 {
+    use core::arch::x86_64::*;
+
+    use super::*;
+
+    pub(super) fn blocked_sse2(job: &Job<'_, '_>, out: &mut [f32]) -> QvResult<()> {
+        let f32_kernel = |u: &[f32], q: &[f32], start: &Lanes| {
+            // SAFETY: the loop hands the kernel exactly r × 3 × 8 floats.
+            unsafe { sse2_f32(u.as_ptr(), q, start) }
+        };
+        let f16_kernel = |u: &[u16], q: &[f32], start: &Lanes| {
+            // SAFETY: the loop hands the kernel exactly r × 3 × 8 halves.
+            unsafe { sse2_f16(u.as_ptr(), q, start) }
+        };
+        block_loop!(job, out, f32_kernel, f16_kernel)
+    }
+
+    /// # Safety
+    /// The CPU supports AVX and F16C.
+    #[target_feature(enable = "avx,f16c")]
+    pub(super) unsafe fn blocked_avx(job: &Job<'_, '_>, out: &mut [f32]) -> QvResult<()> {
+        let f32_kernel = |u: &[f32], q: &[f32], start: &Lanes| {
+            // SAFETY: r × 3 × 8 floats, and AVX with F16C per this function's contract.
+            unsafe { avx_f32(u.as_ptr(), q, start) }
+        };
+        let f16_kernel = |u: &[u16], q: &[f32], start: &Lanes| {
+            // SAFETY: r × 3 × 8 halves, and AVX with F16C per this function's contract.
+            unsafe { avx_f16(u.as_ptr(), q, start) }
+        };
+        block_loop!(job, out, f32_kernel, f16_kernel)
+    }
+
+    /// # Safety
+    /// `block` points at q.len() × 3 × 8 readable floats.
+    #[inline(always)]
+    unsafe fn sse2_f32(block: *const f32, q: &[f32], start: &Lanes) -> Lanes {
+        // SAFETY: the caller guarantees the reads; loads are unaligned.
+        unsafe {
+            let mut acc = [[_mm_setzero_ps(); 2]; 3];
+            for axis in 0..3 {
+                for half in 0..2 {
+                    acc[axis][half] = _mm_loadu_ps(start[axis].as_ptr().add(4 * half));
+                }
+            }
+            for (i, &qi) in q.iter().enumerate() {
+                let qv = _mm_set1_ps(qi);
+                let mode = block.add(i * 3 * BLOCK);
+                for axis in 0..3 {
+                    for half in 0..2 {
+                        let u = _mm_loadu_ps(mode.add(axis * BLOCK + 4 * half));
+                        acc[axis][half] = _mm_add_ps(acc[axis][half], _mm_mul_ps(u, qv));
+                    }
+                }
+            }
+            let mut lanes = [[0.0f32; BLOCK]; 3];
+            for axis in 0..3 {
+                for half in 0..2 {
+                    _mm_storeu_ps(lanes[axis].as_mut_ptr().add(4 * half), acc[axis][half]);
+                }
+            }
+            lanes
+        }
+    }
+
+    /// Four halves to floats, exactly (finite inputs): magnitude bits into an f32,
+    /// times 2¹¹², sign back.
+    #[inline(always)]
+    unsafe fn sse2_half4(h: __m128i) -> __m128 {
+        // SAFETY: SSE2 is in the x86-64 baseline; register-only operations.
+        unsafe {
+            let wide = _mm_unpacklo_epi16(h, _mm_setzero_si128());
+            let magnitude = _mm_slli_epi32(_mm_and_si128(wide, _mm_set1_epi32(0x7FFF)), 13);
+            let sign = _mm_slli_epi32(_mm_and_si128(wide, _mm_set1_epi32(0x8000)), 16);
+            let scaled = _mm_mul_ps(_mm_castsi128_ps(magnitude), _mm_set1_ps(5.192_297e33));
+            _mm_or_ps(scaled, _mm_castsi128_ps(sign))
+        }
+    }
+
+    /// # Safety
+    /// `block` points at q.len() × 3 × 8 readable halves.
+    #[inline(always)]
+    unsafe fn sse2_f16(block: *const u16, q: &[f32], start: &Lanes) -> Lanes {
+        // SAFETY: the caller guarantees the reads (8 halves = one unaligned 128-bit
+        // load per axis).
+        unsafe {
+            let mut acc = [[_mm_setzero_ps(); 2]; 3];
+            for axis in 0..3 {
+                for half in 0..2 {
+                    acc[axis][half] = _mm_loadu_ps(start[axis].as_ptr().add(4 * half));
+                }
+            }
+            for (i, &qi) in q.iter().enumerate() {
+                let qv = _mm_set1_ps(qi);
+                let mode = block.add(i * 3 * BLOCK);
+                for axis in 0..3 {
+                    let raw = _mm_loadu_si128(mode.add(axis * BLOCK).cast());
+                    let lo = sse2_half4(raw);
+                    let hi = sse2_half4(_mm_srli_si128(raw, 8));
+                    acc[axis][0] = _mm_add_ps(acc[axis][0], _mm_mul_ps(lo, qv));
+                    acc[axis][1] = _mm_add_ps(acc[axis][1], _mm_mul_ps(hi, qv));
+                }
+            }
+            let mut lanes = [[0.0f32; BLOCK]; 3];
+            for axis in 0..3 {
+                for half in 0..2 {
+                    _mm_storeu_ps(lanes[axis].as_mut_ptr().add(4 * half), acc[axis][half]);
+                }
+            }
+            lanes
+        }
+    }
+
+    /// # Safety
+    /// As `sse2_f32`, and the CPU supports AVX.
+    #[inline]
+    #[target_feature(enable = "avx,f16c")]
+    unsafe fn avx_f32(block: *const f32, q: &[f32], start: &Lanes) -> Lanes {
+        // SAFETY: the caller guarantees the reads and AVX.
+        unsafe {
+            let mut acc = [_mm256_loadu_ps(start[0].as_ptr()), _mm256_loadu_ps(start[1].as_ptr()), _mm256_loadu_ps(start[2].as_ptr())];
+            for (i, &qi) in q.iter().enumerate() {
+                let qv = _mm256_set1_ps(qi);
+                let mode = block.add(i * 3 * BLOCK);
+                for (axis, a) in acc.iter_mut().enumerate() {
+                    *a = _mm256_add_ps(*a, _mm256_mul_ps(_mm256_loadu_ps(mode.add(axis * BLOCK)), qv));
+                }
+            }
+            let mut lanes = [[0.0f32; BLOCK]; 3];
+            for (axis, a) in acc.iter().enumerate() {
+                _mm256_storeu_ps(lanes[axis].as_mut_ptr(), *a);
+            }
+            lanes
+        }
+    }
+
+    /// # Safety
+    /// As `sse2_f16`, and the CPU supports AVX and F16C (exact half conversion).
+    #[inline]
+    #[target_feature(enable = "avx,f16c")]
+    unsafe fn avx_f16(block: *const u16, q: &[f32], start: &Lanes) -> Lanes {
+        // SAFETY: the caller guarantees the reads, AVX and F16C.
+        unsafe {
+            let mut acc = [_mm256_loadu_ps(start[0].as_ptr()), _mm256_loadu_ps(start[1].as_ptr()), _mm256_loadu_ps(start[2].as_ptr())];
+            for (i, &qi) in q.iter().enumerate() {
+                let qv = _mm256_set1_ps(qi);
+                let mode = block.add(i * 3 * BLOCK);
+                for (axis, a) in acc.iter_mut().enumerate() {
+                    let u = _mm256_cvtph_ps(_mm_loadu_si128(mode.add(axis * BLOCK).cast()));
+                    *a = _mm256_add_ps(*a, _mm256_mul_ps(u, qv));
+                }
+            }
+            let mut lanes = [[0.0f32; BLOCK]; 3];
+            for (axis, a) in acc.iter().enumerate() {
+                _mm256_storeu_ps(lanes[axis].as_mut_ptr(), *a);
+            }
+            lanes
+        }
+    }
+}
+
+/// IEEE binary16 to binary32 for finite values (the only ones a validated basis holds),
+/// exact for normals, subnormals and zeros, in three vectorisable operations: the
+/// magnitude's bits moved into an f32 and scaled by 2¹¹² (exact: a power of two), the
+/// sign put back.
+#[inline(always)]
+fn decode_f16(h: u16) -> f32 {
+    const SCALE: f32 = 5.192_297e33; // 2^112
+    let magnitude = f32::from_bits(((h & 0x7FFF) as u32) << 13) * SCALE;
+    f32::from_bits(magnitude.to_bits() | (((h & 0x8000) as u32) << 16))
+}
+
+/// What the CPU offers beyond the target's baseline, read once with `cpuid`.
+#[cfg(target_arch = "x86_64")]
+mod cpu {
+    use core::sync::atomic::{AtomicU8, Ordering};
+
+    const UNKNOWN: u8 = 0;
+    const NO: u8 = 1;
+    const YES: u8 = 2;
+    static AVX: AtomicU8 = AtomicU8::new(UNKNOWN);
+
+    /// AVX and F16C usable: the CPU has both and the OS saves the YMM registers (XCR0
+    /// bits 1 and 2).
+    pub fn has_avx_f16c() -> bool {
+        match AVX.load(Ordering::Relaxed) {
+            YES => true,
+            NO => false,
+            _ => {
+                let yes = detect();
+                AVX.store(if yes { YES } else { NO }, Ordering::Relaxed);
+                yes
+            }
+        }
+    }
+
+    fn detect() -> bool {
+        use core::arch::x86_64::{__cpuid, _xgetbv};
+        let leaf1 = __cpuid(1);
+        let (osxsave, avx, f16c) = (leaf1.ecx & (1 << 27) != 0, leaf1.ecx & (1 << 28) != 0, leaf1.ecx & (1 << 29) != 0);
+        if !(osxsave && avx && f16c) {
+            return false;
+        }
+        // SAFETY: OSXSAVE set means the OS enabled XGETBV.
+        let xcr0 = unsafe { _xgetbv(0) };
+        xcr0 & 0b110 == 0b110
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn f16_decoding_matches_the_reference_for_every_finite_value() {
+        for h in 0..=u16::MAX {
+            if (h >> 10) & 0x1F != 0x1F {
+                assert_eq!(decode_f16(h).to_bits(), crate::bytes::f16_to_f32(h).to_bits(), "{h:#06x}");
+            }
+        }
+    }
 }

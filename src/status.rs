@@ -36,6 +36,11 @@ pub enum qv_status {
     QV_ERROR_NOT_FOUND = 13,
     /// The player memory does not hold an initialised player.
     QV_ERROR_BAD_PLAYER = 14,
+    /// The data is stored in a layout this call cannot describe (a blocked basis asked
+    /// for by `qv_portrait_basis`: use `qv_portrait_basis_layout`).
+    QV_ERROR_UNSUPPORTED_LAYOUT = 15,
+    /// Players passed together belong to different portraits.
+    QV_ERROR_PORTRAIT_MISMATCH = 16,
 }
 
 pub use qv_status as Status;
@@ -62,6 +67,8 @@ impl Status {
             12 => b"feature not built into this player\0",
             13 => b"not found\0",
             14 => b"not an initialised player\0",
+            15 => b"stored in a layout this call cannot describe\0",
+            16 => b"players of different portraits\0",
             _ => b"unknown status\0",
         }
     }

@@ -145,14 +145,17 @@ fn pkg_config_gives_the_flags_to_link_a_c_program() {
     }
     let p = package();
     let pc = p.root.join("lib/pkgconfig");
-    let flags = run(Command::new("pkg-config").args(["--cflags", "--libs", "--static", "quaver"]).env("PKG_CONFIG_PATH", &pc));
+    // The README's line: cflags, then the static libs between -Bstatic and -Bdynamic (a
+    // -lquaver outside them would pick the shared library).
+    let cflags = run(Command::new("pkg-config").args(["--cflags", "quaver"]).env("PKG_CONFIG_PATH", &pc));
+    let libs = run(Command::new("pkg-config").args(["--libs", "--static", "quaver"]).env("PKG_CONFIG_PATH", &pc));
     let exe = p.work.join("quaver_obj_pc");
     let mut cc = Command::new(std::env::var("CC").unwrap_or_else(|_| "cc".into()));
     cc.args(["-std=c11", "-O2"])
         .arg(p.root.join("samples/c/main.c"))
-        .args(flags.split_whitespace())
+        .args(cflags.split_whitespace())
         .arg("-Wl,-Bstatic")
-        .arg("-lquaver")
+        .args(libs.split_whitespace())
         .arg("-Wl,-Bdynamic")
         .arg("-Wl,--gc-sections")
         .arg("-o")

@@ -44,7 +44,7 @@ fn reader_sees_what_the_writer_wrote() {
         assert_eq!(m.irf_count as usize, data.irfs.len());
         assert_eq!(m.encoding, encoding);
         assert_eq!(p.rest_positions(), &data.rest_positions[..]);
-        assert_eq!(p.basis(), &data.basis[..]);
+        assert_eq!(p.basis_rows(0, spec.vertices).unwrap(), &data.basis[..]);
         assert_eq!(p.find_excitation(b"push1"), Err(Status::QV_ERROR_NOT_FOUND));
         assert_eq!(p.find_excitation(data.excitations[1].name.as_bytes()), Ok(1));
         // Every IRF's samples come back within the encoding's rounding.

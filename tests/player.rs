@@ -179,7 +179,7 @@ fn positions_are_rest_plus_basis_times_q_for_any_range() {
             for axis in 0..3 {
                 let mut want = portrait.rest_positions()[3 * vertex + axis] as f64;
                 for i in 0..r {
-                    want += portrait.basis()[(vertex * r + i) * 3 + axis] as f64 * q[i] as f64;
+                    want += portrait.basis_value(vertex, i, axis).unwrap() as f64 * q[i] as f64;
                 }
                 let got = all[3 * vertex + axis] as f64;
                 assert!((got - want).abs() <= 1e-6 * (1.0 + want.abs()), "vertex {vertex}");

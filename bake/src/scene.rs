@@ -211,10 +211,23 @@ pub enum EncodingSpec {
 /// `[output]`: the trajectory encoding, and one key per optional portrait section
 /// (`pack::OPTIONAL`: `velocities`, `names`, `normals`, `bounds`, `normal_basis`, ...),
 /// each `true`, `false` or, where the section takes it, `"auto"`.
+/// How the basis is stored (`[output] basis`).
+#[derive(Deserialize, Debug, Clone, Copy, PartialEq, Eq)]
+#[serde(rename_all = "kebab-case")]
+pub enum BasisSpec {
+    /// [vertex][mode][xyz] f32, for engines built against the v0.1 `qv_basis`.
+    Vertex,
+    /// Blocks of 8 vertices, f32: the fastest CPU reconstruction.
+    Blocked,
+    /// Blocks of 8 vertices, f16: half the bytes.
+    BlockedF16,
+}
+
 #[derive(Deserialize, Debug, Clone, PartialEq)]
 #[serde(default)]
 pub struct OutputSpec {
     pub encoding: EncodingSpec,
+    pub basis: BasisSpec,
     /// Section keys as written; checked against the writers by `Scene::check`.
     #[serde(flatten)]
     pub sections: BTreeMap<String, toml::Value>,
@@ -222,7 +235,7 @@ pub struct OutputSpec {
 
 impl Default for OutputSpec {
     fn default() -> Self {
-        Self { encoding: EncodingSpec::F32, sections: BTreeMap::new() }
+        Self { encoding: EncodingSpec::F32, basis: BasisSpec::Blocked, sections: BTreeMap::new() }
     }
 }
 
@@ -243,7 +256,7 @@ impl OutputSpec {
         for key in self.sections.keys() {
             let Some(writer) = crate::pack::OPTIONAL.iter().find(|w| w.key == key) else {
                 let known: Vec<&str> = crate::pack::OPTIONAL.iter().map(|w| w.key).collect();
-                return Err(format!("output.{key}: unknown key (known: encoding, {})", known.join(", ")));
+                return Err(format!("output.{key}: unknown key (known: encoding, basis, {})", known.join(", ")));
             };
             self.choice(writer)?;
         }
@@ -261,7 +274,13 @@ impl OutputSpec {
 
     /// How to pack this scene's portrait in `encoding`.
     pub fn pack_options(&self, encoding: quaver::Encoding) -> PackOptions {
-        crate::pack::OPTIONAL.iter().fold(PackOptions::none().with_encoding(encoding), |o, w| o.choose(w.tag, self.choice(w).unwrap_or(w.scene_default)))
+        let basis = match self.basis {
+            BasisSpec::Vertex => crate::pack::BasisLayout::Vertex,
+            BasisSpec::Blocked => crate::pack::BasisLayout::Blocked,
+            BasisSpec::BlockedF16 => crate::pack::BasisLayout::BlockedF16,
+        };
+        let options = PackOptions::none().with_encoding(encoding).with_basis(basis);
+        crate::pack::OPTIONAL.iter().fold(options, |o, w| o.choose(w.tag, self.choice(w).unwrap_or(w.scene_default)))
     }
 }
 

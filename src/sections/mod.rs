@@ -38,7 +38,7 @@ pub struct Portrait<'a> {
     pub(crate) slots: [Option<&'a [u8]>; COUNT],
     // The required sections, laid out once: the run-time path reads them every call.
     pub(crate) rest: &'a [f32],
-    pub(crate) basis: &'a [f32],
+    pub(crate) basis: basis::Basis<'a>,
     pub(crate) forces: &'a [u32],
     pub(crate) force_rest: &'a [f32],
     pub(crate) excitations: &'a [u32],
@@ -144,10 +144,11 @@ pub const fn fourcc(s: &[u8; 4]) -> u32 {
 
 /// Every section this player knows, in the order the writer lays them out and the
 /// reader validates them (a later section may rely on an earlier one).
-pub const REGISTRY: [SectionInfo; 15] = [
+pub const REGISTRY: [SectionInfo; 16] = [
     meta::INFO,
     rest::INFO,
     basis::INFO,
+    basis::BLOCKED_INFO,
     forces::INFO,
     excitations::INFO,
     irfs::INFO,

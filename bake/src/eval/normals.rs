@@ -25,7 +25,8 @@ pub fn normal_basis_study(truth: &Truth, portrait_bytes: &[u8], script: usize) -
     let Some(triangles) = portrait.triangles() else { return Err(Error::Mismatch("the portrait stores no triangles".into())) };
     let (n, r) = (portrait.meta().vertex_count, portrait.reduced_dim());
     let corners: Vec<[u32; 3]> = triangles.indices().chunks_exact(3).map(|t| [t[0], t[1], t[2]]).collect();
-    let (n0, derivatives) = crate::pack::normal_basis(portrait.rest_positions(), portrait.basis(), r, &corners);
+    let basis: Vec<f32> = (0..n as usize * r * 3).map(|k| portrait.basis_value(k / (3 * r), (k / 3) % r, k % 3).unwrap_or(0.0)).collect();
+    let (n0, derivatives) = crate::pack::normal_basis(portrait.rest_positions(), &basis, r, &corners);
     let mut exact = vec![0.0f32; 3 * n as usize];
     let mut angles = Vec::new();
     for frame in played_frames(portrait_bytes, &truth.scripts[script], truth.frame_dt_s as f32)? {

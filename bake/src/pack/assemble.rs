@@ -10,7 +10,7 @@ fn pad_to_alignment(out: &mut Vec<u8>) {
 
 /// Header (stamped with format version 1.minor, the highest minor among `sections`),
 /// section table, sections (each 16-aligned, zero padding), checksum.
-pub(super) fn assemble(sections: &[Section]) -> Vec<u8> {
+pub fn assemble(sections: &[Section]) -> Vec<u8> {
     let minor = sections.iter().filter_map(|s| quaver::sections::info(s.tag)).map(|i| i.minor).max().unwrap_or(0);
     let table_offset = format::HEADER_SIZE;
     let mut out = vec![0u8; table_offset + sections.len() * format::SECTION_ENTRY_SIZE];

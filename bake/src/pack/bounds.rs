@@ -18,8 +18,10 @@ fn boxes(portrait: &quaver::Portrait<'_>) -> Vec<f32> {
     let m = portrait.meta();
     let (r, v) = (m.reduced_dim as usize, m.vertex_count as usize);
     let mut extent = vec![0.0f32; 3 * r];
-    for row in portrait.basis().chunks_exact(3 * r) {
-        extent.iter_mut().zip(row).for_each(|(e, u)| *e = e.max(u.abs()));
+    for vertex in 0..v {
+        for (k, e) in extent.iter_mut().enumerate() {
+            *e = e.max(portrait.basis_value(vertex, k / 3, k % 3).expect("in range").abs());
+        }
     }
     let mut xyz = vec![0.0f32; 3 * v];
     let mut box_of = |q: &[f32], b: &mut [f32; 6]| {

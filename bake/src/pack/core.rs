@@ -4,7 +4,7 @@
 use quaver::format::Encoding;
 use quaver::sections::{basis, excitations, forces, irfs, meta, rest, scales, starts, trajectory, velocities};
 
-use super::{f32_bytes, fail, u32_bytes, Context, Entry, IrfData, PackError, Section};
+use super::{f32_bytes, fail, u32_bytes, BasisLayout, Context, Entry, IrfData, PackError, PortraitData, Section};
 
 /// The bytes of required section `tag`, or `None` when this portrait has none of it
 /// (`QSCL` outside fixed16).
@@ -14,7 +14,13 @@ pub(super) fn encode(tag: u32, cx: &Context<'_>, written: &[Section]) -> Result<
     let bytes = match tag {
         meta::TAG => meta_section(cx),
         rest::TAG => f32_bytes(&data.rest_positions),
-        basis::TAG => f32_bytes(&data.basis),
+        basis::TAG if cx.options.basis == BasisLayout::Vertex => f32_bytes(&data.basis),
+        basis::TAG => return Ok(None),
+        basis::BLOCKED_TAG => match cx.options.basis {
+            BasisLayout::Vertex => return Ok(None),
+            BasisLayout::Blocked => blocked_basis(data, basis::ELEMENT_F32),
+            BasisLayout::BlockedF16 => blocked_basis(data, basis::ELEMENT_F16),
+        },
         forces::TAG => {
             let mut records = Vec::new();
             for k in 0..data.forces.len() as u32 {
@@ -66,6 +72,27 @@ pub(super) fn encode(tag: u32, cx: &Context<'_>, written: &[Section]) -> Result<
         _ => return fail(format!("no writer for section {:?}", String::from_utf8_lossy(&tag.to_le_bytes()))),
     };
     Ok(Some(bytes))
+}
+
+/// `BBLK`: the vertex-major basis regrouped into blocks of 8 vertices,
+/// [block][mode][xyz][lane], the last block padded with zeros; f16 rounds to nearest.
+fn blocked_basis(data: &PortraitData, element: u32) -> Vec<u8> {
+    let (r, v) = (data.reduced_dim, data.rest_positions.len() / 3);
+    let b = basis::BLOCK;
+    let mut values = vec![0.0f32; v.div_ceil(b) * r * 3 * b];
+    for vertex in 0..v {
+        for mode in 0..r {
+            for axis in 0..3 {
+                values[(((vertex / b) * r + mode) * 3 + axis) * b + vertex % b] = data.basis[(vertex * r + mode) * 3 + axis];
+            }
+        }
+    }
+    let mut out = u32_bytes(&[b as u32, element, 0, 0]);
+    match element {
+        basis::ELEMENT_F16 => out.extend(values.iter().flat_map(|&x| half::f16::from_f32(x).to_bits().to_le_bytes())),
+        _ => out.extend(f32_bytes(&values)),
+    }
+    out
 }
 
 fn meta_section(cx: &Context<'_>) -> Vec<u8> {

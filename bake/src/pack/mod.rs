@@ -17,7 +17,7 @@ use std::collections::BTreeMap;
 use quaver::format::{Encoding, FLAG_REQUIRED};
 use quaver::sections::REGISTRY;
 
-pub use assemble::{seal, section_table, without_section};
+pub use assemble::{assemble, seal, section_table, without_section};
 pub use normal_basis::normal_basis;
 
 /// The writers of the optional sections. Every optional tag of the player's registry
@@ -191,10 +191,23 @@ pub fn writer(tag: u32) -> Option<&'static Writer> {
     OPTIONAL.iter().find(|w| w.tag == tag)
 }
 
-/// How to store trajectories and which optional sections to write.
+/// How the basis U is stored.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum BasisLayout {
+    /// `BASI`: [vertex][mode][xyz] f32, as format v1.0 (and the `qv_basis` struct) has it.
+    Vertex,
+    /// `BBLK`: blocks of 8 vertices, [block][mode][xyz][lane], f32: what SIMD
+    /// reconstruction reads fastest.
+    Blocked,
+    /// `BBLK` in f16: half the bytes a memory-bound frame reads.
+    BlockedF16,
+}
+
+/// How to store trajectories and the basis, and which optional sections to write.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct PackOptions {
     pub encoding: Encoding,
+    pub basis: BasisLayout,
     /// By tag; a missing tag is `Off`.
     choices: BTreeMap<u32, Choice>,
 }
@@ -210,7 +223,7 @@ impl Default for PackOptions {
 impl PackOptions {
     /// The required sections only, f32.
     pub fn none() -> Self {
-        Self { encoding: Encoding::F32, choices: BTreeMap::new() }
+        Self { encoding: Encoding::F32, basis: BasisLayout::Vertex, choices: BTreeMap::new() }
     }
 
     /// Every optional section.
@@ -220,6 +233,11 @@ impl PackOptions {
 
     pub fn with_encoding(mut self, encoding: Encoding) -> Self {
         self.encoding = encoding;
+        self
+    }
+
+    pub fn with_basis(mut self, basis: BasisLayout) -> Self {
+        self.basis = basis;
         self
     }
 

@@ -1,0 +1,172 @@
+//! Reconstruction p = p_rest + U q against the limit of reading the same bytes, in one
+//! run: for each basis layout (vertex-major f32, blocked f32, blocked f16), r = 8 and 32,
+//! and 1k to 1M vertices, the player's `positions`, a plain scalar loop over a
+//! vertex-major basis (what an engine would write by hand), and a vector read of the
+//! basis's bytes (eight running sums: the read limit). Then instances: K players of one
+//! portrait through one batched call against K single calls.
+//!
+//! `cargo bench -p quaver --bench reconstruct`; `QUAVER_RECON_VERTICES=1000,100000` and
+//! `QUAVER_RECON_R=8` choose the sizes. Prints tables (GB/s of basis bytes); no
+//! criterion here, since the figures that matter are ratios taken in the same process.
+
+use std::hint::black_box;
+use std::time::Instant;
+
+use quaver::reconstruct::reconstruct_many;
+use quaver::{Player, Portrait};
+use quaver_bake::aligned::AlignedBytes;
+use quaver_bake::pack::{self, BasisLayout, Entry, ExcitationData, ForceData, IrfData, PackOptions, PortraitData};
+use quaver_bake::synthetic::SplitMix;
+
+fn data(r: usize, vertices: usize) -> PortraitData {
+    let mut rng = SplitMix(9);
+    let mut random = |n: usize| -> Vec<f32> { (0..n).map(|k| (rng.range(-1.0, 1.0) / (1 + k % r) as f64) as f32).collect() };
+    let irf = |entry| IrfData { entry, start: vec![0.0; 2 * r], q: (0..4 * r).map(|k| 0.1 * (k % 7) as f32).collect(), qdot: vec![0.0; 4 * r] };
+    PortraitData {
+        reduced_dim: r,
+        rest_positions: random(3 * vertices),
+        basis: random(3 * vertices * r),
+        sample_dt_s: 1.0 / 60.0,
+        tau_c_s: 0.1,
+        lambda_per_s: 8.0,
+        rest_tolerance: 1e-3,
+        forces: vec![ForceData { rest_q: vec![0.0; r] }],
+        excitations: vec![ExcitationData { name: "hit".into(), force: 0, duration_s: 0.05 }],
+        irfs: vec![irf(Entry::Excitation(0)), irf(Entry::Continuation(0))],
+        triangles: Vec::new(),
+    }
+}
+
+/// Seconds per call of `f`, the best of several batches (the machine is shared).
+fn time(mut f: impl FnMut()) -> f64 {
+    let mut calls = 1usize;
+    loop {
+        let t = Instant::now();
+        for _ in 0..calls {
+            f();
+        }
+        if t.elapsed().as_secs_f64() > 0.02 {
+            break;
+        }
+        calls *= 2;
+    }
+    (0..7)
+        .map(|_| {
+            let t = Instant::now();
+            for _ in 0..calls {
+                f();
+            }
+            t.elapsed().as_secs_f64() / calls as f64
+        })
+        .fold(f64::INFINITY, f64::min)
+}
+
+/// Reads every float of `values` with eight independent sums: the vector read limit.
+fn read_sum(values: &[f32]) -> f32 {
+    let mut acc = [0.0f32; 8];
+    for chunk in values.chunks_exact(8) {
+        for lane in 0..8 {
+            acc[lane] += chunk[lane];
+        }
+    }
+    acc.iter().sum()
+}
+
+/// The same for f16 bits (the bytes a half basis reads).
+fn read_sum_u16(values: &[u16]) -> u32 {
+    let mut acc = [0u32; 16];
+    for chunk in values.chunks_exact(16) {
+        for lane in 0..16 {
+            acc[lane] = acc[lane].wrapping_add(chunk[lane] as u32);
+        }
+    }
+    acc.iter().fold(0, |a, &b| a.wrapping_add(b))
+}
+
+/// The loop an engine programmer writes: vertex-major, scalar over modes.
+fn plain_loop(rest: &[f32], basis: &[f32], q: &[f32], out: &mut [f32]) {
+    let r = q.len();
+    for v in 0..rest.len() / 3 {
+        for a in 0..3 {
+            let mut s = rest[3 * v + a];
+            for i in 0..r {
+                s += basis[(v * r + i) * 3 + a] * q[i];
+            }
+            out[3 * v + a] = s;
+        }
+    }
+}
+
+fn list(name: &str, default: &[usize]) -> Vec<usize> {
+    std::env::var(name).map_or(default.to_vec(), |v| v.split(',').filter_map(|s| s.trim().parse().ok()).collect())
+}
+
+fn main() {
+    let vertex_counts = list("QUAVER_RECON_VERTICES", &[1_000, 10_000, 100_000, 1_000_000]);
+    let dims = list("QUAVER_RECON_R", &[8, 32]);
+    println!("| layout | vertices | r | basis MB | player GB/s | plain loop GB/s | read limit GB/s | player / limit |");
+    println!("| --- | --- | --- | --- | --- | --- | --- | --- |");
+    for &r in &dims {
+        for &vertices in &vertex_counts {
+            let d = data(r, vertices);
+            let q: Vec<f32> = (0..r).map(|i| 0.3 / (1 + i) as f32).collect();
+            let mut out = vec![0.0f32; 3 * vertices];
+            for layout in [BasisLayout::Vertex, BasisLayout::Blocked, BasisLayout::BlockedF16] {
+                let bytes = AlignedBytes::new(&pack::write(&d, &PackOptions::default().with_basis(layout)).unwrap());
+                let p = Portrait::open(&bytes).unwrap();
+                let basis_bytes = match p.basis() {
+                    quaver::sections::basis::Basis::Vertex(v) => v.len() * 4,
+                    quaver::sections::basis::Basis::Blocked(quaver::sections::basis::Blocks::F32(v)) => v.len() * 4,
+                    quaver::sections::basis::Basis::Blocked(quaver::sections::basis::Blocks::F16(v)) => v.len() * 2,
+                };
+                let player = time(|| reconstruct_many(&p, &[&q], 0, vertices as u32, black_box(&mut out), 3 * vertices).unwrap());
+                let limit = match p.basis() {
+                    quaver::sections::basis::Basis::Vertex(v) | quaver::sections::basis::Basis::Blocked(quaver::sections::basis::Blocks::F32(v)) => {
+                        time(|| {
+                            black_box(read_sum(black_box(v)));
+                        })
+                    }
+                    quaver::sections::basis::Basis::Blocked(quaver::sections::basis::Blocks::F16(v)) => time(|| {
+                        black_box(read_sum_u16(black_box(v)));
+                    }),
+                };
+                let plain = time(|| plain_loop(&d.rest_positions, black_box(&d.basis), &q, black_box(&mut out)));
+                let gbs = |s: f64| basis_bytes as f64 / s / 1e9;
+                println!(
+                    "| {layout:?} | {vertices} | {r} | {:.2} | {:.1} | {:.1} (f32 bytes) | {:.1} | {:.2} |",
+                    basis_bytes as f64 / 1e6,
+                    gbs(player),
+                    (vertices * r * 12) as f64 / plain / 1e9,
+                    gbs(limit),
+                    limit / player
+                );
+            }
+        }
+    }
+    // Instances: K players of one portrait, one batched call against K single calls.
+    println!("\n| layout | vertices | r | K | K single calls | one batched call | speed-up |");
+    println!("| --- | --- | --- | --- | --- | --- | --- |");
+    let (vertices, r) = (10_000usize, 8usize);
+    let d = data(r, vertices);
+    for layout in [BasisLayout::Vertex, BasisLayout::Blocked] {
+        let bytes = AlignedBytes::new(&pack::write(&d, &PackOptions::default().with_basis(layout)).unwrap());
+        let p = Portrait::open(&bytes).unwrap();
+        for k in [1usize, 8, 64] {
+            let mut buffers: Vec<Vec<f32>> = (0..k).map(|_| vec![0.0; Player::buffer_len(&p)]).collect();
+            let mut players: Vec<Player<'_, '_>> = buffers.iter_mut().map(|b| Player::new(p, b).unwrap()).collect();
+            for (n, player) in players.iter_mut().enumerate() {
+                player.excite(0).unwrap();
+                player.advance(0.001 * n as f32).unwrap();
+            }
+            let mut out = vec![0.0f32; 3 * vertices * k];
+            let single = time(|| {
+                for (n, player) in players.iter().enumerate() {
+                    player.positions(0, vertices as u32, black_box(&mut out[3 * vertices * n..3 * vertices * (n + 1)])).unwrap();
+                }
+            });
+            let states: Vec<&[f32]> = players.iter().map(|p| p.reduced_state()).collect();
+            let batched = time(|| reconstruct_many(&p, &states, 0, vertices as u32, black_box(&mut out), 3 * vertices).unwrap());
+            println!("| {layout:?} | {vertices} | {r} | {k} | {:.0} µs | {:.0} µs | {:.1}x |", single * 1e6, batched * 1e6, single / batched);
+        }
+    }
+}
