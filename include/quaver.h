@@ -513,9 +513,9 @@ qv_status qv_player_positions(const qv_player *player,
 /**
  * Positions of vertices [first_vertex, first_vertex + vertex_count) for each of the
  * `count` players (all of one portrait), player k's 3 × vertex_count floats at
- * `xyz + k * stride` (stride ≥ 3 × vertex_count floats; xyz_len ≥ (count − 1) × stride
- * + 3 × vertex_count). Reads the basis once for all of them, so it costs far less than
- * `count` calls of `qv_player_positions`, and gives the same bits. At most QV_MAX_BATCH
+ * `xyz + k * stride` (stride ≥ 3 × vertex_count floats; xyz_len at least (count − 1) ×
+ * stride plus 3 × vertex_count). Reads the basis once for all of them, so it costs less
+ * than `count` calls of `qv_player_positions`, and gives the same bits. At most QV_MAX_BATCH
  * players a call (QV_ERROR_OUT_OF_RANGE beyond); QV_ERROR_PORTRAIT_MISMATCH when the
  * players are of different portraits.
  *
