@@ -11,13 +11,13 @@ use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
 use quaver::sections::{bounds, normal_basis, triangles};
 use quaver::{Player, Portrait};
 use quaver_bake::aligned::AlignedBytes;
-use quaver_bake::pack::{self, Entry, ExcitationData, ForceData, IrfData, PackOptions, PortraitData};
+use quaver_bake::pack::{self, BasisLayout, Entry, ExcitationData, ForceData, IrfData, PackOptions, PortraitData};
 use quaver_bake::synthetic::{synthetic, SplitMix, SyntheticSpec};
 
 /// One excitation with `irfs` random start states at dimension `r`, `vertices` vertices.
 /// Coordinate i has spread 1/(1 + i), as PCA coordinates' variances decay.
 fn portrait(irfs: usize, r: usize, vertices: usize) -> AlignedBytes {
-    portrait_with(irfs, r, vertices, PackOptions::default().with(triangles::TAG).with(bounds::TAG))
+    portrait_with(irfs, r, vertices, PackOptions::default().with_basis(BasisLayout::Blocked).with(triangles::TAG).with(bounds::TAG))
 }
 
 fn portrait_with(irfs: usize, r: usize, vertices: usize, options: PackOptions) -> AlignedBytes {

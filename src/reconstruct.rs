@@ -77,6 +77,9 @@ type Lanes = [[f32; BLOCK]; 3];
 /// the products lane by lane in mode order without fusing, so all give the same bits.
 #[allow(clippy::too_many_arguments)]
 fn blocked(blocks: Blocks<'_>, r: usize, rest: &[f32], states: &[&[f32]], first: usize, n: usize, out: &mut [f32], stride: usize) -> QvResult<()> {
+    if n < BLOCK / 4 {
+        return lanes_alone(blocks, r, rest, states, first, n, out, stride);
+    }
     let job = Job { blocks, r, rest, states, first, n, stride };
     #[cfg(target_arch = "x86_64")]
     {
@@ -88,6 +91,31 @@ fn blocked(blocks: Blocks<'_>, r: usize, rest: &[f32], states: &[&[f32]], first:
     }
     #[cfg(not(target_arch = "x86_64"))]
     portable::blocked(&job, out)
+}
+
+/// A vertex or two (a triangle's corner, say) without the rest of its block: each lane's
+/// sum alone, in the kernels' order, so the same bits.
+#[allow(clippy::too_many_arguments)]
+fn lanes_alone(blocks: Blocks<'_>, r: usize, rest: &[f32], states: &[&[f32]], first: usize, n: usize, out: &mut [f32], stride: usize) -> QvResult<()> {
+    let element = |at: usize| -> Option<f32> {
+        match blocks {
+            Blocks::F32(v) => v.get(at).copied(),
+            Blocks::F16(v) => v.get(at).map(|&h| decode_f16(h)),
+        }
+    };
+    for (k, q) in states.iter().enumerate() {
+        for vertex in first..first + n {
+            let (b, lane) = (vertex / BLOCK, vertex % BLOCK);
+            for axis in 0..3 {
+                let mut sum = *rest.get(3 * (vertex - first) + axis).ok_or(Status::QV_ERROR_MALFORMED)?;
+                for (i, &qi) in q.iter().take(r).enumerate() {
+                    sum += element(((b * r + i) * 3 + axis) * BLOCK + lane).ok_or(Status::QV_ERROR_MALFORMED)? * qi;
+                }
+                *out.get_mut(k * stride + 3 * (vertex - first) + axis).ok_or(Status::QV_ERROR_MALFORMED)? = sum;
+            }
+        }
+    }
+    Ok(())
 }
 
 /// One call's work.

@@ -102,14 +102,73 @@ fn triangle_normals(
             }
         }
     };
-    for (vertex, n) in range.zip(out.chunks_exact_mut(3)) {
-        let mut sum = Vec3::ZERO;
-        for &t in triangles.around(vertex as usize).unwrap_or(&[]) {
-            let [a, b, c] = triangles.corners(t).ok_or(MALFORMED)?;
-            let pa = position(a)?;
-            sum += (position(b)? - pa).cross(position(c)? - pa);
+    let vertices = portrait.meta().vertex_count as usize;
+    if 4 * range.len() < vertices {
+        // A small range: each vertex's own triangles.
+        for (vertex, n) in range.zip(out.chunks_exact_mut(3)) {
+            let mut sum = Vec3::ZERO;
+            for &t in triangles.around(vertex as usize).unwrap_or(&[]) {
+                let [a, b, c] = triangles.corners(t).ok_or(MALFORMED)?;
+                let pa = position(a)?;
+                sum += (position(b)? - pa).cross(position(c)? - pa);
+            }
+            n.copy_from_slice(&sum.normalize_or_zero().to_array());
         }
-        n.copy_from_slice(&sum.normalize_or_zero().to_array());
+        return Ok(());
+    }
+    // Most of the mesh: every triangle's normal once, added to its corners in the range,
+    // in triangle order: the order of each vertex's own (ascending) list, so the sums are
+    // the same bits as above. A corner repeated in a degenerate triangle counts once, as
+    // it is listed once.
+    out.fill(0.0);
+    if let (Some(all), true) = (positions, range.start == 0 && range.len() == vertices) {
+        return all_normals(triangles, all.get(..3 * vertices).ok_or(MALFORMED)?, out);
+    }
+    for t in 0..triangles.count() as u32 {
+        let [a, b, c] = triangles.corners(t).ok_or(MALFORMED)?;
+        let inside = |v: u32| range.contains(&v);
+        if !(inside(a) || inside(b) || inside(c)) {
+            continue;
+        }
+        let pa = position(a)?;
+        let n = (position(b)? - pa).cross(position(c)? - pa);
+        for (k, corner) in [a, b, c].into_iter().enumerate() {
+            if inside(corner) && ![a, b, c][..k].contains(&corner) {
+                let at = 3 * (corner - range.start) as usize;
+                let sum = out.get_mut(at..at + 3).ok_or(MALFORMED)?;
+                sum[0] += n.x;
+                sum[1] += n.y;
+                sum[2] += n.z;
+            }
+        }
+    }
+    for n in out.chunks_exact_mut(3) {
+        let unit = Vec3::new(n[0], n[1], n[2]).normalize_or_zero();
+        n.copy_from_slice(&unit.to_array());
+    }
+    Ok(())
+}
+
+/// `triangle_normals` over the whole mesh from its positions: the same sums with the
+/// range tests hoisted out.
+fn all_normals(triangles: &Triangles<'_>, positions: &[f32], out: &mut [f32]) -> QvResult<()> {
+    let at = |v: u32| -> QvResult<Vec3> { vec3(positions.get(3 * v as usize..3 * v as usize + 3)).ok_or(MALFORMED) };
+    for corners in triangles.indices().chunks_exact(3) {
+        let [a, b, c] = [corners[0], corners[1], corners[2]];
+        let pa = at(a)?;
+        let n = (at(b)? - pa).cross(at(c)? - pa);
+        for (k, corner) in [a, b, c].into_iter().enumerate() {
+            if k == 0 || (k == 1 && corner != a) || (k == 2 && corner != a && corner != b) {
+                let sum = out.get_mut(3 * corner as usize..3 * corner as usize + 3).ok_or(MALFORMED)?;
+                sum[0] += n.x;
+                sum[1] += n.y;
+                sum[2] += n.z;
+            }
+        }
+    }
+    for n in out.chunks_exact_mut(3) {
+        let unit = Vec3::new(n[0], n[1], n[2]).normalize_or_zero();
+        n.copy_from_slice(&unit.to_array());
     }
     Ok(())
 }
