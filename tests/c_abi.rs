@@ -13,7 +13,7 @@ use std::sync::OnceLock;
 #[path = "support/script.rs"]
 mod script;
 
-use quaver_bake::pack::{self, PackOptions};
+use quaver_bake::pack::{self, BasisLayout, PackOptions};
 use quaver_bake::synthetic::{synthetic, SyntheticSpec};
 
 const ROOT: &str = env!("CARGO_MANIFEST_DIR");
@@ -22,6 +22,8 @@ struct Shipped {
     dir: PathBuf,
     archive: PathBuf,
     portrait: PathBuf,
+    /// The same data with its basis in blocks, f32 and f16 (the reconstruction kernels).
+    blocked: [PathBuf; 2],
     /// A few kilobytes: small enough to try every prefix under ASan in seconds.
     small_portrait: PathBuf,
 }
@@ -46,7 +48,12 @@ fn shipped() -> &'static Shipped {
         let small_portrait = dir.join("small.qvp");
         let spec = SyntheticSpec { vertices: 8, reduced_dim: 2, irfs_per_excitation: 2, samples: 4, ..Default::default() };
         std::fs::write(&small_portrait, pack::write(&synthetic(&spec).0, &every_section()).unwrap()).unwrap();
-        Shipped { dir, archive: target.join("release/libquaver.a"), portrait, small_portrait }
+        let blocked = [("blocked.qvp", BasisLayout::Blocked), ("blocked-f16.qvp", BasisLayout::BlockedF16)].map(|(name, layout)| {
+            let path = dir.join(name);
+            std::fs::write(&path, pack::write(&synthetic(&SyntheticSpec::default()).0, &every_section().with_basis(layout)).unwrap()).unwrap();
+            path
+        });
+        Shipped { dir, archive: target.join("release/libquaver.a"), portrait, blocked, small_portrait }
     })
 }
 
@@ -113,6 +120,14 @@ fn c_playback_is_bit_identical_to_the_rust_player() {
     assert_eq!(c_output.lines().count(), script::output_lines());
     assert!(c_output == rust_output, "C and Rust playback differ");
     run(Command::new(&exe).arg("errors").arg(&shipped().portrait));
+    // The blocked bases, through the same script, and batches of players.
+    for path in &shipped().blocked {
+        let bytes = std::fs::read(path).unwrap();
+        let c_output = run(Command::new(&exe).arg("script").arg(path).arg(script::SCRIPT));
+        assert!(c_output == script::rust_script_output(&bytes), "C and Rust playback differ on {}", path.display());
+        run(Command::new(&exe).arg("batch").arg(path));
+    }
+    run(Command::new(&exe).arg("batch").arg(&shipped().portrait));
 }
 
 #[test]
@@ -125,6 +140,10 @@ fn c_abi_is_clean_under_address_and_undefined_behaviour_sanitizers() {
     assert!(out.contains("truncated prefixes rejected"));
     let c_output = run(Command::new(&exe).arg("script").arg(portrait).arg(script::SCRIPT).envs(asan));
     assert!(c_output == rust_script_output());
+    for path in &shipped().blocked {
+        run(Command::new(&exe).arg("script").arg(path).arg(script::SCRIPT).envs(asan));
+        run(Command::new(&exe).arg("batch").arg(path).envs(asan));
+    }
 }
 
 #[test]

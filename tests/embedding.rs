@@ -135,7 +135,7 @@ fn cpp_sample_builds_with_cmake_alone_and_many_threads_match_one() {
     let exe = cmake_sample("cpp").join("quaver_crowd");
     let out = run(Command::new(&exe).arg(&package().baked).arg("64").arg("4").arg("60"));
     println!("{out}");
-    assert!(out.contains("identical to one thread"), "{out}");
+    assert!(out.contains("; identical"), "{out}");
 }
 
 #[test]
@@ -249,9 +249,9 @@ fn shaders_validate_and_bind_the_layout_qv_portrait_basis_describes() {
     let glsl_module = parse_glsl(false);
     let glsl_normals = parse_glsl(true);
     assert!(glsl_normals.global_variables.len() > glsl_module.global_variables.len(), "QUAVER_NORMALS binds the normal basis");
-    // Both bind U, p_rest and q as plain f32 arrays (stride 4) in bindings 0, 1, 2 of
-    // group 0, and the normal basis in 4 and 5: the vertex-major layout with
-    // basis_mode_stride 12 that qv_portrait_basis reports, uploaded as is.
+    // Both bind U as u32 words in binding 0 of group 0 (f32 elements are words, f16
+    // elements two per word, as qv_portrait_basis_layout describes the bytes), p_rest and
+    // q as f32 arrays in 1 and 2, and the normal basis in 4 and 5 (all stride 4).
     for (name, m, bindings) in
         [("wgsl", &module, vec![0, 1, 2, 4, 5]), ("glsl", &glsl_module, vec![0, 1, 2]), ("glsl+normals", &glsl_normals, vec![0, 1, 2, 4, 5])]
     {
@@ -268,13 +268,24 @@ fn shaders_validate_and_bind_the_layout_qv_portrait_basis_describes() {
             };
             let (base, stride) = element.unwrap_or_else(|| panic!("{name}: binding {binding} is not an array"));
             assert_eq!(stride, 4, "{name}: binding {binding}");
-            assert!(matches!(m.types[base].inner, naga::TypeInner::Scalar(naga::Scalar::F32)), "{name}: binding {binding} is not f32");
+            let want = if binding == 0 { naga::Scalar::U32 } else { naga::Scalar::F32 };
+            assert!(matches!(m.types[base].inner, naga::TypeInner::Scalar(s) if s == want), "{name}: binding {binding} is not {want:?}");
         }
     }
-    // The HLSL mirrors them; nothing here compiles HLSL, so at least it names the same
-    // function and registers.
+    // The HLSL mirrors them, and compiles (glslang's HLSL front end, both entry points).
     let hlsl = std::fs::read_to_string(dir.join("quaver.hlsl")).unwrap();
+    if have("glslangValidator") {
+        let work = Path::new(ROOT).join("target/shipped/shaders");
+        std::fs::create_dir_all(&work).unwrap();
+        for entry in ["vs_main", "vs_main_normals"] {
+            run(Command::new("glslangValidator")
+                .args(["-D", "-S", "vert", "-e", entry, "-V", "-o"])
+                .arg(work.join(format!("{entry}.spv")))
+                .arg(dir.join("quaver.hlsl")));
+        }
+    }
     for needle in [
+        "float quaver_element(uint v, uint i, uint a)",
         "float3 quaver_position(uint v)",
         "float3 quaver_normal(uint v)",
         "register(t0)",

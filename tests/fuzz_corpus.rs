@@ -29,6 +29,8 @@ fn seeds_are_valid_portraits_that_play() {
     let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/fuzz/corpus/portrait_open");
     let mut variants = vec![("none".to_string(), PackOptions::none()), ("all".to_string(), PackOptions::all())];
     variants.extend(OPTIONAL.iter().map(|w| (w.key.to_string(), PackOptions::none().with(w.tag))));
+    variants.push(("blocked".into(), PackOptions::all().with_basis(pack::BasisLayout::Blocked)));
+    variants.push(("blocked-f16".into(), PackOptions::all().with_basis(pack::BasisLayout::BlockedF16)));
     for encoding in [quaver::Encoding::F32, quaver::Encoding::F16, quaver::Encoding::Fixed16] {
         for (label, options) in &variants {
             let portrait = pack::write(&data, &options.clone().with_encoding(encoding)).unwrap();

@@ -49,6 +49,9 @@ pub struct BakeReport {
     pub lambda_per_s: f32,
     /// Largest decoding error of each encoding, relative to the RMS of q.
     pub quantisation: Vec<(Encoding, f64)>,
+    /// What an f16 basis (`[output] basis = "blocked-f16"`) would cost in positions over
+    /// every stored sample: (max m, RMS m, RMS relative to the RMS motion).
+    pub basis_f16: (f64, f64, f64),
     /// Per excitation: (name, mean, max) distance of held-out start states to the nearest
     /// IRF start, relative to the RMS start-state norm.
     pub coverage: Vec<(String, f64, f64)>,
@@ -289,6 +292,7 @@ pub fn bake_setup<S: Simulator>(scene: &Scene, scene_text: &str, setup: Setup<S>
         let bytes = pack::write(&data, &trial)?;
         report.quantisation.push((encoding, quantisation_error(&data, &bytes)));
     }
+    report.basis_f16 = basis_f16_error(&data);
     let bytes = pack::write(&data, &options_for(scene.output.encoding()))?;
     report.coverage = coverage(scene, &sampler, &basis, mass, &data, scene.sampling.coverage_walks)?;
     report.sections = pack::section_table(&bytes).into_iter().map(|(tag, _, _, size)| (tag, size)).collect();
@@ -387,6 +391,31 @@ fn tabulate<S: Simulator>(
         irfs: projected,
         triangles: setup.triangles.iter().map(|t| t.map(|v| v as u32)).collect(),
     }
+}
+
+/// Position error of the basis rounded to f16, over every stored sample of every IRF:
+/// (max m, RMS m, RMS relative to the RMS displacement U q).
+fn basis_f16_error(data: &PortraitData) -> (f64, f64, f64) {
+    let r = data.reduced_dim;
+    let rounded: Vec<f64> = data.basis.iter().map(|&u| half::f16::from_f32(u).to_f32() as f64).collect();
+    let (mut worst, mut err2, mut motion2, mut count) = (0.0f64, 0.0f64, 0.0f64, 0usize);
+    for q in data.irfs.iter().flat_map(|irf| irf.q.chunks_exact(r)) {
+        for (row, half_row) in data.basis.chunks_exact(3 * r).zip(rounded.chunks_exact(3 * r)) {
+            for a in 0..3 {
+                let (mut exact, mut approx) = (0.0f64, 0.0f64);
+                for i in 0..r {
+                    exact += row[3 * i + a] as f64 * q[i] as f64;
+                    approx += half_row[3 * i + a] * q[i] as f64;
+                }
+                worst = worst.max((approx - exact).abs());
+                err2 += (approx - exact).powi(2);
+                motion2 += exact * exact;
+                count += 1;
+            }
+        }
+    }
+    let n = count.max(1) as f64;
+    ((worst), (err2 / n).sqrt(), (err2 / motion2.max(1e-300)).sqrt())
 }
 
 /// Largest |decoded − stored| over all trajectory values, relative to RMS q.
@@ -497,6 +526,8 @@ impl BakeReport {
         for (e, err) in &self.quantisation {
             let _ = writeln!(s, "quantisation {e:?}: max error {:.2e} of RMS q", err);
         }
+        let (max, rms, relative) = self.basis_f16;
+        let _ = writeln!(s, "basis in f16: position error max {max:.2e} m, RMS {rms:.2e} m ({:.3}% of the RMS motion)", 100.0 * relative);
         for (name, mean, max) in &self.coverage {
             let _ = writeln!(s, "coverage {name}: held-out start to nearest IRF start, mean {:.3}, max {:.3} (of RMS state)", mean, max);
         }

@@ -36,6 +36,7 @@ using portrait_info = qv_portrait_info;
 using player_state = qv_player_state;
 using bounds = qv_bounds;
 using basis_layout = qv_basis;
+using basis_description = qv_basis_layout;
 
 inline const char *describe(status s) noexcept { return qv_status_str(static_cast<qv_status_value>(s)); }
 
@@ -143,10 +144,20 @@ class portrait {
         return span<const char>(name, length);
     }
 
-    /// Where U and the rest positions lie in the portrait's bytes (for GPU upload).
+    /// Where U and the rest positions lie in the portrait's bytes, for a vertex-major
+    /// basis (QV_ERROR_UNSUPPORTED_LAYOUT for a blocked one: see basis_strides()).
     result<basis_layout> basis() const noexcept {
         basis_layout b{};
         status s = qv_portrait_basis(handle_, &b);
+        if (s != QV_OK) return s;
+        return b;
+    }
+
+    /// Where U and the rest positions lie in the portrait's bytes, in any layout, with
+    /// the strides a vertex shader reads them by (bindings/shaders).
+    result<basis_description> basis_strides() const noexcept {
+        basis_description b{};
+        status s = qv_portrait_basis_layout(handle_, &b);
         if (s != QV_OK) return s;
         return b;
     }
@@ -156,8 +167,8 @@ class portrait {
 
     /// The rest positions, xyz per vertex, read in place.
     span<const float> rest_positions() const noexcept {
-        basis_layout b{};
-        if (qv_portrait_basis(handle_, &b) != QV_OK) return {};
+        basis_description b{};
+        if (qv_portrait_basis_layout(handle_, &b) != QV_OK) return {};
         return span<const float>(b.rest, 3 * static_cast<std::size_t>(b.vertex_count));
     }
 
@@ -232,6 +243,20 @@ class player {
         status s = qv_player_bounds(handle_, &b);
         if (s != QV_OK) return s;
         return b;
+    }
+
+    /// Positions of many players of one portrait (every pointer non-null) in one pass
+    /// over the basis: player k's 3 × count floats at xyz.data() + k × stride; the same
+    /// bits as positions() of each. At most QV_MAX_BATCH players a call.
+    static status positions_of(span<const player *const> players, span<float> xyz, std::size_t stride, std::uint32_t first = 0, std::uint32_t count = UINT32_MAX) noexcept {
+        if (players.size() > QV_MAX_BATCH) return QV_ERROR_OUT_OF_RANGE;
+        const qv_player *handles[QV_MAX_BATCH];
+        for (std::size_t k = 0; k < players.size(); k++) handles[k] = players[k]->handle_;
+        if (count == UINT32_MAX && players.size() > 0) {
+            std::uint32_t vertices = players[0]->vertices_;
+            count = first <= vertices ? vertices - first : 0;
+        }
+        return qv_players_positions(handles, players.size(), first, count, xyz.data(), xyz.size(), stride);
     }
 
     /// Reduced coordinates q (reduced_dim floats), e.g. for GPU reconstruction.

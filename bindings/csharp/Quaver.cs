@@ -31,6 +31,8 @@ namespace Quaver
         UnsupportedFeature = 12,
         NotFound = 13,
         BadPlayer = 14,
+        UnsupportedLayout = 15,
+        PortraitMismatch = 16,
     }
 
     /// <summary>Counts and parameters of a portrait (qv_portrait_info).</summary>
@@ -67,6 +69,28 @@ namespace Quaver
         public uint BasisModeStride;
         public uint RestVertexStride;
         /// <summary>Unnormalised rest normals and their derivatives (IntPtr.Zero without a normal basis).</summary>
+        public IntPtr NormalRest;
+        public IntPtr NormalBasis;
+    }
+
+    /// <summary>Where U and the rest positions lie in the portrait, in any layout, by
+    /// strides (qv_basis_layout): element (v, i, a) of U is at byte
+    /// (v / Block) * BlockStride + i * ModeStride + a * AxisStride + (v % Block) * LaneStride.</summary>
+    [StructLayout(LayoutKind.Sequential)]
+    public struct BasisDescription
+    {
+        public IntPtr Basis;
+        public IntPtr Rest;
+        public uint Layout;
+        public uint ElementType;
+        public uint Block;
+        public uint VertexCount;
+        public uint ReducedDim;
+        public uint BlockStride;
+        public uint ModeStride;
+        public uint AxisStride;
+        public uint LaneStride;
+        public uint RestVertexStride;
         public IntPtr NormalRest;
         public IntPtr NormalBasis;
     }
@@ -113,6 +137,8 @@ namespace Quaver
         [DllImport(Library)] public static extern Status qv_portrait_get_info(IntPtr portrait, out PortraitInfo info);
         [DllImport(Library)] public static extern Status qv_portrait_rest_positions(IntPtr portrait, [Out] float[] xyz, UIntPtr xyzLen);
         [DllImport(Library)] public static extern Status qv_portrait_basis(IntPtr portrait, out BasisLayout basis);
+        [DllImport(Library)] public static extern Status qv_portrait_basis_layout(IntPtr portrait, out BasisDescription basis);
+        [DllImport(Library)] public static extern Status qv_players_positions([In] IntPtr[] players, UIntPtr count, uint firstVertex, uint vertexCount, [Out] float[] xyz, UIntPtr xyzLen, UIntPtr stride);
         [DllImport(Library)] public static extern Status qv_portrait_triangles(IntPtr portrait, [Out] uint[] indices, UIntPtr indicesLen);
         [DllImport(Library)] public static extern Status qv_portrait_find_excitation(IntPtr portrait, [MarshalAs(UnmanagedType.LPStr)] string name, out uint index);
         [DllImport(Library)] public static extern Status qv_portrait_excitation_name(IntPtr portrait, uint index, out IntPtr name, out UIntPtr nameLen);
@@ -189,6 +215,9 @@ namespace Quaver
             return System.Text.Encoding.UTF8.GetString(bytes);
         }
 
+        /// <summary>Where U lies, in any layout (qv_portrait_basis_layout).</summary>
+        public Status BasisStrides(out BasisDescription layout) { return Native.qv_portrait_basis_layout(Handle, out layout); }
+
         public Status RestPositions(float[] xyz) { return Native.qv_portrait_rest_positions(Handle, xyz, new UIntPtr((ulong)xyz.LongLength)); }
 
         /// <summary>The render triangles, 3 indices each, into indices (length ≥ 3 × TriangleCount).</summary>
@@ -233,6 +262,15 @@ namespace Quaver
         public Status Positions(uint first, uint count, float[] xyz)
         {
             return Native.qv_player_positions(Handle, first, count, xyz, new UIntPtr((ulong)xyz.LongLength));
+        }
+
+        /// <summary>Positions of players[0 .. count) (all of one portrait) in one pass over the
+        /// basis: player k's 3 × vertexCount floats at xyz[k * stride]. `handles` is the
+        /// caller's scratch of at least count entries, so nothing is allocated per frame.</summary>
+        public static Status PositionsOf(Player[] players, int count, IntPtr[] handles, uint first, uint vertexCount, float[] xyz, int stride)
+        {
+            for (int k = 0; k < count; k++) handles[k] = players[k].Handle;
+            return Native.qv_players_positions(handles, new UIntPtr((ulong)count), first, vertexCount, xyz, new UIntPtr((ulong)xyz.LongLength), new UIntPtr((ulong)stride));
         }
 
         /// <summary>Unit normals of all vertices; positions = this frame's positions (or null).</summary>

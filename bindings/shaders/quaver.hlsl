@@ -1,9 +1,9 @@
-// quaver vertex reconstruction on the GPU: p = p_rest + U q (see quaver.wgsl for the
-// buffer contents). Shader model 5.0+. Not compiled in this repository's tests (no
-// HLSL compiler here); it mirrors quaver.wgsl and quaver.vert.glsl line for line, which
-// naga validates.
+// quaver vertex reconstruction on the GPU: p = p_rest + U q, from any basis layout (see
+// quaver.wgsl for the buffer contents and the element formula). Shader model 5.0+.
+// tests/embedding.rs compiles it with glslangValidator's HLSL front end (both entry
+// points); it mirrors quaver.wgsl and quaver.vert.glsl, which naga validates.
 
-StructuredBuffer<float> quaver_basis : register(t0);
+StructuredBuffer<uint> quaver_basis : register(t0);
 StructuredBuffer<float> quaver_rest : register(t1);
 StructuredBuffer<float> quaver_q : register(t2);
 // The normal basis (vs_main_normals only): n = normalize(n_rest + N q).
@@ -15,17 +15,33 @@ cbuffer QuaverParams : register(b0)
     float4x4 view_projection;
     uint reduced_dim;
     uint q_offset;
+    // qv_basis_layout, strides in elements; element_f16 = 1 for QV_ELEMENT_F16.
+    uint block;
+    uint block_stride;
+    uint mode_stride;
+    uint axis_stride;
+    uint lane_stride;
+    uint element_f16;
 };
+
+float quaver_element(uint v, uint i, uint a)
+{
+    uint e = (v / block) * block_stride + i * mode_stride + a * axis_stride + (v % block) * lane_stride;
+    if (element_f16 != 0)
+    {
+        uint word = quaver_basis[e >> 1];
+        return f16tof32((e & 1) == 1 ? (word >> 16) : (word & 0xFFFF));
+    }
+    return asfloat(quaver_basis[e]);
+}
 
 float3 quaver_position(uint v)
 {
     float3 p = float3(quaver_rest[3 * v], quaver_rest[3 * v + 1], quaver_rest[3 * v + 2]);
-    uint row = 3 * reduced_dim * v;
     for (uint i = 0; i < reduced_dim; i++)
     {
         float qi = quaver_q[q_offset + i];
-        uint at = row + 3 * i;
-        p += qi * float3(quaver_basis[at], quaver_basis[at + 1], quaver_basis[at + 2]);
+        p += qi * float3(quaver_element(v, i, 0), quaver_element(v, i, 1), quaver_element(v, i, 2));
     }
     return p;
 }

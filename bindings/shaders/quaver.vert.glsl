@@ -1,16 +1,33 @@
 #version 450
-// quaver vertex reconstruction on the GPU: p = p_rest + U q (see quaver.wgsl for the
-// buffer contents; the layout is the same std430 float arrays). Define QUAVER_NORMALS
-// to also reconstruct normals from the portrait's normal basis (bindings 4 and 5).
+// quaver vertex reconstruction on the GPU: p = p_rest + U q, from any basis layout (see
+// quaver.wgsl for the buffer contents and the element formula; the same std430 arrays,
+// U as uint words). Define QUAVER_NORMALS to also reconstruct normals from the
+// portrait's normal basis (bindings 4 and 5).
 
-layout(std430, set = 0, binding = 0) readonly buffer QuaverBasis { float quaver_basis[]; };
+layout(std430, set = 0, binding = 0) readonly buffer QuaverBasis { uint quaver_basis[]; };
 layout(std430, set = 0, binding = 1) readonly buffer QuaverRest { float quaver_rest[]; };
 layout(std430, set = 0, binding = 2) readonly buffer QuaverQ { float quaver_q[]; };
 layout(std140, set = 0, binding = 3) uniform QuaverParams {
     mat4 view_projection;
     uint reduced_dim;
     uint q_offset;
+    // qv_basis_layout, strides in elements; element_f16 = 1 for QV_ELEMENT_F16.
+    uint block;
+    uint block_stride;
+    uint mode_stride;
+    uint axis_stride;
+    uint lane_stride;
+    uint element_f16;
 };
+
+float quaver_element(uint v, uint i, uint a) {
+    uint e = (v / block) * block_stride + i * mode_stride + a * axis_stride + (v % block) * lane_stride;
+    if (element_f16 != 0u) {
+        vec2 pair = unpackHalf2x16(quaver_basis[e >> 1u]);
+        return (e & 1u) == 1u ? pair.y : pair.x;
+    }
+    return uintBitsToFloat(quaver_basis[e]);
+}
 
 layout(location = 0) out vec3 world;
 #ifdef QUAVER_NORMALS
@@ -32,11 +49,9 @@ vec3 quaver_normal(uint v) {
 
 vec3 quaver_position(uint v) {
     vec3 p = vec3(quaver_rest[3u * v], quaver_rest[3u * v + 1u], quaver_rest[3u * v + 2u]);
-    uint row = 3u * reduced_dim * v;
     for (uint i = 0u; i < reduced_dim; i++) {
         float qi = quaver_q[q_offset + i];
-        uint at = row + 3u * i;
-        p += qi * vec3(quaver_basis[at], quaver_basis[at + 1u], quaver_basis[at + 2u]);
+        p += qi * vec3(quaver_element(v, i, 0u), quaver_element(v, i, 1u), quaver_element(v, i, 2u));
     }
     return p;
 }

@@ -1,4 +1,7 @@
 /* C-side tests of libquaver, driven by tests/c_abi.rs:
+ *   qv_test batch PORTRAIT                      many players in one qv_players_positions
+ *                                               call: each gets its own positions, and
+ *                                               every argument error; the basis layout
  *   qv_test script PORTRAIT "e0 a0.016 p ..."  play a script, print positions (hex floats)
  *   qv_test errors PORTRAIT                     every error path through the C ABI
  *   qv_test prefixes PORTRAIT                   every truncated prefix, each in its own
@@ -366,6 +369,8 @@ static int run_noalloc(const char *path) {
         CHECK_STATUS(qv_player_positions(player, 0, info.vertex_count, xyz, 3 * (size_t)info.vertex_count), QV_OK);
         CHECK_STATUS(qv_player_normals(player, xyz, 3 * (size_t)info.vertex_count, 0, info.vertex_count, normals, 3 * (size_t)info.vertex_count), QV_OK);
         CHECK_STATUS(qv_player_bounds(player, &box), QV_OK);
+        const qv_player *const two[2] = {player, player};
+        CHECK_STATUS(qv_players_positions(two, 2, 0, info.vertex_count / 2, xyz, 3 * (size_t)info.vertex_count, 3 * (size_t)(info.vertex_count / 2)), QV_OK);
     }
     (void)qv_player_advance(player, -1.0f); /* error paths must not allocate either */
     (void)qv_portrait_open(data, size - 3, &p);
@@ -378,13 +383,76 @@ static int run_noalloc(const char *path) {
 }
 #endif
 
+/* Positions of three players, batched against one call each, bit for bit; the batch's
+ * argument errors; qv_portrait_basis_layout against the rest positions. */
+static int run_batch(const char *path) {
+    size_t size;
+    void *data = read_file(path, &size);
+    const qv_portrait *p;
+    CHECK_STATUS(qv_portrait_open(data, size, &p), QV_OK);
+    qv_portrait_info info;
+    CHECK_STATUS(qv_portrait_get_info(p, &info), QV_OK);
+    qv_player *players[3];
+    void *memory[3];
+    for (int k = 0; k < 3; k++) {
+        memory[k] = new_player(p, &players[k]);
+        CHECK_STATUS(qv_player_excite(players[k], (uint32_t)k % info.excitation_count), QV_OK);
+        CHECK_STATUS(qv_player_advance(players[k], 0.01f * (float)(k + 1)), QV_OK);
+    }
+    size_t n = 3 * (size_t)info.vertex_count, stride = n + 3;
+    float *batch = malloc(sizeof(float) * 3 * stride);
+    float *alone = malloc(sizeof(float) * n);
+    CHECK(batch != NULL && alone != NULL);
+    const qv_player *const handles[3] = {players[0], players[1], players[2]};
+    CHECK_STATUS(qv_players_positions(handles, 3, 0, info.vertex_count, batch, 3 * stride, stride), QV_OK);
+    for (int k = 0; k < 3; k++) {
+        CHECK_STATUS(qv_player_positions(players[k], 0, info.vertex_count, alone, n), QV_OK);
+        CHECK(memcmp(alone, batch + (size_t)k * stride, sizeof(float) * n) == 0);
+    }
+    CHECK_STATUS(qv_players_positions(NULL, 3, 0, info.vertex_count, batch, 3 * stride, stride), QV_ERROR_NULL_POINTER);
+    CHECK_STATUS(qv_players_positions(handles, 3, 0, info.vertex_count, NULL, 3 * stride, stride), QV_ERROR_NULL_POINTER);
+    CHECK_STATUS(qv_players_positions(handles, 3, 0, info.vertex_count, batch, 3 * stride - 4, stride), QV_ERROR_BUFFER_TOO_SMALL);
+    CHECK_STATUS(qv_players_positions(handles, 3, 0, info.vertex_count, batch, 3 * stride, n - 1), QV_ERROR_OUT_OF_RANGE);
+    CHECK_STATUS(qv_players_positions(handles, QV_MAX_BATCH + 1, 0, 1, batch, 3 * stride, stride), QV_ERROR_OUT_OF_RANGE);
+    CHECK_STATUS(qv_players_positions(handles, 3, 1, info.vertex_count, batch, 3 * stride, stride), QV_ERROR_OUT_OF_RANGE);
+    CHECK_STATUS(qv_players_positions(handles, 0, 0, info.vertex_count, batch, 0, stride), QV_OK);
+    /* A player of another portrait (the same bytes copied elsewhere) in the batch. */
+    void *copy = aligned_alloc(QV_PORTRAIT_ALIGNMENT, (size + 15) / 16 * 16);
+    CHECK(copy != NULL);
+    memcpy(copy, data, size);
+    const qv_portrait *other;
+    CHECK_STATUS(qv_portrait_open(copy, size, &other), QV_OK);
+    qv_player *stranger;
+    void *stranger_memory = new_player(other, &stranger);
+    const qv_player *const mixed[2] = {players[0], stranger};
+    CHECK_STATUS(qv_players_positions(mixed, 2, 0, info.vertex_count, batch, 3 * stride, stride), QV_ERROR_PORTRAIT_MISMATCH);
+    CHECK(strcmp(qv_status_str(QV_ERROR_PORTRAIT_MISMATCH), "players of different portraits") == 0);
+    /* The layout description points at the portrait's own rest positions. */
+    qv_basis_layout layout;
+    CHECK_STATUS(qv_portrait_basis_layout(p, &layout), QV_OK);
+    CHECK(layout.vertex_count == info.vertex_count && layout.reduced_dim == info.reduced_dim && layout.rest_vertex_stride == 12);
+    CHECK(layout.block >= 1 && layout.mode_stride > 0 && layout.axis_stride > 0);
+    CHECK_STATUS(qv_portrait_rest_positions(p, alone, n), QV_OK);
+    CHECK(memcmp(alone, layout.rest, sizeof(float) * n) == 0);
+    CHECK_STATUS(qv_portrait_basis_layout(p, NULL), QV_ERROR_NULL_POINTER);
+    free(stranger_memory);
+    free(copy);
+    for (int k = 0; k < 3; k++) free(memory[k]);
+    free(batch);
+    free(alone);
+    free(data);
+    printf("batch: ok\n");
+    return 0;
+}
+
 int main(int argc, char **argv) {
     if (argc >= 4 && strcmp(argv[1], "script") == 0) return run_script(argv[2], argv[3]);
     if (argc >= 3 && strcmp(argv[1], "errors") == 0) return run_errors(argv[2]);
     if (argc >= 3 && strcmp(argv[1], "prefixes") == 0) return run_prefixes(argv[2]);
+    if (argc >= 3 && strcmp(argv[1], "batch") == 0) return run_batch(argv[2]);
 #ifdef QV_WRAP_ALLOC
     if (argc >= 3 && strcmp(argv[1], "noalloc") == 0) return run_noalloc(argv[2]);
 #endif
-    fprintf(stderr, "usage: qv_test script|errors|prefixes|noalloc PORTRAIT [SCRIPT]\n");
+    fprintf(stderr, "usage: qv_test script|errors|prefixes|batch|noalloc PORTRAIT [SCRIPT]\n");
     return 2;
 }

@@ -71,6 +71,8 @@ static class QuaverTest
             BasisLayout layout;
             Check(portrait.Basis(out layout) == Status.Ok && layout.ReducedDim == portrait.ReducedDim && layout.BasisModeStride == 12, "basis layout");
             Check(portrait.Info.HasNormalBasis == 1 && layout.NormalRest != IntPtr.Zero && layout.NormalBasis != IntPtr.Zero, "normal basis pointers");
+            BasisDescription strides;
+            Check(portrait.BasisStrides(out strides) == Status.Ok && strides.Block == 1 && strides.ModeStride == 12 && strides.Basis == layout.Basis, "basis strides");
             var xyz = new float[3 * portrait.VertexCount];
             var normals = new float[3 * portrait.VertexCount];
             var shortBuffer = new float[2];
@@ -101,9 +103,36 @@ static class QuaverTest
             }
             long allocated = GC.GetAllocatedBytesForCurrentThread() - before;
             Check(allocated == 0, "managed bytes allocated in 5000 frames: " + allocated);
+            // Instances: a batch gives each player's own positions, without allocating.
+            using (var other = new Player(portrait))
+            {
+                other.Excite(1); other.Advance(0.02f);
+                var both = new[] { player, other };
+                var handles = new IntPtr[2];
+                int stride = xyz.Length + 5;
+                var batch = new float[stride + xyz.Length];
+                var alone = new float[xyz.Length];
+                Check(Player.PositionsOf(both, 2, handles, 0, portrait.VertexCount, batch, stride) == Status.Ok, "batched positions");
+                for (int k = 0; k < 2; k++)
+                {
+                    Check(both[k].Positions(alone) == Status.Ok, "positions alone");
+                    for (int i = 0; i < alone.Length; i++) Check(batch[k * stride + i] == alone[i], "batched positions equal single ones");
+                }
+                BatchFrames(both, handles, portrait.VertexCount, batch, stride, 10);
+                long batchBefore = GC.GetAllocatedBytesForCurrentThread();
+                BatchFrames(both, handles, portrait.VertexCount, batch, stride, 1000);
+                long batchAllocated = GC.GetAllocatedBytesForCurrentThread() - batchBefore;
+                Check(batchAllocated == 0, "managed bytes allocated in 1000 batched calls: " + batchAllocated);
+            }
+
             Console.WriteLine("csharp: all checks passed, 0 managed bytes allocated in 5000 frames");
         }
         return 0;
+    }
+
+    static void BatchFrames(Player[] players, IntPtr[] handles, uint vertices, float[] xyz, int stride, int frames)
+    {
+        for (int frame = 0; frame < frames; frame++) Player.PositionsOf(players, players.Length, handles, 0, vertices, xyz, stride);
     }
 
     static int Main(string[] args)

@@ -55,7 +55,7 @@ fn play(p: *const qv_portrait, script: &[u8]) {
         let mut q = vec![0.0f32; info.reduced_dim as usize];
         for op in script.chunks(2) {
             let (kind, arg) = (op[0], op.get(1).copied().unwrap_or(0));
-            let status = match kind % 8 {
+            let status = match kind % 10 {
                 0 => qv_player_excite(player, arg as u32 % (info.excitation_count + 1)),
                 1 => qv_player_advance(player, arg as f32 / 255.0 * 0.2),
                 2 => qv_player_advance(player, [f32::NAN, -1.0, f32::INFINITY, 1e30, 0.0][arg as usize % 5]),
@@ -76,6 +76,21 @@ fn play(p: *const qv_portrait, script: &[u8]) {
                     assert!(normals.iter().all(|x| x.is_finite()), "non-finite normal");
                     s
                 }
+                8 => {
+                    // Two players of the portrait: the same one twice.
+                    let first = arg as u32 % (info.vertex_count + 1);
+                    let count = info.vertex_count - first;
+                    let stride = 3 * count as usize + (arg % 3) as usize;
+                    let both = [player.cast_const(), player.cast_const()];
+                    let mut out = vec![0.0f32; 2 * stride];
+                    let s = qv_players_positions(both.as_ptr(), 2, first, count, out.as_mut_ptr(), out.len(), stride);
+                    assert!(s != qv_status::QV_OK || out.iter().all(|x| x.is_finite()), "non-finite batched position");
+                    s
+                }
+                9 => {
+                    let mut layout = std::mem::MaybeUninit::<qv_basis_layout>::uninit();
+                    qv_portrait_basis_layout(p, layout.as_mut_ptr())
+                }
                 _ => {
                     let mut b = qv_bounds::default();
                     let s = qv_player_bounds(player, &mut b);
@@ -83,7 +98,7 @@ fn play(p: *const qv_portrait, script: &[u8]) {
                     s
                 }
             };
-            assert!((status as u32) < 15, "unknown status");
+            assert!((status as u32) < 17, "unknown status");
         }
         assert_eq!(qv_player_positions(player, 0, info.vertex_count, xyz.as_mut_ptr(), xyz.len()), qv_status::QV_OK);
         assert!(xyz.iter().all(|x| x.is_finite()), "non-finite position");
