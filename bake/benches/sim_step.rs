@@ -1,6 +1,7 @@
-//! Simulator cost for about 1k, 10k and 50k tets: time per backward-Euler step and per
+//! Simulator cost for about 800 to 50k tets: time per backward-Euler step and per
 //! Newton iteration, next to faer's numeric Cholesky of the same matrix alone (the floor
-//! of this method), all measured in one run.
+//! of this method), with the closed-form PSD projection of the element Hessians and, in
+//! the same run, the numerical 9×9 eigen-decomposition it replaced.
 //!
 //!     cargo bench -p quaver-bake --bench sim_step
 
@@ -9,16 +10,22 @@ use std::time::Instant;
 use glam::DVec3;
 use quaver_bake::sim::fem::Region;
 use quaver_bake::sim::generate::beam;
-use quaver_bake::sim::material::{Material, Model};
+use quaver_bake::sim::material::{Material, Model, Projection};
 use quaver_bake::sim::{FemSimulator, SimConfig, Simulator};
 
 fn main() {
-    println!("| tets | free DOFs | nonzeros (lower) | ms / step | Newton its / step | ms / iteration | ms / factorisation | factorisation share |");
-    println!("| --- | --- | --- | --- | --- | --- | --- | --- |");
-    for cells in [3usize, 7, 12] {
+    println!("| projection | tets | free DOFs | nonzeros (lower) | ms / step | Newton its / step | ms / iteration | ms / factorisation | iteration / factorisation |");
+    println!("| --- | --- | --- | --- | --- | --- | --- | --- | --- |");
+    // QUAVER_SIM_CELLS=4 picks sizes (cells through the beam), e.g. to profile one.
+    let sizes: Vec<usize> = std::env::var("QUAVER_SIM_CELLS").map_or(vec![3, 4, 7, 12], |v| v.split(',').filter_map(|s| s.trim().parse().ok()).collect());
+    let only_analytic = std::env::var_os("QUAVER_SIM_ANALYTIC_ONLY").is_some();
+    let projections: &[Projection] = if only_analytic { &[Projection::Analytic] } else { &[Projection::Analytic, Projection::Numerical] };
+    for (cells, projection) in sizes.into_iter().flat_map(|c| projections.iter().map(move |&p| (c, p))) {
         let mesh = beam(0.5, 0.1, 0.1, cells);
         let tets = mesh.tets.len();
-        let mut config = SimConfig::new(Material::new(Model::StableNeoHookean, 1e5, 0.4).unwrap(), 1000.0, 1.0 / 60.0);
+        let mut material = Material::new(Model::StableNeoHookean, 1e5, 0.4).unwrap();
+        material.projection = projection;
+        let mut config = SimConfig::new(material, 1000.0, 1.0 / 60.0);
         config.fixed = vec![Region::Box { min: DVec3::splat(-1.0), max: DVec3::new(1e-9, 1.0, 1.0) }];
         let mut sim = FemSimulator::new(mesh, config).unwrap();
         let kick: Vec<DVec3> = sim.rest_positions().iter().zip(sim.masses()).map(|(p, m)| DVec3::new(0.0, 1.0, 0.0) * (m * p.x * 2.0)).collect();
@@ -33,14 +40,14 @@ fn main() {
         let per_iteration_s = start.elapsed().as_secs_f64() / iterations as f64;
         let factor_s = sim.time_factorization(3).unwrap();
         println!(
-            "| {tets} | {} | {} | {:.1} | {:.1} | {:.1} | {:.1} | {:.0}% |",
+            "| {projection:?} | {tets} | {} | {} | {:.1} | {:.1} | {:.1} | {:.1} | {:.2} |",
             sim.free_dofs(),
             sim.pattern_nonzeros(),
             step_s * 1e3,
             iterations as f64 / steps as f64,
             per_iteration_s * 1e3,
             factor_s * 1e3,
-            100.0 * factor_s / per_iteration_s
+            per_iteration_s / factor_s
         );
     }
 }

@@ -17,12 +17,22 @@ pub enum Model {
     Corotational,
 }
 
+/// How the Hessian is made positive semi-definite.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Projection {
+    /// In closed form from the SVD of F (the default).
+    Analytic,
+    /// By a numerical 9×9 eigen-decomposition: the method before, to measure against.
+    Numerical,
+}
+
 /// Material: model and Lamé parameters (Pa), from Young's modulus and Poisson's ratio.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Material {
     pub model: Model,
     pub mu_pa: f64,
     pub lambda_pa: f64,
+    pub projection: Projection,
 }
 
 impl Material {
@@ -36,7 +46,7 @@ impl Material {
         }
         let e = youngs_modulus_pa;
         let nu = poisson_ratio;
-        Ok(Self { model, mu_pa: e / (2.0 * (1.0 + nu)), lambda_pa: e * nu / ((1.0 + nu) * (1.0 - 2.0 * nu)) })
+        Ok(Self { model, mu_pa: e / (2.0 * (1.0 + nu)), lambda_pa: e * nu / ((1.0 + nu) * (1.0 - 2.0 * nu)), projection: Projection::Analytic })
     }
 
     /// Energy density Ψ(F) in J/m³.
@@ -71,20 +81,83 @@ impl Material {
         }
     }
 
-    /// PSD-projected ∂²Ψ/∂F², acting on column-major vec(F).
+    /// PSD-projected ∂²Ψ/∂F², acting on column-major vec(F), in closed form: from the
+    /// SVD of F, the nine eigenpairs of Smith, de Goes and Kim, "Analytic Eigensystems for
+    /// Isotropic Distortion Energies" (TOG 2019), each negative eigenvalue clamped.
     pub fn hessian(&self, f: &Matrix3<f64>) -> Matrix9 {
         match self.model {
-            Model::StableNeoHookean => {
-                let (mu, lam) = (self.mu_pa, self.lambda_pa + self.mu_pa);
-                let j = f.determinant();
-                let g = vec9(&cofactor(f));
-                let mut h = Matrix9::identity() * mu + g * g.transpose() * lam;
-                h += determinant_hessian(f) * (lam * (j - 1.0) - mu);
-                project_psd(h)
-            }
+            Model::StableNeoHookean if self.projection == Projection::Numerical => self.hessian_numerical(f),
+            Model::StableNeoHookean => stable_neo_hookean_hessian(f, self.mu_pa, self.lambda_pa + self.mu_pa),
             Model::Corotational => corotational_hessian(f, self.mu_pa, self.lambda_pa),
         }
     }
+
+    /// The same projection by a numerical 9×9 eigen-decomposition: what `hessian` was
+    /// before the closed form, kept to measure against (`benches/sim_step.rs`) and to
+    /// test the closed form.
+    pub fn hessian_numerical(&self, f: &Matrix3<f64>) -> Matrix9 {
+        match self.model {
+            Model::StableNeoHookean => project_psd(stable_neo_hookean_exact(f, self.mu_pa, self.lambda_pa + self.mu_pa)),
+            Model::Corotational => corotational_hessian(f, self.mu_pa, self.lambda_pa),
+        }
+    }
+}
+
+/// ∂²Ψ/∂F² of stable Neo-Hookean Ψ = μ/2 (‖F‖² − 3) − μ (J − 1) + λ/2 (J − 1)², unprojected:
+/// μ I + λ g gᵀ + (λ (J − 1) − μ) ∂²J/∂F², g = vec(cof F).
+fn stable_neo_hookean_exact(f: &Matrix3<f64>, mu: f64, lam: f64) -> Matrix9 {
+    let j = f.determinant();
+    let g = vec9(&cofactor(f));
+    Matrix9::identity() * mu + g * g.transpose() * lam + determinant_hessian(f) * (lam * (j - 1.0) - mu)
+}
+
+/// The exact Hessian with its negative eigenvalues removed: H − Σ_{λₖ<0} λₖ eₖ eₖᵀ over
+/// the closed-form eigenpairs at F = U Σ Vᵀ (U, V rotations, σ₃ negative when inverted):
+/// per pair of axes (a, b) with c the third, the twist vec(U (eₐe_bᵀ − e_beₐᵀ) Vᵀ)/√2 with
+/// eigenvalue μ + s σ_c and the flip vec(U (eₐe_bᵀ + e_beₐᵀ) Vᵀ)/√2 with μ − s σ_c, where
+/// s = λ (J − 1) − μ; and three scalings vec(U diag(w) Vᵀ) from the eigenvectors w of
+/// μ I + λ ĝ ĝᵀ + s [[0, σ₃, σ₂], [σ₃, 0, σ₁], [σ₂, σ₁, 0]], ĝ = (σ₂σ₃, σ₁σ₃, σ₁σ₂).
+fn stable_neo_hookean_hessian(f: &Matrix3<f64>, mu: f64, lam: f64) -> Matrix9 {
+    let h = stable_neo_hookean_exact(f, mu, lam);
+    let Some((u, sigma, v)) = rotation_svd(f) else {
+        // Only a non-finite F gets here; μ I is positive and keeps Newton defined.
+        return Matrix9::identity() * mu;
+    };
+    let s = lam * (sigma.product() - 1.0) - mu;
+    let mut negative: [(f64, SMatrix<f64, 9, 1>); 9] = [(0.0, SMatrix::zeros()); 9];
+    let mut count = 0;
+    let mut add = |eigenvalue: f64, m: Matrix3<f64>| {
+        if eigenvalue < 0.0 {
+            negative[count] = (eigenvalue, vec9(&(u * m * v.transpose())));
+            count += 1;
+        }
+    };
+    for (a, b, c) in [(1, 2, 0), (0, 2, 1), (0, 1, 2)] {
+        let mut twist = Matrix3::zeros();
+        twist[(a, b)] = std::f64::consts::FRAC_1_SQRT_2;
+        twist[(b, a)] = -std::f64::consts::FRAC_1_SQRT_2;
+        let mut flip = twist;
+        flip[(b, a)] = std::f64::consts::FRAC_1_SQRT_2;
+        add(mu + s * sigma[c], twist);
+        add(mu - s * sigma[c], flip);
+    }
+    let g = Vector3::new(sigma[1] * sigma[2], sigma[0] * sigma[2], sigma[0] * sigma[1]);
+    let coupling = Matrix3::new(0.0, sigma[2], sigma[1], sigma[2], 0.0, sigma[0], sigma[1], sigma[0], 0.0);
+    let scaling = Matrix3::identity() * mu + g * g.transpose() * lam + coupling * s;
+    // Positive definite (Sylvester: leading minors > 0), as it is near rest: nothing to
+    // clamp, no eigenvectors needed.
+    let minors = [scaling[(0, 0)], scaling.fixed_view::<2, 2>(0, 0).determinant(), scaling.determinant()];
+    if minors.iter().any(|&m| !(m > 0.0)) {
+        let eig = nalgebra::SymmetricEigen::new(scaling);
+        for k in 0..3 {
+            add(eig.eigenvalues[k], Matrix3::from_diagonal(&eig.eigenvectors.column(k).into_owned()));
+        }
+    }
+    let mut h = (h + h.transpose()) * 0.5;
+    for (eigenvalue, e) in &negative[..count] {
+        h -= e * e.transpose() * *eigenvalue;
+    }
+    h
 }
 
 /// H = 2μI + λ r rᵀ + (λ(tr S − 3) − 2μ) ∂R/∂F, with ∂R/∂F = Σ 2/(σᵢ+σⱼ) tᵢⱼtᵢⱼᵀ over the
@@ -216,6 +289,35 @@ mod tests {
                     assert!((numeric.as_slice()[i] - h[(i, k)]).abs() < 1e-4 * h.norm(), "{model:?} ({i}, {k})");
                 }
             }
+        }
+    }
+
+    /// The closed-form projection is the numerical one: on random deformation gradients,
+    /// inverted ones, flat ones and rest.
+    #[test]
+    fn the_closed_form_projection_equals_the_numerical_one() {
+        let mut seed = 7u64;
+        let mut next = || {
+            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+        };
+        let m = Material::new(Model::StableNeoHookean, 1e5, 0.45).unwrap();
+        let mut cases: Vec<Matrix3<f64>> =
+            vec![Matrix3::identity(), Matrix3::from_diagonal(&Vector3::new(1.5, 0.7, 0.01)), Matrix3::from_diagonal(&Vector3::new(2.0, 2.0, 2.0))];
+        for n in 0..400 {
+            let scale = [0.2, 0.6, 1.5][n % 3];
+            let mut f = Matrix3::identity() + Matrix3::from_fn(|_, _| scale * next());
+            if n % 4 == 0 {
+                f.set_column(0, &(-f.column(0))); // inverted
+            }
+            cases.push(f);
+        }
+        for f in cases {
+            let (closed, numerical) = (m.hessian(&f), m.hessian_numerical(&f));
+            let scale = numerical.norm().max(m.mu_pa);
+            assert!((closed - numerical).norm() <= 1e-9 * scale, "F = {f}: differ by {:.3e} of {scale:.3e}", (closed - numerical).norm());
+            let eigenvalues = nalgebra::SymmetricEigen::new(closed).eigenvalues;
+            assert!(eigenvalues.iter().all(|&l| l >= -1e-9 * scale), "not PSD: {eigenvalues}");
         }
     }
 
