@@ -171,14 +171,23 @@ impl<'p, 'b> Player<'p, 'b> {
     }
 
     /// The current IRF ended: pick the nearest continuation of the current force, or
-    /// come to rest when close enough to R_k (or when the force has no continuations).
+    /// come to rest when close enough to R_k, when the force has no continuations, or
+    /// when R_k is nearer than every continuation's start (rest is one more candidate
+    /// of the lookup: the walks stop their chains near rest, so a state that small is
+    /// closer to rest than to any recorded motion).
     fn continue_from_current(&mut self) -> QvResult<()> {
         let force = self.state.force;
         let (_, count) = self.portrait.continuations(force).ok_or(Status::QV_ERROR_MALFORMED)?;
-        if count == 0 || self.rest_distance()? <= self.portrait.meta().rest_tolerance {
+        let rest = self.rest_distance()?;
+        if count == 0 || rest <= self.portrait.meta().rest_tolerance {
             return self.enter_rest();
         }
-        self.enter_nearest(self.portrait.meta().excitation_count.checked_add(force).ok_or(Status::QV_ERROR_MALFORMED)?, force)
+        let entry = self.portrait.meta().excitation_count.checked_add(force).ok_or(Status::QV_ERROR_MALFORMED)?;
+        let (j, d2) = self.nearest(entry)?;
+        if rest * rest <= d2 {
+            return self.enter_rest();
+        }
+        self.enter(j, force)
     }
 
     fn rest_distance(&self) -> QvResult<f32> {
@@ -195,13 +204,25 @@ impl<'p, 'b> Player<'p, 'b> {
     /// Starts the IRF of palette entry `entry` (an excitation, or E + force) nearest
     /// the current state.
     fn enter_nearest(&mut self, entry: u32, force: u32) -> QvResult<()> {
+        let (j, _) = self.nearest(entry)?;
+        self.enter(j, force)
+    }
+
+    /// The IRF of palette entry `entry` whose start is nearest the current state, and
+    /// its squared distance.
+    fn nearest(&self, entry: u32) -> QvResult<(u32, f32)> {
+        let (first, _) = self.portrait.entry_irfs(entry).ok_or(Status::QV_ERROR_MALFORMED)?;
+        let (offset, d2, _) = lookup::nearest_in(&self.portrait, entry, self.current()).ok_or(Status::QV_ERROR_MALFORMED)?;
+        Ok((first.checked_add(offset).ok_or(Status::QV_ERROR_MALFORMED)?, d2))
+    }
+
+    /// Starts IRF `j` under `force`, keeping the mismatch of the current state to its
+    /// start (blended away at rate λ).
+    fn enter(&mut self, j: u32, force: u32) -> QvResult<()> {
         let portrait = self.portrait;
         let r = portrait.reduced_dim();
-        let (first, _) = portrait.entry_irfs(entry).ok_or(Status::QV_ERROR_MALFORMED)?;
         let (delta, rest) = self.buffer.split_at_mut(2 * r);
         let current = rest.get(..2 * r).ok_or(Status::QV_ERROR_MALFORMED)?;
-        let (offset, _, _) = lookup::nearest_in(&portrait, entry, current).ok_or(Status::QV_ERROR_MALFORMED)?;
-        let j = first.checked_add(offset).ok_or(Status::QV_ERROR_MALFORMED)?;
         let irf = portrait.irf(j).ok_or(Status::QV_ERROR_MALFORMED)?;
         let start = portrait.start_states(j, 1).ok_or(Status::QV_ERROR_MALFORMED)?;
         for ((d, &c), &s) in delta.iter_mut().zip(current).zip(start) {

@@ -13,8 +13,8 @@ use rayon::prelude::*;
 use crate::aligned::AlignedBytes;
 use crate::error::{Error, Result};
 use crate::pack::{self, Entry, ExcitationData, ForceData, IrfData, PackOptions, PortraitData};
-use crate::reduce::{mass_pca, Basis, Snapshots};
-use crate::sample::{Checkpoints, RecordedIrf, Sampler};
+use crate::reduce::{mass_pca, with_rest, Basis, Snapshots};
+use crate::sample::{library_runs, Checkpoints, RecordedIrf, Run, Sampler};
 use crate::scene::{Scene, Setup};
 use crate::sim::Simulator;
 
@@ -36,14 +36,21 @@ pub struct BakeReport {
     pub seconds_sampling: f64,
     pub seconds_reduction: f64,
     pub seconds_tabulation: f64,
+    /// Runs (walks and hits from rest) simulated in this bake, and resumed from
+    /// checkpoints.
     pub walks_run: usize,
     pub walks_resumed: usize,
+    /// The (excitation, force) pairs recorded from rest, by name.
+    pub from_rest: Vec<(String, String)>,
     pub simulated_steps: usize,
     /// Samples (of walks simulated in this run) with a vertex inside the contact band.
     pub contact_samples: usize,
     pub excitation_irfs: usize,
     pub continuation_irfs: usize,
     pub r: usize,
+    /// Modes spanning the rest states (the rest are PCA modes of the motion).
+    pub rest_modes: usize,
+    /// Captured fraction of the motion's energy for 1, 2, … PCA modes.
     pub captured: Vec<f64>,
     pub tau_c_s: f32,
     pub lambda_per_s: f32,
@@ -71,12 +78,14 @@ fn bar(quiet: bool, len: u64, message: &str) -> ProgressBar {
     b
 }
 
-/// Every sampled displacement, streamed walk by walk from the checkpoint files (so only
-/// one walk's trajectories are in memory at a time), after the rest states.
+/// Every sampled displacement as motion about the rest state of the force it plays
+/// under, streamed run by run from the checkpoint files (so only one run's
+/// trajectories are in memory at a time).
 struct WalkSnapshots<'a> {
     checkpoints: &'a Checkpoints,
-    walks: usize,
-    extra: &'a [Vec<f32>],
+    runs: &'a [Run],
+    rest_u: &'a [Vec<f32>],
+    excitation_force: &'a [usize],
     dimension: usize,
 }
 
@@ -86,14 +95,16 @@ impl Snapshots for WalkSnapshots<'_> {
     }
     fn for_each(&self, visit: &mut dyn FnMut(usize, &[f32])) {
         let mut s = 0;
-        for u in self.extra {
-            visit(s, u);
-            s += 1;
-        }
-        for w in 0..self.walks {
-            for irf in self.checkpoints.load(w).map(|(irfs, _)| irfs).unwrap_or_default() {
+        let mut motion = vec![0.0f32; self.dimension];
+        for &run in self.runs {
+            for irf in self.checkpoints.load(run).map(|(irfs, _)| irfs).unwrap_or_default() {
+                let force = match irf.entry {
+                    Entry::Excitation(e) => self.excitation_force[e as usize],
+                    Entry::Continuation(k) => k as usize,
+                };
                 for u in irf.u.chunks_exact(self.dimension) {
-                    visit(s, u);
+                    motion.iter_mut().zip(u).zip(&self.rest_u[force]).for_each(|((m, x), r)| *m = x - r);
+                    visit(s, &motion);
                     s += 1;
                 }
             }
@@ -139,9 +150,24 @@ fn stage<S: Simulator>(scene: &Scene, setup: Setup<S>) -> Result<Stage<S>> {
     Ok(Stage { setup, rest_states, rest_u, mass })
 }
 
+/// The runs of a library of `walks` walks: the hits from rest (when the scene records
+/// them), then the walks.
+fn runs<S>(scene: &Scene, setup: &Setup<S>, walks: usize) -> Vec<Run> {
+    library_runs(scene.sampling.from_rest, scene.excitations.len(), &setup.excitation_force, walks)
+}
+
+/// The runs of `runs` without a readable checkpoint, named.
+fn missing(checkpoints: &Checkpoints, runs: &[Run]) -> Vec<String> {
+    runs.iter().filter(|&&run| checkpoints.load(run).is_none()).map(|run| run.to_string()).collect()
+}
+
 fn reduce<S>(scene: &Scene, stage: &Stage<S>, checkpoints: &Checkpoints) -> Basis {
-    let snapshots = WalkSnapshots { checkpoints, walks: scene.sampling.walks, extra: &stage.rest_u, dimension: stage.mass.len() };
-    mass_pca(&snapshots, &stage.mass, scene.reduction.max_r, scene.reduction.energy_tolerance, scene.reduction.power_iterations, scene.sampling.seed)
+    let runs = runs(scene, &stage.setup, scene.sampling.walks);
+    let snapshots =
+        WalkSnapshots { checkpoints, runs: &runs, rest_u: &stage.rest_u, excitation_force: &stage.setup.excitation_force, dimension: stage.mass.len() };
+    let max_r = scene.reduction.max_r;
+    let motion = mass_pca(&snapshots, &stage.mass, max_r, scene.reduction.energy_tolerance, scene.reduction.power_iterations, scene.sampling.seed);
+    with_rest(motion, &stage.rest_u, &stage.mass, max_r)
 }
 
 /// One point of a sweep: a portrait made from the same sampled walks with one knob turned.
@@ -192,18 +218,32 @@ pub struct Sweep {
 /// `output`'s checkpoint directory (no simulation is rerun).
 pub fn variants<S: Simulator>(scene: &Scene, scene_text: &str, setup: Setup<S>, output: &Path, variants: &[Variant]) -> Result<Sweep> {
     let checkpoints = Checkpoints::new(output, scene_text);
-    let missing: Vec<usize> = (0..scene.sampling.walks).filter(|&w| checkpoints.steps(w).is_none()).collect();
+    let stage = stage(scene, setup)?;
+    let missing = missing(&checkpoints, &runs(scene, &stage.setup, scene.sampling.walks));
     if !missing.is_empty() {
         return Err(Error::MissingWalks { dir: checkpoints.dir.clone(), walks: missing });
     }
-    let stage = stage(scene, setup)?;
     let basis = reduce(scene, &stage, &checkpoints);
     let mut out = Vec::new();
     for v in variants {
         let r = v.r.unwrap_or(basis.rank()).clamp(1, basis.rank());
-        let truncated = Basis { modes: basis.modes[..r].to_vec(), captured: basis.captured.clone(), singular_values: basis.singular_values.clone() };
+        let truncated = Basis {
+            modes: basis.modes[..r].to_vec(),
+            rest_modes: basis.rest_modes.min(r),
+            captured: basis.captured.clone(),
+            singular_values: basis.singular_values.clone(),
+        };
         let mut report = BakeReport::default();
-        let mut data = tabulate(scene, &stage.setup, &truncated, &stage.mass, &checkpoints, v.walks.clamp(1, scene.sampling.walks), &stage.rest_u, &mut report);
+        let mut data = tabulate(
+            scene,
+            &stage.setup,
+            &truncated,
+            &stage.mass,
+            &checkpoints,
+            &runs(scene, &stage.setup, v.walks.clamp(1, scene.sampling.walks)),
+            &stage.rest_u,
+            &mut report,
+        );
         data.lambda_per_s *= v.lambda_scale;
         let bytes = pack::write(&data, &scene.output.pack_options(v.encoding)).map_err(Error::from);
         out.push((v.clone(), bytes));
@@ -236,21 +276,28 @@ pub fn bake_setup<S: Simulator>(scene: &Scene, scene_text: &str, setup: Setup<S>
     let t1 = Instant::now();
     let checkpoints = Checkpoints::new(output, scene_text);
     let sampler = Sampler { scene, simulator: sim, excitation_force: &stage.setup.excitation_force, rest_states };
-    let walks: Vec<usize> = (0..scene.sampling.walks).filter(|w| options.shard.is_none_or(|(i, n)| w % n == i)).collect();
-    let hits = scene.sampling.hits_per_walk as u64;
-    let progress = bar(options.quiet, walks.len() as u64 * hits, "sampling");
-    // Each walk: resumed from its checkpoint, or simulated and checkpointed. Only its
+    let all = runs(scene, &stage.setup, scene.sampling.walks);
+    let mine: Vec<Run> = all.iter().enumerate().filter(|(i, _)| options.shard.is_none_or(|(s, n)| i % n == s)).map(|(_, &run)| run).collect();
+    let hits_of = |run: &Run| match run {
+        Run::FromRest { .. } => 1,
+        Run::Walk(_) => scene.sampling.hits_per_walk as u64,
+    };
+    let progress = bar(options.quiet, mine.iter().map(hits_of).sum(), "sampling");
+    // Each run: resumed from its checkpoint, or simulated and checkpointed. Only its
     // step count stays in memory; the trajectories are read back from disk when needed.
-    let results: Vec<Result<(usize, bool, usize)>> = walks
+    let results: Vec<Result<(usize, bool, usize)>> = mine
         .par_iter()
-        .map(|&w| {
-            if let Some(steps) = checkpoints.steps(w) {
-                progress.inc(hits);
+        .map(|&run| {
+            if let Some(steps) = checkpoints.steps(run) {
+                progress.inc(hits_of(&run));
                 return Ok((steps, true, 0));
             }
-            let (irfs, steps) =
-                sampler.walk(walk_seed(scene.sampling.seed, w), |n| progress.inc(n as u64)).map_err(|e| Error::simulation(format!("walk {w}"), e))?;
-            checkpoints.store(w, &irfs, steps).map_err(|e| Error::io(&checkpoints.dir, e))?;
+            let (irfs, steps) = match run {
+                Run::FromRest { excitation, force } => sampler.from_rest(excitation, force).inspect(|_| progress.inc(1)),
+                Run::Walk(w) => sampler.walk(walk_seed(scene.sampling.seed, w), |n| progress.inc(n as u64)),
+            }
+            .map_err(|e| Error::simulation(run.to_string(), e))?;
+            checkpoints.store(run, &irfs, steps).map_err(|e| Error::io(&checkpoints.dir, e))?;
             Ok((steps, false, irfs.iter().map(|i| i.contact_samples).sum()))
         })
         .collect();
@@ -261,14 +308,22 @@ pub fn bake_setup<S: Simulator>(scene: &Scene, scene_text: &str, setup: Setup<S>
         report.walks_resumed += resumed as usize;
         report.contact_samples += contact;
     }
-    report.walks_run = walks.len() - report.walks_resumed;
+    report.walks_run = mine.len() - report.walks_resumed;
+    let force_name = |k: usize| if k == 0 { "no force".to_string() } else { scene.forces[k - 1].name.clone() };
+    report.from_rest = all
+        .iter()
+        .filter_map(|run| match *run {
+            Run::FromRest { excitation, force } => Some((scene.excitations[excitation].name.clone(), force_name(force))),
+            Run::Walk(_) => None,
+        })
+        .collect();
     report.seconds_sampling = t1.elapsed().as_secs_f64();
     if options.shard.is_some() {
         report.shard_only = true;
         return Ok(report);
     }
     // Every walk must be on disk and readable before the streaming passes rely on it.
-    let missing: Vec<usize> = (0..scene.sampling.walks).filter(|&w| checkpoints.load(w).is_none()).collect();
+    let missing = missing(&checkpoints, &all);
     if !missing.is_empty() {
         return Err(Error::MissingWalks { dir: checkpoints.dir.clone(), walks: missing });
     }
@@ -279,11 +334,12 @@ pub fn bake_setup<S: Simulator>(scene: &Scene, scene_text: &str, setup: Setup<S>
     let (rest_u, mass) = (&stage.rest_u, &stage.mass);
     report.r = basis.rank();
     report.captured = basis.captured.clone();
+    report.rest_modes = basis.rest_modes;
     report.seconds_reduction = t2.elapsed().as_secs_f64();
 
     // Tabulation.
     let t3 = Instant::now();
-    let data = tabulate(scene, &stage.setup, &basis, mass, &checkpoints, scene.sampling.walks, rest_u, &mut report);
+    let data = tabulate(scene, &stage.setup, &basis, mass, &checkpoints, &all, rest_u, &mut report);
     let options_for = |encoding| scene.output.pack_options(encoding);
     for encoding in [Encoding::F32, Encoding::F16, Encoding::Fixed16] {
         // The report reads only the trajectories: skip the renderer sections (bounds
@@ -310,7 +366,7 @@ fn tabulate<S: Simulator>(
     basis: &Basis,
     mass: &[f64],
     checkpoints: &Checkpoints,
-    walks: usize,
+    runs: &[Run],
     rest_u: &[Vec<f32>],
     report: &mut BakeReport,
 ) -> PortraitData {
@@ -343,8 +399,8 @@ fn tabulate<S: Simulator>(
     let mut sum_q2 = 0.0f64;
     let mut sum_v2 = 0.0f64;
     let mut projected: Vec<IrfData> = Vec::new();
-    for w in 0..walks {
-        let irfs = checkpoints.load(w).map(|(irfs, _)| irfs).unwrap_or_default();
+    for &run in runs {
+        let irfs = checkpoints.load(run).map(|(irfs, _)| irfs).unwrap_or_default();
         projected.par_extend(irfs.par_iter().map(|irf| {
             let q: Vec<f32> = irf.u.chunks_exact(dim).flat_map(|u| basis.project(mass, u)).collect();
             let qdot: Vec<f32> = irf.v.chunks_exact(dim).flat_map(|v| basis.project(mass, v)).collect();
@@ -371,8 +427,13 @@ fn tabulate<S: Simulator>(
     let lambda = (1.0 / (std::f32::consts::PI * tau_c)).min(1e6);
     report.tau_c_s = tau_c;
     report.lambda_per_s = lambda;
+    // The player comes to rest below a mass-RMS distance of a quarter of what the walks
+    // call near rest (every vertex within rest_fraction × extent), or sooner when rest is
+    // nearer than every continuation's start. Coarser, it stops motion the eye still
+    // sees: at 2× (the rule before) the demo's single hits lost 60% of their squared
+    // error to rest.
     let total_mass: f64 = mass.iter().sum::<f64>() / 3.0;
-    let rest_tolerance = (2.0 * total_mass.sqrt() * scene.sampling.rest_fraction * sim.extent_m()) as f32;
+    let rest_tolerance = (0.25 * total_mass.sqrt() * scene.sampling.rest_fraction * sim.extent_m()) as f32;
     PortraitData {
         reduced_dim: r,
         rest_positions,
@@ -502,7 +563,7 @@ impl BakeReport {
         let _ = writeln!(s, "mesh: {}, {} render vertices", self.simulator, self.render_vertices);
         let _ = writeln!(
             s,
-            "time: setup {:.1} s, sampling {:.1} s ({} walks run, {} resumed, {} steps), reduction {:.1} s, tabulation {:.1} s",
+            "time: setup {:.1} s, sampling {:.1} s ({} runs simulated, {} resumed, {} steps), reduction {:.1} s, tabulation {:.1} s",
             self.seconds_setup,
             self.seconds_sampling,
             self.walks_run,
@@ -520,14 +581,28 @@ impl BakeReport {
             "IRFs: {} excitation, {} continuation; {} samples in contact (walks simulated this run)",
             self.excitation_irfs, self.continuation_irfs, self.contact_samples
         );
-        let captured: Vec<String> = self.captured.iter().take(self.r + 3).enumerate().map(|(i, c)| format!("r={}: {:.5}", i + 1, c)).collect();
-        let _ = writeln!(s, "reduction: r = {}; captured energy {}", self.r, captured.join(", "));
+        let motion = self.r - self.rest_modes;
+        let captured: Vec<String> = self.captured.iter().take(motion + 3).enumerate().map(|(i, c)| format!("{}: {:.5}", i + 1, c)).collect();
+        let _ = writeln!(
+            s,
+            "reduction: r = {} ({} spanning the rest states, {} of the motion); motion energy captured by 1, 2, ... modes {}",
+            self.r,
+            self.rest_modes,
+            motion,
+            captured.join(", ")
+        );
         let _ = writeln!(s, "lookup: tau_c {:.4} s, lambda {:.3} /s", self.tau_c_s, self.lambda_per_s);
         for (e, err) in &self.quantisation {
             let _ = writeln!(s, "quantisation {e:?}: max error {:.2e} of RMS q", err);
         }
         let (max, rms, relative) = self.basis_f16;
         let _ = writeln!(s, "basis in f16: position error max {max:.2e} m, RMS {rms:.2e} m ({:.3}% of the RMS motion)", 100.0 * relative);
+        if self.from_rest.is_empty() {
+            let _ = writeln!(s, "from rest: not recorded ([sampling] from_rest = false): only walks' first hits start from rest");
+        } else {
+            let pairs: Vec<String> = self.from_rest.iter().map(|(e, k)| format!("{e} at rest under {k}")).collect();
+            let _ = writeln!(s, "from rest: {} (excitation, force) pairs covered: {}", pairs.len(), pairs.join(", "));
+        }
         for (name, mean, max) in &self.coverage {
             let _ = writeln!(s, "coverage {name}: held-out start to nearest IRF start, mean {:.3}, max {:.3} (of RMS state)", mean, max);
         }

@@ -39,9 +39,10 @@ pub enum Error {
         #[source]
         source: std::io::Error,
     },
-    /// Sampled walks that a merge or a sweep needs are not in the checkpoint directory.
-    #[error("walks {walks:?} are missing or unreadable in {}: sample them (bake the scene, or its shards) first", dir.display())]
-    MissingWalks { dir: PathBuf, walks: Vec<usize> },
+    /// Sampled runs (walks, hits from rest) that a merge or a sweep needs are not in the
+    /// checkpoint directory.
+    #[error("{} are missing or unreadable in {}: sample them (bake the scene, or its shards) first", walks.join(", "), dir.display())]
+    MissingWalks { dir: PathBuf, walks: Vec<String> },
     /// Inputs that do not belong together (a portrait of another scene, say).
     #[error("{0}")]
     Mismatch(String),

@@ -8,9 +8,13 @@ use crate::synthetic::SplitMix;
 
 /// The reduced basis and what it captures.
 pub struct Basis {
-    /// r columns Φ (3V each) with Φᵀ M Φ = I: q = Φᵀ M u, u ≈ Φ q.
+    /// r columns Φ (3V each) with Φᵀ M Φ = I: q = Φᵀ M u, u ≈ Φ q. With `with_rest`,
+    /// the first `rest_modes` span the rest states exactly.
     pub modes: Vec<Vec<f64>>,
-    /// Captured fraction of the mass-weighted displacement energy for r = 1, 2, ….
+    /// Modes (first in `modes`) that span the rest states; 0 for a plain PCA.
+    pub rest_modes: usize,
+    /// Captured fraction of the mass-weighted energy of the snapshots for 1, 2, … PCA
+    /// modes (the modes after the rest modes).
     pub captured: Vec<f64>,
     /// Singular values (√ of each mode's energy).
     pub singular_values: Vec<f64>,
@@ -125,7 +129,46 @@ pub fn mass_pca(snapshots: &dyn Snapshots, mass: &[f64], max_r: usize, tolerance
                 .collect()
         })
         .collect();
-    Basis { modes, captured: captured.into_iter().take(max_r).collect(), singular_values: energies.iter().map(|e| e.sqrt()).collect() }
+    Basis { modes, rest_modes: 0, captured: captured.into_iter().take(max_r).collect(), singular_values: energies.iter().map(|e| e.sqrt()).collect() }
+}
+
+/// `motion` (a PCA of motion about the rest states) with the rest states themselves
+/// spanned exactly: the rest displacements, M-orthonormalised, come first, then the
+/// motion modes with those directions taken out, r capped at `max_r` in all. So the
+/// energy tolerance measures the motion the error is measured against, not a gravity
+/// sag that dwarfs it, and every R_k reconstructs to rounding.
+pub fn with_rest(motion: Basis, rest: &[Vec<f32>], mass: &[f64], max_r: usize) -> Basis {
+    let dot = |a: &[f64], b: &[f64]| a.iter().zip(b).zip(mass).map(|((x, y), m)| x * y * m).sum::<f64>();
+    // Gram–Schmidt, twice (for orthogonality to rounding), dropping what is already spanned.
+    let orthonormal = |kept: &[Vec<f64>], v: Vec<f64>| -> Option<Vec<f64>> {
+        let norm0 = dot(&v, &v).sqrt();
+        let mut v = v;
+        for _ in 0..2 {
+            for k in kept {
+                let c = dot(&v, k);
+                v.iter_mut().zip(k).for_each(|(x, y)| *x -= c * y);
+            }
+        }
+        let norm = dot(&v, &v).sqrt();
+        (norm > 1e-8 * norm0 && norm > 0.0).then(|| v.into_iter().map(|x| x / norm).collect())
+    };
+    let mut modes: Vec<Vec<f64>> = Vec::new();
+    for u in rest {
+        if modes.len() < max_r {
+            if let Some(m) = orthonormal(&modes, u.iter().map(|&x| x as f64).collect()) {
+                modes.push(m);
+            }
+        }
+    }
+    let rest_modes = modes.len();
+    for m in motion.modes {
+        if modes.len() < max_r.max(rest_modes + 1) {
+            if let Some(m) = orthonormal(&modes, m) {
+                modes.push(m);
+            }
+        }
+    }
+    Basis { modes, rest_modes, captured: motion.captured, singular_values: motion.singular_values }
 }
 
 /// Standard normal by Box–Muller (deterministic from the stream).

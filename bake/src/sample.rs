@@ -1,7 +1,9 @@
-//! Phase-portrait sampling: random walks through the palette that never wait for rest,
-//! each hit followed by a chain of continuation IRFs until the body is near rest. Walks
-//! are independent (seeded by scene seed and walk index), run in parallel, and are
-//! checkpointed one file each, so an interrupted bake resumes and shards merge.
+//! Phase-portrait sampling: first every excitation from every rest state a body can be
+//! hit in (so a hit on a body standing still always finds its own IRF), then random
+//! walks through the palette that never wait for rest; each hit is followed by a chain
+//! of continuation IRFs until the body is near rest. Runs are independent (walks seeded
+//! by scene seed and walk index), run in parallel, and are checkpointed one file each,
+//! so an interrupted bake resumes and shards merge.
 
 use std::io::{Read, Write};
 use std::path::{Path, PathBuf};
@@ -89,6 +91,43 @@ impl<S: Simulator> Sampler<'_, S> {
         sim.positions().iter().zip(rest).all(|(x, r)| (x - r).length() < tolerance) && sim.velocities().iter().all(|v| v.length() < tolerance)
     }
 
+    /// Fires excitation `e` on the simulator's current state and records its IRF, then
+    /// the continuation chain from the IRF's end until near rest (pushed onto `irfs`).
+    /// Returns the excitation's IRF (not pushed: the caller may rewind into it).
+    fn hit(&self, sim: &mut S, e: usize, irfs: &mut Vec<RecordedIrf>, steps: &mut usize) -> Result<RecordedIrf, SimError> {
+        let rest = sim.rest_positions().to_vec();
+        let force = self.excitation_force[e];
+        let start_u = flatten(sim.positions(), &rest);
+        let start_v = flatten_v(sim.velocities());
+        sim.apply_impulse(&self.scene.excitations[e].impulse(sim.rest_positions(), sim.masses()))?;
+        sim.set_force(force)?;
+        let duration = self.scene.excitations[e].duration_s;
+        let (irf, n) = self.record(sim, Entry::Excitation(e as u32), duration, start_u, start_v)?;
+        *steps += n;
+        let mut chain = 0;
+        while chain < self.scene.sampling.max_chain && !self.near_rest(sim, force) {
+            let su = flatten(sim.positions(), &rest);
+            let sv = flatten_v(sim.velocities());
+            let (c, n) = self.record(sim, Entry::Continuation(force as u32), self.scene.sampling.continuation_s, su, sv)?;
+            *steps += n;
+            irfs.push(c);
+            chain += 1;
+        }
+        Ok(irf)
+    }
+
+    /// Excitation `e` fired on the body at rest under force `k`, with its continuation
+    /// chain: the IRF a hit on a body standing still finds.
+    pub fn from_rest(&self, e: usize, k: usize) -> Result<(Vec<RecordedIrf>, usize), SimError> {
+        let mut sim = self.simulator.clone();
+        sim.set_state(&self.rest_states[k], &vec![DVec3::ZERO; sim.vertex_count()])?;
+        sim.set_force(k)?;
+        let (mut irfs, mut steps) = (Vec::new(), 0);
+        let irf = self.hit(&mut sim, e, &mut irfs, &mut steps)?;
+        irfs.insert(0, irf);
+        Ok((irfs, steps))
+    }
+
     /// One walk: from rest under no force, `hits_per_walk` random excitations, each next
     /// one at a random gap into the previous IRF; a continuation chain after every IRF.
     pub fn walk(&self, seed: u64, mut progress: impl FnMut(usize)) -> Result<(Vec<RecordedIrf>, usize), SimError> {
@@ -97,29 +136,10 @@ impl<S: Simulator> Sampler<'_, S> {
         sim.set_state(&self.rest_states[0], &vec![DVec3::ZERO; sim.vertex_count()])?;
         sim.set_force(0)?;
         let rest = sim.rest_positions().to_vec();
-        let mut irfs = Vec::new();
-        let mut steps = 0;
-        let continuation_s = self.scene.sampling.continuation_s;
+        let (mut irfs, mut steps) = (Vec::new(), 0);
         for _ in 0..self.scene.sampling.hits_per_walk {
             let e = (rng.next_u64() % self.scene.excitations.len() as u64) as usize;
-            let force = self.excitation_force[e];
-            let start_u = flatten(sim.positions(), &rest);
-            let start_v = flatten_v(sim.velocities());
-            sim.apply_impulse(&self.scene.excitations[e].impulse(sim.rest_positions(), sim.masses()))?;
-            sim.set_force(force)?;
-            let duration = self.scene.excitations[e].duration_s;
-            let (irf, n) = self.record(&mut sim, Entry::Excitation(e as u32), duration, start_u, start_v)?;
-            steps += n;
-            // Continuation chain from the IRF's end until near rest.
-            let mut chain = 0;
-            while chain < self.scene.sampling.max_chain && !self.near_rest(&sim, force) {
-                let su = flatten(sim.positions(), &rest);
-                let sv = flatten_v(sim.velocities());
-                let (c, n) = self.record(&mut sim, Entry::Continuation(force as u32), continuation_s, su, sv)?;
-                steps += n;
-                irfs.push(c);
-                chain += 1;
-            }
+            let irf = self.hit(&mut sim, e, &mut irfs, &mut steps)?;
             // The next hit lands at a random gap into this IRF: rewind to that sample.
             let samples = irf.samples(sim.vertex_count());
             let min_gap = ((self.scene.sampling.min_gap_fraction * (samples - 1) as f64).round() as usize).max(1);
@@ -136,6 +156,40 @@ impl<S: Simulator> Sampler<'_, S> {
         }
         Ok((irfs, steps))
     }
+}
+
+/// One unit of sampling, checkpointed on its own.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Run {
+    /// Excitation `excitation` from the rest state of force `force`.
+    FromRest { excitation: usize, force: usize },
+    /// Random walk `w`.
+    Walk(usize),
+}
+
+impl std::fmt::Display for Run {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Run::FromRest { excitation, force } => write!(f, "excitation {excitation} from the rest state of force {force}"),
+            Run::Walk(w) => write!(f, "walk {w}"),
+        }
+    }
+}
+
+/// The (excitation, force) pairs a body can be hit in at rest: every excitation from the
+/// rest state of no force and of each force some excitation switches on.
+pub fn rest_runs(excitations: usize, excitation_force: &[usize]) -> Vec<Run> {
+    let mut forces: Vec<usize> = std::iter::once(0).chain(excitation_force.iter().copied()).collect();
+    forces.sort_unstable();
+    forces.dedup();
+    forces.iter().flat_map(|&force| (0..excitations).map(move |excitation| Run::FromRest { excitation, force })).collect()
+}
+
+/// Everything the library is made of: the rest runs (when `from_rest`), then walks
+/// 0..walks.
+pub fn library_runs(from_rest: bool, excitations: usize, excitation_force: &[usize], walks: usize) -> Vec<Run> {
+    let rest = if from_rest { rest_runs(excitations, excitation_force) } else { Vec::new() };
+    rest.into_iter().chain((0..walks).map(Run::Walk)).collect()
 }
 
 /// A checkpoint directory beside the output: one file per finished walk.
@@ -158,34 +212,37 @@ impl Checkpoints {
         Self { dir: PathBuf::from(dir), scene_hash: hash }
     }
 
-    fn path(&self, walk: usize) -> PathBuf {
-        self.dir.join(format!("walk-{walk:05}.bin"))
+    fn path(&self, run: Run) -> PathBuf {
+        match run {
+            Run::FromRest { excitation, force } => self.dir.join(format!("rest-{excitation:03}-{force:03}.bin")),
+            Run::Walk(w) => self.dir.join(format!("walk-{w:05}.bin")),
+        }
     }
 
-    /// Simulated steps of a finished walk, if its checkpoint exists and belongs to this
+    /// Simulated steps of a finished run, if its checkpoint exists and belongs to this
     /// scene (reads only the header).
-    pub fn steps(&self, walk: usize) -> Option<usize> {
+    pub fn steps(&self, run: Run) -> Option<usize> {
         let mut head = [0u8; 24];
-        std::fs::File::open(self.path(walk)).ok()?.read_exact(&mut head).ok()?;
+        std::fs::File::open(self.path(run)).ok()?.read_exact(&mut head).ok()?;
         let word = |i: usize| u64::from_le_bytes(head[i..i + 8].try_into().unwrap_or([0; 8]));
         (&head[..8] == WALK_MAGIC && word(8) == self.scene_hash).then(|| word(16) as usize)
     }
 
-    /// A finished walk, if its checkpoint exists and belongs to this scene.
-    pub fn load(&self, walk: usize) -> Option<(Vec<RecordedIrf>, usize)> {
+    /// A finished run, if its checkpoint exists and belongs to this scene.
+    pub fn load(&self, run: Run) -> Option<(Vec<RecordedIrf>, usize)> {
         let mut bytes = Vec::new();
-        std::fs::File::open(self.path(walk)).ok()?.read_to_end(&mut bytes).ok()?;
+        std::fs::File::open(self.path(run)).ok()?.read_to_end(&mut bytes).ok()?;
         decode(&bytes, self.scene_hash)
     }
 
-    /// Writes a walk atomically (temporary file, then rename).
-    pub fn store(&self, walk: usize, irfs: &[RecordedIrf], steps: usize) -> std::io::Result<()> {
+    /// Writes a run atomically (temporary file, then rename).
+    pub fn store(&self, run: Run, irfs: &[RecordedIrf], steps: usize) -> std::io::Result<()> {
         std::fs::create_dir_all(&self.dir)?;
-        let tmp = self.path(walk).with_extension("tmp");
+        let tmp = self.path(run).with_extension("tmp");
         let mut f = std::fs::File::create(&tmp)?;
         f.write_all(&encode(irfs, steps, self.scene_hash))?;
         f.sync_all()?;
-        std::fs::rename(tmp, self.path(walk))
+        std::fs::rename(tmp, self.path(run))
     }
 }
 

@@ -166,6 +166,9 @@ pub struct SamplingSpec {
     pub sample_every: usize,
     /// Held-out walks (seeded apart) used to report coverage.
     pub coverage_walks: usize,
+    /// Before the walks, record every excitation from every rest state it can find the
+    /// body in (no force, and each force an excitation switches on).
+    pub from_rest: bool,
 }
 
 impl Default for SamplingSpec {
@@ -180,6 +183,7 @@ impl Default for SamplingSpec {
             rest_fraction: 1e-3,
             sample_every: 1,
             coverage_walks: 1,
+            from_rest: true,
         }
     }
 }
@@ -389,7 +393,31 @@ impl Scene {
         if !(self.simulation.dt_s > 0.0) {
             return Err(format!("simulation.dt_s must be positive, got {}", self.simulation.dt_s));
         }
+        self.check_rest_states()?;
         self.output.check()
+    }
+
+    /// A body pulled by a steady load with nothing to hold it (no fixed region, no
+    /// obstacle to lie on) has no rest state: the static solve could only fail, after
+    /// its Newton iterations. Refused up front, naming the load.
+    fn check_rest_states(&self) -> Result<(), String> {
+        if !self.fixed.is_empty() || !self.obstacles.is_empty() {
+            return Ok(());
+        }
+        let g = self.simulation.gravity_m_s2;
+        let pulls = |a: [f64; 3]| a.iter().zip(g).any(|(x, y)| x + y != 0.0);
+        let unheld = |load: String| {
+            Err(format!("{load} pulls the body and nothing holds it (no [[fixed]] region, no [[obstacles]]), so it has no rest state to play from: clamp a region, add a floor, or set the load to zero"))
+        };
+        if pulls([0.0; 3]) {
+            return unheld(format!("gravity {g:?} m/s²"));
+        }
+        for e in &self.excitations {
+            if let Some(f) = self.forces.iter().find(|f| f.name == e.force && pulls(f.acceleration_m_s2)) {
+                return unheld(format!("force '{}' (switched on by excitation '{}')", f.name, e.name));
+            }
+        }
+        Ok(())
     }
 
     /// Builds the mesh (files resolved relative to `base_dir`) and the simulator.

@@ -36,7 +36,8 @@ fn tiny_scene_bakes_opens_in_c_and_replays_the_simulation() {
     let out = scratch("tiny.qvp");
     let report = run(&out);
     println!("{}", report.to_text());
-    assert!(report.r >= 1 && report.captured[report.r - 1] >= 1.0 - 1e-5 || report.r == 8);
+    let motion_modes = report.r - report.rest_modes;
+    assert!(motion_modes >= 1 && report.captured[motion_modes - 1] >= 1.0 - 1e-5 || report.r == 8);
     assert!(report.continuation_irfs > 0, "no continuation chains were recorded");
     let bytes = AlignedBytes::new(&std::fs::read(&out).unwrap());
 
@@ -89,12 +90,14 @@ fn rerun_resumes_from_checkpoints_and_the_same_seed_gives_the_same_bytes() {
     let first = run(&a);
     assert_eq!(first.walks_resumed, 0);
     let resumed = run(&a);
-    assert_eq!(resumed.walks_resumed, 2, "second run did not resume");
+    // Two walks and the one excitation from rest.
+    assert_eq!(first.walks_run, 3);
+    assert_eq!(resumed.walks_resumed, 3, "second run did not resume");
     assert_eq!(resumed.simulated_steps, first.simulated_steps);
     let bytes_a = std::fs::read(&a).unwrap();
     run(&b);
     assert!(bytes_a == std::fs::read(&b).unwrap(), "same scene and seed, different portraits");
-    // A shard samples only its walks.
+    // A shard samples only its runs (of the three, the second).
     let c = scratch("c.qvp");
     let scene = Scene::parse(SCENE, Path::new("tiny.toml")).unwrap();
     let shard = bake(&scene, SCENE, Path::new("."), &c, BakeOptions { shard: Some((1, 2)), quiet: true }).unwrap();
@@ -130,6 +133,11 @@ fn bad_scene_files_name_the_key_and_line() {
     assert!(e.contains("output.normalz") && e.contains("normal_basis"), "{e}");
     let e = scene_error(&SCENE.replace("[output]", "[output]\nbounds = \"auto\""), "o.toml");
     assert!(e.contains("output.bounds"), "{e}");
+    // Gravity and nothing to hold the body: refused before any static solve.
+    let free = SCENE.replace("[[fixed]]\nshape = \"box\"\nmin = [-1.0, -1.0, -1.0]\nmax = [0.001, 1.0, 1.0]\n", "");
+    assert_ne!(free, SCENE);
+    let e = scene_error(&free, "free.toml");
+    assert!(e.contains("gravity") && e.contains("no rest state"), "{e}");
 }
 
 #[test]

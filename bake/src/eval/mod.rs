@@ -6,7 +6,7 @@
 //! `script` makes the scripts, `truth` simulates them, `playback` is the one loop that
 //! plays a script through the player, `score` compares, `report` writes tables and
 //! plots, `preview` pictures, `sweep` variants and `baselines` other run-time models,
-//! `stress` and `normals` two studies.
+//! `split` where the error comes from, `stress` and `normals` two studies.
 
 pub mod baselines;
 pub mod lookup;
@@ -16,6 +16,7 @@ pub mod preview;
 pub mod report;
 pub mod score;
 pub mod script;
+pub mod split;
 pub mod stress;
 pub mod sweep;
 pub mod truth;
@@ -86,6 +87,9 @@ pub fn run(scene: &Scene, scene_text: &str, base_dir: &Path, portrait_path: &Pat
         evaluation.normal_basis = Some(normals::normal_basis_study(&truth, &bytes, dense)?);
     }
     log(&write_all(&evaluation, &truth, &bytes, out)?);
+    let table = split::markdown(&split::split(&truth, &bytes)?);
+    log(&format!("\nwhere the error comes from (the basis, then what the player was doing):\n{table}"));
+    crate::error::write(&out.join("split.md"), table)?;
     if let Some(rows) = lookup::lookup_study(&truth.scripts, truth.frame_dt_s, &bytes)? {
         let table = lookup::markdown(&rows);
         log(&format!("\nlookup index (LKIX), same scripts, with and without it:\n{table}"));
@@ -104,7 +108,7 @@ pub fn run(scene: &Scene, scene_text: &str, base_dir: &Path, portrait_path: &Pat
         }
     }
     log(&format!(
-        "wrote {} (report.md, results.csv, error_over_time.svg, preview.svg, preview.gif{})",
+        "wrote {} (report.md, results.csv, split.md, error_over_time.svg, preview.svg, preview.gif{})",
         out.display(),
         if options.sweep { ", sweep.md, sweep.csv, error_vs_runtime.svg" } else { "" }
     ));
