@@ -34,7 +34,7 @@ fn portrait_with(irfs: usize, r: usize, vertices: usize, options: PackOptions) -
         tau_c_s: 0.1,
         lambda_per_s: 8.0,
         rest_tolerance: 1e-3,
-        forces: vec![ForceData { rest_q: vec![0.0; r] }],
+        forces: vec![ForceData { rest_q: vec![0.0; r], transport: Vec::new() }],
         excitations: vec![ExcitationData { name: "hit".into(), force: 0, duration_s: 0.05 }],
         irfs: list,
         triangles: grid_triangles(vertices),

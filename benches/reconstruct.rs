@@ -30,7 +30,7 @@ fn data(r: usize, vertices: usize) -> PortraitData {
         tau_c_s: 0.1,
         lambda_per_s: 8.0,
         rest_tolerance: 1e-3,
-        forces: vec![ForceData { rest_q: vec![0.0; r] }],
+        forces: vec![ForceData { rest_q: vec![0.0; r], transport: Vec::new() }],
         excitations: vec![ExcitationData { name: "hit".into(), force: 0, duration_s: 0.05 }],
         irfs: vec![irf(Entry::Excitation(0)), irf(Entry::Continuation(0))],
         triangles: Vec::new(),

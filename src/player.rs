@@ -5,6 +5,7 @@
 use crate::lookup;
 use crate::reconstruct::reconstruct;
 use crate::sections::bounds::Reference;
+use crate::sections::transport::exp2;
 use crate::sections::Portrait;
 use crate::status::{QvResult, Status};
 use crate::surface;
@@ -229,7 +230,7 @@ impl<'p, 'b> Player<'p, 'b> {
             *d = clamp_mismatch(c - s);
         }
         self.state = PlayerState { force, irf: j, tau_s: 0.0, duration_s: irf.sample_count.saturating_sub(1) as f32 * portrait.meta().sample_dt_s };
-        Ok(())
+        self.mismatch_to_modal()
     }
 
     /// Follows R_k from now on, keeping the current mismatch to it.
@@ -246,6 +247,26 @@ impl<'p, 'b> Player<'p, 'b> {
             *d = clamp_mismatch(c);
         }
         self.state = PlayerState { force: self.state.force, irf: REST, tau_s: 0.0, duration_s: 0.0 };
+        self.mismatch_to_modal()
+    }
+
+    /// With the force's linear dynamics stored (`LTRN`), holds the mismatch just taken
+    /// as modal coordinates (z, ż) = (Vᵀδq, Vᵀδq̇), which `refresh` transports.
+    fn mismatch_to_modal(&mut self) -> QvResult<()> {
+        let Some(transport) = self.portrait.transport(self.state.force) else {
+            return Ok(());
+        };
+        let r = self.portrait.reduced_dim();
+        let (delta, tail) = self.buffer.split_at_mut(2 * r);
+        let scratch = tail.get_mut(2 * r..4 * r).ok_or(Status::QV_ERROR_MALFORMED)?;
+        scratch.copy_from_slice(delta);
+        let (dq, dv) = scratch.split_at(r);
+        let (z, zdot) = delta.split_at_mut(r);
+        for i in 0..r {
+            let (_, column) = transport.mode(i).ok_or(Status::QV_ERROR_MALFORMED)?;
+            z[i] = clamp_mismatch(dot(column, dq));
+            zdot[i] = clamp_mismatch(dot(column, dv));
+        }
         Ok(())
     }
 
@@ -263,7 +284,8 @@ impl<'p, 'b> Player<'p, 'b> {
         self.buffer.get(2 * r..4 * r).unwrap_or(&[])
     }
 
-    /// current = ξ_j(τ) + δ·e^(−λτ). Buffer layout: δ (2r), current (2r), scratch (4r).
+    /// current = ξ_j(τ) + δ(τ)·e^(−λτ), with δ(τ) = δ, or (with `LTRN`) δ carried by the
+    /// force's linear dynamics. Buffer layout: δ (2r), current (2r), scratch (4r).
     fn refresh(&mut self) -> QvResult<()> {
         let portrait = self.portrait;
         let r = portrait.reduced_dim();
@@ -279,8 +301,29 @@ impl<'p, 'b> Player<'p, 'b> {
             interpolate(&portrait, st.irf, st.tau_s, q, v, scratch)?;
         }
         let fade = libm::expf(-portrait.meta().lambda_per_s * st.tau_s);
-        for (c, &d) in current.iter_mut().zip(delta.iter()) {
-            *c += d * fade;
+        match portrait.transport(st.force) {
+            None => {
+                for (c, &d) in current.iter_mut().zip(delta.iter()) {
+                    *c += d * fade;
+                }
+            }
+            Some(transport) => {
+                // current += V · exp(S τ) (z, ż), mode by mode, faded.
+                let (z, zdot) = delta.split_at(r);
+                for i in 0..r {
+                    if z[i] == 0.0 && zdot[i] == 0.0 {
+                        continue;
+                    }
+                    let (s, column) = transport.mode(i).ok_or(Status::QV_ERROR_MALFORMED)?;
+                    let e = exp2(s, st.tau_s);
+                    let zi = clamp_mismatch((e[0] * z[i] + e[1] * zdot[i]) * fade);
+                    let vi = clamp_mismatch((e[2] * z[i] + e[3] * zdot[i]) * fade);
+                    for ((q, v), &u) in q.iter_mut().zip(v.iter_mut()).zip(column) {
+                        *q += u * zi;
+                        *v += u * vi;
+                    }
+                }
+            }
         }
         Ok(())
     }
@@ -340,6 +383,10 @@ fn interpolate(portrait: &Portrait<'_>, j: u32, tau_s: f32, q: &mut [f32], v: &m
         }
     }
     Ok(())
+}
+
+fn dot(a: &[f32], b: &[f32]) -> f32 {
+    a.iter().zip(b).map(|(x, y)| x * y).sum()
 }
 
 /// Keeps a mismatch finite whatever sequence of calls produced it (repeated impulses

@@ -4,7 +4,7 @@
 //! data. A format change adds a new golden (and a line below); it never re-blesses one.
 
 use quaver::format::header;
-use quaver::sections::{self, bounds, lookup_index, names, normal_basis, triangles, velocities};
+use quaver::sections::{self, bounds, lookup_index, names, normal_basis, transport, triangles, velocities};
 use quaver::Portrait;
 use quaver_bake::aligned::AlignedBytes;
 use quaver_bake::pack::{self, PackOptions};
@@ -12,7 +12,7 @@ use quaver_bake::synthetic::{synthetic, SyntheticSpec};
 
 /// Every golden file: (name, length, CRC-32C of all its bytes). A golden whose bytes
 /// change fails here; a file in tests/golden/ missing from this list fails too.
-const GOLDENS: [(&str, usize, u32); 5] = [
+const GOLDENS: [(&str, usize, u32); 7] = [
     ("v1.0.qvp", 46416, 0xebbe_9028),
     ("v1.1.qvp", 52784, 0x0474_c943),
     // Written when NBAS was added under minor 1, before sections carried their own
@@ -20,6 +20,8 @@ const GOLDENS: [(&str, usize, u32); 5] = [
     ("v1.1-nbas.qvp", 53392, 0xc507_8cb4),
     ("v1.2.qvp", 53392, 0xa004_adb8),
     ("v1.3.qvp", 61552, 0x0ef4_6a17),
+    ("v1.4.qvp", 61712, 0x71c2_6dd2),
+    ("v1.5.qvp", 61920, 0xc184_3357),
 ];
 
 const DIR: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/golden");
@@ -54,12 +56,14 @@ fn goldens_keep_their_bytes() {
 /// Opens every golden and checks what it holds: (name, minor, optional sections present).
 #[test]
 fn goldens_open_with_their_contents() {
-    let expected: [(&str, u16, &[u32]); 5] = [
+    let expected: [(&str, u16, &[u32]); 7] = [
         ("v1.0.qvp", 0, &[velocities::TAG, names::TAG]),
         ("v1.1.qvp", 1, &[velocities::TAG, names::TAG, triangles::TAG, bounds::TAG]),
         ("v1.1-nbas.qvp", 1, &[velocities::TAG, names::TAG, triangles::TAG, normal_basis::TAG, bounds::TAG]),
         ("v1.2.qvp", 2, &[velocities::TAG, names::TAG, triangles::TAG, normal_basis::TAG, bounds::TAG]),
         ("v1.3.qvp", 3, &[velocities::TAG, names::TAG, triangles::TAG, normal_basis::TAG, bounds::TAG, lookup_index::TAG]),
+        ("v1.4.qvp", 4, &[velocities::TAG, names::TAG, triangles::TAG, normal_basis::TAG, bounds::TAG, lookup_index::TAG]),
+        ("v1.5.qvp", 5, &[velocities::TAG, names::TAG, triangles::TAG, normal_basis::TAG, bounds::TAG, lookup_index::TAG, transport::TAG]),
     ];
     for (name, want_minor, optional) in expected {
         let bytes = AlignedBytes::new(&read(name));
@@ -81,9 +85,15 @@ fn goldens_open_with_their_contents() {
 fn the_writer_reproduces_the_newest_goldens() {
     let renderer = PackOptions::default().with(triangles::TAG).with(bounds::TAG);
     let v1_2 = renderer.clone().with(normal_basis::TAG);
-    for (name, options) in
-        [("v1.0.qvp", PackOptions::default()), ("v1.1.qvp", renderer), ("v1.2.qvp", v1_2.clone()), ("v1.3.qvp", v1_2.with(lookup_index::TAG))]
-    {
+    let v1_3 = v1_2.clone().with(lookup_index::TAG);
+    for (name, options) in [
+        ("v1.0.qvp", PackOptions::default()),
+        ("v1.1.qvp", renderer),
+        ("v1.2.qvp", v1_2),
+        ("v1.3.qvp", v1_3.clone()),
+        ("v1.4.qvp", v1_3.clone().with_basis(pack::BasisLayout::Blocked)),
+        ("v1.5.qvp", v1_3.with_basis(pack::BasisLayout::Blocked).with(transport::TAG)),
+    ] {
         let fresh = small_portrait(&options);
         if std::env::var_os("QUAVER_BLESS_NEW").is_some() && !std::path::Path::new(&format!("{DIR}/{name}")).exists() {
             std::fs::write(format!("{DIR}/{name}"), &fresh).unwrap();

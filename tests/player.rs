@@ -239,6 +239,50 @@ fn excite_picks_the_nearest_start_state_and_blends_the_mismatch_at_lambda() {
     });
 }
 
+/// With `LTRN` (the synthetic system's exact dynamics) and no fade, a hit anywhere plays
+/// the nearest IRF plus the mismatch carried by the system's own motion: the truth from
+/// the actual state, for a linear system, whichever stored start was nearest, through
+/// random hits, continuations and rest. The same portrait without `LTRN` fades the
+/// mismatch and is off by its motion.
+#[test]
+fn transported_mismatches_play_a_linear_system_exactly_after_any_hits() {
+    use quaver::sections::transport;
+    let spec = SyntheticSpec::default();
+    let (mut data, system) = synthetic(&spec);
+    data.lambda_per_s = 0.0;
+    let r = spec.reduced_dim;
+    let worst = |options: PackOptions| {
+        let bytes = AlignedBytes::new(&pack::write(&data, &options).unwrap());
+        let portrait = Portrait::open(&bytes).unwrap();
+        assert_eq!(portrait.section(transport::TAG).is_some(), options.choice(transport::TAG) == pack::Choice::On);
+        let mut buffer = vec![0.0f32; Player::buffer_len(&portrait)];
+        let mut p = Player::new(portrait, &mut buffer).unwrap();
+        let (mut q, mut v, mut force) = (vec![0.0f64; r], vec![0.0f64; r], 0usize);
+        let (mut rng, mut worst, mut amplitude) = (SplitMix(21), 0.0f64, 0.0f64);
+        for _ in 0..300 {
+            if rng.unit() < 0.2 {
+                let e = (rng.next_u64() % spec.excitations as u64) as usize;
+                p.excite(e as u32).unwrap();
+                v.iter_mut().zip(&system.kicks[e]).for_each(|(v, k)| *v += k);
+                force = system.excitation_force[e] as usize;
+            }
+            // Whole samples: between them the cubic interpolant has its own error.
+            let dt = (rng.next_u64() % 4) as f64 * spec.sample_dt_s as f64;
+            p.advance(dt as f32).unwrap();
+            (q, v) = system.oscillators.evolve(&q, &v, &system.rest[force], dt);
+            worst = worst.max(max_abs_diff(p.reduced_state(), &q));
+            amplitude = amplitude.max(q.iter().fold(0.0f64, |a, x| a.max(x.abs())));
+        }
+        worst / amplitude
+    };
+    let transported = worst(PackOptions::default().with(transport::TAG));
+    let faded = worst(PackOptions::default());
+    // f32 states and exp(Sτ) in f32 over hundreds of transitions (measured 1.5e-7).
+    println!("worst error over the amplitude: transported {transported:.2e}, faded {faded:.2e}");
+    assert!(transported < 1e-5, "transported: off by {transported:.2e} of the amplitude");
+    assert!(faded > 1e-2, "faded: off by only {faded:.2e} of the amplitude");
+}
+
 /// FNV-1a over the bits of every position of a fixed script.
 fn script_hash(f: &Fixture) -> u64 {
     with_player(f, |p| {

@@ -14,7 +14,7 @@ use crate::aligned::AlignedBytes;
 use crate::error::{Error, Result};
 use crate::pack::{self, Entry, ExcitationData, ForceData, IrfData, PackOptions, PortraitData};
 use crate::reduce::{mass_pca, with_rest, Basis, Snapshots};
-use crate::sample::{library_runs, Checkpoints, RecordedIrf, Run, Sampler};
+use crate::sample::{library_runs, Checkpoints, Run, Sampler};
 use crate::scene::{Scene, Setup};
 use crate::sim::Simulator;
 
@@ -59,9 +59,9 @@ pub struct BakeReport {
     /// What an f16 basis (`[output] basis = "blocked-f16"`) would cost in positions over
     /// every stored sample: (max m, RMS m, RMS relative to the RMS motion).
     pub basis_f16: (f64, f64, f64),
-    /// Per excitation: (name, mean, max) distance of held-out start states to the nearest
-    /// IRF start, relative to the RMS start-state norm.
-    pub coverage: Vec<(String, f64, f64)>,
+    /// The lookup candidates scored on the tuning scripts, best first, and the coverage
+    /// of each regime (empty: no tuning scripts, the rules of thumb were kept).
+    pub tuning: crate::tune::Tuning,
     pub sections: Vec<(String, u64)>,
     pub portrait_bytes: usize,
     /// True when only a shard was sampled (no portrait written).
@@ -76,6 +76,18 @@ fn bar(quiet: bool, len: u64, message: &str) -> ProgressBar {
     b.set_style(ProgressStyle::with_template("{msg:>12} [{bar:30}] {pos}/{len} {elapsed_precise} ETA {eta}").unwrap_or_else(|_| ProgressStyle::default_bar()));
     b.set_message(message.to_string());
     b
+}
+
+/// A spinner with the stage's name and its elapsed time, for stages without a count.
+fn spinner(quiet: bool, message: &str) -> ProgressBar {
+    if quiet {
+        return ProgressBar::hidden();
+    }
+    let s = ProgressBar::new_spinner();
+    s.set_style(ProgressStyle::with_template("{spinner} {msg} {elapsed_precise}").unwrap_or_else(|_| ProgressStyle::default_spinner()));
+    s.set_message(message.to_string());
+    s.enable_steady_tick(std::time::Duration::from_millis(250));
+    s
 }
 
 /// Every sampled displacement as motion about the rest state of the force it plays
@@ -294,7 +306,7 @@ pub fn bake_setup<S: Simulator>(scene: &Scene, scene_text: &str, setup: Setup<S>
             }
             let (irfs, steps) = match run {
                 Run::FromRest { excitation, force } => sampler.from_rest(excitation, force).inspect(|_| progress.inc(1)),
-                Run::Walk(w) => sampler.walk(walk_seed(scene.sampling.seed, w), |n| progress.inc(n as u64)),
+                Run::Walk(w) => sampler.walk(walk_seed(scene.sampling.seed, w), scene.sampling.is_burst(w), |n| progress.inc(n as u64)),
             }
             .map_err(|e| Error::simulation(run.to_string(), e))?;
             checkpoints.store(run, &irfs, steps).map_err(|e| Error::io(&checkpoints.dir, e))?;
@@ -339,8 +351,14 @@ pub fn bake_setup<S: Simulator>(scene: &Scene, scene_text: &str, setup: Setup<S>
 
     // Tabulation.
     let t3 = Instant::now();
-    let data = tabulate(scene, &stage.setup, &basis, mass, &checkpoints, &all, rest_u, &mut report);
+    let mut data = tabulate(scene, &stage.setup, &basis, mass, &checkpoints, &all, rest_u, &mut report);
     let options_for = |encoding| scene.output.pack_options(encoding);
+    let tuning = spinner(options.quiet, "tuning the lookup on held-out scripts");
+    report.tuning =
+        crate::tune::tune_lookup(scene, &stage.setup, &mut data, &options_for(scene.output.encoding()), scene.sampling.tuning_scripts, &basis, mass)?;
+    tuning.finish_and_clear();
+    report.tau_c_s = data.tau_c_s;
+    report.lambda_per_s = data.lambda_per_s;
     for encoding in [Encoding::F32, Encoding::F16, Encoding::Fixed16] {
         // The report reads only the trajectories: skip the renderer sections (bounds
         // reconstruct every vertex of every sample) in these three trial packs.
@@ -350,7 +368,6 @@ pub fn bake_setup<S: Simulator>(scene: &Scene, scene_text: &str, setup: Setup<S>
     }
     report.basis_f16 = basis_f16_error(&data);
     let bytes = pack::write(&data, &options_for(scene.output.encoding()))?;
-    report.coverage = coverage(scene, &sampler, &basis, mass, &data, scene.sampling.coverage_walks)?;
     report.sections = pack::section_table(&bytes).into_iter().map(|(tag, _, _, size)| (tag, size)).collect();
     report.portrait_bytes = bytes.len();
     let tmp = output.with_extension("qvp.tmp");
@@ -442,7 +459,7 @@ fn tabulate<S: Simulator>(
         tau_c_s: tau_c,
         lambda_per_s: lambda,
         rest_tolerance,
-        forces: rest_q.into_iter().map(|rest_q| ForceData { rest_q }).collect(),
+        forces: rest_q.into_iter().zip(linear_transport(sim, basis, rest_u)).map(|(rest_q, transport)| ForceData { rest_q, transport }).collect(),
         excitations: scene
             .excitations
             .iter()
@@ -452,6 +469,22 @@ fn tabulate<S: Simulator>(
         irfs: projected,
         triangles: setup.triangles.iter().map(|t| t.map(|v| v as u32)).collect(),
     }
+}
+
+/// Per force, the simulator's dynamics linearised about its rest state (displacements
+/// `rest_u`) in the basis, as `LTRN` stores them; empty where it cannot linearise.
+fn linear_transport<S: Simulator>(sim: &S, basis: &Basis, rest_u: &[Vec<f32>]) -> Vec<Vec<f32>> {
+    rest_u
+        .iter()
+        .map(|u| {
+            let mut at_rest = sim.clone();
+            let x: Vec<DVec3> =
+                sim.rest_positions().iter().zip(u.chunks_exact(3)).map(|(p, d)| *p + DVec3::new(d[0] as f64, d[1] as f64, d[2] as f64)).collect();
+            at_rest.set_state(&x, &vec![DVec3::ZERO; x.len()]).ok()?;
+            at_rest.linear_dynamics(&basis.modes).map(|d| crate::transport::modal_generators(&d))
+        })
+        .map(Option::unwrap_or_default)
+        .collect()
 }
 
 /// Position error of the basis rounded to f16, over every stored sample of every IRF:
@@ -504,57 +537,6 @@ fn quantisation_error(data: &PortraitData, bytes: &[u8]) -> f64 {
     worst / (sum2 / count.max(1) as f64).sqrt().max(1e-300)
 }
 
-/// Held-out walks (seeds apart from the bake's): how far their start states are from the
-/// nearest IRF start of the same excitation.
-fn coverage<S: Simulator>(
-    scene: &Scene,
-    sampler: &Sampler<'_, S>,
-    basis: &Basis,
-    mass: &[f64],
-    data: &PortraitData,
-    walks: usize,
-) -> Result<Vec<(String, f64, f64)>> {
-    let r = basis.rank();
-    let tau_c2 = (data.tau_c_s as f64).powi(2);
-    let metric =
-        |a: &[f32], b: &[f32]| -> f64 { (0..2 * r).map(|i| (a[i] as f64 - b[i] as f64).powi(2) * if i < r { 1.0 } else { tau_c2 }).sum::<f64>().sqrt() };
-    let norm = {
-        let starts: Vec<&Vec<f32>> = data.irfs.iter().map(|i| &i.start).collect();
-        let zero = vec![0.0f32; 2 * r];
-        (starts.iter().map(|s| metric(s, &zero).powi(2)).sum::<f64>() / starts.len().max(1) as f64).sqrt().max(1e-300)
-    };
-    let held_out: Vec<RecordedIrf> = (0..walks)
-        .into_par_iter()
-        .map(|w| {
-            sampler
-                .walk(walk_seed(scene.sampling.seed ^ 0x5EED_C0FF_EE00_0001, w), |_| {})
-                .map(|(irfs, _)| irfs)
-                .map_err(|e| Error::simulation(format!("coverage walk {w}"), e))
-        })
-        .collect::<Result<Vec<_>, _>>()?
-        .into_iter()
-        .flatten()
-        .collect();
-    let mut out = Vec::new();
-    for (e, spec) in scene.excitations.iter().enumerate() {
-        let library: Vec<&IrfData> = data.irfs.iter().filter(|i| i.entry == Entry::Excitation(e as u32)).collect();
-        let distances: Vec<f64> = held_out
-            .iter()
-            .filter(|h| h.entry == Entry::Excitation(e as u32))
-            .map(|h| {
-                let mut x = basis.project(mass, &h.start_u);
-                x.extend(basis.project(mass, &h.start_v));
-                library.iter().map(|l| metric(&x, &l.start)).fold(f64::INFINITY, f64::min) / norm
-            })
-            .collect();
-        if !distances.is_empty() {
-            let mean = distances.iter().sum::<f64>() / distances.len() as f64;
-            out.push((spec.name.clone(), mean, distances.iter().copied().fold(0.0, f64::max)));
-        }
-    }
-    Ok(out)
-}
-
 impl BakeReport {
     /// The report as Markdown-ish text for the terminal and for files.
     pub fn to_text(&self) -> String {
@@ -592,6 +574,22 @@ impl BakeReport {
             captured.join(", ")
         );
         let _ = writeln!(s, "lookup: tau_c {:.4} s, lambda {:.3} /s", self.tau_c_s, self.lambda_per_s);
+        if let Some(best) = self.tuning.candidates.first() {
+            let _ = writeln!(
+                s,
+                "lookup tuned on held-out scripts: mean relative error {:.2}% (single {:.2}%, sparse {:.2}%, dense {:.2}%); every candidate (tau_c s, lambda /s: mean error):",
+                100.0 * best.mean,
+                100.0 * best.regimes[0],
+                100.0 * best.regimes[1],
+                100.0 * best.regimes[2]
+            );
+            let mut grid: Vec<&crate::tune::Candidate> = self.tuning.candidates.iter().collect();
+            grid.sort_by(|a, b| a.tau_c_s.total_cmp(&b.tau_c_s).then(a.lambda_per_s.total_cmp(&b.lambda_per_s)));
+            for row in grid.chunk_by(|a, b| a.tau_c_s == b.tau_c_s) {
+                let cells: Vec<String> = row.iter().map(|c| format!("{:.3}: {:.2}%", c.lambda_per_s, 100.0 * c.mean)).collect();
+                let _ = writeln!(s, "  tau_c {:.4}: {}", row[0].tau_c_s, cells.join(", "));
+            }
+        }
         for (e, err) in &self.quantisation {
             let _ = writeln!(s, "quantisation {e:?}: max error {:.2e} of RMS q", err);
         }
@@ -603,8 +601,16 @@ impl BakeReport {
             let pairs: Vec<String> = self.from_rest.iter().map(|(e, k)| format!("{e} at rest under {k}")).collect();
             let _ = writeln!(s, "from rest: {} (excitation, force) pairs covered: {}", pairs.len(), pairs.join(", "));
         }
-        for (name, mean, max) in &self.coverage {
-            let _ = writeln!(s, "coverage {name}: held-out start to nearest IRF start, mean {:.3}, max {:.3} (of RMS state)", mean, max);
+        for c in &self.tuning.coverage {
+            let _ = writeln!(
+                s,
+                "coverage {} in {} ({} hits of the tuning scripts): state at the hit to the nearest IRF start, mean {:.3}, max {:.3} (of RMS start)",
+                c.excitation,
+                c.regime.name(),
+                c.hits,
+                c.mean,
+                c.max
+            );
         }
         let sections: Vec<String> = self.sections.iter().map(|(t, b)| format!("{t} {b}")).collect();
         let _ = writeln!(s, "portrait: {} bytes ({})", self.portrait_bytes, sections.join(", "));

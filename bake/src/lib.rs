@@ -15,3 +15,5 @@ pub mod scene;
 pub mod sim;
 pub mod stability;
 pub mod synthetic;
+pub mod transport;
+pub mod tune;

@@ -92,9 +92,10 @@ impl<S: Simulator> Sampler<'_, S> {
     }
 
     /// Fires excitation `e` on the simulator's current state and records its IRF, then
-    /// the continuation chain from the IRF's end until near rest (pushed onto `irfs`).
-    /// Returns the excitation's IRF (not pushed: the caller may rewind into it).
-    fn hit(&self, sim: &mut S, e: usize, irfs: &mut Vec<RecordedIrf>, steps: &mut usize) -> Result<RecordedIrf, SimError> {
+    /// (with `chain`) the continuation chain from the IRF's end until near rest (pushed
+    /// onto `irfs`). Returns the excitation's IRF (not pushed: the caller may rewind into
+    /// it).
+    fn hit(&self, sim: &mut S, e: usize, chain: bool, irfs: &mut Vec<RecordedIrf>, steps: &mut usize) -> Result<RecordedIrf, SimError> {
         let rest = sim.rest_positions().to_vec();
         let force = self.excitation_force[e];
         let start_u = flatten(sim.positions(), &rest);
@@ -104,14 +105,14 @@ impl<S: Simulator> Sampler<'_, S> {
         let duration = self.scene.excitations[e].duration_s;
         let (irf, n) = self.record(sim, Entry::Excitation(e as u32), duration, start_u, start_v)?;
         *steps += n;
-        let mut chain = 0;
-        while chain < self.scene.sampling.max_chain && !self.near_rest(sim, force) {
+        let mut links = 0;
+        while chain && links < self.scene.sampling.max_chain && !self.near_rest(sim, force) {
             let su = flatten(sim.positions(), &rest);
             let sv = flatten_v(sim.velocities());
             let (c, n) = self.record(sim, Entry::Continuation(force as u32), self.scene.sampling.continuation_s, su, sv)?;
             *steps += n;
             irfs.push(c);
-            chain += 1;
+            links += 1;
         }
         Ok(irf)
     }
@@ -123,28 +124,34 @@ impl<S: Simulator> Sampler<'_, S> {
         sim.set_state(&self.rest_states[k], &vec![DVec3::ZERO; sim.vertex_count()])?;
         sim.set_force(k)?;
         let (mut irfs, mut steps) = (Vec::new(), 0);
-        let irf = self.hit(&mut sim, e, &mut irfs, &mut steps)?;
+        let irf = self.hit(&mut sim, e, true, &mut irfs, &mut steps)?;
         irfs.insert(0, irf);
         Ok((irfs, steps))
     }
 
     /// One walk: from rest under no force, `hits_per_walk` random excitations, each next
     /// one at a random gap into the previous IRF; a continuation chain after every IRF.
-    pub fn walk(&self, seed: u64, mut progress: impl FnMut(usize)) -> Result<(Vec<RecordedIrf>, usize), SimError> {
+    /// A `burst` walk fires its hits at short gaps (see `SamplingSpec::burst_share`) and
+    /// chains only after its last: between hits of a burst the body never gets to play
+    /// a continuation, and where a burst ends is where another, shorter one ends.
+    pub fn walk(&self, seed: u64, burst: bool, mut progress: impl FnMut(usize)) -> Result<(Vec<RecordedIrf>, usize), SimError> {
         let mut rng = SplitMix(seed);
         let mut sim = self.simulator.clone();
         sim.set_state(&self.rest_states[0], &vec![DVec3::ZERO; sim.vertex_count()])?;
         sim.set_force(0)?;
         let rest = sim.rest_positions().to_vec();
         let (mut irfs, mut steps) = (Vec::new(), 0);
-        for _ in 0..self.scene.sampling.hits_per_walk {
+        let spec = &self.scene.sampling;
+        for hit in 0..spec.hits_per_walk {
             let e = (rng.next_u64() % self.scene.excitations.len() as u64) as usize;
-            let irf = self.hit(&mut sim, e, &mut irfs, &mut steps)?;
-            // The next hit lands at a random gap into this IRF: rewind to that sample.
+            let last = hit + 1 == spec.hits_per_walk;
+            let irf = self.hit(&mut sim, e, !burst || last, &mut irfs, &mut steps)?;
+            // The next hit lands at a random gap into this IRF (in samples, from its
+            // first): rewind to that sample.
             let samples = irf.samples(sim.vertex_count());
-            let min_gap = ((self.scene.sampling.min_gap_fraction * (samples - 1) as f64).round() as usize).max(1);
-            let gap = min_gap + (rng.next_u64() as usize) % (samples - min_gap).max(1);
-            let gap = gap.min(samples - 1);
+            let fraction = |f: f64| (f * (samples - 1) as f64).round() as usize;
+            let (lo, hi) = if burst { (0, fraction(spec.burst_gap_fraction)) } else { (fraction(spec.min_gap_fraction).max(1), samples - 1) };
+            let gap = (lo + (rng.next_u64() as usize) % (hi + 1 - lo)).min(samples - 1);
             let at = |data: &[f32], s: usize| -> Vec<DVec3> {
                 data[s * 3 * rest.len()..(s + 1) * 3 * rest.len()].chunks_exact(3).map(|c| DVec3::new(c[0] as f64, c[1] as f64, c[2] as f64)).collect()
             };

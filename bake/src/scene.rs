@@ -155,6 +155,11 @@ pub struct SamplingSpec {
     pub seed: u64,
     /// Gaps are drawn uniformly from [min_gap_fraction, 1] × T_e of the IRF being played.
     pub min_gap_fraction: f64,
+    /// Share of the walks that fire their hits in bursts, as games do (a volley, a
+    /// flurry of blows): gaps uniform in [0, burst_gap_fraction] × T_e, two hits in one
+    /// step included.
+    pub burst_share: f64,
+    pub burst_gap_fraction: f64,
     /// Duration of continuation IRFs.
     pub continuation_s: f64,
     /// Longest continuation chain after one IRF.
@@ -164,11 +169,21 @@ pub struct SamplingSpec {
     pub rest_fraction: f64,
     /// Record every n-th simulator step.
     pub sample_every: usize,
-    /// Held-out walks (seeded apart) used to report coverage.
-    pub coverage_walks: usize,
+    /// Held-out scripts per regime (seeded apart from the walks and from `quaver eval`)
+    /// on which the bake chooses the lookup's τ_c and λ and reports each regime's
+    /// coverage; 0 keeps the rules of thumb and reports none.
+    pub tuning_scripts: usize,
     /// Before the walks, record every excitation from every rest state it can find the
     /// body in (no force, and each force an excitation switches on).
     pub from_rest: bool,
+}
+
+impl SamplingSpec {
+    /// Whether walk `w` fires in bursts: `burst_share` of the walks, spread evenly over
+    /// the walk indices (so any prefix of the walks, and any shard, has its share).
+    pub fn is_burst(&self, w: usize) -> bool {
+        ((w + 1) as f64 * self.burst_share).floor() > (w as f64 * self.burst_share).floor()
+    }
 }
 
 impl Default for SamplingSpec {
@@ -178,11 +193,13 @@ impl Default for SamplingSpec {
             hits_per_walk: 6,
             seed: 1,
             min_gap_fraction: 0.1,
+            burst_share: 0.5,
+            burst_gap_fraction: 0.25,
             continuation_s: 0.5,
             max_chain: 12,
             rest_fraction: 1e-3,
             sample_every: 1,
-            coverage_walks: 1,
+            tuning_scripts: 2,
             from_rest: true,
         }
     }
@@ -386,6 +403,11 @@ impl Scene {
         }
         if !(0.0..=1.0).contains(&s.min_gap_fraction) {
             return Err(format!("sampling.min_gap_fraction must be in [0, 1], got {}", s.min_gap_fraction));
+        }
+        for (key, value) in [("burst_share", s.burst_share), ("burst_gap_fraction", s.burst_gap_fraction)] {
+            if !(0.0..=1.0).contains(&value) {
+                return Err(format!("sampling.{key} must be in [0, 1], got {value}"));
+            }
         }
         if !(self.reduction.energy_tolerance > 0.0 && self.reduction.energy_tolerance < 1.0) || self.reduction.max_r == 0 {
             return Err("reduction: energy_tolerance must be in (0, 1) and max_r at least 1".into());

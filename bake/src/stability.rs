@@ -22,7 +22,7 @@ fn variants(base: &Scene) -> Vec<(String, Scene)> {
     small.sampling.walks = 2;
     small.sampling.hits_per_walk = 3;
     small.sampling.max_chain = 4;
-    small.sampling.coverage_walks = 0;
+    small.sampling.tuning_scripts = 0;
     let mut out = vec![("baseline (E 1.5 MPa, ν 0.4, dt 1/40 s)".to_string(), small.clone())];
     for e in [1.0e5, 1.0e8, 1.0e10] {
         let mut s = small.clone();

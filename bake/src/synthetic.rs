@@ -78,6 +78,20 @@ impl Oscillators {
     }
 }
 
+impl Oscillators {
+    /// Their exact dynamics as `LTRN` stores them (q is already modal: V = I).
+    pub fn transport(&self) -> Vec<f32> {
+        let r = self.omega.len();
+        let mut out = Vec::with_capacity(r * (4 + r));
+        for (i, w) in self.omega.iter().enumerate() {
+            let s = crate::transport::generator(w * w, 2.0 * self.zeta * w, crate::sim::Integrator::Exact);
+            out.extend([s[(0, 0)], s[(0, 1)], s[(1, 0)], s[(1, 1)]].map(|x| x as f32));
+            out.extend((0..r).map(|a| if a == i { 1.0 } else { 0.0 }));
+        }
+        out
+    }
+}
+
 /// The synthetic system behind a portrait, so tests can compare playback to the truth.
 pub struct SyntheticSystem {
     pub oscillators: Oscillators,
@@ -159,7 +173,7 @@ pub fn synthetic(spec: &SyntheticSpec) -> (PortraitData, SyntheticSystem) {
         tau_c_s: 0.1,
         lambda_per_s: 8.0,
         rest_tolerance: 1e-3,
-        forces: system.rest.iter().map(|c| ForceData { rest_q: f32s(c) }).collect(),
+        forces: system.rest.iter().map(|c| ForceData { rest_q: f32s(c), transport: system.oscillators.transport() }).collect(),
         excitations: (0..spec.excitations)
             .map(|e| ExcitationData {
                 name: format!("{}{}", names[e % names.len()], e / names.len()),
@@ -237,7 +251,7 @@ pub fn walk_library(spec: &WalkLibrarySpec) -> (PortraitData, SyntheticSystem) {
         tau_c_s: 0.1,
         lambda_per_s: 8.0,
         rest_tolerance: 1e-3,
-        forces: vec![ForceData { rest_q: vec![0.0; r] }],
+        forces: vec![ForceData { rest_q: vec![0.0; r], transport: Vec::new() }],
         excitations: (0..spec.excitations).map(|e| ExcitationData { name: format!("hit{e}"), force: 0, duration_s: duration as f32 }).collect(),
         irfs,
         triangles: Vec::new(),

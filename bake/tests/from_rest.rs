@@ -89,7 +89,7 @@ fn every_excitation_from_every_rest_state_plays_back_as_simulated() {
 
     // Without the hits from rest this sampling never even fires every excitation: the
     // bake refuses, naming the one it missed.
-    let bare = SCENE.replace("coverage_walks = 0", "coverage_walks = 0\nfrom_rest = false");
+    let bare = SCENE.replace("tuning_scripts = 0", "tuning_scripts = 0\nfrom_rest = false");
     let scene = Scene::parse(&bare, Path::new("soft_beam.toml")).unwrap();
     let refused = bake(&scene, &bare, Path::new("."), &dir.join("bare.qvp"), BakeOptions { shard: None, quiet: true }).err().map(|e| e.to_string());
     assert!(refused.as_deref().is_some_and(|e| e.contains("(side) has no IRF")), "{refused:?}");

@@ -50,3 +50,32 @@ fn a_chain_simulator_bakes_through_the_same_pipeline_and_plays_back_its_motion()
         assert!(r.relative_error.is_finite() && r.pop_ratio < 2.0, "script {} ({:?}): {r:?}", r.index, r.regime);
     }
 }
+
+/// Dense hits on a linear system: a hit that lands between stored starts plays the
+/// nearest IRF plus the difference, and the difference moves by the system's own
+/// dynamics. With that transport (`LTRN`) playback is superposition, exact up to the
+/// basis; fading the difference instead (the player without `LTRN`) is off by the
+/// difference's whole motion.
+#[test]
+fn on_a_linear_system_transported_mismatches_make_dense_hits_as_good_as_single_ones() {
+    let scene = Scene::parse(SCENE, Path::new("chain.toml")).unwrap();
+    let mut errors = Vec::new();
+    for transport in [true, false] {
+        let text = format!("{SCENE}\n[output]\ntransport = {transport}\n");
+        let scene_t = Scene::parse(&text, Path::new("chain.toml")).unwrap();
+        let out = scratch(&format!("chain-transport-{transport}.qvp"));
+        bake_setup(&scene_t, &text, chain_setup(&scene_t), &out, BakeOptions { shard: None, quiet: true }, Instant::now()).unwrap();
+        let bytes = AlignedBytes::new(&std::fs::read(&out).unwrap());
+        let portrait = Portrait::open(&bytes).unwrap();
+        assert_eq!(portrait.section(quaver::sections::transport::TAG).is_some(), transport);
+        let truth = eval::prepare(&scene, &chain_setup(&scene), portrait.meta().sample_dt_s as f64, 3).unwrap();
+        let evaluation = eval::score(&truth, &bytes).unwrap();
+        println!("transport {transport}:\n{}", evaluation.markdown());
+        errors.push((evaluation.regime_error(Regime::Sparse), evaluation.regime_error(Regime::Dense)));
+    }
+    let ((sparse, dense), (_, dense_faded)) = (errors[0], errors[1]);
+    // The basis misses about 0.1 % in RMS; f32 samples and the lookup's λ fade (it
+    // still fades the transported difference) add a little.
+    assert!(sparse < 0.02 && dense < 0.02, "with transport: sparse {:.2}%, dense {:.2}%", 100.0 * sparse, 100.0 * dense);
+    assert!(dense_faded > 5.0 * dense, "fading instead: dense {:.2}% (transported {:.2}%)", 100.0 * dense_faded, 100.0 * dense);
+}

@@ -20,6 +20,7 @@ pub mod rest;
 pub mod scales;
 pub mod starts;
 pub mod trajectory;
+pub mod transport;
 pub mod triangles;
 pub mod velocities;
 
@@ -107,7 +108,8 @@ pub(crate) fn in_range(first: u32, count: u32, limit: u32) -> bool {
 pub enum Unbuilt {
     /// Playback would be wrong without it: refuse with `UNSUPPORTED_FEATURE`.
     Refuse,
-    /// Only a renderer call needs it: skip it, and that call reports the feature missing.
+    /// Playback is right without it (a renderer call needs it, or it only makes playback
+    /// faster or closer): skip it; a call that needs it reports the feature missing.
     Skip,
 }
 
@@ -144,7 +146,7 @@ pub const fn fourcc(s: &[u8; 4]) -> u32 {
 
 /// Every section this player knows, in the order the writer lays them out and the
 /// reader validates them (a later section may rely on an earlier one).
-pub const REGISTRY: [SectionInfo; 16] = [
+pub const REGISTRY: [SectionInfo; 17] = [
     meta::INFO,
     rest::INFO,
     basis::INFO,
@@ -161,6 +163,7 @@ pub const REGISTRY: [SectionInfo; 16] = [
     normal_basis::INFO,
     bounds::INFO,
     lookup_index::INFO,
+    transport::INFO,
 ];
 
 /// Number of registered sections (slots in a `Portrait`).

@@ -5,6 +5,7 @@
 use std::time::Instant;
 
 use glam::DVec3;
+use rayon::prelude::*;
 
 use super::script::{scripts, Regime, Script};
 use crate::error::{Error, Result};
@@ -19,6 +20,9 @@ pub struct Truth {
     /// Per script: the one-frame-late yardstick and the simulation's largest frame jump.
     pub yardstick: Vec<f64>,
     pub jump_sim: Vec<f64>,
+    /// Per script, each hit's excitation and the simulator's state just before it:
+    /// displacement from the rest shape and velocity, 3 per simulator vertex.
+    pub hit_states: Vec<HitStates>,
     pub render_rest: Vec<DVec3>,
     /// Mass of each render vertex (the simulation's, or uniform for embedded surfaces).
     pub weights: Vec<f64>,
@@ -33,6 +37,7 @@ impl Truth {
         Truth {
             scripts: keep.iter().map(|&i| self.scripts[i].clone()).collect(),
             frames: keep.iter().map(|&i| self.frames[i].clone()).collect(),
+            hit_states: keep.iter().map(|&i| self.hit_states[i].clone()).collect(),
             yardstick: keep.iter().map(|&i| self.yardstick[i]).collect(),
             jump_sim: keep.iter().map(|&i| self.jump_sim[i]).collect(),
             render_rest: self.render_rest.clone(),
@@ -48,15 +53,33 @@ impl Truth {
     }
 }
 
+/// Per hit: its excitation, and the displacement and velocity just before it.
+pub type HitStates = Vec<(u32, Vec<f32>, Vec<f32>)>;
+
+/// A simulated script: its frames, its hit states, seconds simulating, and the frames
+/// with every hit late (when asked for).
+type Simulated = (Vec<Vec<DVec3>>, HitStates, f64, Option<Vec<Vec<DVec3>>>);
+
 /// Render positions of every frame of `script` from the rest state `rest`, each hit
-/// `delay` frames late.
-fn simulate<S: Simulator>(setup: &Setup<S>, rest: &[DVec3], script: &Script, delay: usize, scene: &Scene, steps_per_frame: usize) -> Result<Vec<Vec<DVec3>>> {
+/// `delay` frames late, and the state before each hit.
+fn simulate<S: Simulator>(
+    setup: &Setup<S>,
+    rest: &[DVec3],
+    script: &Script,
+    delay: usize,
+    scene: &Scene,
+    steps_per_frame: usize,
+) -> Result<(Vec<Vec<DVec3>>, HitStates)> {
     let mut s = setup.simulator.clone();
     s.set_state(rest, &vec![DVec3::ZERO; rest.len()]).map_err(|e| Error::simulation("script start", e))?;
     s.set_force(0).map_err(|e| Error::simulation("script start", e))?;
     let mut frames = Vec::with_capacity(script.frames);
+    let mut hit_states = Vec::new();
+    let flat = |v: &mut dyn Iterator<Item = DVec3>| -> Vec<f32> { v.flat_map(|d| [d.x as f32, d.y as f32, d.z as f32]).collect() };
     for f in 0..script.frames {
         for e in f.checked_sub(delay).map(|at| script.hits_at(at).collect::<Vec<_>>()).unwrap_or_default() {
+            let u = flat(&mut s.positions().iter().zip(s.rest_positions()).map(|(x, r)| x - r));
+            hit_states.push((e, u, flat(&mut s.velocities().iter().copied())));
             let impulse = scene.excitations[e as usize].impulse(s.rest_positions(), s.masses());
             s.apply_impulse(&impulse).map_err(|e| Error::simulation(format!("hit {e_index}", e_index = e), e))?;
             s.set_force(setup.excitation_force[e as usize]).map_err(|e| Error::simulation("force", e))?;
@@ -66,17 +89,17 @@ fn simulate<S: Simulator>(setup: &Setup<S>, rest: &[DVec3], script: &Script, del
         }
         frames.push(setup.render_positions(s.positions()));
     }
-    Ok(frames)
+    Ok((frames, hit_states))
 }
 
 /// Simulates `per_regime` held-out scripts of each regime at frame step `frame_dt_s`
 /// (a multiple of the scene's dt), and each again with every hit one frame late.
 pub fn prepare<S: Simulator>(scene: &Scene, setup: &Setup<S>, frame_dt_s: f64, per_regime: usize) -> Result<Truth> {
-    prepare_scripts(scene, setup, frame_dt_s, scripts(scene, frame_dt_s, per_regime, scene.sampling.seed))
+    prepare_scripts(scene, setup, frame_dt_s, scripts(scene, frame_dt_s, per_regime, scene.sampling.seed), true)
 }
 
-/// `prepare` for given scripts.
-pub fn prepare_scripts<S: Simulator>(scene: &Scene, setup: &Setup<S>, frame_dt_s: f64, scripts: Vec<Script>) -> Result<Truth> {
+/// `prepare` for given scripts; without `late` the yardstick is not simulated (NaN).
+pub fn prepare_scripts<S: Simulator>(scene: &Scene, setup: &Setup<S>, frame_dt_s: f64, scripts: Vec<Script>, late: bool) -> Result<Truth> {
     let sim = &setup.simulator;
     let mut rest = sim.clone();
     rest.solve_static().map_err(|e| Error::simulation("rest state", e))?;
@@ -89,19 +112,28 @@ pub fn prepare_scripts<S: Simulator>(scene: &Scene, setup: &Setup<S>, frame_dt_s
         Some(_) => vec![sim.masses().iter().sum::<f64>() / n as f64; n],
     };
     let delay = ((1.0 / 60.0) / frame_dt_s - 1e-9).ceil().max(1.0) as usize;
-    let (mut frames, mut yardstick, mut jump_sim) = (Vec::new(), Vec::new(), Vec::new());
+    let (mut frames, mut yardstick, mut jump_sim, mut hit_states) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+    let with_late = late;
+    let one = |script: &Script| -> Result<Simulated> {
+        let t = Instant::now();
+        let (truth, hits) = simulate(setup, &rest0, script, 0, scene, steps_per_frame)?;
+        let seconds = t.elapsed().as_secs_f64();
+        let late = if with_late { Some(simulate(setup, &rest0, script, delay, scene, steps_per_frame)?.0) } else { None };
+        Ok((truth, hits, seconds, late))
+    };
+    // With the yardstick (an evaluation) the simulator is timed one script at a time;
+    // without (the bake's tuning scripts) every core simulates.
+    let simulated: Vec<_> = if with_late { scripts.iter().map(one).collect::<Result<_>>()? } else { scripts.par_iter().map(one).collect::<Result<_>>()? };
     let mut sim_s = 0.0;
     let mut frame_count = 0;
-    for script in &scripts {
-        let t = Instant::now();
-        let truth = simulate(setup, &rest0, script, 0, scene, steps_per_frame)?;
-        sim_s += t.elapsed().as_secs_f64();
+    for (truth, hits, seconds, late) in simulated {
+        hit_states.push(hits);
+        sim_s += seconds;
         frame_count += truth.len();
-        let late = simulate(setup, &rest0, script, delay, scene, steps_per_frame)?;
         let (mut late2, mut disp2, mut jump) = (0.0, 0.0, 0.0f64);
         for (f, frame) in truth.iter().enumerate() {
             for v in 0..n {
-                late2 += weights[v] * (late[f][v] - frame[v]).length_squared();
+                late2 += late.as_ref().map_or(f64::NAN, |late| weights[v] * (late[f][v] - frame[v]).length_squared());
                 disp2 += weights[v] * (frame[v] - render_rest[v]).length_squared();
                 if f > 0 {
                     jump = jump.max((frame[v] - truth[f - 1][v]).length());
@@ -112,5 +144,15 @@ pub fn prepare_scripts<S: Simulator>(scene: &Scene, setup: &Setup<S>, frame_dt_s
         jump_sim.push(jump);
         frames.push(truth);
     }
-    Ok(Truth { scripts, frames, yardstick, jump_sim, render_rest, weights, frame_dt_s, simulator_ms_per_frame: 1e3 * sim_s / frame_count.max(1) as f64 })
+    Ok(Truth {
+        scripts,
+        frames,
+        yardstick,
+        jump_sim,
+        hit_states,
+        render_rest,
+        weights,
+        frame_dt_s,
+        simulator_ms_per_frame: 1e3 * sim_s / frame_count.max(1) as f64,
+    })
 }

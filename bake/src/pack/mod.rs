@@ -9,6 +9,7 @@ mod core;
 pub mod lookup_index;
 mod names;
 mod normal_basis;
+mod transport;
 mod triangles;
 mod velocities;
 
@@ -22,7 +23,8 @@ pub use normal_basis::normal_basis;
 
 /// The writers of the optional sections. Every optional tag of the player's registry
 /// has exactly one (a test checks).
-pub const OPTIONAL: [Writer; 6] = [velocities::WRITER, names::WRITER, triangles::WRITER, normal_basis::WRITER, bounds::WRITER, lookup_index::WRITER];
+pub const OPTIONAL: [Writer; 7] =
+    [velocities::WRITER, names::WRITER, triangles::WRITER, normal_basis::WRITER, bounds::WRITER, lookup_index::WRITER, transport::WRITER];
 
 /// Which palette entry an IRF belongs to.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
@@ -56,6 +58,9 @@ pub struct ExcitationData {
 pub struct ForceData {
     /// Reduced rest state q of R_k, r floats.
     pub rest_q: Vec<f32>,
+    /// The linear dynamics about R_k as `LTRN` stores them (r × (4 + r) floats, see
+    /// `crate::transport`), or empty when the simulator could not linearise.
+    pub transport: Vec<f32>,
 }
 
 /// Everything a portrait holds, in plain vectors.
@@ -113,6 +118,9 @@ impl PortraitData {
             if f.rest_q.len() != r {
                 return fail(format!("forces[{k}].rest_q has {} floats, expected r = {r}", f.rest_q.len()));
             }
+            if !f.transport.is_empty() && f.transport.len() != r * (4 + r) {
+                return fail(format!("forces[{k}].transport has {} floats, expected r × (4 + r) = {}", f.transport.len(), r * (4 + r)));
+            }
         }
         for (e, x) in self.excitations.iter().enumerate() {
             if x.force as usize >= self.forces.len() {
@@ -140,7 +148,10 @@ impl PortraitData {
         if let Some(t) = self.triangles.iter().position(|t| t.iter().any(|&i| i as usize >= v)) {
             return fail(format!("triangles[{t}] = {:?} names a vertex past the {v} render vertices", self.triangles[t]));
         }
-        let all = [&self.rest_positions, &self.basis].into_iter().chain(self.irfs.iter().flat_map(|i| [&i.start, &i.q, &i.qdot]));
+        let all = [&self.rest_positions, &self.basis]
+            .into_iter()
+            .chain(self.forces.iter().map(|f| &f.transport))
+            .chain(self.irfs.iter().flat_map(|i| [&i.start, &i.q, &i.qdot]));
         if all.flat_map(|v| v.iter()).any(|x| !x.is_finite()) {
             return fail("a stored value is NaN or infinite".into());
         }

@@ -8,7 +8,7 @@
 use glam::DVec3;
 
 use super::fem::Region;
-use super::{SimError, Simulator, StepReport};
+use super::{Integrator, LinearDynamics, SimError, Simulator, StepReport};
 use crate::synthetic::Oscillators;
 
 /// A uniform force field of the chain: an acceleration on the vertices of a region.
@@ -155,6 +155,25 @@ impl Simulator for ModalChain {
         self.x = self.rest.iter().zip(&u).map(|(r, u)| r + u).collect();
         self.v = self.field_of_modes(&next_dot);
         Ok(StepReport::default())
+    }
+
+    /// Exact: K = Σ ω_k² b bᵀ and C = Σ 2ζω_k b bᵀ over the chain's modes k and axes,
+    /// with b = Φᵀ M (the chain mode along the axis).
+    fn linear_dynamics(&self, modes: &[Vec<f64>]) -> Option<LinearDynamics> {
+        let r = modes.len();
+        let (mut stiffness, mut damping) = (vec![0.0; r * r], vec![0.0; r * r]);
+        for (phi, &w) in self.modes.iter().zip(&self.oscillators.omega) {
+            for a in 0..3 {
+                let b: Vec<f64> = modes.iter().map(|m| phi.iter().zip(&self.mass).enumerate().map(|(v, (p, mass))| m[3 * v + a] * mass * p).sum()).collect();
+                for i in 0..r {
+                    for j in 0..r {
+                        stiffness[i * r + j] += w * w * b[i] * b[j];
+                        damping[i * r + j] += 2.0 * self.oscillators.zeta * w * b[i] * b[j];
+                    }
+                }
+            }
+        }
+        Some(LinearDynamics { stiffness, damping, integrator: Integrator::Exact })
     }
 
     fn solve_static(&mut self) -> Result<StepReport, SimError> {

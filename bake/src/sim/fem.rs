@@ -14,7 +14,7 @@ use super::mesh::TetMesh;
 use super::obstacle::{Barrier, Obstacle};
 use super::sparse::Pattern;
 use super::subspace::Subspace;
-use super::{SimError, Simulator, StepReport};
+use super::{Integrator, LinearDynamics, SimError, Simulator, StepReport};
 
 /// A region of the rest shape (for fixed vertices, impulses and force fields).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -653,6 +653,36 @@ impl Simulator for FemSimulator {
     /// True when some vertex is within the barrier's activation distance of an obstacle.
     fn in_contact(&self) -> bool {
         self.x.iter().any(|x| self.config.obstacles.iter().any(|o| o.distance(x).0 < self.barrier.d_hat_m))
+    }
+
+    /// K: the elastic and barrier Hessians at the current positions; C = αI + β K_elastic
+    /// (the Rayleigh damping the step freezes at its start); backward Euler.
+    fn linear_dynamics(&self, modes: &[Vec<f64>]) -> Option<LinearDynamics> {
+        let subspace = self.subspace(modes);
+        let still = StepTerms {
+            inertia_weight: 0.0,
+            target: self.x.clone(),
+            start: self.x.clone(),
+            external: vec![DVec3::ZERO; self.x.len()],
+            damping_stiffness: Vec::new(),
+            damping_mass_weight: 0.0,
+        };
+        let (_, total) = self.assemble(&self.x, &still);
+        let mut elastic = vec![0.0; self.pattern.nonzeros()];
+        for (term, scatter) in all_terms(&self.elements, &self.config.material, &self.x, true).iter().zip(&self.pattern.scatter) {
+            for &(i, j, at) in scatter {
+                elastic[at as usize] += term.hessian[(i as usize, j as usize)];
+            }
+        }
+        let r = modes.len();
+        let (alpha, beta) = (self.config.mass_damping_per_s, self.config.stiffness_damping_s);
+        let damping =
+            subspace.reduced_matrix(&self.pattern, &elastic).iter().enumerate().map(|(at, k)| beta * k + if at % (r + 1) == 0 { alpha } else { 0.0 }).collect();
+        Some(LinearDynamics {
+            stiffness: subspace.reduced_matrix(&self.pattern, &total),
+            damping,
+            integrator: Integrator::BackwardEuler { dt_s: self.config.dt_s },
+        })
     }
 }
 

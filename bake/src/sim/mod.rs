@@ -58,6 +58,24 @@ impl std::fmt::Display for SimError {
 
 impl std::error::Error for SimError {}
 
+/// The simulator's dynamics linearised about its current state and restricted to a
+/// mass-orthonormal basis Φ: q̈ = −K q − C q̇, with K = Φᵀ (∂f/∂x) Φ and C the damping,
+/// both symmetric r × r (row-major), and how the simulator integrates them in time.
+#[derive(Clone, Debug, PartialEq)]
+pub struct LinearDynamics {
+    pub stiffness: Vec<f64>,
+    pub damping: Vec<f64>,
+    pub integrator: Integrator,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Integrator {
+    /// The analytic solution (no time-stepping error).
+    Exact,
+    /// Backward Euler with this step, damping evaluated at the start of the step.
+    BackwardEuler { dt_s: f64 },
+}
+
 /// What the bake pipeline needs of a simulator: a state of vertex positions and
 /// velocities it can set, kick, advance by its time step and relax to equilibrium.
 /// Cloning gives an independent simulator (walks run on clones in parallel).
@@ -98,5 +116,12 @@ pub trait Simulator: Clone + Send + Sync {
     /// True when some vertex touches an obstacle now (for the bake report only).
     fn in_contact(&self) -> bool {
         false
+    }
+    /// The dynamics linearised about the current state in the mass-orthonormal `modes`
+    /// (3 per vertex each), for the portrait's mismatch transport; `None` when the
+    /// simulator cannot say (playback then fades mismatches instead).
+    fn linear_dynamics(&self, modes: &[Vec<f64>]) -> Option<LinearDynamics> {
+        let _ = modes;
+        None
     }
 }

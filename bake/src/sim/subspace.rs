@@ -61,13 +61,21 @@ impl Subspace {
         self.expand(&self.project(u))
     }
 
+    /// Φᵀ A Φ for a symmetric matrix A on the pattern (lower-triangle `values`), r × r,
+    /// row-major, symmetrised.
+    pub(super) fn reduced_matrix(&self, pattern: &Pattern, values: &[f64]) -> Vec<f64> {
+        let r = self.rank();
+        let a_phi: Vec<Vec<f64>> = self.columns.iter().map(|c| pattern.symmetric_times(values, c)).collect();
+        let dot = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(x, y)| x * y).sum::<f64>();
+        (0..r * r).map(|at| (at / r, at % r)).map(|(i, j)| 0.5 * (dot(&self.columns[i], &a_phi[j]) + dot(&self.columns[j], &a_phi[i]))).collect()
+    }
+
     /// The Newton direction within the subspace, over the free DOFs: Φ Δq with
     /// (Φᵀ H Φ + shift) Δq = −Φᵀ g; the shift grows only if the r × r Cholesky fails.
     pub(super) fn newton_direction(&self, pattern: &Pattern, values: &[f64], gradient: &[f64]) -> Option<Vec<f64>> {
         let r = self.rank();
-        let h_phi: Vec<Vec<f64>> = self.columns.iter().map(|c| pattern.symmetric_times(values, c)).collect();
+        let reduced = DMatrix::from_row_slice(r, r, &self.reduced_matrix(pattern, values));
         let dot = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(x, y)| x * y).sum::<f64>();
-        let reduced = DMatrix::from_fn(r, r, |i, j| 0.5 * (dot(&self.columns[i], &h_phi[j]) + dot(&self.columns[j], &h_phi[i])));
         let rhs = DVector::from_fn(r, |i, _| -dot(&self.columns[i], gradient));
         let scale = reduced.diagonal().iter().fold(0.0f64, |a, d| a.max(d.abs())).max(1e-300);
         let dq = (0..6).find_map(|attempt| {
