@@ -36,6 +36,10 @@ pub struct BakeReport {
     pub seconds_sampling: f64,
     pub seconds_reduction: f64,
     pub seconds_tabulation: f64,
+    /// Steps simulated by this bake (not resumed), and the sum of its runs' own wall
+    /// times: over `seconds_sampling`, the speed-up the parallel runs achieved.
+    pub steps_now: usize,
+    pub run_seconds: f64,
     /// Runs (walks and hits from rest) simulated in this bake, and resumed from
     /// checkpoints.
     pub walks_run: usize,
@@ -279,7 +283,9 @@ pub fn bake(scene: &Scene, scene_text: &str, base_dir: &Path, output: &Path, opt
 /// output of the scene, whatever simulates it. `t0` is when setup began.
 pub fn bake_setup<S: Simulator>(scene: &Scene, scene_text: &str, setup: Setup<S>, output: &Path, options: BakeOptions, t0: Instant) -> Result<BakeReport> {
     let mut report = BakeReport::default();
+    let spin = spinner(options.quiet, "setup: the rest state of every force (static solves)");
     let stage = stage(scene, setup)?;
+    spin.finish_and_clear();
     let (sim, rest_states) = (&stage.setup.simulator, &stage.rest_states);
     report.simulator = sim.summary();
     report.seconds_setup = t0.elapsed().as_secs_f64();
@@ -297,26 +303,31 @@ pub fn bake_setup<S: Simulator>(scene: &Scene, scene_text: &str, setup: Setup<S>
     let progress = bar(options.quiet, mine.iter().map(hits_of).sum(), "sampling");
     // Each run: resumed from its checkpoint, or simulated and checkpointed. Only its
     // step count stays in memory; the trajectories are read back from disk when needed.
-    let results: Vec<Result<(usize, bool, usize)>> = mine
+    let results: Vec<Result<(usize, bool, usize, f64)>> = mine
         .par_iter()
         .map(|&run| {
             if let Some(steps) = checkpoints.steps(run) {
                 progress.inc(hits_of(&run));
-                return Ok((steps, true, 0));
+                return Ok((steps, true, 0, 0.0));
             }
+            let started = Instant::now();
             let (irfs, steps) = match run {
                 Run::FromRest { excitation, force } => sampler.from_rest(excitation, force).inspect(|_| progress.inc(1)),
                 Run::Walk(w) => sampler.walk(walk_seed(scene.sampling.seed, w), scene.sampling.is_burst(w), |n| progress.inc(n as u64)),
             }
             .map_err(|e| Error::simulation(run.to_string(), e))?;
             checkpoints.store(run, &irfs, steps).map_err(|e| Error::io(&checkpoints.dir, e))?;
-            Ok((steps, false, irfs.iter().map(|i| i.contact_samples).sum()))
+            Ok((steps, false, irfs.iter().map(|i| i.contact_samples).sum(), started.elapsed().as_secs_f64()))
         })
         .collect();
     progress.finish_and_clear();
     for r in results {
-        let (steps, resumed, contact) = r?;
+        let (steps, resumed, contact, seconds) = r?;
         report.simulated_steps += steps;
+        if !resumed {
+            report.steps_now += steps;
+            report.run_seconds += seconds;
+        }
         report.walks_resumed += resumed as usize;
         report.contact_samples += contact;
     }
@@ -342,7 +353,9 @@ pub fn bake_setup<S: Simulator>(scene: &Scene, scene_text: &str, setup: Setup<S>
 
     // Reduction: mass-weighted PCA of all sampled displacements and the rest states.
     let t2 = Instant::now();
+    let spin = spinner(options.quiet, "reduction: mass-weighted PCA of the motion");
     let basis = reduce(scene, &stage, &checkpoints);
+    spin.finish_and_clear();
     let (rest_u, mass) = (&stage.rest_u, &stage.mass);
     report.r = basis.rank();
     report.captured = basis.captured.clone();
@@ -351,23 +364,26 @@ pub fn bake_setup<S: Simulator>(scene: &Scene, scene_text: &str, setup: Setup<S>
 
     // Tabulation.
     let t3 = Instant::now();
+    let spin = spinner(options.quiet, "tabulation: every IRF projected, each force linearised");
     let mut data = tabulate(scene, &stage.setup, &basis, mass, &checkpoints, &all, rest_u, &mut report);
     let options_for = |encoding| scene.output.pack_options(encoding);
-    let tuning = spinner(options.quiet, "tuning the lookup on held-out scripts");
+    spin.set_message("tuning tau_c and lambda on held-out scripts");
     report.tuning =
         crate::tune::tune_lookup(scene, &stage.setup, &mut data, &options_for(scene.output.encoding()), scene.sampling.tuning_scripts, &basis, mass)?;
-    tuning.finish_and_clear();
     report.tau_c_s = data.tau_c_s;
     report.lambda_per_s = data.lambda_per_s;
     for encoding in [Encoding::F32, Encoding::F16, Encoding::Fixed16] {
         // The report reads only the trajectories: skip the renderer sections (bounds
         // reconstruct every vertex of every sample) in these three trial packs.
+        spin.set_message(format!("trial pack in {encoding:?}"));
         let trial = [triangles::TAG, bounds::TAG, normal_basis::TAG].into_iter().fold(options_for(encoding), PackOptions::without);
         let bytes = pack::write(&data, &trial)?;
         report.quantisation.push((encoding, quantisation_error(&data, &bytes)));
     }
     report.basis_f16 = basis_f16_error(&data);
+    spin.set_message("the portrait");
     let bytes = pack::write(&data, &options_for(scene.output.encoding()))?;
+    spin.finish_and_clear();
     report.sections = pack::section_table(&bytes).into_iter().map(|(tag, _, _, size)| (tag, size)).collect();
     report.portrait_bytes = bytes.len();
     let tmp = output.with_extension("qvp.tmp");
@@ -554,6 +570,17 @@ impl BakeReport {
             self.seconds_reduction,
             self.seconds_tabulation
         );
+        if self.steps_now > 0 {
+            let _ = writeln!(
+                s,
+                "sampling throughput: {:.0} steps/s; runs overlapped {:.2}x on {} threads (sum of run times {:.1} s over {:.1} s: an upper bound on the speed-up, runs sharing cores run slower)",
+                self.steps_now as f64 / self.seconds_sampling.max(1e-9),
+                self.run_seconds / self.seconds_sampling.max(1e-9),
+                rayon::current_num_threads(),
+                self.run_seconds,
+                self.seconds_sampling
+            );
+        }
         if self.shard_only {
             let _ = writeln!(s, "shard sampled; run the bake without --shard once every shard is done to merge");
             return s;

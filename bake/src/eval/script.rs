@@ -56,7 +56,7 @@ pub fn scripts(scene: &Scene, frame_dt_s: f64, per_regime: usize, seed: u64) -> 
     let frames_of = |t: f64| (t / frame_dt_s).round() as usize;
     let mut out = Vec::new();
     for regime in Regime::ALL {
-        for _ in 0..per_regime {
+        for n in 0..per_regime {
             let (count, gap_lo, gap_hi) = match regime {
                 Regime::Single => (1, 0.0, 0.0),
                 Regime::Sparse => (3, 1.0, 2.0),
@@ -65,7 +65,10 @@ pub fn scripts(scene: &Scene, frame_dt_s: f64, per_regime: usize, seed: u64) -> 
             let mut hits = Vec::new();
             let mut frame = 1;
             for _ in 0..count {
-                let e = (rng.next_u64() % e_count) as u32;
+                // Single hits take the excitations in turn, so E scripts cover each one
+                // from rest (the draw still advances the generator).
+                let drawn = rng.next_u64() % e_count;
+                let e = if regime == Regime::Single { n as u64 % e_count } else { drawn } as u32;
                 hits.push((frame, e));
                 frame += frames_of(t_max * rng.range(gap_lo, gap_hi)).max(if regime == Regime::Dense { 0 } else { 1 });
             }
