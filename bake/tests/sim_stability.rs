@@ -115,3 +115,24 @@ fn stiff_and_extreme_cases_converge_or_fail_clearly() {
     assert!(min_j < 0.0, "the strong impulse did not invert any element (min det F = {min_j})");
     assert!(converged * 10 >= cases.len() * 9, "only {converged} of {} cases converged", cases.len());
 }
+
+/// The stability matrix's 10⁵ Pa plant: too soft to hold itself up, so Newton alone
+/// stalls on its static rest problem. The simulator relaxes it dynamically and Newton
+/// finishes there: what it returns is a rest state (a step from it, at rest, hardly
+/// moves) that sags far below the rest shape.
+#[test]
+fn a_plant_too_soft_to_stand_still_finds_its_rest_state() {
+    use std::path::Path;
+    let text = quaver_bake::demo::SCENE.replace("youngs_modulus_pa = 1.5e6", "youngs_modulus_pa = 1.0e5").replace("cell_m = 0.03", "cell_m = 0.05");
+    assert!(text.contains("1.0e5") && text.contains("cell_m = 0.05"), "the demo scene's keys moved");
+    let scene = quaver_bake::scene::Scene::parse(&text, Path::new("demo.toml")).unwrap();
+    let mut sim = scene.build(Path::new(".")).unwrap().simulator;
+    let report = sim.solve_static().expect("the soft plant has a rest state");
+    let rest = sim.positions().to_vec();
+    let sag = rest.iter().zip(sim.rest_positions()).map(|(x, r)| (x - r).length()).fold(0.0, f64::max);
+    sim.step().unwrap();
+    let moved = sim.positions().iter().zip(&rest).map(|(x, r)| (x - r).length()).fold(0.0, f64::max);
+    println!("soft plant: {} Newton iterations in all, sag {sag:.3} m, one step from rest moves {moved:.2e} m", report.newton_iterations);
+    assert!(sag > 0.01, "it sags {sag} m: not the floppy case");
+    assert!(moved < 1e-4 * sag, "a step from the rest state moves {moved:.2e} m (sag {sag:.3} m): not at rest");
+}

@@ -621,25 +621,27 @@ impl Simulator for FemSimulator {
     }
 
     /// Static equilibrium under the current force field (no inertia, no damping), from
-    /// the current positions. Used for rest states and validation.
+    /// the current positions. Used for rest states and validation. When Newton alone
+    /// stalls (a body so soft that it sags or buckles far under its load: the static
+    /// problem is non-convex on the way), the body is first relaxed dynamically, damped
+    /// near critically, and Newton finishes from where it comes to a stop.
     fn solve_static(&mut self) -> Result<StepReport, SimError> {
-        let terms = StepTerms {
-            inertia_weight: 0.0,
-            target: self.x.clone(),
-            start: self.x.clone(),
-            external: self.external_forces(),
-            damping_stiffness: Vec::new(),
-            damping_mass_weight: 0.0,
-        };
-        let x0 = self.x.clone();
-        let max = self.config.max_newton_iterations.max(200);
-        // An equilibrium needs no tighter than 1e-7 of the body's size: unlike a time
-        // step, no small correction here carries the motion.
-        let tolerance_m = self.tolerance_m.max(1e-7 * self.mesh.bounding_box_diagonal());
-        let (x, report) = self.minimize(x0, &terms, max, tolerance_m, None)?;
-        self.x = x;
-        self.v.iter_mut().for_each(|v| *v = DVec3::ZERO);
-        Ok(report)
+        let saved = (self.x.clone(), self.v.clone());
+        match self.newton_static() {
+            Err(SimError::NoConvergence { .. }) => {
+                let result = self.relax().and_then(|relaxation| {
+                    let mut report = self.newton_static()?;
+                    report.newton_iterations += relaxation.newton_iterations;
+                    report.line_search_halvings += relaxation.line_search_halvings;
+                    Ok(report)
+                });
+                if result.is_err() {
+                    (self.x, self.v) = saved;
+                }
+                result
+            }
+            other => other,
+        }
     }
 
     fn extent_m(&self) -> f64 {
@@ -687,6 +689,63 @@ impl Simulator for FemSimulator {
 }
 
 impl FemSimulator {
+    /// Newton on the static problem from the current positions.
+    fn newton_static(&mut self) -> Result<StepReport, SimError> {
+        let terms = StepTerms {
+            inertia_weight: 0.0,
+            target: self.x.clone(),
+            start: self.x.clone(),
+            external: self.external_forces(),
+            damping_stiffness: Vec::new(),
+            damping_mass_weight: 0.0,
+        };
+        let x0 = self.x.clone();
+        let max = self.config.max_newton_iterations.max(200);
+        let (x, report) = self.minimize(x0, &terms, max, self.static_tolerance_m(), None)?;
+        self.x = x;
+        self.v.iter_mut().for_each(|v| *v = DVec3::ZERO);
+        Ok(report)
+    }
+
+    /// An equilibrium needs no tighter than 1e-7 of the body's size: unlike a time step,
+    /// no small correction here carries the motion.
+    fn static_tolerance_m(&self) -> f64 {
+        self.tolerance_m.max(1e-7 * self.mesh.bounding_box_diagonal())
+    }
+
+    /// Dynamic relaxation: backward Euler steps under the current forces with mass
+    /// damping 2ω₀ (critical for the lowest mode of the body linearised where it starts),
+    /// from rest, until every vertex moves less than the static tolerance per step or
+    /// `RELAX_STEPS` steps. Leaves the body still, near its equilibrium.
+    fn relax(&mut self) -> Result<StepReport, SimError> {
+        const RELAX_STEPS: usize = 4000;
+        let omega0 = 2.0 * std::f64::consts::PI * self.lowest_natural_frequency_hz(30)?;
+        let damping = self.config.mass_damping_per_s;
+        self.config.mass_damping_per_s = damping.max(2.0 * omega0);
+        self.v.iter_mut().for_each(|v| *v = DVec3::ZERO);
+        let still_m = self.static_tolerance_m();
+        let mut total = StepReport::default();
+        let mut result = Ok(());
+        for _ in 0..RELAX_STEPS {
+            match self.advance(None) {
+                Ok(r) => {
+                    total.newton_iterations += r.newton_iterations;
+                    total.line_search_halvings += r.line_search_halvings;
+                }
+                Err(e) => {
+                    result = Err(e);
+                    break;
+                }
+            }
+            if self.v.iter().all(|v| v.length() * self.config.dt_s < still_m) {
+                break;
+            }
+        }
+        self.config.mass_damping_per_s = damping;
+        self.v.iter_mut().for_each(|v| *v = DVec3::ZERO);
+        result.map(|_| total)
+    }
+
     /// The reduced space spanned by `modes` (3V columns, mass-orthonormal, zero on fixed
     /// vertices) around the rest shape.
     pub fn subspace(&self, modes: &[Vec<f64>]) -> Subspace {
