@@ -205,15 +205,7 @@ impl FemSimulator {
     /// Stiffness of the system linearised at the current state (pattern values, lower
     /// triangle, free DOFs), its Cholesky factor, and the lumped mass per free DOF.
     fn linearized(&mut self) -> Result<(Vec<f64>, super::sparse::Factor, Vec<f64>), SimError> {
-        let terms = StepTerms {
-            inertia_weight: 0.0,
-            target: self.x.clone(),
-            start: self.x.clone(),
-            external: vec![DVec3::ZERO; self.x.len()],
-            damping_stiffness: Vec::new(),
-            damping_mass_weight: 0.0,
-        };
-        let (_, values) = self.assemble(&self.x.clone(), &terms);
+        let (_, values) = self.assemble(&self.x.clone(), &self.still_terms());
         let factor = self.pattern.factorize(&values).map_err(SimError::Solver)?;
         let mut mass = vec![0.0; self.pattern.dofs];
         for (v, d) in self.dof_of.iter().enumerate() {
@@ -314,22 +306,33 @@ impl FemSimulator {
         Ok(start.elapsed().as_secs_f64() / repeats.max(1) as f64)
     }
 
+    /// w times the elastic Hessian at the current positions, on the pattern.
+    fn elastic_hessian(&self, w: f64) -> Vec<f64> {
+        let mut values = vec![0.0; self.pattern.nonzeros()];
+        for (t, scatter) in all_terms(&self.elements, &self.config.material, &self.x, true).iter().zip(&self.pattern.scatter) {
+            for &(i, j, at) in scatter {
+                values[at as usize] += w * t.hessian[(i as usize, j as usize)];
+            }
+        }
+        values
+    }
+
+    /// The terms of E with no inertia, load or damping: what is left is the stiffness.
+    fn still_terms(&self) -> StepTerms {
+        StepTerms {
+            inertia_weight: 0.0,
+            target: self.x.clone(),
+            start: self.x.clone(),
+            external: vec![DVec3::ZERO; self.x.len()],
+            damping_stiffness: Vec::new(),
+            damping_mass_weight: 0.0,
+        }
+    }
+
     fn step_terms(&self) -> StepTerms {
         let h = self.config.dt_s;
         let target = self.x.iter().zip(&self.v).map(|(x, v)| x + v * h).collect();
-        let damping_stiffness = if self.config.stiffness_damping_s > 0.0 {
-            let mut values = vec![0.0; self.pattern.nonzeros()];
-            let terms = all_terms(&self.elements, &self.config.material, &self.x, true);
-            let w = self.config.stiffness_damping_s / h;
-            for (t, scatter) in terms.iter().zip(&self.pattern.scatter) {
-                for &(i, j, at) in scatter {
-                    values[at as usize] += w * t.hessian[(i as usize, j as usize)];
-                }
-            }
-            values
-        } else {
-            Vec::new()
-        };
+        let damping_stiffness = if self.config.stiffness_damping_s > 0.0 { self.elastic_hessian(self.config.stiffness_damping_s / h) } else { Vec::new() };
         StepTerms {
             inertia_weight: 1.0 / (h * h),
             target,
@@ -661,21 +664,8 @@ impl Simulator for FemSimulator {
     /// (the Rayleigh damping the step freezes at its start); backward Euler.
     fn linear_dynamics(&self, modes: &[Vec<f64>]) -> Option<LinearDynamics> {
         let subspace = self.subspace(modes);
-        let still = StepTerms {
-            inertia_weight: 0.0,
-            target: self.x.clone(),
-            start: self.x.clone(),
-            external: vec![DVec3::ZERO; self.x.len()],
-            damping_stiffness: Vec::new(),
-            damping_mass_weight: 0.0,
-        };
-        let (_, total) = self.assemble(&self.x, &still);
-        let mut elastic = vec![0.0; self.pattern.nonzeros()];
-        for (term, scatter) in all_terms(&self.elements, &self.config.material, &self.x, true).iter().zip(&self.pattern.scatter) {
-            for &(i, j, at) in scatter {
-                elastic[at as usize] += term.hessian[(i as usize, j as usize)];
-            }
-        }
+        let (_, total) = self.assemble(&self.x, &self.still_terms());
+        let elastic = self.elastic_hessian(1.0);
         let r = modes.len();
         let (alpha, beta) = (self.config.mass_damping_per_s, self.config.stiffness_damping_s);
         let damping =
