@@ -125,7 +125,8 @@ impl<'p, 'b> Player<'p, 'b> {
     }
 
     /// Applies excitation `index`: plays its IRF whose start state is nearest the current
-    /// state, blending the mismatch away at rate λ.
+    /// state, plus the mismatch to that start (carried by the linear dynamics of `LTRN`
+    /// when stored, faded at rate λ).
     pub fn excite(&mut self, index: u32) -> QvResult<()> {
         let ex = self.portrait.excitation(index).ok_or(Status::QV_ERROR_OUT_OF_RANGE)?;
         self.enter_nearest(index, ex.force)?;
@@ -218,7 +219,7 @@ impl<'p, 'b> Player<'p, 'b> {
     }
 
     /// Starts IRF `j` under `force`, keeping the mismatch of the current state to its
-    /// start (blended away at rate λ).
+    /// start (see `refresh`).
     fn enter(&mut self, j: u32, force: u32) -> QvResult<()> {
         let portrait = self.portrait;
         let r = portrait.reduced_dim();
