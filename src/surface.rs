@@ -142,10 +142,7 @@ fn triangle_normals(
             }
         }
     }
-    for n in out.chunks_exact_mut(3) {
-        let unit = Vec3::new(n[0], n[1], n[2]).normalize_or_zero();
-        n.copy_from_slice(&unit.to_array());
-    }
+    normalize_sums(out);
     Ok(())
 }
 
@@ -166,10 +163,7 @@ fn all_normals(triangles: &Triangles<'_>, positions: &[f32], out: &mut [f32]) ->
             }
         }
     }
-    for n in out.chunks_exact_mut(3) {
-        let unit = Vec3::new(n[0], n[1], n[2]).normalize_or_zero();
-        n.copy_from_slice(&unit.to_array());
-    }
+    normalize_sums(out);
     Ok(())
 }
 
@@ -188,4 +182,12 @@ fn basis_normals(r: usize, (rest, derivatives): (&[f32], &[f32]), q: &[f32], ran
         n.copy_from_slice(&sum.normalize_or_zero().to_array());
     }
     Ok(())
+}
+
+/// Each xyz sum of triangle normals in `out` to its unit vector (zero stays zero).
+fn normalize_sums(out: &mut [f32]) {
+    for n in out.chunks_exact_mut(3) {
+        let unit = Vec3::new(n[0], n[1], n[2]).normalize_or_zero();
+        n.copy_from_slice(&unit.to_array());
+    }
 }
