@@ -440,6 +440,19 @@ qv_status qv_portrait_excitation_name(const qv_portrait *p,
                                       size_t *name_len);
 
 /**
+ * The lowest and highest strength excitation `index` was baked with: the range
+ * `qv_player_excite_scaled` plays without clamping (1 and 1 for an excitation without
+ * a strength range). QV_ERROR_OUT_OF_RANGE for an index ≥ excitation_count.
+ *
+ * # Safety
+ * `p` is NULL or an open portrait; `lowest` and `highest` are NULL or writable.
+ */
+qv_status qv_portrait_strength_range(const qv_portrait *p,
+                                     uint32_t index,
+                                     float *lowest,
+                                     float *highest);
+
+/**
  * Bytes of memory a player of this portrait needs (aligned to QV_PLAYER_ALIGNMENT).
  * 0 when `p` is NULL.
  *
@@ -476,6 +489,21 @@ qv_status qv_player_reset(qv_player *player);
  * `player` is NULL or an initialised player, used by no other thread meanwhile.
  */
 qv_status qv_player_excite(qv_player *player, uint32_t excitation);
+
+/**
+ * Applies excitation `excitation` at `strength` times its designer's Δv (1 is what
+ * `qv_player_excite` plays). Between two strengths the portrait was baked with, plays
+ * the blend of the two responses (each the IRF nearest the current state), weighted
+ * linearly in strength; outside the baked range the strength clamps to it, and an
+ * excitation baked at one strength only plays that one (see
+ * `qv_portrait_strength_range`). QV_ERROR_NOT_FINITE for NaN or infinity,
+ * QV_ERROR_OUT_OF_RANGE for a negative strength or a bad index; the player is then
+ * unchanged.
+ *
+ * # Safety
+ * `player` is NULL or an initialised player, used by no other thread meanwhile.
+ */
+qv_status qv_player_excite_scaled(qv_player *player, uint32_t excitation, float strength);
 
 /**
  * Advances by `dt` seconds: any finite dt ≥ 0, in bounded work however large.

@@ -510,6 +510,29 @@ pub unsafe extern "C" fn qv_portrait_excitation_name(p: *const qv_portrait, inde
     status_of(result)
 }
 
+/// The lowest and highest strength excitation `index` was baked with: the range
+/// `qv_player_excite_scaled` plays without clamping (1 and 1 for an excitation without
+/// a strength range). QV_ERROR_OUT_OF_RANGE for an index ≥ excitation_count.
+///
+/// # Safety
+/// `p` is NULL or an open portrait; `lowest` and `highest` are NULL or writable.
+#[no_mangle]
+pub unsafe extern "C" fn qv_portrait_strength_range(p: *const qv_portrait, index: u32, lowest: *mut f32, highest: *mut f32) -> qv_status {
+    if lowest.is_null() || highest.is_null() {
+        return qv_status::QV_ERROR_NULL_POINTER;
+    }
+    // SAFETY: forwarded contract.
+    let result = unsafe { portrait(p) }.and_then(|p| {
+        let (lo, hi) = p.strength_range(index).ok_or(Status::QV_ERROR_OUT_OF_RANGE)?;
+        // SAFETY: both pointers are writable per the contract (out_slice checks alignment).
+        let (lowest, highest) = unsafe { (out_slice(lowest, 1, 1)?, out_slice(highest, 1, 1)?) };
+        lowest[0] = lo;
+        highest[0] = hi;
+        Ok(())
+    });
+    status_of(result)
+}
+
 /// Bytes of memory a player of this portrait needs (aligned to QV_PLAYER_ALIGNMENT).
 /// 0 when `p` is NULL.
 ///
@@ -583,6 +606,23 @@ pub unsafe extern "C" fn qv_player_reset(player: *mut qv_player) -> qv_status {
 pub unsafe extern "C" fn qv_player_excite(player: *mut qv_player, excitation: u32) -> qv_status {
     // SAFETY: forwarded contract.
     unsafe { with_player(player, |p| p.excite(excitation)) }
+}
+
+/// Applies excitation `excitation` at `strength` times its designer's Δv (1 is what
+/// `qv_player_excite` plays). Between two strengths the portrait was baked with, plays
+/// the blend of the two responses (each the IRF nearest the current state), weighted
+/// linearly in strength; outside the baked range the strength clamps to it, and an
+/// excitation baked at one strength only plays that one (see
+/// `qv_portrait_strength_range`). QV_ERROR_NOT_FINITE for NaN or infinity,
+/// QV_ERROR_OUT_OF_RANGE for a negative strength or a bad index; the player is then
+/// unchanged.
+///
+/// # Safety
+/// `player` is NULL or an initialised player, used by no other thread meanwhile.
+#[no_mangle]
+pub unsafe extern "C" fn qv_player_excite_scaled(player: *mut qv_player, excitation: u32, strength: f32) -> qv_status {
+    // SAFETY: forwarded contract.
+    unsafe { with_player(player, |p| p.excite_scaled(excitation, strength)) }
 }
 
 /// Advances by `dt` seconds: any finite dt ≥ 0, in bounded work however large.

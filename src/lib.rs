@@ -44,7 +44,7 @@ mod status;
 pub mod surface;
 
 pub use format::Encoding;
-pub use player::{Player, PlayerState};
+pub use player::{Blend, Player, PlayerState};
 pub use portrait::{Excitation, Irf, Meta, Portrait};
 pub use reconstruct::reconstruct;
 pub use status::{qv_status, QvResult, Status};

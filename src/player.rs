@@ -27,11 +27,19 @@ pub struct PlayerState {
     irf: u32,
     tau_s: f32,
     duration_s: f32,
+    /// The second IRF of a blend between two baked strengths (`REST` when none), and its
+    /// weight: the player follows (1 − w) ξ_irf + w ξ_partner.
+    partner: u32,
+    partner_weight: f32,
 }
 
 impl PlayerState {
     /// At rest under force 0, as after `reset`.
-    pub const INITIAL: Self = Self { force: 0, irf: REST, tau_s: 0.0, duration_s: 0.0 };
+    pub const INITIAL: Self = Self::at(0, REST, 0.0);
+
+    const fn at(force: u32, irf: u32, duration_s: f32) -> Self {
+        Self { force, irf, tau_s: 0.0, duration_s, partner: REST, partner_weight: 0.0 }
+    }
 
     /// The force currently applied.
     pub fn force(&self) -> u32 {
@@ -48,6 +56,11 @@ impl PlayerState {
         self.tau_s
     }
 
+    /// The IRF blended with `irf` after a hit between two baked strengths, and its weight.
+    pub fn partner(&self) -> Option<(u32, f32)> {
+        (self.partner != REST).then_some((self.partner, self.partner_weight))
+    }
+
     /// The stored state bounds are measured from: the rest state, or the IRF's sample
     /// nearest the local time.
     pub(crate) fn reference(&self, portrait: &Portrait<'_>) -> QvResult<Reference> {
@@ -60,6 +73,15 @@ impl PlayerState {
     }
 }
 
+/// How `excite_at` plays a strength between the baked ones.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Blend {
+    /// The IRF at the nearest baked strength alone (a palette snap).
+    Nearest,
+    /// The two neighbouring baked strengths' IRFs, weighted linearly in strength.
+    Linear,
+}
+
 /// A player over a portrait and a caller-owned float buffer.
 pub struct Player<'p, 'b> {
     portrait: Portrait<'p>,
@@ -69,8 +91,8 @@ pub struct Player<'p, 'b> {
 
 impl<'p, 'b> Player<'p, 'b> {
     /// Floats of buffer a player needs per reduced dimension: the mismatch δ (2r), the
-    /// current state (2r) and interpolation scratch (4r).
-    pub const FLOATS_PER_DIM: usize = 8;
+    /// current state (2r), interpolation scratch (4r) and the blend partner's state (2r).
+    pub const FLOATS_PER_DIM: usize = 10;
 
     /// Buffer length, in floats, that `new` needs for this portrait.
     pub fn buffer_len(portrait: &Portrait<'_>) -> usize {
@@ -130,6 +152,42 @@ impl<'p, 'b> Player<'p, 'b> {
     pub fn excite(&mut self, index: u32) -> QvResult<()> {
         let ex = self.portrait.excitation(index).ok_or(Status::QV_ERROR_OUT_OF_RANGE)?;
         self.enter_nearest(index, ex.force)?;
+        self.refresh()
+    }
+
+    /// Applies excitation `index` at `strength` times the designer's Δv: the blend of the
+    /// responses baked at the two neighbouring strengths of its family (`STRN`), each the
+    /// IRF nearest the current state, weighted linearly in strength. A strength outside
+    /// the baked range clamps to it (an excitation without a family has the one strength
+    /// 1). NaN or infinite: `NOT_FINITE`; negative: `OUT_OF_RANGE`; either way unchanged.
+    pub fn excite_scaled(&mut self, index: u32, strength: f32) -> QvResult<()> {
+        self.excite_at(index, strength, Blend::Linear)
+    }
+
+    /// `excite_scaled` with a choice of how to use the baked strengths (the baker's
+    /// evaluation compares them).
+    pub fn excite_at(&mut self, index: u32, strength: f32, blend: Blend) -> QvResult<()> {
+        if !strength.is_finite() {
+            return Err(Status::QV_ERROR_NOT_FINITE);
+        }
+        if strength < 0.0 {
+            return Err(Status::QV_ERROR_OUT_OF_RANGE);
+        }
+        let ex = self.portrait.excitation(index).ok_or(Status::QV_ERROR_OUT_OF_RANGE)?;
+        let b = self.portrait.bracket(index, strength).ok_or(Status::QV_ERROR_MALFORMED)?;
+        let (nearest, partner, w) = match blend {
+            Blend::Nearest => (if b.weight > 0.5 { b.above } else { b.below }, b.below, 0.0),
+            // The heavier side plays as the IRF proper (bounds and the state report it).
+            Blend::Linear if b.weight > 0.5 => (b.above, b.below, 1.0 - b.weight),
+            Blend::Linear => (b.below, b.above, b.weight),
+        };
+        if w == 0.0 || partner == nearest {
+            self.enter_nearest(nearest, ex.force)?;
+        } else {
+            let (ja, _) = self.nearest(nearest)?;
+            let (jb, _) = self.nearest(partner)?;
+            self.enter_blend(ja, jb, w, ex.force)?;
+        }
         self.refresh()
     }
 
@@ -221,16 +279,33 @@ impl<'p, 'b> Player<'p, 'b> {
     /// Starts IRF `j` under `force`, keeping the mismatch of the current state to its
     /// start (see `refresh`).
     fn enter(&mut self, j: u32, force: u32) -> QvResult<()> {
+        self.enter_blend(j, REST, 0.0, force)
+    }
+
+    /// Starts (1 − w) ξ_j + w ξ_partner (ξ_j alone when `partner` is `REST`), keeping
+    /// the mismatch of the current state to the blended start. The blend lasts as long
+    /// as the shorter IRF; its end state then picks a continuation like any other.
+    fn enter_blend(&mut self, j: u32, partner: u32, w: f32, force: u32) -> QvResult<()> {
         let portrait = self.portrait;
+        let malformed = Status::QV_ERROR_MALFORMED;
         let r = portrait.reduced_dim();
         let (delta, rest) = self.buffer.split_at_mut(2 * r);
-        let current = rest.get(..2 * r).ok_or(Status::QV_ERROR_MALFORMED)?;
-        let irf = portrait.irf(j).ok_or(Status::QV_ERROR_MALFORMED)?;
-        let start = portrait.start_states(j, 1).ok_or(Status::QV_ERROR_MALFORMED)?;
-        for ((d, &c), &s) in delta.iter_mut().zip(current).zip(start) {
-            *d = clamp_mismatch(c - s);
+        let current = rest.get(..2 * r).ok_or(malformed)?;
+        let duration = |j: u32| portrait.irf(j).map(|irf| irf.sample_count.saturating_sub(1) as f32 * portrait.meta().sample_dt_s);
+        let start = portrait.start_states(j, 1).ok_or(malformed)?;
+        let mut duration_s = duration(j).ok_or(malformed)?;
+        if partner == REST {
+            for ((d, &c), &s) in delta.iter_mut().zip(current).zip(start) {
+                *d = clamp_mismatch(c - s);
+            }
+        } else {
+            let other = portrait.start_states(partner, 1).ok_or(malformed)?;
+            for (((d, &c), &s), &o) in delta.iter_mut().zip(current).zip(start).zip(other) {
+                *d = clamp_mismatch(c - ((1.0 - w) * s + w * o));
+            }
+            duration_s = duration_s.min(duration(partner).ok_or(malformed)?);
         }
-        self.state = PlayerState { force, irf: j, tau_s: 0.0, duration_s: irf.sample_count.saturating_sub(1) as f32 * portrait.meta().sample_dt_s };
+        self.state = PlayerState { partner, partner_weight: w, ..PlayerState::at(force, j, duration_s) };
         self.mismatch_to_modal()
     }
 
@@ -247,7 +322,7 @@ impl<'p, 'b> Player<'p, 'b> {
         for (d, &c) in dv.iter_mut().zip(cv) {
             *d = clamp_mismatch(c);
         }
-        self.state = PlayerState { force: self.state.force, irf: REST, tau_s: 0.0, duration_s: 0.0 };
+        self.state = PlayerState::at(self.state.force, REST, 0.0);
         self.mismatch_to_modal()
     }
 
@@ -277,7 +352,7 @@ impl<'p, 'b> Player<'p, 'b> {
         if let Some(delta) = self.buffer.get_mut(..2 * r) {
             delta.fill(0.0);
         }
-        self.state = PlayerState { force: self.state.force, irf: REST, tau_s: 0.0, duration_s: 0.0 };
+        self.state = PlayerState::at(self.state.force, REST, 0.0);
     }
 
     fn current(&self) -> &[f32] {
@@ -285,13 +360,15 @@ impl<'p, 'b> Player<'p, 'b> {
         self.buffer.get(2 * r..4 * r).unwrap_or(&[])
     }
 
-    /// current = ξ_j(τ) + δ(τ)·e^(−λτ), with δ(τ) = δ, or (with `LTRN`) δ carried by the
-    /// force's linear dynamics. Buffer layout: δ (2r), current (2r), scratch (4r).
+    /// current = ξ_j(τ) + δ(τ)·e^(−λτ) (ξ_j blended with its partner's ξ after a scaled
+    /// hit), with δ(τ) = δ, or (with `LTRN`) δ carried by the force's linear dynamics.
+    /// Buffer layout: δ (2r), current (2r), scratch (4r), partner (2r).
     fn refresh(&mut self) -> QvResult<()> {
         let portrait = self.portrait;
         let r = portrait.reduced_dim();
         let (delta, tail) = self.buffer.split_at_mut(2 * r);
-        let (current, scratch) = tail.split_at_mut(2 * r);
+        let (current, tail) = tail.split_at_mut(2 * r);
+        let (scratch, other) = tail.split_at_mut(4 * r);
         let (q, v) = current.split_at_mut(r);
         let st = self.state;
         if st.irf == REST {
@@ -300,6 +377,14 @@ impl<'p, 'b> Player<'p, 'b> {
             v.fill(0.0);
         } else {
             interpolate(&portrait, st.irf, st.tau_s, q, v, scratch)?;
+            if st.partner != REST {
+                let (oq, ov) = other.split_at_mut(r);
+                interpolate(&portrait, st.partner, st.tau_s, oq, ov, scratch)?;
+                let w = st.partner_weight;
+                for (c, &o) in q.iter_mut().chain(v.iter_mut()).zip(other.iter()) {
+                    *c = (1.0 - w) * *c + w * o;
+                }
+            }
         }
         let fade = libm::expf(-portrait.meta().lambda_per_s * st.tau_s);
         match portrait.transport(st.force) {

@@ -134,7 +134,10 @@ fn random_bytes_are_rejected() {
 
 /// Applies `edit` to a valid portrait, reseals the checksum, and opens it.
 fn open_edited(edit: impl FnOnce(&mut Vec<u8>)) -> Result<(), Status> {
-    let mut bytes = small_portrait(full_options());
+    open_edited_from(small_portrait(full_options()), edit)
+}
+
+fn open_edited_from(mut bytes: Vec<u8>, edit: impl FnOnce(&mut Vec<u8>)) -> Result<(), Status> {
     edit(&mut bytes);
     seal(&mut bytes);
     open(&bytes)
@@ -296,6 +299,29 @@ fn structurally_bad_files_with_a_correct_checksum_are_malformed() {
     );
     // Extra bytes after the stated end.
     assert_eq!(open_edited(|b| b.extend_from_slice(&[0; 16])), MALFORMED);
+}
+
+#[test]
+fn strength_families_that_do_not_hold_together_are_malformed() {
+    const MALFORMED: Result<(), Status> = Err(Status::QV_ERROR_MALFORMED);
+    // Excitation 0 is also baked at strengths 0.5 and 2 (entries 2 and 3). Records
+    // (family u32, strength f32) per excitation: 0 heads {0, 2, 3}, 1 is alone.
+    let spec = SyntheticSpec { vertices: 6, reduced_dim: 2, excitations: 2, irfs_per_excitation: 2, samples: 4, strengths: &[0.5, 2.0], ..Default::default() };
+    let bytes = pack::write(&synthetic(&spec).0, &full_options()).expect("pack");
+    let edit_record = |entry: usize, field: usize, value: u32| {
+        open_edited_from(bytes.clone(), move |b| {
+            let (o, _) = section(b, "STRN");
+            put_u32(b, o + 8 * entry + 4 * field, value);
+        })
+    };
+    assert_eq!(edit_record(2, 0, 9), MALFORMED, "family past the palette");
+    assert_eq!(edit_record(2, 0, 3), MALFORMED, "family whose head is not its own family");
+    assert_eq!(edit_record(2, 0, 1), MALFORMED, "family of another force");
+    assert_eq!(edit_record(3, 1, 0.5f32.to_bits()), MALFORMED, "two entries at one strength");
+    assert_eq!(edit_record(3, 1, 0.0f32.to_bits()), MALFORMED, "strength zero");
+    assert_eq!(edit_record(3, 1, (-2.0f32).to_bits()), MALFORMED, "negative strength");
+    assert_eq!(edit_record(3, 1, f32::NAN.to_bits()), Err(Status::QV_ERROR_NOT_FINITE), "NaN strength");
+    assert_eq!(edit_record(3, 1, 3.0f32.to_bits()), Ok(()), "another distinct strength is fine");
 }
 
 #[test]

@@ -480,7 +480,12 @@ fn tabulate<S: Simulator>(
             .excitations
             .iter()
             .enumerate()
-            .map(|(i, e)| ExcitationData { name: e.name.clone(), force: scene.force_index(i) as u32, duration_s: e.duration_s as f32 })
+            .map(|(i, e)| ExcitationData {
+                name: e.name.clone(),
+                force: scene.force_index(i) as u32,
+                duration_s: e.duration_s as f32,
+                strength: scene.has_strength_families().then_some((e.family as u32, e.scale as f32)),
+            })
             .collect(),
         irfs: projected,
         triangles: setup.triangles.iter().map(|t| t.map(|v| v as u32)).collect(),

@@ -65,6 +65,12 @@ fn one() -> f64 {
     1.0
 }
 
+/// A strength as a short name suffix: up to three significant decimals.
+fn format_strength(s: f64) -> String {
+    let text = format!("{s:.3}");
+    text.trim_end_matches('0').trim_end_matches('.').to_string()
+}
+
 #[derive(Deserialize, Debug, Clone, Copy, PartialEq)]
 #[serde(rename_all = "kebab-case")]
 pub enum ModelSpec {
@@ -143,7 +149,24 @@ pub struct ExcitationSpec {
     pub force: String,
     /// Duration T_e of its IRFs.
     pub duration_s: f64,
+    /// A range [lowest, highest] of multiples of `delta_velocity_m_s` the game may hit
+    /// with (`qv_player_excite_scaled`); absent = the one strength 1.
+    #[serde(default)]
+    pub strength: Option<[f64; 2]>,
+    /// How many strengths of the range to bake, spaced geometrically from its lowest to
+    /// its highest (strength 1, when inside the range, is always one of them).
+    #[serde(default)]
+    pub strength_levels: Option<usize>,
+    /// Filled by `Scene::parse`: the palette entry that heads this one's strength family
+    /// (itself for a declared excitation) and the strength it is baked with.
+    #[serde(skip)]
+    pub family: usize,
+    #[serde(skip, default = "one")]
+    pub scale: f64,
 }
+
+/// Strengths baked when a range gives no `strength_levels`.
+pub const DEFAULT_STRENGTH_LEVELS: usize = 4;
 
 #[derive(Deserialize, Debug, Clone, PartialEq)]
 #[serde(deny_unknown_fields, default)]
@@ -351,9 +374,15 @@ impl<S: Simulator> Setup<S> {
 
 impl ExcitationSpec {
     /// The impulse I = m Δv on the vertices of its region (zero elsewhere), N·s.
+    /// The impulse of this palette entry: its designer's Δv times its baked strength.
     pub fn impulse(&self, rest_positions: &[DVec3], masses: &[f64]) -> Vec<DVec3> {
+        self.impulse_at(self.scale, rest_positions, masses)
+    }
+
+    /// The impulse at `strength` times the designer's Δv.
+    pub fn impulse_at(&self, strength: f64, rest_positions: &[DVec3], masses: &[f64]) -> Vec<DVec3> {
         let region = self.region.region();
-        let dv = v3(self.delta_velocity_m_s);
+        let dv = v3(self.delta_velocity_m_s) * strength;
         rest_positions.iter().zip(masses).map(|(p, &m)| if region.contains(p) { dv * m } else { DVec3::ZERO }).collect()
     }
 }
@@ -372,9 +401,71 @@ impl Scene {
     /// Parses TOML; errors carry the key and line (from the toml crate's spans).
     pub fn parse(text: &str, path: &Path) -> Result<Self, Error> {
         let invalid = |message: String| Error::Scene { path: path.to_path_buf(), message };
-        let scene: Scene = toml::from_str(text).map_err(|e| invalid(e.to_string()))?;
+        let mut scene: Scene = toml::from_str(text).map_err(|e| invalid(e.to_string()))?;
         scene.check().map_err(invalid)?;
+        scene.expand_strengths().map_err(invalid)?;
         Ok(scene)
+    }
+
+    /// The strengths each declared excitation is baked with: strength 1 clamped into
+    /// its range, then the rest of its levels.
+    pub fn strength_levels(e: &ExcitationSpec) -> Result<Vec<f64>, String> {
+        let Some([lo, hi]) = e.strength else {
+            return match e.strength_levels {
+                None | Some(1) => Ok(vec![1.0]),
+                Some(_) => Err(format!("excitation '{}': strength_levels needs a strength = [lowest, highest] range", e.name)),
+            };
+        };
+        if !(lo > 0.0 && lo <= hi && hi.is_finite()) {
+            return Err(format!("excitation '{}': strength = [{lo}, {hi}] must be a range 0 < lowest <= highest", e.name));
+        }
+        let n = e.strength_levels.unwrap_or(if lo == hi { 1 } else { DEFAULT_STRENGTH_LEVELS });
+        if n == 0 || (n == 1 && lo != hi) || n > 64 {
+            return Err(format!("excitation '{}': strength_levels = {n} must be 2 to 64 for a range (1 when lowest = highest)", e.name));
+        }
+        let base = 1.0f64.clamp(lo, hi);
+        let mut levels = vec![base];
+        for i in 0..n {
+            let s = if n == 1 { lo } else { lo * (hi / lo).powf(i as f64 / (n - 1) as f64) };
+            // Geometric points land on 1 up to rounding: keep the exact base.
+            if levels.iter().all(|&l| (s / l - 1.0).abs() > 1e-9) {
+                levels.push(s);
+            }
+        }
+        Ok(levels)
+    }
+
+    /// Appends a palette entry per extra strength level after the declared excitations
+    /// (whose indices stay what the scene says), each with its Δv scaled.
+    fn expand_strengths(&mut self) -> Result<(), String> {
+        let declared = self.excitations.len();
+        for i in 0..declared {
+            let levels = Self::strength_levels(&self.excitations[i])?;
+            let base = &mut self.excitations[i];
+            base.family = i;
+            base.scale = levels[0];
+            let spec = base.clone();
+            for &s in &levels[1..] {
+                let name = format!("{}@{}", spec.name, format_strength(s));
+                if self.excitations.iter().any(|o| o.name == name) {
+                    return Err(format!("excitation '{}': the name '{name}' of its strength level {s} is already used", spec.name));
+                }
+                self.excitations.push(ExcitationSpec { name, scale: s, ..spec.clone() });
+            }
+        }
+        if self.excitations.len() > declared && self.excitations.len() > quaver::sections::strengths::MAX_ENTRIES as usize {
+            return Err(format!(
+                "{} palette entries with their strength levels; a portrait holds at most {}",
+                self.excitations.len(),
+                quaver::sections::strengths::MAX_ENTRIES
+            ));
+        }
+        Ok(())
+    }
+
+    /// True when some excitation is baked at more than one strength.
+    pub fn has_strength_families(&self) -> bool {
+        self.excitations.iter().enumerate().any(|(i, e)| e.family != i)
     }
 
     pub fn load(path: &Path) -> Result<(Self, String), Error> {

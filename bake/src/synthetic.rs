@@ -16,11 +16,14 @@ pub struct SyntheticSpec {
     pub samples: usize,
     pub sample_dt_s: f32,
     pub seed: u64,
+    /// Extra strengths excitation 0 is baked at (a `STRN` family appended after the
+    /// others, each with excitation 0's kick scaled); empty = none.
+    pub strengths: &'static [f64],
 }
 
 impl Default for SyntheticSpec {
     fn default() -> Self {
-        Self { vertices: 40, reduced_dim: 6, excitations: 3, irfs_per_excitation: 8, samples: 31, sample_dt_s: 1.0 / 60.0, seed: 1 }
+        Self { vertices: 40, reduced_dim: 6, excitations: 3, irfs_per_excitation: 8, samples: 31, sample_dt_s: 1.0 / 60.0, seed: 1, strengths: &[] }
     }
 }
 
@@ -113,8 +116,13 @@ pub fn synthetic(spec: &SyntheticSpec) -> (PortraitData, SyntheticSystem) {
     let r = spec.reduced_dim;
     let oscillators = Oscillators { omega: (0..r).map(|i| 6.0 + 5.0 * i as f64).collect(), zeta: 0.15 };
     let rest: Vec<Vec<f64>> = vec![vec![0.0; r], (0..r).map(|i| 0.3 / (1.0 + i as f64)).collect()];
-    let kicks: Vec<Vec<f64>> = (0..spec.excitations).map(|_| (0..r).map(|_| rng.range(-2.0, 2.0)).collect()).collect();
-    let excitation_force: Vec<u32> = (0..spec.excitations).map(|e| (e % 2) as u32).collect();
+    let mut kicks: Vec<Vec<f64>> = (0..spec.excitations).map(|_| (0..r).map(|_| rng.range(-2.0, 2.0)).collect()).collect();
+    let mut excitation_force: Vec<u32> = (0..spec.excitations).map(|e| (e % 2) as u32).collect();
+    for &s in spec.strengths {
+        kicks.push(kicks[0].iter().map(|k| k * s).collect());
+        excitation_force.push(excitation_force[0]);
+    }
+    let entries = kicks.len();
     let system = SyntheticSystem { oscillators, kicks, excitation_force, rest };
 
     let dt = spec.sample_dt_s as f64;
@@ -133,7 +141,7 @@ pub fn synthetic(spec: &SyntheticSpec) -> (PortraitData, SyntheticSystem) {
 
     let mut irfs = Vec::new();
     let zero = vec![0.0; r];
-    for e in 0..spec.excitations {
+    for e in 0..entries {
         let force = system.excitation_force[e] as usize;
         for n in 0..spec.irfs_per_excitation {
             // Start states: rest of force 0 first, then random states along the flow.
@@ -174,11 +182,19 @@ pub fn synthetic(spec: &SyntheticSpec) -> (PortraitData, SyntheticSystem) {
         lambda_per_s: 8.0,
         rest_tolerance: 1e-3,
         forces: system.rest.iter().map(|c| ForceData { rest_q: f32s(c), transport: system.oscillators.transport() }).collect(),
-        excitations: (0..spec.excitations)
+        excitations: (0..entries)
             .map(|e| ExcitationData {
-                name: format!("{}{}", names[e % names.len()], e / names.len()),
+                name: match e.checked_sub(spec.excitations) {
+                    None => format!("{}{}", names[e % names.len()], e / names.len()),
+                    Some(level) => format!("{}0@{}", names[0], spec.strengths[level]),
+                },
                 force: system.excitation_force[e],
                 duration_s: duration as f32,
+                strength: match e.checked_sub(spec.excitations) {
+                    _ if spec.strengths.is_empty() => None,
+                    None => Some((e as u32, 1.0)),
+                    Some(level) => Some((0, spec.strengths[level] as f32)),
+                },
             })
             .collect(),
         irfs,
@@ -252,7 +268,7 @@ pub fn walk_library(spec: &WalkLibrarySpec) -> (PortraitData, SyntheticSystem) {
         lambda_per_s: 8.0,
         rest_tolerance: 1e-3,
         forces: vec![ForceData { rest_q: vec![0.0; r], transport: Vec::new() }],
-        excitations: (0..spec.excitations).map(|e| ExcitationData { name: format!("hit{e}"), force: 0, duration_s: duration as f32 }).collect(),
+        excitations: (0..spec.excitations).map(|e| ExcitationData { name: format!("hit{e}"), force: 0, duration_s: duration as f32, strength: None }).collect(),
         irfs,
         triangles: Vec::new(),
     };

@@ -19,6 +19,7 @@ pub mod normal_basis;
 pub mod rest;
 pub mod scales;
 pub mod starts;
+pub mod strengths;
 pub mod trajectory;
 pub mod transport;
 pub mod triangles;
@@ -146,7 +147,7 @@ pub const fn fourcc(s: &[u8; 4]) -> u32 {
 
 /// Every section this player knows, in the order the writer lays them out and the
 /// reader validates them (a later section may rely on an earlier one).
-pub const REGISTRY: [SectionInfo; 17] = [
+pub const REGISTRY: [SectionInfo; 18] = [
     meta::INFO,
     rest::INFO,
     basis::INFO,
@@ -164,6 +165,7 @@ pub const REGISTRY: [SectionInfo; 17] = [
     bounds::INFO,
     lookup_index::INFO,
     transport::INFO,
+    strengths::INFO,
 ];
 
 /// Number of registered sections (slots in a `Portrait`).

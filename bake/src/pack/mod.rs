@@ -9,6 +9,7 @@ mod core;
 pub mod lookup_index;
 mod names;
 mod normal_basis;
+mod strengths;
 mod transport;
 mod triangles;
 mod velocities;
@@ -23,8 +24,8 @@ pub use normal_basis::normal_basis;
 
 /// The writers of the optional sections. Every optional tag of the player's registry
 /// has exactly one (a test checks).
-pub const OPTIONAL: [Writer; 7] =
-    [velocities::WRITER, names::WRITER, triangles::WRITER, normal_basis::WRITER, bounds::WRITER, lookup_index::WRITER, transport::WRITER];
+pub const OPTIONAL: [Writer; 8] =
+    [velocities::WRITER, names::WRITER, triangles::WRITER, normal_basis::WRITER, bounds::WRITER, lookup_index::WRITER, transport::WRITER, strengths::WRITER];
 
 /// Which palette entry an IRF belongs to.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
@@ -52,6 +53,9 @@ pub struct ExcitationData {
     pub name: String,
     pub force: u32,
     pub duration_s: f32,
+    /// (first entry of its strength family, strength it was baked with), for an
+    /// excitation baked at several strengths; `None` = alone, strength 1.
+    pub strength: Option<(u32, f32)>,
 }
 
 #[derive(Clone, Debug, PartialEq)]
@@ -132,6 +136,18 @@ impl PortraitData {
             if !self.irfs.iter().any(|irf| irf.entry == Entry::Excitation(e as u32)) {
                 return fail(format!("excitations[{e}] ({}) has no IRF", x.name));
             }
+            if let Some((family, strength)) = x.strength {
+                let head = self.excitations.get(family as usize);
+                if head.and_then(|h| h.strength).map(|(f, _)| f) != Some(family) || head.map(|h| h.force) != Some(x.force) {
+                    return fail(format!("excitations[{e}].strength: family {family} is not an entry of the same force that heads its own family"));
+                }
+                if !(strength > 0.0 && strength <= 1.0e6) || self.excitations[..e].iter().any(|o| o.strength == x.strength) {
+                    return fail(format!("excitations[{e}].strength = {strength}: must be in (0, 1e6] and unique within its family"));
+                }
+            }
+        }
+        if self.excitations.iter().any(|x| x.strength.is_some()) && self.excitations.len() > quaver::sections::strengths::MAX_ENTRIES as usize {
+            return fail(format!("{} excitations with strength families; at most {}", self.excitations.len(), quaver::sections::strengths::MAX_ENTRIES));
         }
         for (j, irf) in self.irfs.iter().enumerate() {
             let bad_entry = match irf.entry {
