@@ -80,6 +80,10 @@ pub enum Blend {
     Nearest,
     /// The two neighbouring baked strengths' IRFs, weighted linearly in strength.
     Linear,
+    /// The IRF at the nearest baked strength, plus the rest of the impulse, (s/s_l − 1)
+    /// times that IRF's own velocity jump, as a mismatch carried like any other (needs
+    /// `TVEL`; without it, as `Nearest`).
+    Extrapolated,
 }
 
 /// A player over a portrait and a caller-owned float buffer.
@@ -176,17 +180,25 @@ impl<'p, 'b> Player<'p, 'b> {
         let ex = self.portrait.excitation(index).ok_or(Status::QV_ERROR_OUT_OF_RANGE)?;
         let b = self.portrait.bracket(index, strength).ok_or(Status::QV_ERROR_MALFORMED)?;
         let (nearest, partner, w) = match blend {
-            Blend::Nearest => (if b.weight > 0.5 { b.above } else { b.below }, b.below, 0.0),
+            Blend::Nearest | Blend::Extrapolated => (if b.weight > 0.5 { b.above } else { b.below }, b.below, 0.0),
             // The heavier side plays as the IRF proper (bounds and the state report it).
             Blend::Linear if b.weight > 0.5 => (b.above, b.below, 1.0 - b.weight),
             Blend::Linear => (b.below, b.above, b.weight),
         };
-        if w == 0.0 || partner == nearest {
-            self.enter_nearest(nearest, ex.force)?;
-        } else {
-            let (ja, _) = self.nearest(nearest)?;
-            let (jb, _) = self.nearest(partner)?;
-            self.enter_blend(ja, jb, w, ex.force)?;
+        match blend {
+            Blend::Extrapolated => {
+                let (j, _) = self.nearest(nearest)?;
+                let (_, baked) = self.portrait.strength_of(nearest).ok_or(Status::QV_ERROR_MALFORMED)?;
+                self.enter_blend(j, REST, 0.0, ex.force)?;
+                self.add_impulse(j, b.strength / baked - 1.0)?;
+            }
+            _ if w == 0.0 || partner == nearest => self.enter_nearest(nearest, ex.force)?,
+            _ => {
+                let (ja, _) = self.nearest(nearest)?;
+                let (jb, _) = self.nearest(partner)?;
+                self.enter_blend(ja, jb, w, ex.force)?;
+                self.mismatch_to_modal()?;
+            }
         }
         self.refresh()
     }
@@ -279,12 +291,14 @@ impl<'p, 'b> Player<'p, 'b> {
     /// Starts IRF `j` under `force`, keeping the mismatch of the current state to its
     /// start (see `refresh`).
     fn enter(&mut self, j: u32, force: u32) -> QvResult<()> {
-        self.enter_blend(j, REST, 0.0, force)
+        self.enter_blend(j, REST, 0.0, force)?;
+        self.mismatch_to_modal()
     }
 
     /// Starts (1 − w) ξ_j + w ξ_partner (ξ_j alone when `partner` is `REST`), keeping
-    /// the mismatch of the current state to the blended start. The blend lasts as long
-    /// as the shorter IRF; its end state then picks a continuation like any other.
+    /// the mismatch of the current state to the blended start (in state coordinates:
+    /// `mismatch_to_modal` follows). The blend lasts as long as the shorter IRF; its end
+    /// state then picks a continuation like any other.
     fn enter_blend(&mut self, j: u32, partner: u32, w: f32, force: u32) -> QvResult<()> {
         let portrait = self.portrait;
         let malformed = Status::QV_ERROR_MALFORMED;
@@ -306,7 +320,7 @@ impl<'p, 'b> Player<'p, 'b> {
             duration_s = duration_s.min(duration(partner).ok_or(malformed)?);
         }
         self.state = PlayerState { partner, partner_weight: w, ..PlayerState::at(force, j, duration_s) };
-        self.mismatch_to_modal()
+        Ok(())
     }
 
     /// Follows R_k from now on, keeping the current mismatch to it.
@@ -323,6 +337,26 @@ impl<'p, 'b> Player<'p, 'b> {
             *d = clamp_mismatch(c);
         }
         self.state = PlayerState::at(self.state.force, REST, 0.0);
+        self.mismatch_to_modal()
+    }
+
+    /// Adds `scale` times IRF j's velocity jump (its first q̇ sample less its start q̇)
+    /// to the mismatch just taken (before `mismatch_to_modal`).
+    fn add_impulse(&mut self, j: u32, scale: f32) -> QvResult<()> {
+        let portrait = self.portrait;
+        if scale == 0.0 || !(cfg!(feature = "velocities") && portrait.has_velocities()) {
+            return self.mismatch_to_modal();
+        }
+        let r = portrait.reduced_dim();
+        let (delta, tail) = self.buffer.split_at_mut(2 * r);
+        let after = tail.get_mut(2 * r..3 * r).ok_or(Status::QV_ERROR_MALFORMED)?;
+        let start = portrait.start_states(j, 1).ok_or(Status::QV_ERROR_MALFORMED)?;
+        if !portrait.sample(j, 0, true, after) {
+            return Err(Status::QV_ERROR_MALFORMED);
+        }
+        for ((d, &a), &b) in delta[r..].iter_mut().zip(after.iter()).zip(&start[r..]) {
+            *d = clamp_mismatch(*d + scale * (a - b));
+        }
         self.mismatch_to_modal()
     }
 

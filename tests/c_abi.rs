@@ -62,8 +62,10 @@ fn every_section() -> PackOptions {
     PackOptions::all()
 }
 
+/// The default synthetic portrait, its excitation 0 also baked at strengths 0.5 and 2
+/// (entries 3 and 4), so the script's scaled hits blend.
 fn portrait_bytes() -> Vec<u8> {
-    pack::write(&synthetic(&SyntheticSpec::default()).0, &every_section()).unwrap()
+    pack::write(&synthetic(&SyntheticSpec { strengths: &[0.5, 2.0], ..Default::default() }).0, &every_section()).unwrap()
 }
 
 fn cc() -> String {

@@ -19,8 +19,14 @@ fn with_families() -> PackOptions {
 }
 
 fn portrait(options: &PackOptions) -> (AlignedBytes, SyntheticSystem, SyntheticSpec) {
+    portrait_fading_at(options, None)
+}
+
+/// `portrait`, with the mismatch fade λ set (1/s) instead of the synthetic default.
+fn portrait_fading_at(options: &PackOptions, lambda_per_s: Option<f32>) -> (AlignedBytes, SyntheticSystem, SyntheticSpec) {
     let spec = SyntheticSpec { strengths: LEVELS, ..Default::default() };
-    let (data, system) = synthetic(&spec);
+    let (mut data, system) = synthetic(&spec);
+    data.lambda_per_s = lambda_per_s.unwrap_or(data.lambda_per_s);
     (AlignedBytes::new(&pack::write(&data, options).unwrap()), system, spec)
 }
 
@@ -68,6 +74,18 @@ fn between_baked_strengths_the_blend_is_the_linear_response_and_snapping_is_not(
         assert!(blend_error < 1e-5 * amplitude.max(1.0), "strength {strength}: blend error {blend_error} of {amplitude}");
         // The nearest level misses by |s − s_nearest| / s of the motion (≥ 5 % here).
         assert!(snap_error > 0.04 * amplitude, "strength {strength}: snap error {snap_error} of {amplitude}");
+    }
+}
+
+#[test]
+fn the_nearest_strength_plus_the_rest_of_the_impulse_is_exact_with_transport() {
+    // The rest of the impulse rides on the mismatch, which LTRN carries exactly here
+    // when it does not fade (λ = 0).
+    let (bytes, system, spec) = portrait_fading_at(&with_families().with(quaver::sections::transport::TAG), Some(0.0));
+    for strength in [0.7, 1.5] {
+        let played = play(&bytes, spec.samples - 1, spec.sample_dt_s, |p| p.excite_at(0, strength as f32, Blend::Extrapolated));
+        let (error, amplitude) = error_against_truth(&system, &spec, strength, &played);
+        assert!(error < 1e-4 * amplitude.max(1.0), "strength {strength}: error {error} of {amplitude}");
     }
 }
 

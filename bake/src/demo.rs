@@ -51,7 +51,11 @@ pub fn run(out: &Path, log: &mut dyn FnMut(&str)) -> Result<()> {
     let truth = eval::prepare(&scene, &scene.build(out)?, portrait.meta().sample_dt_s as f64, 1)?;
     let evaluation = eval::score(&truth, &bytes)?;
     log(eval::write_all(&evaluation, &truth, &bytes, out)?.trim_end());
+    if let Some(study) = eval::strengths::strength_study(&scene, &scene.build(out)?, &bytes, 1)? {
+        log(&format!("hits between and beyond the baked strengths of push (1 script per regime):\n{}", study.markdown().trim_end()));
+        crate::error::write(&out.join("strengths.md"), study.markdown())?;
+    }
     log(&eval::stress::stress(&bytes, 1_000_000, scene.sampling.seed)?.line());
-    log(&format!("wrote {}/report.md, results.csv, error_over_time.svg, preview.svg, preview.gif", out.display()));
+    log(&format!("wrote {}/report.md, results.csv, strengths.md, error_over_time.svg, preview.svg, preview.gif", out.display()));
     Ok(())
 }

@@ -64,7 +64,7 @@ pub fn tune_lookup<S: Simulator>(
     }
     let frame_dt = data.sample_dt_s as f64;
     let scripts = eval::scripts(scene, frame_dt, per_regime, scene.sampling.seed ^ 0x7E57_0000_0000_0000);
-    let truth = eval::prepare_scripts(scene, setup, frame_dt, scripts, false)?;
+    let truth = eval::prepare_scripts(scene, setup, frame_dt, scripts, eval::Simulate::NoYardstick)?;
     let trial = [quaver::sections::triangles::TAG, quaver::sections::bounds::TAG, quaver::sections::normal_basis::TAG]
         .into_iter()
         .fold(options.clone(), PackOptions::without);

@@ -144,6 +144,15 @@ class portrait {
         return span<const char>(name, length);
     }
 
+    /// The lowest and highest strength excitation `index` was baked with: what
+    /// player::excite_scaled plays without clamping ({1, 1} without a strength range).
+    result<std::pair<float, float>> strength_range(std::uint32_t index) const noexcept {
+        float lowest = 0.0f, highest = 0.0f;
+        status s = qv_portrait_strength_range(handle_, index, &lowest, &highest);
+        if (s != QV_OK) return s;
+        return std::pair<float, float>(lowest, highest);
+    }
+
     /// Where U and the rest positions lie in the portrait's bytes, for a vertex-major
     /// basis (QV_ERROR_UNSUPPORTED_LAYOUT for a blocked one: see basis_strides()).
     result<basis_layout> basis() const noexcept {
@@ -221,6 +230,9 @@ class player {
     std::uint32_t vertex_count() const noexcept { return vertices_; }
 
     status excite(std::uint32_t excitation) noexcept { return qv_player_excite(handle_, excitation); }
+    /// `strength` times the excitation's designer impulse: blends the responses baked at
+    /// the neighbouring strengths; clamps outside the baked range (portrait::strength_range).
+    status excite_scaled(std::uint32_t excitation, float strength) noexcept { return qv_player_excite_scaled(handle_, excitation, strength); }
     status advance(float dt) noexcept { return qv_player_advance(handle_, dt); }
     status reset() noexcept { return qv_player_reset(handle_); }
 

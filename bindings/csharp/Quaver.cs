@@ -146,6 +146,8 @@ namespace Quaver
         [DllImport(Library)] public static extern Status qv_player_init(IntPtr portrait, IntPtr memory, UIntPtr memorySize, out IntPtr player);
         [DllImport(Library)] public static extern Status qv_player_reset(IntPtr player);
         [DllImport(Library)] public static extern Status qv_player_excite(IntPtr player, uint excitation);
+        [DllImport(Library)] public static extern Status qv_player_excite_scaled(IntPtr player, uint excitation, float strength);
+        [DllImport(Library)] public static extern Status qv_portrait_strength_range(IntPtr portrait, uint index, out float lowest, out float highest);
         [DllImport(Library)] public static extern Status qv_player_advance(IntPtr player, float dt);
         [DllImport(Library)] public static extern Status qv_player_reduced_state(IntPtr player, [Out] float[] q, UIntPtr qLen);
         [DllImport(Library)] public static extern Status qv_player_positions(IntPtr player, uint firstVertex, uint vertexCount, [Out] float[] xyz, UIntPtr xyzLen);
@@ -203,6 +205,8 @@ namespace Quaver
 
         /// <summary>Index of the excitation called name, or Status.NotFound / MissingSection.</summary>
         public Status FindExcitation(string name, out uint index) { return Native.qv_portrait_find_excitation(Handle, name, out index); }
+        /// <summary>The lowest and highest strength excitation `index` was baked with (1 and 1 without a range).</summary>
+        public Status StrengthRange(uint index, out float lowest, out float highest) { return Native.qv_portrait_strength_range(Handle, index, out lowest, out highest); }
 
         /// <summary>Name of excitation index (allocates the string: call at load time).</summary>
         public string ExcitationName(uint index)
@@ -253,6 +257,9 @@ namespace Quaver
         }
 
         public Status Excite(uint excitation) { return Native.qv_player_excite(Handle, excitation); }
+        /// <summary>`strength` times the excitation's designer impulse: blends the responses baked at the
+        /// neighbouring strengths, clamped to the baked range (Portrait.StrengthRange).</summary>
+        public Status ExciteScaled(uint excitation, float strength) { return Native.qv_player_excite_scaled(Handle, excitation, strength); }
         public Status Advance(float dt) { return Native.qv_player_advance(Handle, dt); }
         public Status Reset() { return Native.qv_player_reset(Handle); }
 

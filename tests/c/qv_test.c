@@ -103,6 +103,12 @@ static int run_script(const char *path, const char *script) {
             unsigned long e = strtoul(c + 1, &end, 10);
             CHECK_STATUS(qv_player_excite(player, (uint32_t)e), QV_OK);
             c = end;
+        } else if (*c == 's') {
+            unsigned long e = strtoul(c + 1, &end, 10);
+            CHECK(*end == 'x');
+            float strength = strtof(end + 1, &end);
+            CHECK_STATUS(qv_player_excite_scaled(player, (uint32_t)e, strength), QV_OK);
+            c = end;
         } else if (*c == 'a') {
             float dt = strtof(c + 1, &end);
             CHECK_STATUS(qv_player_advance(player, dt), QV_OK);
@@ -220,8 +226,20 @@ static int run_errors(const char *path) {
     CHECK_STATUS(qv_player_advance(player, -inf), QV_ERROR_NOT_FINITE);
     CHECK_STATUS(qv_player_advance(player, -0.01f), QV_ERROR_OUT_OF_RANGE);
     CHECK_STATUS(qv_player_advance(NULL, 0.01f), QV_ERROR_NULL_POINTER);
+    CHECK_STATUS(qv_player_excite_scaled(player, 0, nan), QV_ERROR_NOT_FINITE);
+    CHECK_STATUS(qv_player_excite_scaled(player, 0, inf), QV_ERROR_NOT_FINITE);
+    CHECK_STATUS(qv_player_excite_scaled(player, 0, -1.0f), QV_ERROR_OUT_OF_RANGE);
+    CHECK_STATUS(qv_player_excite_scaled(player, info.excitation_count, 1.0f), QV_ERROR_OUT_OF_RANGE);
+    CHECK_STATUS(qv_player_excite_scaled(NULL, 0, 1.0f), QV_ERROR_NULL_POINTER);
     CHECK_STATUS(qv_player_get_state(player, &after), QV_OK);
     CHECK(memcmp(&before, &after, sizeof before) == 0);
+    float lowest = -7.0f, highest = -7.0f;
+    CHECK_STATUS(qv_portrait_strength_range(p, info.excitation_count, &lowest, &highest), QV_ERROR_OUT_OF_RANGE);
+    CHECK_STATUS(qv_portrait_strength_range(p, 0, NULL, &highest), QV_ERROR_NULL_POINTER);
+    CHECK_STATUS(qv_portrait_strength_range(NULL, 0, &lowest, &highest), QV_ERROR_NULL_POINTER);
+    CHECK(lowest == -7.0f && highest == -7.0f);
+    CHECK_STATUS(qv_portrait_strength_range(p, 0, &lowest, &highest), QV_OK);
+    CHECK(lowest > 0.0f && lowest <= 1.0f && highest >= 1.0f);
 
     float q[64];
     CHECK(info.reduced_dim <= 64);
@@ -365,6 +383,7 @@ static int run_noalloc(const char *path) {
     CHECK_STATUS(qv_portrait_find_excitation(p, "poke0", &index), QV_OK);
     for (int frame = 0; frame < 2000; frame++) {
         if (frame % 40 == 0) CHECK_STATUS(qv_player_excite(player, (uint32_t)(frame / 40) % info.excitation_count), QV_OK);
+        if (frame % 40 == 20) CHECK_STATUS(qv_player_excite_scaled(player, index, 0.25f * (float)(frame % 13)), QV_OK);
         CHECK_STATUS(qv_player_advance(player, frame % 7 == 0 ? 0.2f : 1.0f / 60.0f), QV_OK);
         CHECK_STATUS(qv_player_positions(player, 0, info.vertex_count, xyz, 3 * (size_t)info.vertex_count), QV_OK);
         CHECK_STATUS(qv_player_normals(player, xyz, 3 * (size_t)info.vertex_count, 0, info.vertex_count, normals, 3 * (size_t)info.vertex_count), QV_OK);

@@ -62,6 +62,10 @@ int main(int argc, char **argv) {
             CHECK(a.excite(push) == QV_OK);
             CHECK(qv_player_excite(c_player, push) == QV_OK);
         }
+        if (frame % 30 == 15) {
+            CHECK(a.excite_scaled(0, 0.8f) == QV_OK);
+            CHECK(qv_player_excite_scaled(c_player, 0, 0.8f) == QV_OK);
+        }
         CHECK(a.advance(1.0f / 60.0f) == QV_OK);
         CHECK(qv_player_advance(c_player, 1.0f / 60.0f) == QV_OK);
         CHECK(a.positions(wrapped) == QV_OK);
@@ -82,6 +86,10 @@ int main(int argc, char **argv) {
     CHECK(a.positions(three, 0, 2) == QV_ERROR_BUFFER_TOO_SMALL && three[0] == -7.0f);
     CHECK(a.advance(-1.0f) == QV_ERROR_OUT_OF_RANGE);
     CHECK(a.excite(portrait.excitation_count()) == QV_ERROR_OUT_OF_RANGE);
+    CHECK(a.excite_scaled(push, -1.0f) == QV_ERROR_OUT_OF_RANGE);
+    CHECK(portrait.strength_range(portrait.excitation_count()).code() == QV_ERROR_OUT_OF_RANGE);
+    auto range = portrait.strength_range(push);
+    CHECK(range.ok() && range->first <= 1.0f && range->second >= 1.0f);
 
     // Copy = snapshot: both play on identically; the moved-from player is empty.
     quaver::player b = a;

@@ -33,6 +33,12 @@ static class QuaverTest
                 switch (token[0])
                 {
                     case 'e': Check(player.Excite(uint.Parse(arg)) == Status.Ok, "excite"); break;
+                    case 's':
+                        {
+                            string[] parts = arg.Split('x');
+                            Check(player.ExciteScaled(uint.Parse(parts[0]), float.Parse(parts[1], System.Globalization.CultureInfo.InvariantCulture)) == Status.Ok, "excite scaled");
+                            break;
+                        }
                     case 'a': Check(player.Advance(float.Parse(arg, System.Globalization.CultureInfo.InvariantCulture)) == Status.Ok, "advance"); break;
                     case 'p': Check(player.Positions(xyz) == Status.Ok, "positions"); PrintBits(line, xyz, xyz.Length); break;
                     case 'n': Check(player.Normals(null, xyz) == Status.Ok, "normals"); PrintBits(line, xyz, xyz.Length); break;
@@ -80,6 +86,10 @@ static class QuaverTest
             Check(player.Advance(-1f) == Status.OutOfRange, "negative dt");
             Check(player.Advance(float.NaN) == Status.NotFinite, "NaN dt");
             Check(player.Excite(portrait.ExcitationCount) == Status.OutOfRange, "bad excitation");
+            Check(player.ExciteScaled(0, float.NaN) == Status.NotFinite, "NaN strength");
+            Check(player.ExciteScaled(0, -1f) == Status.OutOfRange, "negative strength");
+            float lowest, highest;
+            Check(portrait.StrengthRange(0, out lowest, out highest) == Status.Ok && lowest == 0.5f && highest == 2f, "strength range");
 
             // Warm up (JIT, marshalling stubs), then count managed allocation over many frames.
             Bounds box;
@@ -91,6 +101,7 @@ static class QuaverTest
             for (int frame = 0; frame < 5000; frame++)
             {
                 if (frame % 40 == 0) Check(player.Excite((uint)(frame / 40) % portrait.ExcitationCount) == Status.Ok, "excite");
+                if (frame % 40 == 20) Check(player.ExciteScaled(0, 0.3f + 0.1f * (frame % 17)) == Status.Ok, "excite scaled");
                 Check(player.Advance(1f / 60f) == Status.Ok, "advance");
                 Check(player.Positions(xyz) == Status.Ok, "positions");
                 Check(player.Normals(xyz, normals) == Status.Ok, "normals");

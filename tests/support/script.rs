@@ -4,8 +4,10 @@
 use quaver::{Player, Portrait};
 use quaver_bake::aligned::AlignedBytes;
 
-/// e: excite, a: advance, p: positions, n: normals (corners reconstructed), b: bounds.
-pub const SCRIPT: &str = "p b e0 a0.016666668 p n b a0.016666668 p a0.05 p e1 a0.001 p n a0.3 p b e2 e2 a0 p a0.1 p n b a1.5 p e0 a0.0123 p a100 p n b";
+/// e: excite, sEXS: excite E at strength S (excite_scaled), a: advance, p: positions,
+/// n: normals (corners reconstructed), b: bounds.
+pub const SCRIPT: &str =
+    "p b e0 a0.016666668 p n b a0.016666668 p a0.05 p e1 a0.001 p n a0.3 p b e2 e2 a0 p a0.1 p n b a1.5 p e0 a0.0123 p a100 p n b s0x1.5 a0.02 p b s4x0.7 a0.03 p n s0x9 a0.5 p";
 
 /// Lines of output `SCRIPT` produces.
 pub fn output_lines() -> usize {
@@ -29,6 +31,10 @@ pub fn rust_script_output(portrait_bytes: &[u8]) -> String {
         let (op, arg) = token.split_at(1);
         match op {
             "e" => player.excite(arg.parse().unwrap()).unwrap(),
+            "s" => {
+                let (e, strength) = arg.split_once('x').unwrap();
+                player.excite_scaled(e.parse().unwrap(), strength.parse().unwrap()).unwrap()
+            }
             "a" => player.advance(arg.parse().unwrap()).unwrap(),
             "p" => {
                 player.positions(0, vertices, &mut xyz).unwrap();

@@ -31,8 +31,8 @@ pub fn lookup_study(scripts: &[Script], frame_dt_s: f64, portrait_bytes: &[u8]) 
     for regime in Regime::ALL {
         let (mut with, mut without) = (Vec::new(), Vec::new());
         for script in scripts.iter().filter(|s| s.regime == regime) {
-            play_timing_hits(portrait, script, frame_dt_s as f32, &mut with, |_, _| Ok(()))?;
-            play_timing_hits(scan, script, frame_dt_s as f32, &mut without, |_, _| Ok(()))?;
+            play_timing_hits(portrait, script, frame_dt_s as f32, None, &mut with, |_, _| Ok(()))?;
+            play_timing_hits(scan, script, frame_dt_s as f32, None, &mut without, |_, _| Ok(()))?;
         }
         if with.is_empty() {
             continue;

@@ -6,7 +6,8 @@
 //! `script` makes the scripts, `truth` simulates them, `playback` is the one loop that
 //! plays a script through the player, `score` compares, `report` writes tables and
 //! plots, `preview` pictures, `sweep` variants and `baselines` other run-time models,
-//! `split` where the error comes from, `stress` and `normals` two studies.
+//! `split` where the error comes from, `stress`, `normals`, `lookup` and `strengths`
+//! studies.
 
 pub mod baselines;
 pub mod lookup;
@@ -17,6 +18,7 @@ pub mod report;
 pub mod score;
 pub mod script;
 pub mod split;
+pub mod strengths;
 pub mod stress;
 pub mod sweep;
 pub mod truth;
@@ -26,10 +28,10 @@ use std::path::Path;
 use quaver::Portrait;
 
 pub use playback::{play, played_frames, Played};
-pub use score::{score, Evaluation, ScriptResult, Timings};
-pub use script::{scripts, Regime, Script};
+pub use score::{score, score_with, Evaluation, ScriptResult, Timings};
+pub use script::{scripts, strength_scripts, Regime, Script, StrengthDraw};
 pub use sweep::SweepPoint;
-pub use truth::{prepare, prepare_scripts, Truth};
+pub use truth::{prepare, prepare_scripts, Simulate, Truth};
 
 use crate::aligned::AlignedBytes;
 use crate::error::{Error, Result};
@@ -94,6 +96,11 @@ pub fn run(scene: &Scene, scene_text: &str, base_dir: &Path, portrait_path: &Pat
         let table = lookup::markdown(&rows);
         log(&format!("\nlookup index (LKIX), same scripts, with and without it:\n{table}"));
         crate::error::write(&out.join("lookup.md"), table)?;
+    }
+    if let Some(study) = strengths::strength_study(scene, &scene.build(base_dir)?, &bytes, options.scripts)? {
+        let table = study.markdown();
+        log(&format!("\nhits between and beyond the baked strengths (excite_scaled), simulated at their strengths:\n{table}"));
+        crate::error::write(&out.join("strengths.md"), table)?;
     }
     if options.sweep {
         let points = sweep::run(&truth, scene, scene_text, base_dir, portrait_path, portrait.reduced_dim(), log)?;

@@ -3,7 +3,7 @@
 
 use std::time::Instant;
 
-use quaver::{Player, Portrait};
+use quaver::{Blend, Player, Portrait};
 
 use super::script::Script;
 use crate::error::{Error, Result};
@@ -12,14 +12,17 @@ use crate::error::{Error, Result};
 /// `each(frame, player)` after each frame's hits and advance. Returns the seconds spent
 /// in the player's excite and advance calls (not in `each`).
 pub fn play(portrait: Portrait<'_>, script: &Script, frame_dt_s: f32, each: impl FnMut(usize, &Player<'_, '_>) -> Result<()>) -> Result<f64> {
-    play_timing_hits(portrait, script, frame_dt_s, &mut Vec::new(), each)
+    play_timing_hits(portrait, script, frame_dt_s, Some(Blend::Linear), &mut Vec::new(), each)
 }
 
-/// `play`, also pushing the seconds of every excite call (its lookup) onto `hits`.
+/// `play`, playing hits with a strength by `blend` (`None`: ignore the strength, as an
+/// engine without `excite_scaled` would, and play strength 1), and pushing the seconds
+/// of every excite call (its lookup) onto `hits`.
 pub fn play_timing_hits(
     portrait: Portrait<'_>,
     script: &Script,
     frame_dt_s: f32,
+    blend: Option<Blend>,
     hits: &mut Vec<(u32, f64)>,
     mut each: impl FnMut(usize, &Player<'_, '_>) -> Result<()>,
 ) -> Result<f64> {
@@ -28,9 +31,13 @@ pub fn play_timing_hits(
     let mut seconds = 0.0;
     for f in 0..script.frames {
         let t = Instant::now();
-        for e in script.hits_at(f) {
+        for (e, strength) in script.hits_with_strength_at(f) {
             let hit = Instant::now();
-            player.excite(e).map_err(|s| Error::player(format!("frame {f}: excite {e}"), s))?;
+            match (strength, blend) {
+                (Some(s), Some(blend)) => player.excite_at(e, s, blend),
+                _ => player.excite(e),
+            }
+            .map_err(|s| Error::player(format!("frame {f}: excite {e}"), s))?;
             hits.push((e, hit.elapsed().as_secs_f64()));
         }
         player.advance(frame_dt_s).map_err(|s| Error::player(format!("frame {f}: advance"), s))?;

@@ -4,10 +4,10 @@
 use std::time::Instant;
 
 use glam::DVec3;
-use quaver::Portrait;
+use quaver::{Blend, Portrait};
 
 use super::normals::NormalBasisStudy;
-use super::playback::play;
+use super::playback::play_timing_hits;
 use super::script::Regime;
 use super::truth::Truth;
 use crate::error::{Error, Result};
@@ -68,6 +68,11 @@ fn vec3(xyz: &[f32]) -> DVec3 {
 
 /// Plays every script of `truth` through the portrait and compares, frame by frame.
 pub fn score(truth: &Truth, portrait_bytes: &[u8]) -> Result<Evaluation> {
+    score_with(truth, portrait_bytes, Some(Blend::Linear))
+}
+
+/// `score`, playing hits with a strength by `blend` (see `play_timing_hits`).
+pub fn score_with(truth: &Truth, portrait_bytes: &[u8], blend: Option<Blend>) -> Result<Evaluation> {
     let portrait = Portrait::open(portrait_bytes).map_err(|s| Error::player("portrait", s))?;
     let n = truth.render_rest.len();
     if n != portrait.meta().vertex_count as usize {
@@ -82,7 +87,7 @@ pub fn score(truth: &Truth, portrait_bytes: &[u8]) -> Result<Evaluation> {
         let (mut err2, mut disp2, mut jump_play) = (0.0, 0.0, 0.0f64);
         let mut over_time = Vec::with_capacity(frames.len());
         let mut displacement = Vec::with_capacity(frames.len());
-        player_s += play(portrait, script, truth.frame_dt_s as f32, |f, player| {
+        player_s += play_timing_hits(portrait, script, truth.frame_dt_s as f32, blend, &mut Vec::new(), |f, player| {
             let t = Instant::now();
             player.positions(0, n as u32, &mut xyz).map_err(|s| Error::player("positions", s))?;
             recon_s += t.elapsed().as_secs_f64();

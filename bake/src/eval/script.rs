@@ -32,20 +32,73 @@ impl Regime {
 pub struct Script {
     pub regime: Regime,
     pub hits: Vec<(usize, u32)>,
+    /// Per hit, the multiple of its excitation's designer Δv it strikes with
+    /// (`excite_scaled`); empty = palette hits (`excite`, each entry's own strength).
+    pub strengths: Vec<f32>,
     pub frames: usize,
 }
 
 impl Script {
     /// The excitations that fire at `frame`, in order (several may share a frame).
     pub fn hits_at(&self, frame: usize) -> impl Iterator<Item = u32> + '_ {
-        self.hits.iter().filter(move |&&(at, _)| at == frame).map(|&(_, e)| e)
+        self.hits_with_strength_at(frame).map(|(e, _)| e)
+    }
+
+    /// `hits_at` with each hit's strength (`None` for a palette hit).
+    pub fn hits_with_strength_at(&self, frame: usize) -> impl Iterator<Item = (u32, Option<f32>)> + '_ {
+        self.hits.iter().enumerate().filter(move |(_, &(at, _))| at == frame).map(|(i, &(_, e))| (e, self.strengths.get(i).copied()))
     }
 
     /// Every `period` frames the next excitation of the palette, over `frames` frames.
     pub fn periodic(excitations: u32, period: usize, frames: usize) -> Self {
         let hits = (0..frames).step_by(period.max(1)).enumerate().map(|(i, f)| (f, i as u32 % excitations.max(1))).collect();
-        Script { regime: Regime::Sparse, hits, frames }
+        Script { regime: Regime::Sparse, hits, strengths: Vec::new(), frames }
     }
+}
+
+/// Where the strengths of `strength_scripts` are drawn.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum StrengthDraw {
+    /// Log-uniform over the excitation's baked range.
+    Inside,
+    /// 1.1–1.5× beyond either end of it (the player clamps).
+    Outside,
+}
+
+/// `per_regime` scripts of each regime whose hits are the scene's excitations with a
+/// strength range, at strengths drawn by `draw`; empty when no excitation has a range.
+pub fn strength_scripts(scene: &Scene, frame_dt_s: f64, per_regime: usize, seed: u64, draw: StrengthDraw) -> Vec<Script> {
+    let families: Vec<(u32, [f64; 2])> = scene
+        .excitations
+        .iter()
+        .enumerate()
+        .filter(|(i, e)| e.family == *i)
+        .filter_map(|(i, e)| e.strength.filter(|[lo, hi]| lo < hi).map(|range| (i as u32, range)))
+        .collect();
+    if families.is_empty() {
+        return Vec::new();
+    }
+    let salt = match draw {
+        StrengthDraw::Inside => 0x5157_0000_0000_0001,
+        StrengthDraw::Outside => 0x5157_0000_0000_0002,
+    };
+    let mut rng = SplitMix(seed ^ salt);
+    let mut out = Vec::new();
+    for mut script in scripts(scene, frame_dt_s, per_regime, seed ^ salt) {
+        script.strengths.clear();
+        for (n, hit) in script.hits.iter_mut().enumerate() {
+            let (e, [lo, hi]) = families[(rng.next_u64() % families.len() as u64) as usize];
+            hit.1 = e;
+            let s = match draw {
+                StrengthDraw::Inside => lo * (hi / lo).powf(rng.unit()),
+                StrengthDraw::Outside if n % 2 == 0 => lo / rng.range(1.1, 1.5),
+                StrengthDraw::Outside => hi * rng.range(1.1, 1.5),
+            };
+            script.strengths.push(s as f32);
+        }
+        out.push(script);
+    }
+    out
 }
 
 /// `per_regime` held-out scripts of each regime at frame step `frame_dt_s`.
@@ -72,7 +125,7 @@ pub fn scripts(scene: &Scene, frame_dt_s: f64, per_regime: usize, seed: u64) -> 
                 hits.push((frame, e));
                 frame += frames_of(t_max * rng.range(gap_lo, gap_hi)).max(if regime == Regime::Dense { 0 } else { 1 });
             }
-            out.push(Script { regime, hits, frames: frame + frames_of(2.0 * t_max) });
+            out.push(Script { regime, hits, strengths: Vec::new(), frames: frame + frames_of(2.0 * t_max) });
         }
     }
     out

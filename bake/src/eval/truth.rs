@@ -77,10 +77,14 @@ fn simulate<S: Simulator>(
     let mut hit_states = Vec::new();
     let flat = |v: &mut dyn Iterator<Item = DVec3>| -> Vec<f32> { v.flat_map(|d| [d.x as f32, d.y as f32, d.z as f32]).collect() };
     for f in 0..script.frames {
-        for e in f.checked_sub(delay).map(|at| script.hits_at(at).collect::<Vec<_>>()).unwrap_or_default() {
+        for (e, strength) in f.checked_sub(delay).map(|at| script.hits_with_strength_at(at).collect::<Vec<_>>()).unwrap_or_default() {
             let u = flat(&mut s.positions().iter().zip(s.rest_positions()).map(|(x, r)| x - r));
             hit_states.push((e, u, flat(&mut s.velocities().iter().copied())));
-            let impulse = scene.excitations[e as usize].impulse(s.rest_positions(), s.masses());
+            let excitation = &scene.excitations[e as usize];
+            let impulse = match strength {
+                None => excitation.impulse(s.rest_positions(), s.masses()),
+                Some(strength) => excitation.impulse_at(strength as f64, s.rest_positions(), s.masses()),
+            };
             s.apply_impulse(&impulse).map_err(|e| Error::simulation(format!("hit {e_index}", e_index = e), e))?;
             s.set_force(setup.excitation_force[e as usize]).map_err(|e| Error::simulation("force", e))?;
         }
@@ -95,11 +99,23 @@ fn simulate<S: Simulator>(
 /// Simulates `per_regime` held-out scripts of each regime at frame step `frame_dt_s`
 /// (a multiple of the scene's dt), and each again with every hit one frame late.
 pub fn prepare<S: Simulator>(scene: &Scene, setup: &Setup<S>, frame_dt_s: f64, per_regime: usize) -> Result<Truth> {
-    prepare_scripts(scene, setup, frame_dt_s, scripts(scene, frame_dt_s, per_regime, scene.sampling.seed), true)
+    prepare_scripts(scene, setup, frame_dt_s, scripts(scene, frame_dt_s, per_regime, scene.sampling.seed), Simulate::Timed)
 }
 
-/// `prepare` for given scripts; without `late` the yardstick is not simulated (NaN).
-pub fn prepare_scripts<S: Simulator>(scene: &Scene, setup: &Setup<S>, frame_dt_s: f64, scripts: Vec<Script>, late: bool) -> Result<Truth> {
+/// How `prepare_scripts` simulates.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Simulate {
+    /// Every script and its one-frame-late twin, one at a time, timing the simulator
+    /// (an evaluation's main table).
+    Timed,
+    /// Every script and its late twin, on every core (a study).
+    Parallel,
+    /// The scripts only, on every core: the yardstick is NaN (the bake's tuning).
+    NoYardstick,
+}
+
+/// `prepare` for given scripts.
+pub fn prepare_scripts<S: Simulator>(scene: &Scene, setup: &Setup<S>, frame_dt_s: f64, scripts: Vec<Script>, how: Simulate) -> Result<Truth> {
     let sim = &setup.simulator;
     let mut rest = sim.clone();
     rest.solve_static().map_err(|e| Error::simulation("rest state", e))?;
@@ -113,7 +129,7 @@ pub fn prepare_scripts<S: Simulator>(scene: &Scene, setup: &Setup<S>, frame_dt_s
     };
     let delay = ((1.0 / 60.0) / frame_dt_s - 1e-9).ceil().max(1.0) as usize;
     let (mut frames, mut yardstick, mut jump_sim, mut hit_states) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
-    let with_late = late;
+    let with_late = how != Simulate::NoYardstick;
     let one = |script: &Script| -> Result<Simulated> {
         let t = Instant::now();
         let (truth, hits) = simulate(setup, &rest0, script, 0, scene, steps_per_frame)?;
@@ -121,9 +137,10 @@ pub fn prepare_scripts<S: Simulator>(scene: &Scene, setup: &Setup<S>, frame_dt_s
         let late = if with_late { Some(simulate(setup, &rest0, script, delay, scene, steps_per_frame)?.0) } else { None };
         Ok((truth, hits, seconds, late))
     };
-    // With the yardstick (an evaluation) the simulator is timed one script at a time;
-    // without (the bake's tuning scripts) every core simulates.
-    let simulated: Vec<_> = if with_late { scripts.iter().map(one).collect::<Result<_>>()? } else { scripts.par_iter().map(one).collect::<Result<_>>()? };
+    let simulated: Vec<_> = match how {
+        Simulate::Timed => scripts.iter().map(one).collect::<Result<_>>()?,
+        Simulate::Parallel | Simulate::NoYardstick => scripts.par_iter().map(one).collect::<Result<_>>()?,
+    };
     let mut sim_s = 0.0;
     let mut frame_count = 0;
     for (truth, hits, seconds, late) in simulated {

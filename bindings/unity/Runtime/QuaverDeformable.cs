@@ -32,15 +32,17 @@ namespace Quaver
         /// <summary>Excitation names in palette order (empty if the portrait stores none).</summary>
         public IReadOnlyList<string> Palette { get { return palette; } }
 
-        /// <summary>Applies the excitation called name; false if there is none.</summary>
-        public bool Excite(string name)
+        /// <summary>Applies the excitation called name at strength times its designed impulse (1: as
+        /// baked; between the baked strengths the responses are blended, outside their range clamped);
+        /// false if there is none or the strength is negative or not finite.</summary>
+        public bool Excite(string name, float strength = 1f)
         {
             uint index;
-            return player != null && portrait.FindExcitation(name, out index) == Status.Ok && player.Excite(index) == Status.Ok;
+            return player != null && portrait.FindExcitation(name, out index) == Status.Ok && player.ExciteScaled(index, strength) == Status.Ok;
         }
 
-        /// <summary>Applies excitation index (0 ≤ index &lt; Palette.Count).</summary>
-        public bool Excite(int index) { return player != null && index >= 0 && player.Excite((uint)index) == Status.Ok; }
+        /// <summary>Applies excitation index (0 ≤ index &lt; Palette.Count) at strength (see above).</summary>
+        public bool Excite(int index, float strength = 1f) { return player != null && index >= 0 && player.ExciteScaled((uint)index, strength) == Status.Ok; }
 
         /// <summary>Back to rest.</summary>
         public void ResetToRest() { if (player != null) player.Reset(); }

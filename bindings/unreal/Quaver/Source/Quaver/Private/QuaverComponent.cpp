@@ -68,16 +68,16 @@ void UQuaverComponent::BeginPlay()
     bReady = true;
 }
 
-bool UQuaverComponent::Excite(const FString& Name)
+bool UQuaverComponent::Excite(const FString& Name, float Strength)
 {
     if (!bReady) return false;
     auto Index = Portrait.find_excitation(TCHAR_TO_UTF8(*Name));
-    return Index && Player.excite(*Index) == QV_OK;
+    return Index && Player.excite_scaled(*Index, Strength) == QV_OK;
 }
 
-bool UQuaverComponent::ExciteIndex(int32 Index)
+bool UQuaverComponent::ExciteIndex(int32 Index, float Strength)
 {
-    return bReady && Index >= 0 && Player.excite(uint32(Index)) == QV_OK;
+    return bReady && Index >= 0 && Player.excite_scaled(uint32(Index), Strength) == QV_OK;
 }
 
 void UQuaverComponent::TickComponent(float DeltaTime, ELevelTick TickType, FActorComponentTickFunction* ThisTickFunction)

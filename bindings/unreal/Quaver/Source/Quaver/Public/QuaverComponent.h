@@ -32,11 +32,13 @@ public:
     UPROPERTY(BlueprintReadOnly, Category = "Quaver")
     TArray<FString> Palette;
 
+    /// Strength scales the designed impulse (1: as baked); between the baked strengths
+    /// the responses are blended, outside their range clamped.
     UFUNCTION(BlueprintCallable, Category = "Quaver")
-    bool Excite(const FString& Name);
+    bool Excite(const FString& Name, float Strength = 1.0f);
 
     UFUNCTION(BlueprintCallable, Category = "Quaver")
-    bool ExciteIndex(int32 Index);
+    bool ExciteIndex(int32 Index, float Strength = 1.0f);
 
 protected:
     virtual void BeginPlay() override;
