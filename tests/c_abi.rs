@@ -50,7 +50,7 @@ fn shipped() -> &'static Shipped {
         std::fs::write(&small_portrait, pack::write(&synthetic(&spec).0, &every_section()).unwrap()).unwrap();
         let blocked = [("blocked.qvp", BasisLayout::Blocked), ("blocked-f16.qvp", BasisLayout::BlockedF16)].map(|(name, layout)| {
             let path = dir.join(name);
-            std::fs::write(&path, pack::write(&synthetic(&SyntheticSpec::default()).0, &every_section().with_basis(layout)).unwrap()).unwrap();
+            std::fs::write(&path, pack::write(&synthetic(&with_strengths()).0, &every_section().with_basis(layout)).unwrap()).unwrap();
             path
         });
         Shipped { dir, archive: target.join("release/libquaver.a"), portrait, blocked, small_portrait }
@@ -65,7 +65,11 @@ fn every_section() -> PackOptions {
 /// The default synthetic portrait, its excitation 0 also baked at strengths 0.5 and 2
 /// (entries 3 and 4), so the script's scaled hits blend.
 fn portrait_bytes() -> Vec<u8> {
-    pack::write(&synthetic(&SyntheticSpec { strengths: &[0.5, 2.0], ..Default::default() }).0, &every_section()).unwrap()
+    pack::write(&synthetic(&with_strengths()).0, &every_section()).unwrap()
+}
+
+fn with_strengths() -> SyntheticSpec {
+    SyntheticSpec { strengths: &[0.5, 2.0], ..Default::default() }
 }
 
 fn cc() -> String {
@@ -198,8 +202,8 @@ fn a_program_built_against_the_frozen_v0_1_header_still_runs() {
         .arg("-o")
         .arg(&exe);
     run(&mut cmd);
-    let c_output = run(Command::new(&exe).arg("script").arg(&s.portrait).arg(script::SCRIPT));
-    assert!(c_output == rust_script_output(), "a v0.1 program plays back differently");
+    let c_output = run(Command::new(&exe).arg("script").arg(&s.portrait).arg(script::SCRIPT_V0_1));
+    assert!(c_output == script::rust_output(&portrait_bytes(), script::SCRIPT_V0_1), "a v0.1 program plays back differently");
     run(Command::new(&exe).arg("errors").arg(&s.portrait));
 }
 

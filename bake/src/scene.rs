@@ -153,8 +153,9 @@ pub struct ExcitationSpec {
     /// with (`qv_player_excite_scaled`); absent = the one strength 1.
     #[serde(default)]
     pub strength: Option<[f64; 2]>,
-    /// How many strengths of the range to bake, spaced geometrically from its lowest to
-    /// its highest (strength 1, when inside the range, is always one of them).
+    /// How many strengths of the range to bake, from its lowest to its highest, spaced
+    /// geometrically on either side of strength 1 (always one of them, clamped into the
+    /// range).
     #[serde(default)]
     pub strength_levels: Option<usize>,
     /// Filled by `Scene::parse`: the palette entry that heads this one's strength family
@@ -424,14 +425,21 @@ impl Scene {
             return Err(format!("excitation '{}': strength_levels = {n} must be 2 to 64 for a range (1 when lowest = highest)", e.name));
         }
         let base = 1.0f64.clamp(lo, hi);
-        let mut levels = vec![base];
-        for i in 0..n {
-            let s = if n == 1 { lo } else { lo * (hi / lo).powf(i as f64 / (n - 1) as f64) };
-            // Geometric points land on 1 up to rounding: keep the exact base.
-            if levels.iter().all(|&l| (s / l - 1.0).abs() > 1e-9) {
-                levels.push(s);
-            }
+        if n == 1 {
+            return Ok(vec![base]);
         }
+        // Geometric on each side of the base, with the n − 1 steps shared between the two
+        // sides in proportion to their log-lengths (at least one step on a side that has
+        // length), so the base is always a level and the ratios stay close to even.
+        let (below, above) = ((base / lo).ln(), (hi / base).ln());
+        let mut down = ((n - 1) as f64 * below / (below + above)).round() as usize;
+        if below > 0.0 && above > 0.0 {
+            down = down.clamp(1, n - 2);
+        }
+        let up = n - 1 - down;
+        let mut levels = vec![base];
+        levels.extend((1..=down).map(|i| base * (lo / base).powf(i as f64 / down as f64)));
+        levels.extend((1..=up).map(|i| base * (hi / base).powf(i as f64 / up as f64)));
         Ok(levels)
     }
 

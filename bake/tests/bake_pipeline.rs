@@ -141,6 +141,35 @@ fn bad_scene_files_name_the_key_and_line() {
 }
 
 #[test]
+fn a_strength_range_bakes_one_palette_entry_per_level_after_the_declared_ones() {
+    let ranged = SCENE.replace("duration_s = 0.4", "duration_s = 0.4\nstrength = [0.5, 2.0]\nstrength_levels = 3");
+    let scene = Scene::parse(&ranged, Path::new("ranged.toml")).unwrap();
+    let entries: Vec<(&str, f64, usize)> = scene.excitations.iter().map(|e| (e.name.as_str(), e.scale, e.family)).collect();
+    assert_eq!(entries, [("tip", 1.0, 0), ("tip@0.5", 0.5, 0), ("tip@2", 2.0, 0)]);
+    let out = scratch("ranged.qvp");
+    bake(&scene, &ranged, Path::new("."), &out, BakeOptions { shard: None, quiet: true }).unwrap();
+    let bytes = AlignedBytes::new(&std::fs::read(&out).unwrap());
+    let p = Portrait::open(&bytes).unwrap();
+    assert!(p.section(quaver::sections::strengths::TAG).is_some());
+    assert_eq!(p.strength_range(0), Some((0.5, 2.0)));
+    assert_eq!(p.find_excitation(b"tip@2"), Ok(2));
+    let mut buffer = vec![0.0f32; Player::buffer_len(&p)];
+    let mut player = Player::new(p, &mut buffer).unwrap();
+    player.excite_scaled(0, 1.5).unwrap();
+    assert_eq!(player.state().partner().map(|(_, w)| w), Some(0.5), "1.5 lies halfway between the levels 1 and 2");
+
+    // The demo's push: 7 levels, geometric on each side of 1.
+    let demo = Scene::parse(include_str!("../scenes/demo.toml"), Path::new("demo.toml")).unwrap();
+    let push: Vec<f64> = demo.excitations.iter().filter(|e| e.family == 0).map(|e| (e.scale * 1000.0).round() / 1000.0).collect();
+    assert_eq!(push, [1.0, 0.707, 0.5, 0.354, 0.25, 1.414, 2.0]);
+
+    let e = scene_error(&SCENE.replace("duration_s = 0.4", "duration_s = 0.4\nstrength = [2.0, 1.0]"), "r.toml");
+    assert!(e.contains("strength") && e.contains("tip"), "{e}");
+    let e = scene_error(&SCENE.replace("duration_s = 0.4", "duration_s = 0.4\nstrength_levels = 3"), "r.toml");
+    assert!(e.contains("strength_levels") && e.contains("range"), "{e}");
+}
+
+#[test]
 fn the_built_in_demo_scene_parses() {
     let text = include_str!("../scenes/demo.toml");
     let scene = Scene::parse(text, Path::new("demo.toml")).unwrap();

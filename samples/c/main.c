@@ -64,9 +64,13 @@ int main(int argc, char **argv) {
         return fail("qv_portrait_triangles", s);
 
     for (int frame = 0; frame < frames; frame++) {
-        /* The game decides when: here excitation 0 at the start and every second. */
-        if (frame % 60 == 0 && (s = qv_player_excite(player, (uint32_t)(frame / 60) % info.excitation_count)) != QV_OK)
-            return fail("qv_player_excite", s);
+        /* The game decides when and how hard: here the next excitation every second, at
+         * half, full and one and a half times its designed strength in turn (between the
+         * baked strengths the player blends; outside their range it clamps). */
+        static const float strengths[3] = {0.5f, 1.0f, 1.5f};
+        if (frame % 60 == 0 &&
+            (s = qv_player_excite_scaled(player, (uint32_t)(frame / 60) % info.excitation_count, strengths[(frame / 60) % 3])) != QV_OK)
+            return fail("qv_player_excite_scaled", s);
         if ((s = qv_player_advance(player, 1.0f / 60.0f)) != QV_OK) return fail("qv_player_advance", s);
         if ((s = qv_player_positions(player, 0, info.vertex_count, xyz, n)) != QV_OK) return fail("qv_player_positions", s);
         int have_normals = info.has_normals && qv_player_normals(player, xyz, n, 0, info.vertex_count, normals, n) == QV_OK;

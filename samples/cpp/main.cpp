@@ -36,12 +36,14 @@ struct crowd {
     std::vector<float> positions;
 };
 
-// Instance i is hit by excitation (i + k) % E every (20 + i % 17) frames.
+// Instance i is hit by excitation (i + k) % E every (20 + i % 17) frames, at a strength
+// between 0.5 and 1.5 times the designed one (clamped to what the portrait baked).
 void update(crowd &c, std::size_t begin, std::size_t end, int frame, std::uint32_t excitations, bool batched) {
     for (std::size_t i = begin; i < end; i++) {
         quaver::player &p = c.players[i];
         int period = 20 + int(i % 17);
-        if (frame % period == 0) quaver::check(p.excite(std::uint32_t(i + std::size_t(frame / period)) % excitations));
+        float strength = 0.5f + float((i + std::size_t(frame / period)) % 11) / 10.0f;
+        if (frame % period == 0) quaver::check(p.excite_scaled(std::uint32_t(i + std::size_t(frame / period)) % excitations, strength));
         quaver::check(p.advance(1.0f / 60.0f));
         auto box = p.box();
         if (box) c.boxes[i] = *box;

@@ -1,7 +1,7 @@
 // quaver sample (C#, console): load a portrait, excite an impulse by name, play two
 // seconds and print how far the mesh moves and its bounds, allocation-free per frame.
 //
-//   mono QuaverSample.exe PORTRAIT.qvp [EXCITATION_NAME]
+//   mono QuaverSample.exe PORTRAIT.qvp [EXCITATION_NAME [STRENGTH]]
 using System;
 using System.IO;
 using Quaver;
@@ -24,8 +24,13 @@ static class Program
             var rest = new float[3 * portrait.VertexCount];
             var xyz = new float[3 * portrait.VertexCount];
             portrait.RestPositions(rest);
-            Console.WriteLine("{0} vertices, r = {1}, {2} excitations; exciting {3}", portrait.VertexCount, portrait.ReducedDim, portrait.ExcitationCount, excitation);
-            if (player.Excite(excitation) != Status.Ok) return 1;
+            // A strength (third argument, default 1) scales the designed impulse; between
+            // the strengths the excitation was baked with the player blends them.
+            float strength = args.Length > 2 ? float.Parse(args[2], System.Globalization.CultureInfo.InvariantCulture) : 1f;
+            float lowest, highest;
+            portrait.StrengthRange(excitation, out lowest, out highest);
+            Console.WriteLine("{0} vertices, r = {1}, {2} excitations; exciting {3} at strength {4} (baked {5}..{6})", portrait.VertexCount, portrait.ReducedDim, portrait.ExcitationCount, excitation, strength, lowest, highest);
+            if (player.ExciteScaled(excitation, strength) != Status.Ok) return 1;
             for (int frame = 1; frame <= 120; frame++)
             {
                 if (player.Advance(1f / 60f) != Status.Ok) return 1;

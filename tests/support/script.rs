@@ -4,10 +4,19 @@
 use quaver::{Player, Portrait};
 use quaver_bake::aligned::AlignedBytes;
 
-/// e: excite, sEXS: excite E at strength S (excite_scaled), a: advance, p: positions,
-/// n: normals (corners reconstructed), b: bounds.
-pub const SCRIPT: &str =
-    "p b e0 a0.016666668 p n b a0.016666668 p a0.05 p e1 a0.001 p n a0.3 p b e2 e2 a0 p a0.1 p n b a1.5 p e0 a0.0123 p a100 p n b s0x1.5 a0.02 p b s4x0.7 a0.03 p n s0x9 a0.5 p";
+macro_rules! v0_1_calls {
+    () => {
+        "p b e0 a0.016666668 p n b a0.016666668 p a0.05 p e1 a0.001 p n a0.3 p b e2 e2 a0 p a0.1 p n b a1.5 p e0 a0.0123 p a100 p n b"
+    };
+}
+
+/// e: excite, a: advance, p: positions, n: normals (corners reconstructed), b: bounds:
+/// the calls a program built against the frozen v0.1 header has.
+pub const SCRIPT_V0_1: &str = v0_1_calls!();
+
+/// `SCRIPT_V0_1`, then sEXS: excite E at strength S (`excite_scaled`; the portraits the
+/// tests play have at least 5 excitations).
+pub const SCRIPT: &str = concat!(v0_1_calls!(), " s0x1.5 a0.02 p b s4x0.7 a0.03 p n s0x9 a0.5 p");
 
 /// Lines of output `SCRIPT` produces.
 pub fn output_lines() -> usize {
@@ -16,6 +25,11 @@ pub fn output_lines() -> usize {
 
 /// `SCRIPT` through the Rust player on `portrait_bytes`.
 pub fn rust_script_output(portrait_bytes: &[u8]) -> String {
+    rust_output(portrait_bytes, SCRIPT)
+}
+
+/// `script` through the Rust player on `portrait_bytes`.
+pub fn rust_output(portrait_bytes: &[u8], script: &str) -> String {
     let bytes = AlignedBytes::new(portrait_bytes);
     let portrait = Portrait::open(&bytes).unwrap();
     let vertices = portrait.meta().vertex_count;
@@ -27,7 +41,7 @@ pub fn rust_script_output(portrait_bytes: &[u8]) -> String {
         out.extend(values.iter().map(|x| format!("{:08x}", x.to_bits())));
         out.push('\n');
     };
-    for token in SCRIPT.split_whitespace() {
+    for token in script.split_whitespace() {
         let (op, arg) = token.split_at(1);
         match op {
             "e" => player.excite(arg.parse().unwrap()).unwrap(),

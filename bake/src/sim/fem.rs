@@ -620,7 +620,7 @@ impl Simulator for FemSimulator {
     }
 
     fn step(&mut self) -> Result<StepReport, SimError> {
-        self.advance(None)
+        self.advance_substepping(None, 0)
     }
 
     /// Static equilibrium under the current force field (no inertia, no damping), from
@@ -753,7 +753,37 @@ impl FemSimulator {
     /// One backward Euler step of the reduced nonlinear model: the same incremental
     /// potential as `step`, minimised over x = X + Φ q (state must be in the subspace).
     pub fn step_reduced(&mut self, subspace: &Subspace) -> Result<StepReport, SimError> {
-        self.advance(Some(subspace))
+        self.advance_substepping(Some(subspace), 0)
+    }
+
+    /// One step of dt; when Newton does not converge (a violent hit into an obstacle:
+    /// the barrier makes the step's energy very stiff), the same interval again from the
+    /// same start as two half steps, each halved again if need be, at most
+    /// `MAX_STEP_HALVINGS` times (2³ = 8 substeps). Deterministic: only a step that
+    /// failed at the scene's dt is ever subdivided.
+    fn advance_substepping(&mut self, subspace: Option<&Subspace>, depth: u32) -> Result<StepReport, SimError> {
+        const MAX_STEP_HALVINGS: u32 = 3;
+        match self.advance(subspace) {
+            Err(SimError::NoConvergence { .. }) if depth < MAX_STEP_HALVINGS => {
+                let (dt, saved) = (self.config.dt_s, (self.x.clone(), self.v.clone()));
+                self.config.dt_s = 0.5 * dt;
+                let result = self.advance_substepping(subspace, depth + 1).and_then(|first| {
+                    let second = self.advance_substepping(subspace, depth + 1)?;
+                    Ok(StepReport {
+                        newton_iterations: first.newton_iterations + second.newton_iterations,
+                        line_search_halvings: first.line_search_halvings + second.line_search_halvings,
+                        regularised_factorizations: first.regularised_factorizations + second.regularised_factorizations,
+                        gradient_fallbacks: first.gradient_fallbacks + second.gradient_fallbacks,
+                    })
+                });
+                self.config.dt_s = dt;
+                if result.is_err() {
+                    (self.x, self.v) = saved;
+                }
+                result
+            }
+            other => other,
+        }
     }
 
     fn advance(&mut self, subspace: Option<&Subspace>) -> Result<StepReport, SimError> {
