@@ -4,7 +4,7 @@
 //! data. A format change adds a new golden (and a line below); it never re-blesses one.
 
 use quaver::format::header;
-use quaver::sections::{self, bounds, lookup_index, names, normal_basis, transport, triangles, velocities};
+use quaver::sections::{self, bounds, lookup_index, names, normal_basis, strengths, transport, triangles, velocities};
 use quaver::Portrait;
 use quaver_bake::aligned::AlignedBytes;
 use quaver_bake::pack::{self, PackOptions};
@@ -12,7 +12,7 @@ use quaver_bake::synthetic::{synthetic, SyntheticSpec};
 
 /// Every golden file: (name, length, CRC-32C of all its bytes). A golden whose bytes
 /// change fails here; a file in tests/golden/ missing from this list fails too.
-const GOLDENS: [(&str, usize, u32); 7] = [
+const GOLDENS: [(&str, usize, u32); 8] = [
     ("v1.0.qvp", 46416, 0xebbe_9028),
     ("v1.1.qvp", 52784, 0x0474_c943),
     // Written when NBAS was added under minor 1, before sections carried their own
@@ -22,14 +22,23 @@ const GOLDENS: [(&str, usize, u32); 7] = [
     ("v1.3.qvp", 61552, 0x0ef4_6a17),
     ("v1.4.qvp", 61712, 0x71c2_6dd2),
     ("v1.5.qvp", 61920, 0xc184_3357),
+    ("v1.6.qvp", 121712, 0xdc9e_02e5),
 ];
 
 const DIR: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/golden");
 
 fn small_portrait(options: &PackOptions) -> Vec<u8> {
-    let spec = SyntheticSpec { vertices: 12, reduced_dim: 3, excitations: 2, irfs_per_excitation: 3, samples: 6, ..Default::default() };
+    small_portrait_with(options, &[])
+}
+
+/// `small_portrait` with excitation 0 also baked at `strengths` (a `STRN` family from v1.6).
+fn small_portrait_with(options: &PackOptions, strengths: &'static [f64]) -> Vec<u8> {
+    let spec = SyntheticSpec { vertices: 12, reduced_dim: 3, excitations: 2, irfs_per_excitation: 3, samples: 6, strengths, ..Default::default() };
     pack::write(&synthetic(&spec).0, options).expect("pack")
 }
+
+/// The extra strengths of the goldens from v1.6.
+const STRENGTHS: &[f64] = &[0.5, 2.0];
 
 fn read(name: &str) -> Vec<u8> {
     std::fs::read(format!("{DIR}/{name}")).unwrap_or_else(|e| panic!("tests/golden/{name}: {e}"))
@@ -56,23 +65,29 @@ fn goldens_keep_their_bytes() {
 /// Opens every golden and checks what it holds: (name, minor, optional sections present).
 #[test]
 fn goldens_open_with_their_contents() {
-    let expected: [(&str, u16, &[u32]); 7] = [
-        ("v1.0.qvp", 0, &[velocities::TAG, names::TAG]),
-        ("v1.1.qvp", 1, &[velocities::TAG, names::TAG, triangles::TAG, bounds::TAG]),
-        ("v1.1-nbas.qvp", 1, &[velocities::TAG, names::TAG, triangles::TAG, normal_basis::TAG, bounds::TAG]),
-        ("v1.2.qvp", 2, &[velocities::TAG, names::TAG, triangles::TAG, normal_basis::TAG, bounds::TAG]),
-        ("v1.3.qvp", 3, &[velocities::TAG, names::TAG, triangles::TAG, normal_basis::TAG, bounds::TAG, lookup_index::TAG]),
-        ("v1.4.qvp", 4, &[velocities::TAG, names::TAG, triangles::TAG, normal_basis::TAG, bounds::TAG, lookup_index::TAG]),
-        ("v1.5.qvp", 5, &[velocities::TAG, names::TAG, triangles::TAG, normal_basis::TAG, bounds::TAG, lookup_index::TAG, transport::TAG]),
+    let v1_5: &[u32] = &[velocities::TAG, names::TAG, triangles::TAG, normal_basis::TAG, bounds::TAG, lookup_index::TAG, transport::TAG];
+    let v1_6 = [v1_5, &[strengths::TAG]].concat();
+    let expected: [(&str, u16, &[u32], u32); 8] = [
+        ("v1.0.qvp", 0, &[velocities::TAG, names::TAG], 246),
+        ("v1.1.qvp", 1, &[velocities::TAG, names::TAG, triangles::TAG, bounds::TAG], 246),
+        ("v1.1-nbas.qvp", 1, &[velocities::TAG, names::TAG, triangles::TAG, normal_basis::TAG, bounds::TAG], 246),
+        ("v1.2.qvp", 2, &[velocities::TAG, names::TAG, triangles::TAG, normal_basis::TAG, bounds::TAG], 246),
+        ("v1.3.qvp", 3, &[velocities::TAG, names::TAG, triangles::TAG, normal_basis::TAG, bounds::TAG, lookup_index::TAG], 246),
+        ("v1.4.qvp", 4, &[velocities::TAG, names::TAG, triangles::TAG, normal_basis::TAG, bounds::TAG, lookup_index::TAG], 246),
+        ("v1.5.qvp", 5, v1_5, 246),
+        ("v1.6.qvp", 6, &v1_6, 489),
     ];
-    for (name, want_minor, optional) in expected {
+    for (name, want_minor, optional, irfs) in expected {
         let bytes = AlignedBytes::new(&read(name));
         let p = Portrait::open(&bytes).unwrap_or_else(|s| panic!("{name}: {s}"));
         assert_eq!(minor(&bytes), want_minor, "{name}");
-        assert_eq!((p.meta().vertex_count, p.meta().reduced_dim, p.meta().irf_count), (12, 3, 246), "{name}");
+        assert_eq!((p.meta().vertex_count, p.meta().reduced_dim, p.meta().irf_count), (12, 3, irfs), "{name}");
         assert_eq!(p.find_excitation(b"push0"), Ok(1), "{name}");
         for info in sections::REGISTRY.iter().filter(|i| !i.required) {
             assert_eq!(p.section(info.tag).is_some(), optional.contains(&info.tag), "{name}: section {:?}", info.name());
+        }
+        if optional.contains(&strengths::TAG) {
+            assert_eq!((p.strength_range(0), p.find_excitation(b"poke0@2")), (Some((0.5, 2.0)), Ok(3)), "{name}");
         }
         if optional.contains(&triangles::TAG) {
             assert_eq!(p.triangles().map(|t| t.count()), Some(10), "{name}");
@@ -92,9 +107,10 @@ fn the_writer_reproduces_the_newest_goldens() {
         ("v1.2.qvp", v1_2),
         ("v1.3.qvp", v1_3.clone()),
         ("v1.4.qvp", v1_3.clone().with_basis(pack::BasisLayout::Blocked)),
-        ("v1.5.qvp", v1_3.with_basis(pack::BasisLayout::Blocked).with(transport::TAG)),
+        ("v1.5.qvp", v1_3.clone().with_basis(pack::BasisLayout::Blocked).with(transport::TAG)),
+        ("v1.6.qvp", v1_3.with_basis(pack::BasisLayout::Blocked).with(transport::TAG).with(strengths::TAG)),
     ] {
-        let fresh = small_portrait(&options);
+        let fresh = if name == "v1.6.qvp" { small_portrait_with(&options, STRENGTHS) } else { small_portrait(&options) };
         if std::env::var_os("QUAVER_BLESS_NEW").is_some() && !std::path::Path::new(&format!("{DIR}/{name}")).exists() {
             std::fs::write(format!("{DIR}/{name}"), &fresh).unwrap();
         }
