@@ -143,7 +143,10 @@ impl<S: Simulator> Sampler<'_, S> {
         let (mut irfs, mut steps) = (Vec::new(), 0);
         let spec = &self.scene.sampling;
         for hit in 0..spec.hits_per_walk {
-            let e = (rng.next_u64() % self.scene.excitations.len() as u64) as usize;
+            // A declared excitation, then one of its strengths: each declared excitation
+            // gets its share of the walk whatever its number of levels.
+            let draw = rng.next_u64();
+            let e = self.scene.draw_entry(draw, || rng.next_u64());
             let last = hit + 1 == spec.hits_per_walk;
             let irf = self.hit(&mut sim, e, !burst || last, &mut irfs, &mut steps)?;
             // The next hit lands at a random gap into this IRF (in samples, from its

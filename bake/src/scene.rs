@@ -471,6 +471,25 @@ impl Scene {
         Ok(())
     }
 
+    /// The declared excitations (each heads its strength family), in palette order.
+    pub fn declared(&self) -> Vec<usize> {
+        (0..self.excitations.len()).filter(|&i| self.excitations[i].family == i).collect()
+    }
+
+    /// A palette entry for a random hit: declared excitation `draw` modulo their count,
+    /// then, for one baked at several strengths, its level `level_draw()` modulo their
+    /// count (drawn only then, so a scene without ranges draws as it always has).
+    pub fn draw_entry(&self, draw: u64, level_draw: impl FnOnce() -> u64) -> usize {
+        let declared = self.declared();
+        let head = declared[(draw % declared.len() as u64) as usize];
+        let levels: Vec<usize> = (0..self.excitations.len()).filter(|&i| self.excitations[i].family == head).collect();
+        if levels.len() == 1 {
+            head
+        } else {
+            levels[(level_draw() % levels.len() as u64) as usize]
+        }
+    }
+
     /// True when some excitation is baked at more than one strength.
     pub fn has_strength_families(&self) -> bool {
         self.excitations.iter().enumerate().any(|(i, e)| e.family != i)

@@ -101,10 +101,14 @@ pub fn strength_scripts(scene: &Scene, frame_dt_s: f64, per_regime: usize, seed:
     out
 }
 
-/// `per_regime` held-out scripts of each regime at frame step `frame_dt_s`.
+/// `per_regime` held-out scripts of each regime at frame step `frame_dt_s`, striking the
+/// scene's declared excitations.
 pub fn scripts(scene: &Scene, frame_dt_s: f64, per_regime: usize, seed: u64) -> Vec<Script> {
     let mut rng = SplitMix(seed ^ 0xE7A1_0000_0000_0001);
-    let e_count = scene.excitations.len() as u64;
+    // Palette hits strike the declared excitations (at strength 1); `strength_scripts`
+    // strikes between and beyond their baked strengths.
+    let declared = scene.declared();
+    let e_count = declared.len() as u64;
     let t_max = scene.excitations.iter().map(|e| e.duration_s).fold(0.0, f64::max);
     let frames_of = |t: f64| (t / frame_dt_s).round() as usize;
     let mut out = Vec::new();
@@ -121,7 +125,7 @@ pub fn scripts(scene: &Scene, frame_dt_s: f64, per_regime: usize, seed: u64) -> 
                 // Single hits take the excitations in turn, so E scripts cover each one
                 // from rest (the draw still advances the generator).
                 let drawn = rng.next_u64() % e_count;
-                let e = if regime == Regime::Single { n as u64 % e_count } else { drawn } as u32;
+                let e = declared[if regime == Regime::Single { n as u64 % e_count } else { drawn } as usize] as u32;
                 hits.push((frame, e));
                 frame += frames_of(t_max * rng.range(gap_lo, gap_hi)).max(if regime == Regime::Dense { 0 } else { 1 });
             }
