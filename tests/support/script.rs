@@ -12,6 +12,7 @@ macro_rules! v0_1_calls {
 
 /// e: excite, a: advance, p: positions, n: normals (corners reconstructed), b: bounds:
 /// the calls a program built against the frozen v0.1 header has.
+#[allow(dead_code)] // played by tests/c_abi.rs only; tests/embedding.rs includes this file too
 pub const SCRIPT_V0_1: &str = v0_1_calls!();
 
 /// `SCRIPT_V0_1`, then sEXS: excite E at strength S (`excite_scaled`; the portraits the
