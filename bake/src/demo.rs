@@ -54,8 +54,11 @@ pub fn run(out: &Path, log: &mut dyn FnMut(&str)) -> Result<()> {
     if let Some(study) = eval::strengths::strength_study(&scene, &scene.build(out)?, &bytes, 1)? {
         log(&format!("hits between and beyond the baked strengths of push (1 script per regime):\n{}", study.markdown().trim_end()));
         crate::error::write(&out.join("strengths.md"), study.markdown())?;
+        if let Some(curve) = eval::strengths::strength_curve(&scene, &scene.build(out)?, &bytes, 11)? {
+            crate::error::write(&out.join("strength_curve.svg"), curve.svg())?;
+        }
     }
     log(&eval::stress::stress(&bytes, 1_000_000, scene.sampling.seed)?.line());
-    log(&format!("wrote {}/report.md, results.csv, strengths.md, error_over_time.svg, preview.svg, preview.gif", out.display()));
+    log(&format!("wrote {}/report.md, results.csv, strengths.md, error_over_time.svg, strength_curve.svg, preview.svg, preview.gif", out.display()));
     Ok(())
 }

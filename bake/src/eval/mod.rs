@@ -101,6 +101,10 @@ pub fn run(scene: &Scene, scene_text: &str, base_dir: &Path, portrait_path: &Pat
         let table = study.markdown();
         log(&format!("\nhits between and beyond the baked strengths (excite_scaled), simulated at their strengths:\n{table}"));
         crate::error::write(&out.join("strengths.md"), table)?;
+        if let Some(curve) = strengths::strength_curve(scene, &scene.build(base_dir)?, &bytes, 15)? {
+            log(&format!("\none hit from rest across the range of {}:\n{}", curve.excitation, curve.markdown()));
+            crate::error::write(&out.join("strength_curve.svg"), curve.svg())?;
+        }
     }
     if options.sweep {
         let points = sweep::run(&truth, scene, scene_text, base_dir, portrait_path, portrait.reduced_dim(), log)?;
@@ -115,8 +119,9 @@ pub fn run(scene: &Scene, scene_text: &str, base_dir: &Path, portrait_path: &Pat
         }
     }
     log(&format!(
-        "wrote {} (report.md, results.csv, split.md, error_over_time.svg, preview.svg, preview.gif{})",
+        "wrote {} (report.md, results.csv, split.md, error_over_time.svg, preview.svg, preview.gif{}{})",
         out.display(),
+        if scene.has_strength_families() { ", strengths.md, strength_curve.svg" } else { "" },
         if options.sweep { ", sweep.md, sweep.csv, error_vs_runtime.svg" } else { "" }
     ));
     Ok(())

@@ -10,7 +10,7 @@ use quaver::{Blend, Portrait};
 
 use super::playback::play_timing_hits;
 use super::score::{percentile, score_with};
-use super::script::{strength_scripts, Regime, StrengthDraw};
+use super::script::{strength_scripts, Regime, Script, StrengthDraw};
 use super::truth::{prepare_scripts, Simulate};
 use crate::error::{Error, Result};
 use crate::scene::{Scene, Setup};
@@ -126,6 +126,94 @@ impl StrengthStudy {
             self.excite_ns[2],
             self.excite_ns[3]
         );
+        s
+    }
+}
+
+/// A single hit from rest at each of `points` strengths spread geometrically over the
+/// first ranged excitation's range, widened 1.3× each way: per strength the relative
+/// error of each mode of `MODES`, and the baked strengths (for `curve_svg`).
+pub struct StrengthCurve {
+    pub excitation: String,
+    pub points: Vec<(f64, [f64; 4])>,
+    pub levels: Vec<f64>,
+    pub range: (f64, f64),
+}
+
+/// `StrengthCurve` of the scene's first ranged excitation; `None` when it has none.
+pub fn strength_curve<S: Simulator>(scene: &Scene, setup: &Setup<S>, portrait_bytes: &[u8], points: usize) -> Result<Option<StrengthCurve>> {
+    let portrait = Portrait::open(portrait_bytes).map_err(|s| Error::player("portrait", s))?;
+    let frame_dt_s = portrait.meta().sample_dt_s as f64;
+    let Some((e, [lo, hi])) = scene.excitations.iter().enumerate().find_map(|(i, x)| x.strength.filter(|[lo, hi]| x.family == i && lo < hi).map(|r| (i, r)))
+    else {
+        return Ok(None);
+    };
+    let (from, to) = (lo / 1.3, hi * 1.3);
+    let strengths: Vec<f64> = (0..points).map(|i| from * (to / from).powf(i as f64 / (points - 1).max(1) as f64)).collect();
+    let frames = 1 + (2.0 * scene.excitations[e].duration_s / frame_dt_s).round() as usize;
+    let scripts = strengths.iter().map(|&s| Script { regime: Regime::Single, hits: vec![(1, e as u32)], strengths: vec![s as f32], frames }).collect();
+    let truth = prepare_scripts(scene, setup, frame_dt_s, scripts, Simulate::Parallel)?;
+    let evaluations = MODES.iter().map(|&(blend, _)| score_with(&truth, portrait_bytes, blend)).collect::<Result<Vec<_>>>()?;
+    let points = strengths.iter().enumerate().map(|(i, &s)| (s, [0, 1, 2, 3].map(|m| evaluations[m].results[i].relative_error))).collect();
+    let mut levels: Vec<f64> = scene.excitations.iter().filter(|x| x.family == e).map(|x| x.scale).collect();
+    levels.sort_by(f64::total_cmp);
+    Ok(Some(StrengthCurve { excitation: scene.excitations[e].name.clone(), points, levels, range: (lo, hi) }))
+}
+
+impl StrengthCurve {
+    /// SVG: relative error against strength (log axis) for each mode, the baked
+    /// strengths marked, the range shaded.
+    pub fn svg(&self) -> String {
+        let colours = ["#d62728", "#1f77b4", "#9467bd", "#7f7f7f"];
+        let (w, h, left, bottom, right) = (760.0, 380.0, 70.0, 45.0, 20.0);
+        let (s0, s1) = (self.points.first().map_or(0.1, |p| p.0), self.points.last().map_or(10.0, |p| p.0));
+        // Scaled to the strength-aware modes; strength 1, far above, is clipped at the top.
+        let top = 1.2 * self.points.iter().flat_map(|p| p.1[..3].to_vec()).filter(|e| e.is_finite()).fold(0.01f64, f64::max).min(1.5);
+        let x = |s: f64| left + (w - left - right) * (s / s0).ln() / (s1 / s0).ln();
+        let y = |e: f64| (h - bottom) - (h - bottom - 20.0) * (e.min(top) / top);
+        let mut svg = format!("<svg xmlns='http://www.w3.org/2000/svg' width='{w}' height='{h}' font-family='sans-serif' font-size='12'>\n<rect width='100%' height='100%' fill='white'/>\n");
+        svg += &format!(
+            "<rect x='{:.1}' y='20' width='{:.1}' height='{}' fill='#f2f2f2'/>\n",
+            x(self.range.0),
+            x(self.range.1) - x(self.range.0),
+            h - bottom - 20.0
+        );
+        for &l in &self.levels {
+            svg += &format!("<line x1='{0:.1}' y1='20' x2='{0:.1}' y2='{1}' stroke='#bbbbbb' stroke-dasharray='2 3'/>\n", x(l), h - bottom);
+        }
+        svg += &format!(
+            "<line x1='{left}' y1='{0}' x2='{1}' y2='{0}' stroke='black'/><line x1='{left}' y1='20' x2='{left}' y2='{0}' stroke='black'/>\n",
+            h - bottom,
+            w - right
+        );
+        for k in 0..=4 {
+            let e = top * k as f64 / 4.0;
+            svg += &format!("<text x='{}' y='{:.1}' text-anchor='end'>{:.0}%</text>\n", left - 5.0, y(e) + 4.0, 100.0 * e);
+        }
+        for &l in &self.levels {
+            svg += &format!("<text x='{:.1}' y='{}' text-anchor='middle'>{}</text>\n", x(l), h - bottom + 15.0, (l * 100.0).round() / 100.0);
+        }
+        svg += &format!(
+            "<text x='{}' y='{}' text-anchor='middle'>strength (x the designed impulse, log scale; dotted: baked strengths, shaded: range)</text>\n",
+            (w + left) / 2.0,
+            h - 8.0
+        );
+        svg += &format!("<text x='18' y='{0}' transform='rotate(-90 18 {0})' text-anchor='middle'>rel. RMS error, one hit from rest</text>\n", h / 2.0);
+        for (m, ((_, name), colour)) in MODES.iter().zip(colours).enumerate() {
+            let line: Vec<String> = self.points.iter().map(|(s, e)| format!("{:.1},{:.1}", x(*s), y(e[m]))).collect();
+            svg += &format!("<polyline fill='none' stroke='{colour}' stroke-width='2' points='{}'/>\n", line.join(" "));
+            svg += &format!("<text x='{}' y='{}' fill='{colour}'>{name}</text>\n", left + 15.0, 35.0 + 15.0 * m as f64);
+        }
+        svg += &format!("<text x='{}' y='35' fill='#444' text-anchor='end'>{}</text>\n", w - right - 5.0, self.excitation);
+        svg + "</svg>\n"
+    }
+
+    /// The curve as a Markdown table.
+    pub fn markdown(&self) -> String {
+        let mut s = format!("| strength | {} | {} | {} | {} |\n| --- | --- | --- | --- | --- |\n", MODES[0].1, MODES[1].1, MODES[2].1, MODES[3].1);
+        for (strength, e) in &self.points {
+            s += &format!("| {strength:.3} | {:.1}% | {:.1}% | {:.1}% | {:.1}% |\n", 100.0 * e[0], 100.0 * e[1], 100.0 * e[2], 100.0 * e[3]);
+        }
         s
     }
 }
