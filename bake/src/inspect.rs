@@ -45,7 +45,14 @@ pub fn describe(portrait: &Portrait<'_>) -> String {
     for x in 0..m.excitation_count {
         let ex = portrait.excitation(x).expect("validated");
         let name = portrait.name(x).unwrap_or("(unnamed)");
-        let _ = writeln!(out, "  {x:>3} {name:<20} force {}  IRFs {}", ex.force, ex.irf_count);
+        let (family, strength) = portrait.strength_of(x).expect("validated");
+        let (lo, hi) = portrait.strength_range(x).expect("validated");
+        let strength = match (family == x, lo < hi) {
+            (_, false) => String::new(),
+            (true, true) => format!("  strength {strength} of [{lo}, {hi}]"),
+            (false, true) => format!("  strength {strength} of excitation {family}"),
+        };
+        let _ = writeln!(out, "  {x:>3} {name:<20} force {}  IRFs {}{strength}", ex.force, ex.irf_count);
     }
     for k in 0..m.force_count {
         let (_, count) = portrait.continuations(k).expect("validated");
