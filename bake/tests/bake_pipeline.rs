@@ -10,6 +10,7 @@ use quaver::ffi::{qv_portrait_get_info, qv_portrait_info, qv_portrait_open};
 use quaver::{qv_status, Player, Portrait};
 use quaver_bake::aligned::AlignedBytes;
 use quaver_bake::bake::{bake, BakeOptions};
+use quaver_bake::eval::{Regime, StrengthDraw};
 use quaver_bake::scene::Scene;
 use quaver_bake::sim::Simulator;
 
@@ -157,6 +158,20 @@ fn a_strength_range_bakes_one_palette_entry_per_level_after_the_declared_ones() 
     let mut player = Player::new(p, &mut buffer).unwrap();
     player.excite_scaled(0, 1.5).unwrap();
     assert_eq!(player.state().partner().map(|(_, w)| w), Some(0.5), "1.5 lies halfway between the levels 1 and 2");
+
+    // The strengths study on this near-linear beam: between the levels the blend is
+    // close to superposition, where the snap and strength 1 miss by the strength ratio;
+    // the second set's hits all lie outside the range and are counted as clamped.
+    let setup = scene.build(Path::new(".")).unwrap();
+    let study = quaver_bake::eval::strengths::strength_study(&scene, &setup, &bytes, 2).unwrap().expect("the scene has a range");
+    println!("{}", study.markdown());
+    let single = study.rows.iter().find(|r| r.draw == StrengthDraw::Inside && r.regime == Regime::Single).unwrap();
+    let [blend, nearest, _, unit] = single.errors;
+    assert!(blend < 0.5 * nearest && nearest < unit, "single hits from rest: blend {blend}, nearest {nearest}, strength 1 {unit}");
+    for r in study.rows.iter().filter(|r| r.draw == StrengthDraw::Outside) {
+        assert_eq!(r.clamped, r.hits, "{:?}", r.regime);
+        assert_eq!(r.errors[0], r.errors[1], "clamped, blend and snap play the same end of the range");
+    }
 
     // The demo's push: 7 levels, geometric on each side of 1.
     let demo = Scene::parse(include_str!("../scenes/demo.toml"), Path::new("demo.toml")).unwrap();
