@@ -1,5 +1,5 @@
 //! Run-time costs of the player: `advance`, `excite` (the nearest-start lookup) across
-//! library sizes and reduced dimensions, and `positions` next to a plain copy of the same
+//! library sizes and reduced dimensions, `excite_scaled` next to `excite`, and `positions` next to a plain copy of the same
 //! number of basis bytes, in the same run.
 //!
 //!     cargo bench -p quaver --bench player
@@ -91,6 +91,30 @@ fn excite(c: &mut Criterion) {
     group.finish();
 }
 
+/// `excite_scaled` next to `excite` on one portrait (the synthetic one, r = 6, its
+/// excitation 0 also baked at 0.5 and 2): at a baked strength (one lookup, after the
+/// family scan) and between two (two lookups, then two IRFs interpolated per advance).
+fn excite_scaled(c: &mut Criterion) {
+    let spec = SyntheticSpec { strengths: &[0.5, 2.0], ..Default::default() };
+    let bytes = AlignedBytes::new(&pack::write(&synthetic(&spec).0, &PackOptions::default().with(quaver::sections::strengths::TAG)).unwrap());
+    let p = Portrait::open(&bytes).unwrap();
+    let mut buffer = vec![0.0; Player::buffer_len(&p)];
+    let mut player = Player::new(p, &mut buffer).unwrap();
+    let mut group = c.benchmark_group("excite_scaled_r6");
+    for (label, strength) in [("excite", None), ("at_a_baked_strength", Some(1.0f32)), ("between_two", Some(1.37f32))] {
+        group.bench_function(label, |b| {
+            b.iter(|| {
+                match strength {
+                    None => player.excite(black_box(0)).unwrap(),
+                    Some(s) => player.excite_scaled(black_box(0), black_box(s)).unwrap(),
+                }
+                player.advance(0.01).unwrap();
+            })
+        });
+    }
+    group.finish();
+}
+
 /// What a renderer adds per frame, next to positions of the same mesh (r = 8, a grid
 /// of 10,000 vertices): normals from this frame's positions, normals reconstructing
 /// their own corners, and bounds.
@@ -121,5 +145,5 @@ fn shading(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group! { name = benches; config = configure(&mut Criterion::default()); targets = advance, excite, shading }
+criterion_group! { name = benches; config = configure(&mut Criterion::default()); targets = advance, excite, excite_scaled, shading }
 criterion_main!(benches);
