@@ -490,6 +490,12 @@ impl Scene {
         }
     }
 
+    /// The declared excitations with a strength range wider than one strength, and
+    /// their ranges, in palette order.
+    pub fn ranged(&self) -> Vec<(usize, [f64; 2])> {
+        self.declared().into_iter().filter_map(|i| self.excitations[i].strength.filter(|[lo, hi]| lo < hi).map(|range| (i, range))).collect()
+    }
+
     /// True when some excitation is baked at more than one strength.
     pub fn has_strength_families(&self) -> bool {
         self.excitations.iter().enumerate().any(|(i, e)| e.family != i)

@@ -68,13 +68,7 @@ pub enum StrengthDraw {
 /// `per_regime` scripts of each regime whose hits are the scene's excitations with a
 /// strength range, at strengths drawn by `draw`; empty when no excitation has a range.
 pub fn strength_scripts(scene: &Scene, frame_dt_s: f64, per_regime: usize, seed: u64, draw: StrengthDraw) -> Vec<Script> {
-    let families: Vec<(u32, [f64; 2])> = scene
-        .excitations
-        .iter()
-        .enumerate()
-        .filter(|(i, e)| e.family == *i)
-        .filter_map(|(i, e)| e.strength.filter(|[lo, hi]| lo < hi).map(|range| (i as u32, range)))
-        .collect();
+    let families = scene.ranged();
     if families.is_empty() {
         return Vec::new();
     }
@@ -88,7 +82,7 @@ pub fn strength_scripts(scene: &Scene, frame_dt_s: f64, per_regime: usize, seed:
         script.strengths.clear();
         for (n, hit) in script.hits.iter_mut().enumerate() {
             let (e, [lo, hi]) = families[(rng.next_u64() % families.len() as u64) as usize];
-            hit.1 = e;
+            hit.1 = e as u32;
             let s = match draw {
                 StrengthDraw::Inside => lo * (hi / lo).powf(rng.unit()),
                 StrengthDraw::Outside if n % 2 == 0 => lo / rng.range(1.1, 1.5),

@@ -144,8 +144,7 @@ pub struct StrengthCurve {
 pub fn strength_curve<S: Simulator>(scene: &Scene, setup: &Setup<S>, portrait_bytes: &[u8], points: usize) -> Result<Option<StrengthCurve>> {
     let portrait = Portrait::open(portrait_bytes).map_err(|s| Error::player("portrait", s))?;
     let frame_dt_s = portrait.meta().sample_dt_s as f64;
-    let Some((e, [lo, hi])) = scene.excitations.iter().enumerate().find_map(|(i, x)| x.strength.filter(|[lo, hi]| x.family == i && lo < hi).map(|r| (i, r)))
-    else {
+    let Some(&(e, [lo, hi])) = scene.ranged().first() else {
         return Ok(None);
     };
     let (from, to) = (lo / 1.3, hi * 1.3);
