@@ -38,6 +38,7 @@ fn portrait_with(irfs: usize, r: usize, vertices: usize, options: PackOptions) -
         excitations: vec![ExcitationData { name: "hit".into(), force: 0, duration_s: 0.05, strength: None }],
         irfs: list,
         triangles: grid_triangles(vertices),
+        transfer: None,
     };
     AlignedBytes::new(&pack::write(&data, &options).unwrap())
 }

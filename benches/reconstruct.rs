@@ -3,7 +3,9 @@
 //! and 1k to 1M vertices, the player's `positions`, a plain scalar loop over a
 //! vertex-major basis (what an engine would write by hand), and a vector read of the
 //! basis's bytes (eight running sums: the read limit). Then instances: K players of one
-//! portrait through one batched call against K single calls.
+//! portrait through one batched call against K single calls. Last, radiance transfer
+//! (`XFER`) next to positions on the same mesh: AO alone and every channel, with the
+//! transfer rank equal to r.
 //!
 //! `cargo bench -p quaver --bench reconstruct`; `QUAVER_RECON_VERTICES=1000,100000` and
 //! `QUAVER_RECON_R=8` choose the sizes. Prints tables (GB/s of basis bytes); no
@@ -34,6 +36,7 @@ fn data(r: usize, vertices: usize) -> PortraitData {
         excitations: vec![ExcitationData { name: "hit".into(), force: 0, duration_s: 0.05, strength: None }],
         irfs: vec![irf(Entry::Excitation(0)), irf(Entry::Continuation(0))],
         triangles: Vec::new(),
+        transfer: None,
     }
 }
 
@@ -168,5 +171,44 @@ fn main() {
             let batched = time(|| reconstruct_many(&p, &states, 0, vertices as u32, black_box(&mut out), 3 * vertices).unwrap());
             println!("| {layout:?} | {vertices} | {r} | {k} | {:.0} µs | {:.0} µs | {:.1}x |", single * 1e6, batched * 1e6, single / batched);
         }
+    }
+    // Radiance transfer next to positions, same mesh, same r, rank r_t = r.
+    println!("\n| vertices | r = r_t | map | positions µs | AO µs | AO / positions | AO + bent normal µs | all / positions |");
+    println!("| --- | --- | --- | --- | --- | --- | --- | --- |");
+    for (r, order) in [(8usize, 2usize), (16, 2), (32, 1)] {
+        let vertices = 10_000usize;
+        let mut d = data(r, vertices);
+        let mut rng = SplitMix(5);
+        let features = quaver_bake::transfer::feature_count(r, order);
+        d.transfer = Some(quaver_bake::transfer::TransferData {
+            channels: 4,
+            rank: r,
+            order,
+            q0: vec![0.0; r],
+            rest: (0..4 * vertices).map(|_| rng.range(0.0, 1.0) as f32).collect(),
+            basis: (0..4 * r * vertices).map(|_| rng.range(-0.1, 0.1) as f32).collect(),
+            map: (0..r * features).map(|_| rng.range(-0.1, 0.1) as f32).collect(),
+        });
+        let options = PackOptions::default().with_basis(BasisLayout::Blocked).with(quaver::sections::transfer::TAG);
+        let bytes = AlignedBytes::new(&pack::write(&d, &options).unwrap());
+        let p = Portrait::open(&bytes).unwrap();
+        let mut buffer = vec![0.0; Player::buffer_len(&p)];
+        let mut player = Player::new(p, &mut buffer).unwrap();
+        player.excite(0).unwrap();
+        player.advance(0.02).unwrap();
+        let mut out = vec![0.0f32; 4 * vertices];
+        let n = vertices as u32;
+        let positions = time(|| player.positions(0, n, black_box(&mut out)).unwrap());
+        let ao = time(|| player.transfer(0, n, quaver::transfer::Channels::AmbientOcclusion, black_box(&mut out)).unwrap());
+        let all = time(|| player.transfer(0, n, quaver::transfer::Channels::All, black_box(&mut out)).unwrap());
+        println!(
+            "| {vertices} | {r} | {} | {:.1} | {:.1} | {:.2} | {:.1} | {:.2} |",
+            if order == 2 { "quadratic" } else { "linear" },
+            positions * 1e6,
+            ao * 1e6,
+            ao / positions,
+            all * 1e6,
+            all / positions
+        );
     }
 }

@@ -259,6 +259,33 @@ typedef struct {
 } qv_basis;
 
 /**
+ * Where the radiance transfer lies inside the portrait bytes, for a shader that
+ * evaluates it itself from the coordinates `qv_player_transfer_coordinates` gives: the
+ * value of vertex v, channel k is rest[k * vertex_count + v] plus the sum over modes i
+ * of basis[(k * rank + i) * vertex_count + v] · c_i, then AO clamped to [0, 1] and the
+ * bent normal (channels 1..3 when channels = 4) normalised.
+ */
+typedef struct {
+  /**
+   * [channel][vertex] f32, the transfer at rest. Points into the portrait's bytes.
+   */
+  const float *rest;
+  /**
+   * [channel][mode][vertex] f32. Points into the portrait's bytes.
+   */
+  const float *basis;
+  /**
+   * 1: AO; 4: AO, bent normal x, y, z.
+   */
+  uint32_t channels;
+  /**
+   * Transfer modes (coordinates per state).
+   */
+  uint32_t rank;
+  uint32_t vertex_count;
+} qv_transfer_layout;
+
+/**
  * Where the basis U and the rest positions lie inside the portrait bytes, in whichever
  * layout and element type the portrait stores them, for uploading them to the GPU and
  * reconstructing p = p_rest + U q in a vertex shader (`bindings/shaders`). Element
@@ -394,6 +421,17 @@ qv_status qv_portrait_rest_positions(const qv_portrait *p, float *xyz, size_t xy
  * `p` is NULL or an open portrait; `out` is NULL or writable.
  */
 qv_status qv_portrait_basis(const qv_portrait *p, qv_basis *out);
+
+/**
+ * Where the radiance transfer lies in the portrait's bytes (see `qv_transfer_layout`).
+ * QV_ERROR_MISSING_SECTION when it stores none, QV_ERROR_UNSUPPORTED_FEATURE when the
+ * library was built without `transfer`. The pointers stay valid as long as the
+ * portrait's bytes do.
+ *
+ * # Safety
+ * `p` is NULL or an open portrait; `out` is NULL or writable.
+ */
+qv_status qv_portrait_transfer(const qv_portrait *p, qv_transfer_layout *out);
 
 /**
  * Where U and p_rest lie in the portrait's bytes, in any layout (see
@@ -592,6 +630,53 @@ qv_status qv_player_normals(const qv_player *player,
                             uint32_t vertex_count,
                             float *normals,
                             size_t normals_len);
+
+/**
+ * Radiance transfer of vertices [first_vertex, first_vertex + vertex_count) at the
+ * player's current state into `out`: per vertex `channels` floats (see
+ * `qv_transfer_layout`): ambient occlusion in [0, 1] (1 = open sky), then, with 4
+ * channels, the unit bent normal (the mean unoccluded direction, world space). It
+ * moves with the body: the coordinates follow whatever state the player shows,
+ * transitions and strength blends included. `out_len` ≥ channels × vertex_count; `out`
+ * is untouched on error. QV_ERROR_MISSING_SECTION when the portrait stores no transfer,
+ * QV_ERROR_UNSUPPORTED_FEATURE when the library was built without `transfer`.
+ * Concurrent calls on one player are safe.
+ *
+ * # Safety
+ * `player` is NULL or an initialised player not being mutated meanwhile; `out` is NULL
+ * or writable for `out_len` floats.
+ */
+qv_status qv_player_transfer(const qv_player *player,
+                             uint32_t first_vertex,
+                             uint32_t vertex_count,
+                             float *out,
+                             size_t out_len);
+
+/**
+ * Ambient occlusion alone of vertices [first_vertex, first_vertex + vertex_count) at the
+ * player's current state, one float in [0, 1] per vertex (1 = open sky), into `out`
+ * (`out_len` ≥ vertex_count); reads only the AO block of the transfer, about as much
+ * work as positions. Errors as `qv_player_transfer`; `out` is untouched on error.
+ *
+ * # Safety
+ * `player` is NULL or an initialised player not being mutated meanwhile; `out` is NULL
+ * or writable for `out_len` floats.
+ */
+qv_status qv_player_ambient_occlusion(const qv_player *player,
+                                      uint32_t first_vertex,
+                                      uint32_t vertex_count,
+                                      float *out,
+                                      size_t out_len);
+
+/**
+ * The player's current transfer coordinates c (`rank` floats of `qv_transfer_layout`)
+ * into `out` (`out_len` ≥ rank), for shaders that evaluate the transfer on the GPU.
+ *
+ * # Safety
+ * `player` is NULL or an initialised player not being mutated meanwhile; `out` is NULL
+ * or writable for `out_len` floats.
+ */
+qv_status qv_player_transfer_coordinates(const qv_player *player, float *out, size_t out_len);
 
 /**
  * A box that contains every vertex of the player's current state, for culling:

@@ -138,6 +138,25 @@ pub struct qv_basis_layout {
     pub normal_basis: *const f32,
 }
 
+/// Where the radiance transfer lies inside the portrait bytes, for a shader that
+/// evaluates it itself from the coordinates `qv_player_transfer_coordinates` gives: the
+/// value of vertex v, channel k is rest[k * vertex_count + v] plus the sum over modes i
+/// of basis[(k * rank + i) * vertex_count + v] · c_i, then AO clamped to [0, 1] and the
+/// bent normal (channels 1..3 when channels = 4) normalised.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct qv_transfer_layout {
+    /// [channel][vertex] f32, the transfer at rest. Points into the portrait's bytes.
+    pub rest: *const f32,
+    /// [channel][mode][vertex] f32. Points into the portrait's bytes.
+    pub basis: *const f32,
+    /// 1: AO; 4: AO, bent normal x, y, z.
+    pub channels: u32,
+    /// Transfer modes (coordinates per state).
+    pub rank: u32,
+    pub vertex_count: u32,
+}
+
 /// A box that contains every vertex: min and max corner.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -385,6 +404,26 @@ pub unsafe extern "C" fn qv_portrait_basis(p: *const qv_portrait, out: *mut qv_b
             normal_rest: p.normal_basis().map_or(ptr::null(), |(n0, _)| n0.as_ptr()),
             normal_basis: p.normal_basis().map_or(ptr::null(), |(_, n)| n.as_ptr()),
         };
+        Ok(())
+    });
+    status_of(result)
+}
+
+/// Where the radiance transfer lies in the portrait's bytes (see `qv_transfer_layout`).
+/// QV_ERROR_MISSING_SECTION when it stores none, QV_ERROR_UNSUPPORTED_FEATURE when the
+/// library was built without `transfer`. The pointers stay valid as long as the
+/// portrait's bytes do.
+///
+/// # Safety
+/// `p` is NULL or an open portrait; `out` is NULL or writable.
+#[no_mangle]
+pub unsafe extern "C" fn qv_portrait_transfer(p: *const qv_portrait, out: *mut qv_transfer_layout) -> qv_status {
+    // SAFETY: forwarded contract.
+    let result = unsafe { portrait(p) }.and_then(|p| {
+        let t = p.transfer().ok_or(if cfg!(feature = "transfer") { Status::QV_ERROR_MISSING_SECTION } else { Status::QV_ERROR_UNSUPPORTED_FEATURE })?;
+        // SAFETY: `out` is NULL or writable per the contract.
+        unsafe { out_slice(out, 1, 1) }?[0] =
+            qv_transfer_layout { rest: t.rest.as_ptr(), basis: t.basis.as_ptr(), channels: t.channels, rank: t.rank, vertex_count: p.meta().vertex_count };
         Ok(())
     });
     status_of(result)
@@ -796,6 +835,90 @@ pub unsafe extern "C" fn qv_player_normals(
         // SAFETY: `normals` is NULL or writable for `normals_len` floats per the contract.
         let out = unsafe { out_slice(normals, normals_len, count) }?;
         crate::surface::normals(&memory.portrait, q, all, first_vertex, vertex_count, out)
+    });
+    status_of(result)
+}
+
+/// Radiance transfer of vertices [first_vertex, first_vertex + vertex_count) at the
+/// player's current state into `out`: per vertex `channels` floats (see
+/// `qv_transfer_layout`): ambient occlusion in [0, 1] (1 = open sky), then, with 4
+/// channels, the unit bent normal (the mean unoccluded direction, world space). It
+/// moves with the body: the coordinates follow whatever state the player shows,
+/// transitions and strength blends included. `out_len` ≥ channels × vertex_count; `out`
+/// is untouched on error. QV_ERROR_MISSING_SECTION when the portrait stores no transfer,
+/// QV_ERROR_UNSUPPORTED_FEATURE when the library was built without `transfer`.
+/// Concurrent calls on one player are safe.
+///
+/// # Safety
+/// `player` is NULL or an initialised player not being mutated meanwhile; `out` is NULL
+/// or writable for `out_len` floats.
+#[no_mangle]
+pub unsafe extern "C" fn qv_player_transfer(player: *const qv_player, first_vertex: u32, vertex_count: u32, out: *mut f32, out_len: usize) -> qv_status {
+    // SAFETY: forwarded contract.
+    let result = unsafe { player_parts(player) }.and_then(|(memory, buffer)| {
+        let q = reduced_state(memory, buffer)?;
+        let t = memory.portrait.transfer().ok_or(if cfg!(feature = "transfer") {
+            Status::QV_ERROR_MISSING_SECTION
+        } else {
+            Status::QV_ERROR_UNSUPPORTED_FEATURE
+        })?;
+        let count = (vertex_count as usize).checked_mul(t.channels as usize).ok_or(Status::QV_ERROR_OUT_OF_RANGE)?;
+        // SAFETY: `out` is NULL or writable for `out_len` floats per the contract.
+        let out = unsafe { out_slice(out, out_len, count) }?;
+        crate::transfer::transfer(&memory.portrait, q, first_vertex, vertex_count, crate::transfer::Channels::All, out)
+    });
+    status_of(result)
+}
+
+/// Ambient occlusion alone of vertices [first_vertex, first_vertex + vertex_count) at the
+/// player's current state, one float in [0, 1] per vertex (1 = open sky), into `out`
+/// (`out_len` ≥ vertex_count); reads only the AO block of the transfer, about as much
+/// work as positions. Errors as `qv_player_transfer`; `out` is untouched on error.
+///
+/// # Safety
+/// `player` is NULL or an initialised player not being mutated meanwhile; `out` is NULL
+/// or writable for `out_len` floats.
+#[no_mangle]
+pub unsafe extern "C" fn qv_player_ambient_occlusion(
+    player: *const qv_player,
+    first_vertex: u32,
+    vertex_count: u32,
+    out: *mut f32,
+    out_len: usize,
+) -> qv_status {
+    // SAFETY: forwarded contract.
+    let result = unsafe { player_parts(player) }.and_then(|(memory, buffer)| {
+        let q = reduced_state(memory, buffer)?;
+        if memory.portrait.transfer().is_none() {
+            return Err(if cfg!(feature = "transfer") { Status::QV_ERROR_MISSING_SECTION } else { Status::QV_ERROR_UNSUPPORTED_FEATURE });
+        }
+        // SAFETY: `out` is NULL or writable for `out_len` floats per the contract.
+        let out = unsafe { out_slice(out, out_len, vertex_count as usize) }?;
+        crate::transfer::transfer(&memory.portrait, q, first_vertex, vertex_count, crate::transfer::Channels::AmbientOcclusion, out)
+    });
+    status_of(result)
+}
+
+/// The player's current transfer coordinates c (`rank` floats of `qv_transfer_layout`)
+/// into `out` (`out_len` ≥ rank), for shaders that evaluate the transfer on the GPU.
+///
+/// # Safety
+/// `player` is NULL or an initialised player not being mutated meanwhile; `out` is NULL
+/// or writable for `out_len` floats.
+#[no_mangle]
+pub unsafe extern "C" fn qv_player_transfer_coordinates(player: *const qv_player, out: *mut f32, out_len: usize) -> qv_status {
+    // SAFETY: forwarded contract.
+    let result = unsafe { player_parts(player) }.and_then(|(memory, buffer)| {
+        let q = reduced_state(memory, buffer)?;
+        let t = memory.portrait.transfer().ok_or(if cfg!(feature = "transfer") {
+            Status::QV_ERROR_MISSING_SECTION
+        } else {
+            Status::QV_ERROR_UNSUPPORTED_FEATURE
+        })?;
+        // SAFETY: `out` is NULL or writable for `out_len` floats per the contract.
+        let out = unsafe { out_slice(out, out_len, t.rank as usize) }?;
+        out.copy_from_slice(&crate::transfer::coordinates(&t, q)[..t.rank as usize]);
+        Ok(())
     });
     status_of(result)
 }

@@ -42,6 +42,8 @@ pub mod sections;
 mod status;
 /// cbindgen:ignore
 pub mod surface;
+/// cbindgen:ignore
+pub mod transfer;
 
 pub use format::Encoding;
 pub use player::{Blend, Player, PlayerState};

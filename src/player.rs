@@ -459,6 +459,24 @@ impl<'p, 'b> Player<'p, 'b> {
         surface::normals(&self.portrait, self.reduced_state(), positions, first, count, xyz)
     }
 
+    /// Radiance transfer of `count` vertices from `first` at the current state (see
+    /// `transfer::transfer`): AO, or AO and a unit bent normal, per vertex, or AO alone.
+    pub fn transfer(&self, first: u32, count: u32, channels: crate::transfer::Channels, out: &mut [f32]) -> QvResult<()> {
+        crate::transfer::transfer(&self.portrait, self.reduced_state(), first, count, channels, out)
+    }
+
+    /// The transfer coordinates c at the current state (`rank` floats, for a shader
+    /// that reads the transfer basis itself).
+    pub fn transfer_coordinates(&self, out: &mut [f32]) -> QvResult<()> {
+        if !cfg!(feature = "transfer") {
+            return Err(Status::QV_ERROR_UNSUPPORTED_FEATURE);
+        }
+        let t = self.portrait.transfer().ok_or(Status::QV_ERROR_MISSING_SECTION)?;
+        let out = out.get_mut(..t.rank as usize).ok_or(Status::QV_ERROR_BUFFER_TOO_SMALL)?;
+        out.copy_from_slice(&crate::transfer::coordinates(&t, self.reduced_state())[..t.rank as usize]);
+        Ok(())
+    }
+
     /// A box (min xyz, max xyz) containing every vertex of the current state.
     pub fn bounds(&self) -> QvResult<[f32; 6]> {
         surface::bounds(&self.portrait, self.reduced_state(), self.state.reference(&self.portrait)?)

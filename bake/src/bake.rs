@@ -12,7 +12,7 @@ use rayon::prelude::*;
 
 use crate::aligned::AlignedBytes;
 use crate::error::{Error, Result};
-use crate::pack::{self, Entry, ExcitationData, ForceData, IrfData, PackOptions, PortraitData};
+use crate::pack::{self, Choice, Entry, ExcitationData, ForceData, IrfData, PackOptions, PortraitData};
 use crate::reduce::{mass_pca, with_rest, Basis, Snapshots};
 use crate::sample::{library_runs, Checkpoints, Run, Sampler};
 use crate::scene::{Scene, Setup};
@@ -66,6 +66,8 @@ pub struct BakeReport {
     /// The lookup candidates scored on the tuning scripts, best first, and the coverage
     /// of each regime (empty: no tuning scripts, the rules of thumb were kept).
     pub tuning: crate::tune::Tuning,
+    /// The radiance transfer's fit, when the scene asks for it.
+    pub transfer: Option<crate::transfer::TransferReport>,
     pub sections: Vec<(String, u64)>,
     pub portrait_bytes: usize,
     /// True when only a shard was sampled (no portrait written).
@@ -372,11 +374,21 @@ pub fn bake_setup<S: Simulator>(scene: &Scene, scene_text: &str, setup: Setup<S>
         crate::tune::tune_lookup(scene, &stage.setup, &mut data, &options_for(scene.output.encoding()), scene.sampling.tuning_scripts, &basis, mass)?;
     report.tau_c_s = data.tau_c_s;
     report.lambda_per_s = data.lambda_per_s;
+    if options_for(scene.output.encoding()).choice(quaver::sections::transfer::TAG) != Choice::Off {
+        spin.finish_and_clear();
+        let casting = bar(options.quiet, scene.transfer.states as u64 + 1, "transfer: ray casts at states across the library");
+        let (transfer, transfer_report) = crate::transfer::bake_transfer(&data, &scene.obstacle_shapes(), &scene.transfer, &|| casting.inc(1))
+            .ok_or_else(|| Error::Setup("output.transfer: the render mesh has no triangles to cast rays against".into()))?;
+        casting.finish_and_clear();
+        data.transfer = Some(transfer);
+        report.transfer = Some(transfer_report);
+    }
     for encoding in [Encoding::F32, Encoding::F16, Encoding::Fixed16] {
         // The report reads only the trajectories: skip the renderer sections (bounds
         // reconstruct every vertex of every sample) in these three trial packs.
         spin.set_message(format!("trial pack in {encoding:?}"));
-        let trial = [triangles::TAG, bounds::TAG, normal_basis::TAG].into_iter().fold(options_for(encoding), PackOptions::without);
+        let trial =
+            [triangles::TAG, bounds::TAG, normal_basis::TAG, quaver::sections::transfer::TAG].into_iter().fold(options_for(encoding), PackOptions::without);
         let bytes = pack::write(&data, &trial)?;
         report.quantisation.push((encoding, quantisation_error(&data, &bytes)));
     }
@@ -489,6 +501,7 @@ fn tabulate<S: Simulator>(
             .collect(),
         irfs: projected,
         triangles: setup.triangles.iter().map(|t| t.map(|v| v as u32)).collect(),
+        transfer: None,
     }
 }
 
@@ -643,6 +656,9 @@ impl BakeReport {
                 c.mean,
                 c.max
             );
+        }
+        if let Some(t) = &self.transfer {
+            let _ = writeln!(s, "{}", t.line());
         }
         let sections: Vec<String> = self.sections.iter().map(|(t, b)| format!("{t} {b}")).collect();
         let _ = writeln!(s, "portrait: {} bytes ({})", self.portrait_bytes, sections.join(", "));

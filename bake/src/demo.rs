@@ -58,7 +58,16 @@ pub fn run(out: &Path, log: &mut dyn FnMut(&str)) -> Result<()> {
             crate::error::write(&out.join("strength_curve.svg"), curve.svg())?;
         }
     }
+    let triangles: Vec<[u32; 3]> = scene.build(out)?.triangles.iter().map(|t| t.map(|v| v as u32)).collect();
+    if let Some(study) = eval::transfer::transfer_study(&scene, &truth, &triangles, &bytes, 10)? {
+        log(&format!("ambient occlusion and bent normals against ray-cast truth (every 10th frame):\n{}", study.markdown().trim_end()));
+        crate::error::write(&out.join("transfer.md"), study.markdown())?;
+        crate::error::write(&out.join("transfer.svg"), &study.svg)?;
+    }
     log(&eval::stress::stress(&bytes, 1_000_000, scene.sampling.seed)?.line());
-    log(&format!("wrote {}/report.md, results.csv, strengths.md, error_over_time.svg, strength_curve.svg, preview.svg, preview.gif", out.display()));
+    log(&format!(
+        "wrote {}/report.md, results.csv, strengths.md, transfer.md, error_over_time.svg, strength_curve.svg, transfer.svg, preview.svg, preview.gif",
+        out.display()
+    ));
     Ok(())
 }

@@ -15,5 +15,6 @@ pub mod scene;
 pub mod sim;
 pub mod stability;
 pub mod synthetic;
+pub mod transfer;
 pub mod transport;
 pub mod tune;

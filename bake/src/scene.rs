@@ -37,6 +37,9 @@ pub struct Scene {
     pub reduction: ReductionSpec,
     #[serde(default)]
     pub output: OutputSpec,
+    /// How radiance transfer is computed, when `[output] transfer = true`.
+    #[serde(default)]
+    pub transfer: crate::transfer::TransferSpec,
 }
 
 #[derive(Deserialize, Debug, Clone, PartialEq)]
@@ -521,6 +524,19 @@ impl Scene {
                 return Err(format!("excitations[{i}]: name '{}' is used twice", e.name));
             }
         }
+        let t = &self.transfer;
+        if t.rays == 0 || t.rays > 1 << 16 {
+            return Err(format!("transfer.rays = {}: must be 1 to 65536", t.rays));
+        }
+        if t.states == 0 {
+            return Err("transfer.states must be at least 1".into());
+        }
+        if !(t.energy_tolerance >= 0.0 && t.energy_tolerance < 1.0) {
+            return Err(format!("transfer.energy_tolerance = {}: must be in [0, 1)", t.energy_tolerance));
+        }
+        if !(1..=crate::transfer::MAX_RANK).contains(&t.max_rank) {
+            return Err(format!("transfer.max_rank = {}: must be 1 to {}", t.max_rank, crate::transfer::MAX_RANK));
+        }
         let s = &self.sampling;
         if s.walks == 0 || s.hits_per_walk == 0 || s.sample_every == 0 {
             return Err("sampling: walks, hits_per_walk and sample_every must be at least 1".into());
@@ -566,6 +582,18 @@ impl Scene {
         Ok(())
     }
 
+    /// The static obstacles, as the simulator and the transfer's ray casts see them.
+    pub fn obstacle_shapes(&self) -> Vec<Obstacle> {
+        self.obstacles
+            .iter()
+            .map(|o| match o {
+                ObstacleSpec::Plane { point, normal } => Obstacle::Plane { point: v3(*point), normal: v3(*normal) },
+                ObstacleSpec::Sphere { center, radius } => Obstacle::Sphere { center: v3(*center), radius: *radius },
+                ObstacleSpec::Box { min, max } => Obstacle::Box { min: v3(*min), max: v3(*max) },
+            })
+            .collect()
+    }
+
     /// Builds the mesh (files resolved relative to `base_dir`) and the simulator.
     pub fn build(&self, base_dir: &Path) -> Result<Setup<FemSimulator>, Error> {
         let (mesh, embedding, triangles): (TetMesh, Option<Embedding>, Option<Vec<[usize; 3]>>) = match &self.mesh {
@@ -607,15 +635,7 @@ impl Scene {
         config.stiffness_damping_s = m.stiffness_damping_s;
         config.contact_distance_m = self.simulation.contact_distance_m;
         config.fixed = self.fixed.iter().map(RegionSpec::region).collect();
-        config.obstacles = self
-            .obstacles
-            .iter()
-            .map(|o| match o {
-                ObstacleSpec::Plane { point, normal } => Obstacle::Plane { point: v3(*point), normal: v3(*normal) },
-                ObstacleSpec::Sphere { center, radius } => Obstacle::Sphere { center: v3(*center), radius: *radius },
-                ObstacleSpec::Box { min, max } => Obstacle::Box { min: v3(*min), max: v3(*max) },
-            })
-            .collect();
+        config.obstacles = self.obstacle_shapes();
         config.forces = self.forces.iter().map(|f| ForceField { region: f.region.region(), acceleration_m_s2: v3(f.acceleration_m_s2) }).collect();
         let excitation_force = (0..self.excitations.len()).map(|e| self.force_index(e)).collect();
         let triangles = triangles.unwrap_or_else(|| mesh.boundary_faces());

@@ -173,6 +173,7 @@ pub fn synthetic(spec: &SyntheticSpec) -> (PortraitData, SyntheticSystem) {
     let basis: Vec<f32> = (0..spec.vertices * r * 3).map(|_| rng.range(-0.1, 0.1) as f32).collect();
     let rest_positions: Vec<f32> = (0..spec.vertices).flat_map(|v| [v as f32 * 0.05, 0.0, 0.0]).collect();
     let names = ["poke", "push", "tap", "slap", "shove", "nudge"];
+    let transfer = synthetic_transfer(&mut rng, spec.vertices, r, &system.rest[0]);
     let data = PortraitData {
         reduced_dim: r,
         rest_positions,
@@ -200,8 +201,21 @@ pub fn synthetic(spec: &SyntheticSpec) -> (PortraitData, SyntheticSystem) {
         irfs,
         // A strip along the line of vertices: flat at rest, folded by any motion.
         triangles: (0..spec.vertices.saturating_sub(2) as u32).map(|v| if v % 2 == 0 { [v, v + 1, v + 2] } else { [v + 1, v, v + 2] }).collect(),
+        transfer: Some(transfer),
     };
     (data, system)
+}
+
+/// A made-up `XFER` (AO and bent normals, rank 2, quadratic map for r ≤ 8): arbitrary
+/// numbers with the right shape, for format and player tests (the real one is ray-cast,
+/// `crate::transfer`).
+fn synthetic_transfer(rng: &mut SplitMix, vertices: usize, r: usize, q0: &[f64]) -> crate::transfer::TransferData {
+    let (channels, rank, order) = (4, 2, if r <= 8 { 2 } else { 1 });
+    let features = crate::transfer::feature_count(r, order);
+    let rest = (0..channels * vertices).map(|i| if i < vertices { rng.range(0.3, 1.0) } else { rng.range(-1.0, 1.0) } as f32).collect();
+    let basis = (0..channels * rank * vertices).map(|_| rng.range(-0.2, 0.2) as f32).collect();
+    let map = (0..rank * features).map(|_| rng.range(-1.0, 1.0) as f32).collect();
+    crate::transfer::TransferData { channels, rank, order, q0: f32s(q0), rest, basis, map }
 }
 
 /// Shape of a synthetic library of many IRFs along random walks.
@@ -271,6 +285,7 @@ pub fn walk_library(spec: &WalkLibrarySpec) -> (PortraitData, SyntheticSystem) {
         excitations: (0..spec.excitations).map(|e| ExcitationData { name: format!("hit{e}"), force: 0, duration_s: duration as f32, strength: None }).collect(),
         irfs,
         triangles: Vec::new(),
+        transfer: None,
     };
     (data, system)
 }

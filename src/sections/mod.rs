@@ -21,6 +21,7 @@ pub mod scales;
 pub mod starts;
 pub mod strengths;
 pub mod trajectory;
+pub mod transfer;
 pub mod transport;
 pub mod triangles;
 pub mod velocities;
@@ -147,7 +148,7 @@ pub const fn fourcc(s: &[u8; 4]) -> u32 {
 
 /// Every section this player knows, in the order the writer lays them out and the
 /// reader validates them (a later section may rely on an earlier one).
-pub const REGISTRY: [SectionInfo; 18] = [
+pub const REGISTRY: [SectionInfo; 19] = [
     meta::INFO,
     rest::INFO,
     basis::INFO,
@@ -166,6 +167,7 @@ pub const REGISTRY: [SectionInfo; 18] = [
     lookup_index::INFO,
     transport::INFO,
     strengths::INFO,
+    transfer::INFO,
 ];
 
 /// Number of registered sections (slots in a `Portrait`).

@@ -21,6 +21,7 @@ pub mod split;
 pub mod strengths;
 pub mod stress;
 pub mod sweep;
+pub mod transfer;
 pub mod truth;
 
 use std::path::Path;

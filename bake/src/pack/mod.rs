@@ -10,6 +10,7 @@ pub mod lookup_index;
 mod names;
 mod normal_basis;
 mod strengths;
+mod transfer;
 mod transport;
 mod triangles;
 mod velocities;
@@ -24,8 +25,17 @@ pub use normal_basis::normal_basis;
 
 /// The writers of the optional sections. Every optional tag of the player's registry
 /// has exactly one (a test checks).
-pub const OPTIONAL: [Writer; 8] =
-    [velocities::WRITER, names::WRITER, triangles::WRITER, normal_basis::WRITER, bounds::WRITER, lookup_index::WRITER, transport::WRITER, strengths::WRITER];
+pub const OPTIONAL: [Writer; 9] = [
+    velocities::WRITER,
+    names::WRITER,
+    triangles::WRITER,
+    normal_basis::WRITER,
+    bounds::WRITER,
+    lookup_index::WRITER,
+    transport::WRITER,
+    strengths::WRITER,
+    transfer::WRITER,
+];
 
 /// Which palette entry an IRF belongs to.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
@@ -84,6 +94,8 @@ pub struct PortraitData {
     pub irfs: Vec<IrfData>,
     /// Render triangles (vertex indices, counter-clockwise from outside); may be empty.
     pub triangles: Vec<[u32; 3]>,
+    /// Radiance transfer at the render vertices, when the bake computed it.
+    pub transfer: Option<crate::transfer::TransferData>,
 }
 
 /// What is wrong with a `PortraitData`, naming the field.
@@ -164,10 +176,30 @@ impl PortraitData {
         if let Some(t) = self.triangles.iter().position(|t| t.iter().any(|&i| i as usize >= v)) {
             return fail(format!("triangles[{t}] = {:?} names a vertex past the {v} render vertices", self.triangles[t]));
         }
+        if let Some(t) = &self.transfer {
+            let f = crate::transfer::feature_count(r, t.order);
+            let shape = matches!(t.channels, 1 | 4) && (1..=crate::transfer::MAX_RANK).contains(&t.rank) && matches!(t.order, 1 | 2);
+            if !shape || t.q0.len() != r || t.rest.len() != v * t.channels || t.basis.len() != v * t.channels * t.rank || t.map.len() != t.rank * f {
+                return fail(format!(
+                    "transfer: {} channels, rank {}, order {} do not match its arrays (q0 {}, rest {}, basis {}, map {})",
+                    t.channels,
+                    t.rank,
+                    t.order,
+                    t.q0.len(),
+                    t.rest.len(),
+                    t.basis.len(),
+                    t.map.len()
+                ));
+            }
+            if t.order == 2 && r > quaver::sections::transfer::MAX_QUADRATIC_DIM as usize {
+                return fail(format!("transfer: a quadratic map needs r ≤ {}, r = {r}", quaver::sections::transfer::MAX_QUADRATIC_DIM));
+            }
+        }
         let all = [&self.rest_positions, &self.basis]
             .into_iter()
             .chain(self.forces.iter().map(|f| &f.transport))
-            .chain(self.irfs.iter().flat_map(|i| [&i.start, &i.q, &i.qdot]));
+            .chain(self.irfs.iter().flat_map(|i| [&i.start, &i.q, &i.qdot]))
+            .chain(self.transfer.iter().flat_map(|t| [&t.q0, &t.rest, &t.basis, &t.map]));
         if all.flat_map(|v| v.iter()).any(|x| !x.is_finite()) {
             return fail("a stored value is NaN or infinite".into());
         }
