@@ -325,6 +325,33 @@ fn strength_families_that_do_not_hold_together_are_malformed() {
 }
 
 #[test]
+fn transfer_sections_with_bad_shapes_are_malformed() {
+    const MALFORMED: Result<(), Status> = Err(Status::QV_ERROR_MALFORMED);
+    let bytes = small_portrait(full_options());
+    let edit_header = |field: usize, value: u32| {
+        open_edited_from(bytes.clone(), move |b| {
+            let (o, _) = section(b, "XFER");
+            put_u32(b, o + 4 * field, value);
+        })
+    };
+    assert_eq!(edit_header(0, 2), MALFORMED, "2 channels");
+    assert_eq!(edit_header(0, 1), MALFORMED, "1 channel: the arrays no longer fit");
+    assert_eq!(edit_header(1, 0), MALFORMED, "rank 0");
+    assert_eq!(edit_header(1, 65), MALFORMED, "rank past MAX_RANK");
+    assert_eq!(edit_header(1, 3), MALFORMED, "rank 3: the arrays no longer fit");
+    assert_eq!(edit_header(2, 3), MALFORMED, "order 3");
+    assert_eq!(edit_header(2, 1), MALFORMED, "order 1: the map no longer fits");
+    assert_eq!(edit_header(3, 1), MALFORMED, "reserved word set");
+    for nan_at in [16, 16 + 4 * 3, 16 + 4 * (3 + 4 * 12 + 5)] {
+        let edited = open_edited_from(bytes.clone(), move |b| {
+            let (o, _) = section(b, "XFER");
+            put_u32(b, o + nan_at, f32::NAN.to_bits());
+        });
+        assert_eq!(edited, Err(Status::QV_ERROR_NOT_FINITE), "NaN at byte {nan_at} of XFER");
+    }
+}
+
+#[test]
 fn non_finite_floats_are_rejected() {
     const NOT_FINITE: Result<(), Status> = Err(Status::QV_ERROR_NOT_FINITE);
     for (name, nan_at) in [("REST", 4), ("BASI", 8), ("STRT", 0), ("TRAJ", 12), ("TVEL", 0), ("BNDS", 0), ("BNDS", 40), ("NBAS", 0), ("NBAS", 200)] {

@@ -4,7 +4,7 @@
 //! data. A format change adds a new golden (and a line below); it never re-blesses one.
 
 use quaver::format::header;
-use quaver::sections::{self, bounds, lookup_index, names, normal_basis, strengths, transport, triangles, velocities};
+use quaver::sections::{self, bounds, lookup_index, names, normal_basis, strengths, transfer, transport, triangles, velocities};
 use quaver::Portrait;
 use quaver_bake::aligned::AlignedBytes;
 use quaver_bake::pack::{self, PackOptions};
@@ -12,7 +12,7 @@ use quaver_bake::synthetic::{synthetic, SyntheticSpec};
 
 /// Every golden file: (name, length, CRC-32C of all its bytes). A golden whose bytes
 /// change fails here; a file in tests/golden/ missing from this list fails too.
-const GOLDENS: [(&str, usize, u32); 8] = [
+const GOLDENS: [(&str, usize, u32); 9] = [
     ("v1.0.qvp", 46416, 0xebbe_9028),
     ("v1.1.qvp", 52784, 0x0474_c943),
     // Written when NBAS was added under minor 1, before sections carried their own
@@ -23,6 +23,7 @@ const GOLDENS: [(&str, usize, u32); 8] = [
     ("v1.4.qvp", 61712, 0x71c2_6dd2),
     ("v1.5.qvp", 61920, 0xc184_3357),
     ("v1.6.qvp", 121712, 0xdc9e_02e5),
+    ("v1.7.qvp", 122432, 0x4b1c_635d),
 ];
 
 const DIR: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/golden");
@@ -67,7 +68,8 @@ fn goldens_keep_their_bytes() {
 fn goldens_open_with_their_contents() {
     let v1_5: &[u32] = &[velocities::TAG, names::TAG, triangles::TAG, normal_basis::TAG, bounds::TAG, lookup_index::TAG, transport::TAG];
     let v1_6 = [v1_5, &[strengths::TAG]].concat();
-    let expected: [(&str, u16, &[u32], u32); 8] = [
+    let v1_7 = [&v1_6[..], &[transfer::TAG]].concat();
+    let expected: [(&str, u16, &[u32], u32); 9] = [
         ("v1.0.qvp", 0, &[velocities::TAG, names::TAG], 246),
         ("v1.1.qvp", 1, &[velocities::TAG, names::TAG, triangles::TAG, bounds::TAG], 246),
         ("v1.1-nbas.qvp", 1, &[velocities::TAG, names::TAG, triangles::TAG, normal_basis::TAG, bounds::TAG], 246),
@@ -76,6 +78,7 @@ fn goldens_open_with_their_contents() {
         ("v1.4.qvp", 4, &[velocities::TAG, names::TAG, triangles::TAG, normal_basis::TAG, bounds::TAG, lookup_index::TAG], 246),
         ("v1.5.qvp", 5, v1_5, 246),
         ("v1.6.qvp", 6, &v1_6, 489),
+        ("v1.7.qvp", 7, &v1_7, 489),
     ];
     for (name, want_minor, optional, irfs) in expected {
         let bytes = AlignedBytes::new(&read(name));
@@ -88,6 +91,10 @@ fn goldens_open_with_their_contents() {
         }
         if optional.contains(&strengths::TAG) {
             assert_eq!((p.strength_range(0), p.find_excitation(b"poke0@2")), (Some((0.5, 2.0)), Ok(3)), "{name}");
+        }
+        if optional.contains(&transfer::TAG) {
+            let t = p.transfer().expect("XFER");
+            assert_eq!((t.channels, t.rank, t.order), (4, 2, 2), "{name}");
         }
         if optional.contains(&triangles::TAG) {
             assert_eq!(p.triangles().map(|t| t.count()), Some(10), "{name}");
@@ -108,9 +115,10 @@ fn the_writer_reproduces_the_newest_goldens() {
         ("v1.3.qvp", v1_3.clone()),
         ("v1.4.qvp", v1_3.clone().with_basis(pack::BasisLayout::Blocked)),
         ("v1.5.qvp", v1_3.clone().with_basis(pack::BasisLayout::Blocked).with(transport::TAG)),
-        ("v1.6.qvp", v1_3.with_basis(pack::BasisLayout::Blocked).with(transport::TAG).with(strengths::TAG)),
+        ("v1.6.qvp", v1_3.clone().with_basis(pack::BasisLayout::Blocked).with(transport::TAG).with(strengths::TAG)),
+        ("v1.7.qvp", v1_3.with_basis(pack::BasisLayout::Blocked).with(transport::TAG).with(strengths::TAG).with(transfer::TAG)),
     ] {
-        let fresh = if name == "v1.6.qvp" { small_portrait_with(&options, STRENGTHS) } else { small_portrait(&options) };
+        let fresh = if name == "v1.6.qvp" || name == "v1.7.qvp" { small_portrait_with(&options, STRENGTHS) } else { small_portrait(&options) };
         if std::env::var_os("QUAVER_BLESS_NEW").is_some() && !std::path::Path::new(&format!("{DIR}/{name}")).exists() {
             std::fs::write(format!("{DIR}/{name}"), &fresh).unwrap();
         }

@@ -304,3 +304,48 @@ fn a_baked_beam_has_outward_normals_and_bounds_that_hold_its_motion() {
         }
     }
 }
+
+#[test]
+fn transfer_at_rest_is_the_ray_cast_truth_and_playback_stays_close_to_it() {
+    let text = SCENE.replace(
+        "[output]\n",
+        "[[obstacles]]\nshape = \"plane\"\npoint = [0.0, 0.0, -0.3]\nnormal = [0.0, 0.0, 1.0]\n\n[transfer]\nrays = 256\nstates = 32\n\n[output]\ntransfer = true\n",
+    );
+    let scene = Scene::parse(&text, Path::new("shaded.toml")).unwrap();
+    let out = scratch("shaded.qvp");
+    let report = bake(&scene, &text, Path::new("."), &out, BakeOptions { shard: None, quiet: true }).unwrap();
+    let fit = report.transfer.clone().expect("transfer fitted");
+    println!("{}", fit.line());
+    let bytes = AlignedBytes::new(&std::fs::read(&out).unwrap());
+    let p = Portrait::open(&bytes).unwrap();
+    let n = p.meta().vertex_count;
+    let mut buffer = vec![0.0f32; Player::buffer_len(&p)];
+    let player = Player::new(p, &mut buffer).unwrap();
+    let mut played = vec![0.0f32; 4 * n as usize];
+    player.transfer(0, n, quaver::transfer::Channels::All, &mut played).unwrap();
+    let mut xyz = vec![0.0f32; 3 * n as usize];
+    player.positions(0, n, &mut xyz).unwrap();
+    // Truth with 16x the rays. The bake's 256 stratified rays per vertex leave an AO
+    // error of at most 1/(2√256) = 0.031 standard deviation (binomial, p = 1/2): the
+    // mean over vertices stays under it and no vertex strays past 4 of them.
+    let setup = scene.build(Path::new(".")).unwrap();
+    let triangles: Vec<[u32; 3]> = setup.triangles.iter().map(|t| t.map(|v| v as u32)).collect();
+    let rays = quaver_bake::transfer::Rays { count: 4096, bent_normal: true };
+    let truth = quaver_bake::transfer::transfer_at(&xyz, &triangles, &scene.obstacle_shapes(), rays);
+    let errors: Vec<f32> = played.iter().step_by(4).zip(truth.iter().step_by(4)).map(|(a, b)| (a - b).abs()).collect();
+    let mean = errors.iter().sum::<f32>() / errors.len() as f32;
+    let worst = errors.iter().fold(0.0f32, |m, e| m.max(*e));
+    println!("at rest against 4096 rays: AO error mean {mean:.4}, max {worst:.4}");
+    assert!(mean < 0.031 && worst < 0.125, "at rest: AO error mean {mean}, max {worst}");
+    // The floor 0.3 m down hides the lower half of every side's hemisphere.
+    let side = truth.chunks_exact(4).filter(|c| c[3].abs() < 0.5).map(|c| c[0]).fold(1.0f32, f32::min);
+    assert!(side < 0.8, "the floor occludes the sides: least AO {side}");
+
+    // Playback against ray-cast truth on held-out scripts: under the 0.05.
+    let truth = quaver_bake::eval::prepare(&scene, &setup, p.meta().sample_dt_s as f64, 1).unwrap();
+    let study = quaver_bake::eval::transfer::transfer_study(&scene, &truth, &triangles, &bytes, 5).unwrap().expect("XFER stored");
+    println!("{}", study.markdown());
+    for row in &study.rows {
+        assert!(row.ao_mean < 0.05, "{:?}: AO error {}", row.regime, row.ao_mean);
+    }
+}

@@ -86,7 +86,7 @@ pub struct TransferReport {
 impl TransferReport {
     pub fn line(&self) -> String {
         format!(
-            "transfer: {} states x {} rays ({} value{} per vertex), r_t = {} ({:.3}% of the variation kept), {} map; held-out states: AO error mean {:.4} p95 {:.4}{} (the {} map: {:.4}; AO varies {:.4} from rest), {:.1} s",
+            "transfer: {} states x {} rays ({} value{} per vertex), r_t = {} ({:.3}% of the variation kept), {} map; held-out states: AO error mean {:.4} p95 {:.4}{} (the {} map: {}; AO varies {:.4} from rest), {:.1} s",
             self.states,
             self.rays,
             self.channels,
@@ -98,10 +98,23 @@ impl TransferReport {
             self.held_out_ao_p95,
             if self.channels == 4 { format!(", bent normal {:.1} deg", self.held_out_bent_deg) } else { String::new() },
             if self.order == 2 { "linear" } else { "quadratic" },
-            self.other_order_ao_mean,
+            OrNa(self.other_order_ao_mean),
             self.ao_variation,
             self.seconds
         )
+    }
+}
+
+/// A value, or "n/a" for NaN (a fit that was not tried).
+struct OrNa(f64);
+
+impl std::fmt::Display for OrNa {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        if self.0.is_nan() {
+            write!(f, "n/a, too few states")
+        } else {
+            write!(f, "{:.4}", self.0)
+        }
     }
 }
 
