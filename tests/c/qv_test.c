@@ -296,6 +296,42 @@ static int run_errors(const char *path) {
     for (size_t i = 0; i < n; i += 3)
         for (int a = 0; a < 3; a++) CHECK(box.min[a] <= xyz[i + a] && xyz[i + a] <= box.max[a]);
 
+    /* Radiance transfer: AO in [0, 1] and unit bent normals; AO alone is the AO channel;
+       the stored layout with the player's coordinates gives the same AO; bad ranges,
+       short buffers and NULLs change nothing. */
+    qv_transfer_layout tl;
+    CHECK_STATUS(qv_portrait_transfer(p, NULL), QV_ERROR_NULL_POINTER);
+    CHECK_STATUS(qv_portrait_transfer(p, &tl), QV_OK);
+    CHECK(tl.channels == 4 && tl.rank >= 1 && tl.rank <= 64 && tl.vertex_count == info.vertex_count);
+    size_t tn = (size_t)tl.channels * info.vertex_count;
+    float *shade = malloc(sizeof(float) * tn);
+    float *ao = malloc(sizeof(float) * info.vertex_count);
+    float coords[64];
+    CHECK_STATUS(qv_player_transfer(player, 0, info.vertex_count, shade, tn), QV_OK);
+    CHECK_STATUS(qv_player_ambient_occlusion(player, 0, info.vertex_count, ao, info.vertex_count), QV_OK);
+    CHECK_STATUS(qv_player_transfer_coordinates(player, coords, 64), QV_OK);
+    for (uint32_t v = 0; v < info.vertex_count; v++) {
+        CHECK(ao[v] == shade[4 * v] && ao[v] >= 0.0f && ao[v] <= 1.0f);
+        const float *b = shade + 4 * v + 1;
+        float len = b[0] * b[0] + b[1] * b[1] + b[2] * b[2];
+        CHECK(len > 0.9999f && len < 1.0001f);
+        float s = tl.rest[v];
+        for (uint32_t i = 0; i < tl.rank; i++) s += tl.basis[(size_t)i * info.vertex_count + v] * coords[i];
+        s = s < 0.0f ? 0.0f : (s > 1.0f ? 1.0f : s);
+        CHECK(fabsf(s - ao[v]) < 1e-5f);
+    }
+    ao[0] = -7.0f;
+    shade[0] = -7.0f;
+    CHECK_STATUS(qv_player_ambient_occlusion(player, 1, info.vertex_count, ao, info.vertex_count), QV_ERROR_OUT_OF_RANGE);
+    CHECK_STATUS(qv_player_ambient_occlusion(player, 0, info.vertex_count, ao, info.vertex_count - 1), QV_ERROR_BUFFER_TOO_SMALL);
+    CHECK_STATUS(qv_player_transfer(player, 0, info.vertex_count, shade, tn - 1), QV_ERROR_BUFFER_TOO_SMALL);
+    CHECK_STATUS(qv_player_transfer(player, 0, 1, NULL, 4), QV_ERROR_NULL_POINTER);
+    CHECK_STATUS(qv_player_transfer(NULL, 0, 1, shade, 4), QV_ERROR_NULL_POINTER);
+    CHECK_STATUS(qv_player_transfer_coordinates(player, coords, tl.rank - 1), QV_ERROR_BUFFER_TOO_SMALL);
+    CHECK(ao[0] == -7.0f && shade[0] == -7.0f);
+    free(ao);
+    free(shade);
+
     /* The basis as a GPU would read it: p = p_rest + U q, by strides, equals positions. */
     qv_basis basis;
     CHECK_STATUS(qv_portrait_basis(NULL, &basis), QV_ERROR_NULL_POINTER);
@@ -369,7 +405,7 @@ static int run_noalloc(const char *path) {
     size_t size;
     void *data = read_file(path, &size);
     qv_portrait_info info;
-    static float xyz[3 * 100000], normals[3 * 100000];
+    static float xyz[3 * 100000], normals[3 * 100000], shade[4 * 100000];
     static unsigned char memory[1 << 16] __attribute__((aligned(16)));
     qv_bounds box;
     counting = 1;
@@ -388,6 +424,8 @@ static int run_noalloc(const char *path) {
         CHECK_STATUS(qv_player_positions(player, 0, info.vertex_count, xyz, 3 * (size_t)info.vertex_count), QV_OK);
         CHECK_STATUS(qv_player_normals(player, xyz, 3 * (size_t)info.vertex_count, 0, info.vertex_count, normals, 3 * (size_t)info.vertex_count), QV_OK);
         CHECK_STATUS(qv_player_bounds(player, &box), QV_OK);
+        CHECK_STATUS(qv_player_transfer(player, 0, info.vertex_count, shade, 4 * (size_t)info.vertex_count), QV_OK);
+        CHECK_STATUS(qv_player_ambient_occlusion(player, 0, info.vertex_count, shade, (size_t)info.vertex_count), QV_OK);
         const qv_player *const two[2] = {player, player};
         CHECK_STATUS(qv_players_positions(two, 2, 0, info.vertex_count / 2, xyz, 3 * (size_t)info.vertex_count, 3 * (size_t)(info.vertex_count / 2)), QV_OK);
     }

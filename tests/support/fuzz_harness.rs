@@ -55,7 +55,7 @@ fn play(p: *const qv_portrait, script: &[u8]) {
         let mut q = vec![0.0f32; info.reduced_dim as usize];
         for op in script.chunks(2) {
             let (kind, arg) = (op[0], op.get(1).copied().unwrap_or(0));
-            let status = match kind % 11 {
+            let status = match kind % 12 {
                 0 => qv_player_excite(player, arg as u32 % (info.excitation_count + 1)),
                 10 => {
                     let strength = [f32::NAN, -1.0, f32::INFINITY, 0.0, 1e30][arg as usize % 5];
@@ -90,6 +90,18 @@ fn play(p: *const qv_portrait, script: &[u8]) {
                     let mut out = vec![0.0f32; 2 * stride];
                     let s = qv_players_positions(both.as_ptr(), 2, first, count, out.as_mut_ptr(), out.len(), stride);
                     assert!(s != qv_status::QV_OK || out.iter().all(|x| x.is_finite()), "non-finite batched position");
+                    s
+                }
+                11 => {
+                    let first = arg as u32 % (info.vertex_count + 1);
+                    let count = info.vertex_count - first;
+                    let mut out = vec![0.0f32; 4 * count as usize];
+                    let s = if arg % 2 == 0 {
+                        qv_player_transfer(player, first, count, out.as_mut_ptr(), out.len())
+                    } else {
+                        qv_player_ambient_occlusion(player, first, count, out.as_mut_ptr(), out.len())
+                    };
+                    assert!(out.iter().all(|x| x.is_finite() && *x >= -1.0 && *x <= 1.0), "transfer outside [-1, 1]");
                     s
                 }
                 9 => {
