@@ -37,6 +37,7 @@ using player_state = qv_player_state;
 using bounds = qv_bounds;
 using basis_layout = qv_basis;
 using basis_description = qv_basis_layout;
+using transfer_layout = qv_transfer_layout;
 
 inline const char *describe(status s) noexcept { return qv_status_str(static_cast<qv_status_value>(s)); }
 
@@ -171,6 +172,15 @@ class portrait {
         return b;
     }
 
+    /// Where the radiance transfer (AO, bent normals) lies in the portrait's bytes, for a
+    /// shader that evaluates it from player::transfer_coordinates().
+    result<transfer_layout> transfer() const noexcept {
+        transfer_layout t{};
+        status s = qv_portrait_transfer(handle_, &t);
+        if (s != QV_OK) return s;
+        return t;
+    }
+
     /// The render triangles (3 × info().triangle_count indices): the index buffer.
     status triangles(span<std::uint32_t> indices) const noexcept { return qv_portrait_triangles(handle_, indices.data(), indices.size()); }
 
@@ -248,6 +258,22 @@ class player {
         if (count == UINT32_MAX) count = first <= vertices_ ? vertices_ - first : 0;
         return qv_player_normals(handle_, all_positions.data(), all_positions.size(), first, count, out.data(), out.size());
     }
+
+    /// Radiance transfer of `count` vertices from `first`: per vertex AO in [0, 1], then
+    /// the unit bent normal when the portrait stores one (portrait::transfer().channels).
+    status transfer(span<float> out, std::uint32_t first = 0, std::uint32_t count = UINT32_MAX) const noexcept {
+        if (count == UINT32_MAX) count = first <= vertices_ ? vertices_ - first : 0;
+        return qv_player_transfer(handle_, first, count, out.data(), out.size());
+    }
+
+    /// Ambient occlusion alone, one float per vertex: about the cost of positions.
+    status ambient_occlusion(span<float> out, std::uint32_t first = 0, std::uint32_t count = UINT32_MAX) const noexcept {
+        if (count == UINT32_MAX) count = first <= vertices_ ? vertices_ - first : 0;
+        return qv_player_ambient_occlusion(handle_, first, count, out.data(), out.size());
+    }
+
+    /// The transfer coordinates c of the current state (rank floats), for a shader.
+    status transfer_coordinates(span<float> out) const noexcept { return qv_player_transfer_coordinates(handle_, out.data(), out.size()); }
 
     /// A box containing every vertex of the current state.
     result<bounds> box() const noexcept {

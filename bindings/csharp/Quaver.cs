@@ -113,6 +113,18 @@ namespace Quaver
         public float MaxX, MaxY, MaxZ;
     }
 
+    /// <summary>Where the radiance transfer lies in the portrait's bytes (qv_transfer_layout).</summary>
+    [StructLayout(LayoutKind.Sequential)]
+    public struct TransferLayout
+    {
+        public IntPtr Rest;
+        public IntPtr Basis;
+        /// <summary>1: AO; 4: AO, bent normal x, y, z.</summary>
+        public uint Channels;
+        public uint Rank;
+        public uint VertexCount;
+    }
+
     /// <summary>A failed Open or Player construction.</summary>
     public sealed class QuaverException : Exception
     {
@@ -154,6 +166,10 @@ namespace Quaver
         [DllImport(Library)] public static extern Status qv_player_get_state(IntPtr player, out PlayerState state);
         [DllImport(Library)] public static extern Status qv_player_normals(IntPtr player, [In] float[] positions, UIntPtr positionsLen, uint firstVertex, uint vertexCount, [Out] float[] normals, UIntPtr normalsLen);
         [DllImport(Library)] public static extern Status qv_player_bounds(IntPtr player, out Bounds bounds);
+        [DllImport(Library)] public static extern Status qv_player_transfer(IntPtr player, uint firstVertex, uint vertexCount, [Out] float[] output, UIntPtr outputLen);
+        [DllImport(Library)] public static extern Status qv_player_ambient_occlusion(IntPtr player, uint firstVertex, uint vertexCount, [Out] float[] output, UIntPtr outputLen);
+        [DllImport(Library)] public static extern Status qv_player_transfer_coordinates(IntPtr player, [Out] float[] output, UIntPtr outputLen);
+        [DllImport(Library)] public static extern Status qv_portrait_transfer(IntPtr portrait, out TransferLayout layout);
 
         public static string Describe(Status status) { return Marshal.PtrToStringAnsi(qv_status_str((uint)status)); }
     }
@@ -207,6 +223,9 @@ namespace Quaver
         public Status FindExcitation(string name, out uint index) { return Native.qv_portrait_find_excitation(Handle, name, out index); }
         /// <summary>The lowest and highest strength excitation `index` was baked with (1 and 1 without a range).</summary>
         public Status StrengthRange(uint index, out float lowest, out float highest) { return Native.qv_portrait_strength_range(Handle, index, out lowest, out highest); }
+
+        /// <summary>The radiance transfer's layout; QV_ERROR_MISSING_SECTION when the portrait has none.</summary>
+        public Status Transfer(out TransferLayout layout) { return Native.qv_portrait_transfer(Handle, out layout); }
 
         /// <summary>Name of excitation index (allocates the string: call at load time).</summary>
         public string ExcitationName(uint index)
@@ -290,6 +309,12 @@ namespace Quaver
         }
 
         public Status GetBounds(out Bounds bounds) { return Native.qv_player_bounds(Handle, out bounds); }
+
+        /// <summary>Radiance transfer of all vertices: AO, then the bent normal when stored (Channels floats each).</summary>
+        public Status Transfer(float[] output) { return Native.qv_player_transfer(Handle, 0, VertexCount, output, new UIntPtr((ulong)output.LongLength)); }
+
+        /// <summary>Ambient occlusion of all vertices, one float each in [0, 1].</summary>
+        public Status AmbientOcclusion(float[] ao) { return Native.qv_player_ambient_occlusion(Handle, 0, VertexCount, ao, new UIntPtr((ulong)ao.LongLength)); }
 
         public Status ReducedState(float[] q) { return Native.qv_player_reduced_state(Handle, q, new UIntPtr((ulong)q.LongLength)); }
 

@@ -79,6 +79,13 @@ int main(int argc, char **argv) {
     CHECK(a.normals(normals, wrapped) == QV_OK);
     CHECK(a.normals(own) == QV_OK);
     for (std::size_t i = 0; i < n; i++) CHECK(std::fabs(normals[i] - own[i]) < 1e-5f);
+    // Radiance transfer: AO alone is the AO channel, both in [0, 1].
+    auto transfer = portrait.transfer();
+    CHECK(transfer.ok() && transfer->channels == 4 && transfer->vertex_count == portrait.vertex_count());
+    std::vector<float> shade(4 * std::size_t(portrait.vertex_count())), ao(portrait.vertex_count()), coords(transfer->rank);
+    CHECK(a.transfer(shade) == QV_OK && a.ambient_occlusion(ao) == QV_OK && a.transfer_coordinates(coords) == QV_OK);
+    for (std::size_t v = 0; v < ao.size(); v++) CHECK(ao[v] == shade[4 * v] && ao[v] >= 0.0f && ao[v] <= 1.0f);
+    CHECK(a.ambient_occlusion(quaver::span<float>(ao.data(), ao.size() - 1)) == QV_ERROR_BUFFER_TOO_SMALL);
     // A range, and errors that leave the buffer alone.
     float three[3] = {-7.0f, -7.0f, -7.0f};
     CHECK(a.positions(three, 1, 1) == QV_OK && three[0] == wrapped[3]);

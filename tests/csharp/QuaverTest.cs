@@ -93,9 +93,13 @@ static class QuaverTest
 
             // Warm up (JIT, marshalling stubs), then count managed allocation over many frames.
             Bounds box;
+            TransferLayout transfer;
+            Check(portrait.Transfer(out transfer) == Status.Ok && transfer.Channels == 4 && transfer.VertexCount == portrait.VertexCount, "transfer layout");
+            float[] shade = new float[transfer.Channels * portrait.VertexCount], ao = new float[portrait.VertexCount];
             for (int frame = 0; frame < 10; frame++)
             {
                 player.Excite(0); player.Advance(0.01f); player.Positions(xyz); player.Normals(xyz, normals); player.GetBounds(out box);
+                player.Transfer(shade); player.AmbientOcclusion(ao);
             }
             long before = GC.GetAllocatedBytesForCurrentThread();
             for (int frame = 0; frame < 5000; frame++)
@@ -106,6 +110,11 @@ static class QuaverTest
                 Check(player.Positions(xyz) == Status.Ok, "positions");
                 Check(player.Normals(xyz, normals) == Status.Ok, "normals");
                 Check(player.GetBounds(out box) == Status.Ok, "bounds");
+                Check(player.Transfer(shade) == Status.Ok && player.AmbientOcclusion(ao) == Status.Ok, "transfer");
+                for (int i = 0; i < ao.Length; i++)
+                {
+                    if (ao[i] != shade[4 * i] || !(ao[i] >= 0f && ao[i] <= 1f)) Check(false, "AO alone differs from the AO channel at frame " + frame);
+                }
                 for (int i = 0; i < xyz.Length; i += 3)
                 {
                     if (!(box.MinX <= xyz[i] && xyz[i] <= box.MaxX && box.MinY <= xyz[i + 1] && xyz[i + 1] <= box.MaxY && box.MinZ <= xyz[i + 2] && xyz[i + 2] <= box.MaxZ))

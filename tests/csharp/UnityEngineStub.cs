@@ -29,6 +29,11 @@ namespace UnityEngine
         public static Vector3 operator *(Vector3 a, float d) { return new Vector3(a.x * d, a.y * d, a.z * d); }
     }
     public struct Bounds { public Bounds(Vector3 center, Vector3 size) { } }
+    public struct Color
+    {
+        public float r, g, b, a;
+        public Color(float r, float g, float b, float a) { this.r = r; this.g = g; this.b = b; this.a = a; }
+    }
     public sealed class Mesh : Object
     {
         public Rendering.IndexFormat indexFormat { get; set; }
@@ -39,6 +44,7 @@ namespace UnityEngine
         public void SetVertices(Vector3[] inVertices) { }
         public void SetVertices(Vector3[] inVertices, int start, int length, Rendering.MeshUpdateFlags flags) { }
         public void SetNormals(Vector3[] inNormals) { }
+        public void SetColors(Color[] inColors) { }
         public void RecalculateBounds() { }
     }
     public static class Application { public static string streamingAssetsPath { get { return ""; } } }

@@ -1,6 +1,7 @@
 // Drives this GameObject's Mesh from a portrait in StreamingAssets: excite it from
 // scripts (by palette name or index), and every frame it advances, writes positions,
-// normals and bounds into the mesh. Allocation-free per frame after Awake.
+// normals, bounds and (when baked) ambient occlusion as vertex colours into the mesh.
+// Allocation-free per frame after Awake.
 //
 // Mirrors the tested C# code (bindings/csharp/Quaver.cs, samples/csharp); Unity itself
 // is not compiled in quaver's tests.
@@ -25,8 +26,9 @@ namespace Quaver
         Portrait portrait;
         Player player;
         Mesh mesh;
-        float[] positions, normals;
+        float[] positions, normals, occlusion;
         Vector3[] vertices, vertexNormals;
+        Color[] vertexColors;
         readonly List<string> palette = new List<string>();
 
         /// <summary>Excitation names in palette order (empty if the portrait stores none).</summary>
@@ -88,6 +90,14 @@ namespace Quaver
                 normals = new float[3 * n];
                 vertexNormals = new Vector3[n];
             }
+            // Radiance transfer, when baked ([output] transfer): ambient occlusion that
+            // moves with the body, into the vertex colours (grey = AO) for the shader.
+            TransferLayout transfer;
+            if (portrait.Transfer(out transfer) == Status.Ok)
+            {
+                occlusion = new float[n];
+                vertexColors = new Color[n];
+            }
             GetComponent<MeshFilter>().sharedMesh = mesh;
         }
 
@@ -102,6 +112,11 @@ namespace Quaver
             {
                 CopyVectors(normals, vertexNormals);
                 mesh.SetNormals(vertexNormals);
+            }
+            if (occlusion != null && player.AmbientOcclusion(occlusion) == Status.Ok)
+            {
+                for (int i = 0; i < occlusion.Length; i++) vertexColors[i] = new Color(occlusion[i], occlusion[i], occlusion[i], 1f);
+                mesh.SetColors(vertexColors);
             }
             Bounds box;
             if (player.GetBounds(out box) == Status.Ok)
