@@ -236,15 +236,16 @@ fn shaders_validate_and_bind_the_layout_qv_portrait_basis_describes() {
     let module = naga::front::wgsl::parse_str(&wgsl).unwrap_or_else(|e| panic!("quaver.wgsl: {}", e.emit_to_string(&wgsl)));
     validate(&module, "quaver.wgsl");
     let entry_points: Vec<&str> = module.entry_points.iter().map(|e| e.name.as_str()).collect();
-    assert_eq!(entry_points, ["vs_main", "vs_main_normals"]);
+    assert_eq!(entry_points, ["vs_main", "vs_main_normals", "vs_main_transfer"]);
     let glsl = std::fs::read_to_string(dir.join("quaver.vert.glsl")).unwrap();
     let parse_glsl = |normals: bool| {
         let mut options = naga::front::glsl::Options::from(naga::ShaderStage::Vertex);
         if normals {
             options.defines.insert("QUAVER_NORMALS".into(), "1".into());
+            options.defines.insert("QUAVER_TRANSFER".into(), "1".into());
         }
         let m = naga::front::glsl::Frontend::default().parse(&options, &glsl).unwrap_or_else(|e| panic!("quaver.vert.glsl: {}", e.emit_to_string(&glsl)));
-        validate(&m, if normals { "quaver.vert.glsl with QUAVER_NORMALS" } else { "quaver.vert.glsl" });
+        validate(&m, if normals { "quaver.vert.glsl with QUAVER_NORMALS and QUAVER_TRANSFER" } else { "quaver.vert.glsl" });
         m
     };
     let glsl_module = parse_glsl(false);
@@ -252,10 +253,12 @@ fn shaders_validate_and_bind_the_layout_qv_portrait_basis_describes() {
     assert!(glsl_normals.global_variables.len() > glsl_module.global_variables.len(), "QUAVER_NORMALS binds the normal basis");
     // Both bind U as u32 words in binding 0 of group 0 (f32 elements are words, f16
     // elements two per word, as qv_portrait_basis_layout describes the bytes), p_rest and
-    // q as f32 arrays in 1 and 2, and the normal basis in 4 and 5 (all stride 4).
-    for (name, m, bindings) in
-        [("wgsl", &module, vec![0, 1, 2, 4, 5]), ("glsl", &glsl_module, vec![0, 1, 2]), ("glsl+normals", &glsl_normals, vec![0, 1, 2, 4, 5])]
-    {
+    // q as f32 arrays in 1 and 2, the normal basis in 4 and 5, the transfer in 6 to 8 (all stride 4).
+    for (name, m, bindings) in [
+        ("wgsl", &module, vec![0, 1, 2, 4, 5, 6, 7, 8]),
+        ("glsl", &glsl_module, vec![0, 1, 2]),
+        ("glsl+normals+transfer", &glsl_normals, vec![0, 1, 2, 4, 5, 6, 7, 8]),
+    ] {
         for binding in bindings {
             let var = m.global_variables.iter().find(|(_, v)| v.binding.as_ref().is_some_and(|b| b.group == 0 && b.binding == binding));
             let (_, var) = var.unwrap_or_else(|| panic!("{name}: nothing bound at 0/{binding}"));
@@ -278,7 +281,7 @@ fn shaders_validate_and_bind_the_layout_qv_portrait_basis_describes() {
     if have("glslangValidator") {
         let work = Path::new(ROOT).join("target/shipped/shaders");
         std::fs::create_dir_all(&work).unwrap();
-        for entry in ["vs_main", "vs_main_normals"] {
+        for entry in ["vs_main", "vs_main_normals", "vs_main_transfer"] {
             run(Command::new("glslangValidator")
                 .args(["-D", "-S", "vert", "-e", entry, "-V", "-o"])
                 .arg(work.join(format!("{entry}.spv")))
@@ -296,6 +299,9 @@ fn shaders_validate_and_bind_the_layout_qv_portrait_basis_describes() {
         "register(t4)",
         "SV_VertexID",
         "vs_main_normals",
+        "float quaver_ambient_occlusion(uint v)",
+        "register(t7)",
+        "vs_main_transfer",
     ] {
         assert!(hlsl.contains(needle), "quaver.hlsl lacks {needle}");
     }

@@ -9,6 +9,10 @@ StructuredBuffer<float> quaver_q : register(t2);
 // The normal basis (vs_main_normals only): n = normalize(n_rest + N q).
 StructuredBuffer<float> quaver_normal_rest : register(t3);
 StructuredBuffer<float> quaver_normal_basis : register(t4);
+// The radiance transfer (vs_main_transfer only): AO = clamp(rest + T c, 0, 1).
+StructuredBuffer<float> quaver_transfer_rest : register(t5);
+StructuredBuffer<float> quaver_transfer_basis : register(t6);
+StructuredBuffer<float> quaver_transfer_c : register(t7);
 
 cbuffer QuaverParams : register(b0)
 {
@@ -22,6 +26,14 @@ cbuffer QuaverParams : register(b0)
     uint axis_stride;
     uint lane_stride;
     uint element_f16;
+};
+
+cbuffer QuaverTransferParams : register(b1)
+{
+    uint transfer_rank;
+    uint transfer_vertex_count;
+    uint c_offset;
+    uint transfer_pad;
 };
 
 float quaver_element(uint v, uint i, uint a)
@@ -87,6 +99,31 @@ QuaverShadedOut vs_main_normals(uint v : SV_VertexID)
     float3 p = quaver_position(v);
     o.world = p;
     o.normal = quaver_normal(v);
+    o.clip = mul(view_projection, float4(p, 1.0));
+    return o;
+}
+
+float quaver_ambient_occlusion(uint v)
+{
+    float ao = quaver_transfer_rest[v];
+    for (uint i = 0; i < transfer_rank; i++)
+        ao += quaver_transfer_c[c_offset + i] * quaver_transfer_basis[i * transfer_vertex_count + v];
+    return saturate(ao);
+}
+
+struct QuaverOccludedOut
+{
+    float4 clip : SV_Position;
+    float3 world : TEXCOORD0;
+    float occlusion : TEXCOORD1;
+};
+
+QuaverOccludedOut vs_main_transfer(uint v : SV_VertexID)
+{
+    QuaverOccludedOut o;
+    float3 p = quaver_position(v);
+    o.world = p;
+    o.occlusion = quaver_ambient_occlusion(v);
     o.clip = mul(view_projection, float4(p, 1.0));
     return o;
 }

@@ -2,7 +2,8 @@
 // quaver vertex reconstruction on the GPU: p = p_rest + U q, from any basis layout (see
 // quaver.wgsl for the buffer contents and the element formula; the same std430 arrays,
 // U as uint words). Define QUAVER_NORMALS to also reconstruct normals from the
-// portrait's normal basis (bindings 4 and 5).
+// portrait's normal basis (bindings 4 and 5), QUAVER_TRANSFER to evaluate ambient
+// occlusion from the portrait's radiance transfer (bindings 6 to 9, as in quaver.wgsl).
 
 layout(std430, set = 0, binding = 0) readonly buffer QuaverBasis { uint quaver_basis[]; };
 layout(std430, set = 0, binding = 1) readonly buffer QuaverRest { float quaver_rest[]; };
@@ -47,6 +48,25 @@ vec3 quaver_normal(uint v) {
 }
 #endif
 
+#ifdef QUAVER_TRANSFER
+layout(std430, set = 0, binding = 6) readonly buffer QuaverTransferRest { float quaver_transfer_rest[]; };
+layout(std430, set = 0, binding = 7) readonly buffer QuaverTransferBasis { float quaver_transfer_basis[]; };
+layout(std430, set = 0, binding = 8) readonly buffer QuaverTransferC { float quaver_transfer_c[]; };
+layout(std140, set = 0, binding = 9) uniform QuaverTransferParams {
+    uint transfer_rank;
+    uint transfer_vertex_count;
+    uint c_offset;
+    uint transfer_pad;
+};
+layout(location = 2) out float occlusion;
+
+float quaver_ambient_occlusion(uint v) {
+    float ao = quaver_transfer_rest[v];
+    for (uint i = 0u; i < transfer_rank; i++) ao += quaver_transfer_c[c_offset + i] * quaver_transfer_basis[i * transfer_vertex_count + v];
+    return clamp(ao, 0.0, 1.0);
+}
+#endif
+
 vec3 quaver_position(uint v) {
     vec3 p = vec3(quaver_rest[3u * v], quaver_rest[3u * v + 1u], quaver_rest[3u * v + 2u]);
     for (uint i = 0u; i < reduced_dim; i++) {
@@ -61,6 +81,9 @@ void main() {
     world = p;
 #ifdef QUAVER_NORMALS
     normal = quaver_normal(uint(gl_VertexIndex));
+#endif
+#ifdef QUAVER_TRANSFER
+    occlusion = quaver_ambient_occlusion(uint(gl_VertexIndex));
 #endif
     gl_Position = view_projection * vec4(p, 1.0);
 }

@@ -15,6 +15,11 @@
 // Normals (vs_main_normals) need the portrait's linear normal basis (qv_basis_layout.
 // normal_rest, .normal_basis; baked with [output] normal_basis = true):
 // n = normalize(n_rest + N q), N f32 [vertex][mode][xyz].
+// Ambient occlusion (vs_main_transfer) needs the portrait's radiance transfer
+// (qv_portrait_transfer: rest [channel][vertex], basis [channel][mode][vertex], f32;
+// baked with [output] transfer = true) and, per frame and instance, the transfer
+// coordinates (qv_player_transfer_coordinates, rank floats, packed like q):
+// AO = clamp(rest[v] + sum_i basis[i * vertex_count + v] c_i, 0, 1).
 // The sums run mode by mode in the player's order; a GPU may fuse multiply-adds, so
 // expect agreement to rounding, not to the bit.
 
@@ -37,6 +42,19 @@ struct QuaverParams {
 @group(0) @binding(3) var<uniform> quaver_params: QuaverParams;
 @group(0) @binding(4) var<storage, read> quaver_normal_rest: array<f32>;
 @group(0) @binding(5) var<storage, read> quaver_normal_basis: array<f32>;
+
+// qv_transfer_layout: rank, vertex_count; c_offset picks this draw's coordinates.
+struct QuaverTransferParams {
+    rank: u32,
+    vertex_count: u32,
+    c_offset: u32,
+    pad: u32,
+}
+
+@group(0) @binding(6) var<storage, read> quaver_transfer_rest: array<f32>;
+@group(0) @binding(7) var<storage, read> quaver_transfer_basis: array<f32>;
+@group(0) @binding(8) var<storage, read> quaver_transfer_c: array<f32>;
+@group(0) @binding(9) var<uniform> quaver_transfer_params: QuaverTransferParams;
 
 fn quaver_element(v: u32, i: u32, a: u32) -> f32 {
     let b = quaver_params.block;
@@ -97,5 +115,30 @@ fn vs_main_normals(@builtin(vertex_index) v: u32) -> QuaverShadedOut {
     out.clip = quaver_params.view_projection * vec4<f32>(p, 1.0);
     out.world = p;
     out.normal = quaver_normal(v);
+    return out;
+}
+
+fn quaver_ambient_occlusion(v: u32) -> f32 {
+    let t = quaver_transfer_params;
+    var ao = quaver_transfer_rest[v];
+    for (var i = 0u; i < t.rank; i = i + 1u) {
+        ao = ao + quaver_transfer_c[t.c_offset + i] * quaver_transfer_basis[i * t.vertex_count + v];
+    }
+    return clamp(ao, 0.0, 1.0);
+}
+
+struct QuaverOccludedOut {
+    @builtin(position) clip: vec4<f32>,
+    @location(0) world: vec3<f32>,
+    @location(1) occlusion: f32,
+}
+
+@vertex
+fn vs_main_transfer(@builtin(vertex_index) v: u32) -> QuaverOccludedOut {
+    let p = quaver_position(v);
+    var out: QuaverOccludedOut;
+    out.clip = quaver_params.view_projection * vec4<f32>(p, 1.0);
+    out.world = p;
+    out.occlusion = quaver_ambient_occlusion(v);
     return out;
 }
