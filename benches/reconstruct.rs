@@ -172,22 +172,22 @@ fn main() {
             println!("| {layout:?} | {vertices} | {r} | {k} | {:.0} µs | {:.0} µs | {:.1}x |", single * 1e6, batched * 1e6, single / batched);
         }
     }
-    // Radiance transfer next to positions, same mesh, same r, rank r_t = r.
-    println!("\n| vertices | r = r_t | map | positions µs | AO µs | AO / positions | AO + bent normal µs | all / positions |");
-    println!("| --- | --- | --- | --- | --- | --- | --- | --- |");
-    for (r, order) in [(8usize, 2usize), (16, 2), (32, 1)] {
-        let vertices = 10_000usize;
+    // Radiance transfer next to positions, same mesh.
+    println!("\n| vertices | r | r_t | map | positions µs | AO µs | AO / positions | AO + bent normal µs | all / positions | of which c(q) µs |");
+    println!("| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |");
+    // The 10k rows: the bar (r_t = r); the last: the demo's shape.
+    for (vertices, r, rank, order) in [(10_000usize, 8usize, 8usize, 2usize), (10_000, 16, 16, 2), (10_000, 32, 32, 1), (426, 11, 24, 2)] {
         let mut d = data(r, vertices);
         let mut rng = SplitMix(5);
         let features = quaver_bake::transfer::feature_count(r, order);
         d.transfer = Some(quaver_bake::transfer::TransferData {
             channels: 4,
-            rank: r,
+            rank,
             order,
             q0: vec![0.0; r],
             rest: (0..4 * vertices).map(|_| rng.range(0.0, 1.0) as f32).collect(),
-            basis: (0..4 * r * vertices).map(|_| rng.range(-0.1, 0.1) as f32).collect(),
-            map: (0..r * features).map(|_| rng.range(-0.1, 0.1) as f32).collect(),
+            basis: (0..4 * rank * vertices).map(|_| rng.range(-0.1, 0.1) as f32).collect(),
+            map: (0..rank * features).map(|_| rng.range(-0.1, 0.1) as f32).collect(),
         });
         let options = PackOptions::default().with_basis(BasisLayout::Blocked).with(quaver::sections::transfer::TAG);
         let bytes = AlignedBytes::new(&pack::write(&d, &options).unwrap());
@@ -201,14 +201,16 @@ fn main() {
         let positions = time(|| player.positions(0, n, black_box(&mut out)).unwrap());
         let ao = time(|| player.transfer(0, n, quaver::transfer::Channels::AmbientOcclusion, black_box(&mut out)).unwrap());
         let all = time(|| player.transfer(0, n, quaver::transfer::Channels::All, black_box(&mut out)).unwrap());
+        let coordinates = time(|| player.transfer_coordinates(black_box(&mut out)).unwrap());
         println!(
-            "| {vertices} | {r} | {} | {:.1} | {:.1} | {:.2} | {:.1} | {:.2} |",
+            "| {vertices} | {r} | {rank} | {} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} |",
             if order == 2 { "quadratic" } else { "linear" },
             positions * 1e6,
             ao * 1e6,
             ao / positions,
             all * 1e6,
-            all / positions
+            all / positions,
+            coordinates * 1e6
         );
     }
 }
