@@ -107,6 +107,14 @@ pub fn run(scene: &Scene, scene_text: &str, base_dir: &Path, portrait_path: &Pat
             crate::error::write(&out.join("strength_curve.svg"), curve.svg())?;
         }
     }
+    let setup = scene.build(base_dir)?;
+    let triangles: Vec<[u32; 3]> = setup.triangles.iter().map(|t| t.map(|v| v as u32)).collect();
+    if let Some(study) = transfer::transfer_study(scene, &truth, &triangles, &bytes, 5)? {
+        let table = study.markdown();
+        log(&format!("\nambient occlusion and bent normals against ray-cast truth (every 5th frame):\n{table}"));
+        crate::error::write(&out.join("transfer.md"), table)?;
+        crate::error::write(&out.join("transfer.svg"), &study.svg)?;
+    }
     if options.sweep {
         let points = sweep::run(&truth, scene, scene_text, base_dir, portrait_path, portrait.reduced_dim(), log)?;
         log(&sweep::sweep_markdown(&points, truth.simulator_ms_per_frame));
@@ -120,9 +128,10 @@ pub fn run(scene: &Scene, scene_text: &str, base_dir: &Path, portrait_path: &Pat
         }
     }
     log(&format!(
-        "wrote {} (report.md, results.csv, split.md, error_over_time.svg, preview.svg, preview.gif{}{})",
+        "wrote {} (report.md, results.csv, split.md, error_over_time.svg, preview.svg, preview.gif{}{}{})",
         out.display(),
         if scene.has_strength_families() { ", strengths.md, strength_curve.svg" } else { "" },
+        if portrait.transfer().is_some() { ", transfer.md, transfer.svg" } else { "" },
         if options.sweep { ", sweep.md, sweep.csv, error_vs_runtime.svg" } else { "" }
     ));
     Ok(())

@@ -44,8 +44,8 @@ pub struct TransferStudy {
     pub ns_ao: f64,
     pub ns_all: f64,
     pub ns_positions: f64,
-    /// Front views, AO-shaded: ray-cast truth beside playback, at the scored frame where
-    /// the truth's AO is furthest from rest.
+    /// Front views, AO-shaded: ray-cast truth beside playback and their difference, at
+    /// the scored frame where the truth's AO is furthest from rest.
     pub svg: String,
 }
 
@@ -165,8 +165,9 @@ pub fn transfer_study(scene: &Scene, truth: &Truth, triangles: &[[u32; 3]], port
     }))
 }
 
-/// Two front views (x right, z up) of the simulated mesh, each vertex a dot shaded by
-/// AO (black 0, white 1): ray-cast truth on the left, the player's AO on the right.
+/// Three front views (x right, z up) of the simulated mesh, each vertex a dot: shaded by
+/// AO (black 0, white 1) ray-cast on the left, the player's AO in the middle, and their
+/// difference on the right (white 0, red 0.05 or more).
 fn shaded_svg(positions: &[DVec3], truth: &[f32], played: &[f32], ch: usize, t_s: f64) -> String {
     let (mut lo, mut hi) = (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY));
     positions.iter().for_each(|p| {
@@ -177,19 +178,27 @@ fn shaded_svg(positions: &[DVec3], truth: &[f32], played: &[f32], ch: usize, t_s
     let size = 260.0;
     let mut svg = format!(
         "<svg xmlns='http://www.w3.org/2000/svg' width='{}' height='{}' font-family='sans-serif' font-size='12'>\n<rect width='100%' height='100%' fill='#7fa7c9'/>\n",
-        2.0 * size + 20.0,
+        3.0 * size + 30.0,
         size + 40.0
     );
+    let difference: Vec<f32> = truth.iter().zip(played).map(|(a, b)| (a - b).abs()).collect();
     // Back to front along y, so nearer dots cover farther ones.
     let mut order: Vec<usize> = (0..positions.len()).collect();
     order.sort_by(|&a, &b| positions[b].y.total_cmp(&positions[a].y));
-    for (panel, (values, label)) in [(truth, "ray-cast truth"), (played, "playback (XFER)")].into_iter().enumerate() {
+    let panels = [(truth, "ray-cast truth (AO)"), (played, "playback (XFER)"), (&difference[..], "|difference|, red = 0.05")];
+    for (panel, (values, label)) in panels.into_iter().enumerate() {
         let ox = 10.0 + panel as f64 * (size + 10.0);
         for &v in &order {
             let p = positions[v];
             let (x, y) = (ox + 10.0 + (size - 20.0) * (p.x - lo.x) / extent, 10.0 + (size - 20.0) * (1.0 - (p.z - lo.z) / extent));
-            let g = (255.0 * values[v * ch].clamp(0.0, 1.0)).round() as u8;
-            svg += &format!("<circle cx='{x:.1}' cy='{y:.1}' r='3' fill='rgb({g},{g},{g})'/>");
+            let fill = if panel < 2 {
+                let g = (255.0 * values[v * ch].clamp(0.0, 1.0)).round() as u8;
+                format!("rgb({g},{g},{g})")
+            } else {
+                let e = (255.0 * (1.0 - values[v * ch] / 0.05).clamp(0.0, 1.0)).round() as u8;
+                format!("rgb(255,{e},{e})")
+            };
+            svg += &format!("<circle cx='{x:.1}' cy='{y:.1}' r='3' fill='{fill}'/>");
         }
         svg += &format!("\n<text x='{}' y='{}' text-anchor='middle'>{label}, t = {t_s:.2} s</text>\n", ox + size / 2.0, size + 28.0);
     }

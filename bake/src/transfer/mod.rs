@@ -34,7 +34,7 @@ pub struct TransferSpec {
 
 impl Default for TransferSpec {
     fn default() -> Self {
-        Self { rays: 128, states: 256, energy_tolerance: 1e-3, max_rank: 24, bent_normal: true }
+        Self { rays: 128, states: 256, energy_tolerance: 1e-3, max_rank: 12, bent_normal: true }
     }
 }
 
