@@ -53,6 +53,11 @@ void UQuaverComponent::BeginPlay()
     Normals.resize(3 * size_t(N));
     Vertices.SetNum(N);
     VertexNormals.SetNum(N);
+    if (Portrait.transfer())
+    {
+        Occlusion.resize(size_t(N));
+        VertexColors.SetNum(N);
+    }
     std::vector<uint32_t> Indices(3 * size_t(Portrait.info().triangle_count));
     Portrait.triangles(Indices);
     TArray<int32> Triangles;
@@ -95,7 +100,15 @@ void UQuaverComponent::TickComponent(float DeltaTime, ELevelTick TickType, FActo
         const FVector A = ToUnreal(B->min), C = ToUnreal(B->max);
         Box = FBox(A.ComponentMin(C), A.ComponentMax(C));
     }
-    UpdateMeshSection(0, Vertices, VertexNormals, TArray<FVector2D>(), TArray<FColor>(), TArray<FProcMeshTangent>());
+    if (!Occlusion.empty() && Player.ambient_occlusion(Occlusion) == QV_OK)
+    {
+        for (uint32 v = 0; v < N; v++)
+        {
+            const uint8 G = uint8(FMath::RoundToInt(255.0f * Occlusion[v]));
+            VertexColors[v] = FColor(G, G, G, 255);
+        }
+    }
+    UpdateMeshSection(0, Vertices, VertexNormals, TArray<FVector2D>(), VertexColors, TArray<FProcMeshTangent>());
     UpdateBounds();
 }
 

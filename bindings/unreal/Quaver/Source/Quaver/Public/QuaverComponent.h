@@ -1,5 +1,6 @@
 // A procedural mesh driven by a quaver portrait: excite it from Blueprints or C++, and
-// every tick it advances and applies positions, normals and bounds.
+// every tick it advances and applies positions, normals, bounds and (when baked)
+// ambient occlusion as vertex colours.
 #pragma once
 
 #include "CoreMinimal.h"
@@ -51,8 +52,10 @@ private:
     TArray<uint8, TAlignedHeapAllocator<QV_PORTRAIT_ALIGNMENT>> Bytes;
     quaver::portrait Portrait;
     quaver::player Player;
-    std::vector<float> Positions, Normals;
+    std::vector<float> Positions, Normals, Occlusion;
     TArray<FVector> Vertices, VertexNormals;
+    // Ambient occlusion as grey vertex colours, when the portrait stores transfer.
+    TArray<FColor> VertexColors;
     FBox Box = FBox(ForceInit);
     bool bReady = false;
 };
