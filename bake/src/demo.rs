@@ -63,10 +63,13 @@ pub fn run(out: &Path, log: &mut dyn FnMut(&str)) -> Result<()> {
         log(&format!("ambient occlusion and bent normals against ray-cast truth (every 10th frame):\n{}", study.markdown().trim_end()));
         crate::error::write(&out.join("transfer.md"), study.markdown())?;
         crate::error::write(&out.join("transfer.svg"), &study.svg)?;
+        if let Some(dense) = eval::first_dense(&truth) {
+            crate::error::write(&out.join("transfer.gif"), eval::transfer::transfer_gif(&scene, &truth, &triangles, &bytes, dense)?)?;
+        }
     }
     log(&eval::stress::stress(&bytes, 1_000_000, scene.sampling.seed)?.line());
     log(&format!(
-        "wrote {}/report.md, results.csv, strengths.md, transfer.md, error_over_time.svg, strength_curve.svg, transfer.svg, preview.svg, preview.gif",
+        "wrote {}/report.md, results.csv, strengths.md, transfer.md, error_over_time.svg, strength_curve.svg, transfer.svg, preview.svg, preview.gif, transfer.gif",
         out.display()
     ));
     Ok(())

@@ -348,4 +348,6 @@ fn transfer_at_rest_is_the_ray_cast_truth_and_playback_stays_close_to_it() {
     for row in &study.rows {
         assert!(row.ao_mean < 0.05, "{:?}: AO error {}", row.regime, row.ao_mean);
     }
+    let gif = quaver_bake::eval::transfer::transfer_gif(&scene, &truth, &triangles, &bytes, 0).unwrap();
+    assert!(gif.starts_with(b"GIF89a") && gif.len() > 1000, "transfer.gif: {} bytes", gif.len());
 }

@@ -114,6 +114,9 @@ pub fn run(scene: &Scene, scene_text: &str, base_dir: &Path, portrait_path: &Pat
         log(&format!("\nambient occlusion and bent normals against ray-cast truth (every 5th frame):\n{table}"));
         crate::error::write(&out.join("transfer.md"), table)?;
         crate::error::write(&out.join("transfer.svg"), &study.svg)?;
+        if let Some(dense) = first_dense(&truth) {
+            crate::error::write(&out.join("transfer.gif"), transfer::transfer_gif(scene, &truth, &triangles, &bytes, dense)?)?;
+        }
     }
     if options.sweep {
         let points = sweep::run(&truth, scene, scene_text, base_dir, portrait_path, portrait.reduced_dim(), log)?;
@@ -131,7 +134,7 @@ pub fn run(scene: &Scene, scene_text: &str, base_dir: &Path, portrait_path: &Pat
         "wrote {} (report.md, results.csv, split.md, error_over_time.svg, preview.svg, preview.gif{}{}{})",
         out.display(),
         if scene.has_strength_families() { ", strengths.md, strength_curve.svg" } else { "" },
-        if portrait.transfer().is_some() { ", transfer.md, transfer.svg" } else { "" },
+        if portrait.transfer().is_some() { ", transfer.md, transfer.svg, transfer.gif" } else { "" },
         if options.sweep { ", sweep.md, sweep.csv, error_vs_runtime.svg" } else { "" }
     ));
     Ok(())

@@ -205,6 +205,75 @@ fn shaded_svg(positions: &[DVec3], truth: &[f32], played: &[f32], ch: usize, t_s
     svg + "</svg>\n"
 }
 
+/// An animated GIF of script `script` (every other frame, in real time), front view
+/// (x right, z up) of the simulated mesh, each vertex a 3-pixel dot shaded by AO: rays
+/// cast on the simulated mesh on the left, the player's AO on the right.
+pub fn transfer_gif(scene: &Scene, truth: &Truth, triangles: &[[u32; 3]], portrait_bytes: &[u8], script: usize) -> Result<Vec<u8>> {
+    const SIZE: usize = 220;
+    const LEVELS: usize = 32;
+    let portrait = Portrait::open(portrait_bytes).map_err(|s| Error::player("portrait", s))?;
+    let n = portrait.meta().vertex_count;
+    let mut played: Vec<(usize, Vec<f32>)> = Vec::new();
+    play(portrait, &truth.scripts[script], truth.frame_dt_s as f32, |f, player| {
+        if f % 2 == 0 {
+            let mut ao = vec![0.0f32; n as usize];
+            player.transfer(0, n, Channels::AmbientOcclusion, &mut ao).map_err(|e| Error::player("transfer", e))?;
+            played.push((f, ao));
+        }
+        Ok(())
+    })?;
+    let frames = &truth.frames[script];
+    let rays = Rays { count: scene.transfer.rays, bent_normal: false };
+    let obstacles = scene.obstacle_shapes();
+    let cast: Vec<Vec<f32>> = played
+        .par_iter()
+        .map(|(f, _)| transfer_at(&frames[*f].iter().flat_map(|v| [v.x as f32, v.y as f32, v.z as f32]).collect::<Vec<_>>(), triangles, &obstacles, rays))
+        .collect();
+    let (mut lo, mut hi) = (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY));
+    frames.iter().flatten().for_each(|p| {
+        lo = lo.min(*p);
+        hi = hi.max(*p);
+    });
+    let extent = (hi.x - lo.x).max(hi.z - lo.z).max(1e-9);
+    // Palette: LEVELS greys (index = level), then the background.
+    let background = LEVELS as u8;
+    let mut palette: Vec<u8> = (0..LEVELS).flat_map(|g| [(255 * g / (LEVELS - 1)) as u8; 3]).collect();
+    palette.extend([127, 167, 201]);
+    let (w, h) = (2 * SIZE + 30, SIZE + 10);
+    let mut out = Vec::new();
+    {
+        let fail = |e: gif::EncodingError| Error::Mismatch(format!("transfer.gif: {e}"));
+        let mut encoder = gif::Encoder::new(&mut out, w as u16, h as u16, &palette).map_err(fail)?;
+        encoder.set_repeat(gif::Repeat::Infinite).map_err(fail)?;
+        let delay = ((2.0 * truth.frame_dt_s * 100.0).round() as u16).max(2);
+        let mut order: Vec<usize> = (0..n as usize).collect();
+        for ((f, ao), truth_ao) in played.iter().zip(&cast) {
+            let mut pixels = vec![background; w * h];
+            order.sort_by(|&a, &b| frames[*f][b].y.total_cmp(&frames[*f][a].y));
+            for (ox, values) in [(10usize, truth_ao), (SIZE + 20, ao)] {
+                for &v in &order {
+                    let p = frames[*f][v];
+                    let px = ox as f64 + 5.0 + (SIZE as f64 - 10.0) * (p.x - lo.x) / extent;
+                    let py = 5.0 + (SIZE as f64 - 10.0) * (1.0 - (p.z - lo.z) / extent);
+                    let level = (values[v].clamp(0.0, 1.0) * (LEVELS - 1) as f32).round() as u8;
+                    for dy in -1i64..=1 {
+                        for dx in -1i64..=1 {
+                            let (x, y) = (px.round() as i64 + dx, py.round() as i64 + dy);
+                            if (0..w as i64).contains(&x) && (0..h as i64).contains(&y) {
+                                pixels[y as usize * w + x as usize] = level;
+                            }
+                        }
+                    }
+                }
+            }
+            let mut frame = gif::Frame::from_indexed_pixels(w as u16, h as u16, pixels, None);
+            frame.delay = delay;
+            encoder.write_frame(&frame).map_err(fail)?;
+        }
+    }
+    Ok(out)
+}
+
 impl TransferStudy {
     /// The table, bytes and cost.
     pub fn markdown(&self) -> String {
