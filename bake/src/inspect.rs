@@ -58,5 +58,10 @@ pub fn describe(portrait: &Portrait<'_>) -> String {
         let (_, count) = portrait.continuations(k).expect("validated");
         let _ = writeln!(out, "  force {k}: {count} continuation IRFs");
     }
+    if let Some(t) = portrait.transfer() {
+        let what = if t.channels == 4 { "AO and bent normals" } else { "AO" };
+        let map = if t.order == 2 { "quadratic" } else { "linear" };
+        let _ = writeln!(out, "transfer: {what} per vertex, r_t = {} modes, {map} map from q ({} terms)", t.rank, t.map.len() / t.rank as usize);
+    }
     out
 }
