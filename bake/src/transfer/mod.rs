@@ -30,11 +30,15 @@ pub struct TransferSpec {
     pub max_rank: usize,
     /// Store the bent normal next to AO (4 values per vertex instead of 1).
     pub bent_normal: bool,
+    /// Scripts per regime played through the portrait (seeded apart from the walks, the
+    /// tuning and `quaver eval`) whose states join the candidates: the player shows
+    /// states no stored sample is (a hit's fading mismatch, blends), dense bursts most.
+    pub played_scripts: usize,
 }
 
 impl Default for TransferSpec {
     fn default() -> Self {
-        Self { rays: 128, states: 256, energy_tolerance: 1e-3, max_rank: 12, bent_normal: true }
+        Self { rays: 128, states: 256, energy_tolerance: 1e-3, max_rank: 12, bent_normal: true, played_scripts: 4 }
     }
 }
 
@@ -128,9 +132,39 @@ pub fn positions_at(data: &PortraitData, q: &[f32]) -> Vec<f32> {
         .collect()
 }
 
-/// Ray-casts transfer at states spread over `data`'s library and fits `XFER` to them;
-/// `progress` hears each state cast. `None` when the portrait has no triangles.
-pub fn bake_transfer(data: &PortraitData, obstacles: &[Obstacle], spec: &TransferSpec, progress: &(dyn Fn() + Sync)) -> Option<(TransferData, TransferReport)> {
+/// The reduced states the player shows on `spec.played_scripts` scripts per regime
+/// (every other frame), played through `portrait_bytes` (a portrait of `data`).
+pub fn played_states(scene: &crate::scene::Scene, portrait_bytes: &[u8], spec: &TransferSpec) -> crate::error::Result<Vec<Vec<f32>>> {
+    use crate::error::Error;
+    let portrait = quaver::Portrait::open(portrait_bytes).map_err(|s| Error::player("portrait", s))?;
+    let dt = portrait.meta().sample_dt_s;
+    let seed = scene.sampling.seed ^ 0x0CC1_0000_0000_0000;
+    let mut scripts = crate::eval::scripts(scene, dt as f64, spec.played_scripts, seed);
+    if scene.has_strength_families() {
+        scripts.extend(crate::eval::strength_scripts(scene, dt as f64, spec.played_scripts, seed, crate::eval::StrengthDraw::Inside));
+    }
+    let mut states = Vec::new();
+    for script in &scripts {
+        crate::eval::play(portrait, script, dt, |f, player| {
+            if f % 2 == 0 {
+                states.push(player.reduced_state().to_vec());
+            }
+            Ok(())
+        })?;
+    }
+    Ok(states)
+}
+
+/// Ray-casts transfer at states spread over `data`'s library and `played` (states the
+/// player showed) and fits `XFER` to them; `progress` hears each state cast. `None`
+/// when the portrait has no triangles.
+pub fn bake_transfer(
+    data: &PortraitData,
+    played: &[Vec<f32>],
+    obstacles: &[Obstacle],
+    spec: &TransferSpec,
+    progress: &(dyn Fn() + Sync),
+) -> Option<(TransferData, TransferReport)> {
     if data.triangles.is_empty() {
         return None;
     }
@@ -138,7 +172,13 @@ pub fn bake_transfer(data: &PortraitData, obstacles: &[Obstacle], spec: &Transfe
     let rays = Rays { count: spec.rays.max(1), bent_normal: spec.bent_normal };
     let r = data.reduced_dim;
     let q0 = data.forces[0].rest_q.clone();
-    let candidates: Vec<&[f32]> = data.forces.iter().map(|f| f.rest_q.as_slice()).chain(data.irfs.iter().flat_map(|irf| irf.q.chunks_exact(r))).collect();
+    let candidates: Vec<&[f32]> = data
+        .forces
+        .iter()
+        .map(|f| f.rest_q.as_slice())
+        .chain(data.irfs.iter().flat_map(|irf| irf.q.chunks_exact(r)))
+        .chain(played.iter().map(Vec::as_slice))
+        .collect();
     let chosen = fit::farthest_points(&candidates, data.forces.len(), spec.states.max(data.forces.len() + 1));
     let states: Vec<Vec<f32>> = chosen.iter().map(|&i| candidates[i].to_vec()).collect();
     let cast = |q: &[f32]| {
