@@ -420,7 +420,7 @@ pub unsafe extern "C" fn qv_portrait_basis(p: *const qv_portrait, out: *mut qv_b
 pub unsafe extern "C" fn qv_portrait_transfer(p: *const qv_portrait, out: *mut qv_transfer_layout) -> qv_status {
     // SAFETY: forwarded contract.
     let result = unsafe { portrait(p) }.and_then(|p| {
-        let t = p.transfer().ok_or(if cfg!(feature = "transfer") { Status::QV_ERROR_MISSING_SECTION } else { Status::QV_ERROR_UNSUPPORTED_FEATURE })?;
+        let t = crate::transfer::stored(&p)?;
         // SAFETY: `out` is NULL or writable per the contract.
         unsafe { out_slice(out, 1, 1) }?[0] =
             qv_transfer_layout { rest: t.rest.as_ptr(), basis: t.basis.as_ptr(), channels: t.channels, rank: t.rank, vertex_count: p.meta().vertex_count };
@@ -857,11 +857,7 @@ pub unsafe extern "C" fn qv_player_transfer(player: *const qv_player, first_vert
     // SAFETY: forwarded contract.
     let result = unsafe { player_parts(player) }.and_then(|(memory, buffer)| {
         let q = reduced_state(memory, buffer)?;
-        let t = memory.portrait.transfer().ok_or(if cfg!(feature = "transfer") {
-            Status::QV_ERROR_MISSING_SECTION
-        } else {
-            Status::QV_ERROR_UNSUPPORTED_FEATURE
-        })?;
+        let t = crate::transfer::stored(&memory.portrait)?;
         let count = (vertex_count as usize).checked_mul(t.channels as usize).ok_or(Status::QV_ERROR_OUT_OF_RANGE)?;
         // SAFETY: `out` is NULL or writable for `out_len` floats per the contract.
         let out = unsafe { out_slice(out, out_len, count) }?;
@@ -889,9 +885,7 @@ pub unsafe extern "C" fn qv_player_ambient_occlusion(
     // SAFETY: forwarded contract.
     let result = unsafe { player_parts(player) }.and_then(|(memory, buffer)| {
         let q = reduced_state(memory, buffer)?;
-        if memory.portrait.transfer().is_none() {
-            return Err(if cfg!(feature = "transfer") { Status::QV_ERROR_MISSING_SECTION } else { Status::QV_ERROR_UNSUPPORTED_FEATURE });
-        }
+        crate::transfer::stored(&memory.portrait)?;
         // SAFETY: `out` is NULL or writable for `out_len` floats per the contract.
         let out = unsafe { out_slice(out, out_len, vertex_count as usize) }?;
         crate::transfer::transfer(&memory.portrait, q, first_vertex, vertex_count, crate::transfer::Channels::AmbientOcclusion, out)
@@ -910,11 +904,7 @@ pub unsafe extern "C" fn qv_player_transfer_coordinates(player: *const qv_player
     // SAFETY: forwarded contract.
     let result = unsafe { player_parts(player) }.and_then(|(memory, buffer)| {
         let q = reduced_state(memory, buffer)?;
-        let t = memory.portrait.transfer().ok_or(if cfg!(feature = "transfer") {
-            Status::QV_ERROR_MISSING_SECTION
-        } else {
-            Status::QV_ERROR_UNSUPPORTED_FEATURE
-        })?;
+        let t = crate::transfer::stored(&memory.portrait)?;
         // SAFETY: `out` is NULL or writable for `out_len` floats per the contract.
         let out = unsafe { out_slice(out, out_len, t.rank as usize) }?;
         out.copy_from_slice(&crate::transfer::coordinates(&t, q)[..t.rank as usize]);

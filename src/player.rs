@@ -468,10 +468,7 @@ impl<'p, 'b> Player<'p, 'b> {
     /// The transfer coordinates c at the current state (`rank` floats, for a shader
     /// that reads the transfer basis itself).
     pub fn transfer_coordinates(&self, out: &mut [f32]) -> QvResult<()> {
-        if !cfg!(feature = "transfer") {
-            return Err(Status::QV_ERROR_UNSUPPORTED_FEATURE);
-        }
-        let t = self.portrait.transfer().ok_or(Status::QV_ERROR_MISSING_SECTION)?;
+        let t = crate::transfer::stored(&self.portrait)?;
         let out = out.get_mut(..t.rank as usize).ok_or(Status::QV_ERROR_BUFFER_TOO_SMALL)?;
         out.copy_from_slice(&crate::transfer::coordinates(&t, self.reduced_state())[..t.rank as usize]);
         Ok(())

@@ -5,6 +5,15 @@ use crate::sections::transfer::{Transfer, MAX_RANK};
 use crate::sections::{in_range, Portrait};
 use crate::status::{QvResult, Status};
 
+/// The portrait's transfer, or why there is none: the section missing, or the player
+/// built without `transfer`.
+pub fn stored<'a>(portrait: &Portrait<'a>) -> QvResult<Transfer<'a>> {
+    if !cfg!(feature = "transfer") {
+        return Err(Status::QV_ERROR_UNSUPPORTED_FEATURE);
+    }
+    portrait.transfer().ok_or(Status::QV_ERROR_MISSING_SECTION)
+}
+
 /// Most terms a map may have: r ≤ 1024 linear ones, or 64 + 64·65/2 quadratic ones.
 const MAX_FEATURES: usize = 2144;
 
@@ -98,10 +107,7 @@ fn tile(rest: &[f32], columns: &[f32], stride: usize, start: usize, c: &[f32], o
 /// Transfer of vertices `first .. first + count` at reduced state `q` into `out`,
 /// per vertex the `channels` asked for; `out` is untouched on error.
 pub fn transfer(portrait: &Portrait<'_>, q: &[f32], first: u32, count: u32, channels: Channels, out: &mut [f32]) -> QvResult<()> {
-    if !cfg!(feature = "transfer") {
-        return Err(Status::QV_ERROR_UNSUPPORTED_FEATURE);
-    }
-    let t = portrait.transfer().ok_or(Status::QV_ERROR_MISSING_SECTION)?;
+    let t = stored(portrait)?;
     let v = portrait.meta().vertex_count;
     if !in_range(first, count, v) {
         return Err(Status::QV_ERROR_OUT_OF_RANGE);
