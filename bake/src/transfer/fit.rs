@@ -77,7 +77,7 @@ pub fn fit(
         .iter()
         .map(|&order| {
             let model = model(q0, rest, states, fields, &train, rest_states, channels, order, spec);
-            (order, errors(&model, states, fields, &test, rest))
+            (order, errors(&model, states, fields, &test))
         })
         .collect();
     let (order, held_out) = scored.iter().min_by(|a, b| a.1.ao_mean.total_cmp(&b.1.ao_mean)).cloned().unwrap_or((1, Errors::default()));
@@ -202,7 +202,8 @@ struct Errors {
     bent_deg: f64,
 }
 
-fn errors(model: &TransferData, states: &[Vec<f32>], fields: &[Vec<f32>], test: &[usize], _rest: &[f32]) -> Errors {
+/// AO and bent-normal errors of `model` on the `test` states against their ray casts.
+fn errors(model: &TransferData, states: &[Vec<f32>], fields: &[Vec<f32>], test: &[usize]) -> Errors {
     let ch = model.channels;
     let mut ao: Vec<f64> = Vec::new();
     let (mut angle, mut angles) = (0.0f64, 0usize);
