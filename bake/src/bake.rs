@@ -376,7 +376,7 @@ pub fn bake_setup<S: Simulator>(scene: &Scene, scene_text: &str, setup: Setup<S>
     report.lambda_per_s = data.lambda_per_s;
     if options_for(scene.output.encoding()).choice(quaver::sections::transfer::TAG) != Choice::Off {
         spin.finish_and_clear();
-        let casting = bar(options.quiet, scene.transfer.states as u64 + 1, "transfer: ray casts at states across the library");
+        let casting = bar(options.quiet, scene.transfer.states as u64, "transfer: ray casts at states across the library");
         let trial = [triangles::TAG, bounds::TAG, normal_basis::TAG].into_iter().fold(options_for(scene.output.encoding()), PackOptions::without);
         let played = crate::transfer::played_states(scene, &AlignedBytes::new(&pack::write(&data, &trial)?), &scene.transfer)?;
         let (transfer, transfer_report) = crate::transfer::bake_transfer(&data, &played, &scene.obstacle_shapes(), &scene.transfer, &|| casting.inc(1))

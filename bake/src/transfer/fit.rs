@@ -73,16 +73,18 @@ pub fn fit(
     let all: Vec<usize> = (0..states.len()).collect();
     let (train, test): (Vec<usize>, Vec<usize>) = all.iter().partition(|&&s| s < rest_states || s % 8 != 7);
     let orders: Vec<usize> = [1, 2].into_iter().filter(|&o| o == 1 || train.len() >= 2 * feature_count(r, o)).collect();
+    // One reduction of the training fields serves every order tried.
+    let reduced = reduce(rest, fields, &train, spec);
     let scored: Vec<(usize, Errors)> = orders
         .iter()
         .map(|&order| {
-            let model = model(q0, rest, states, fields, &train, rest_states, channels, order, spec);
+            let model = model(&reduced, q0, rest, states, &train, rest_states, channels, order);
             (order, errors(&model, states, fields, &test))
         })
         .collect();
     let (order, held_out) = scored.iter().min_by(|a, b| a.1.ao_mean.total_cmp(&b.1.ao_mean)).cloned().unwrap_or((1, Errors::default()));
     let other = scored.iter().find(|(o, _)| *o != order).map_or(f64::NAN, |(_, e)| e.ao_mean);
-    let transfer = model(q0, rest, states, fields, &all, rest_states, channels, order, spec);
+    let transfer = model(&reduce(rest, fields, &all, spec), q0, rest, states, &all, rest_states, channels, order);
     let captured = transfer_captured(&transfer, rest, fields);
     let variation = {
         let (sum, n) = fields
@@ -126,18 +128,15 @@ fn transfer_captured(t: &TransferData, rest: &[f32], fields: &[Vec<f32>]) -> f64
     }
 }
 
-#[allow(clippy::too_many_arguments)]
-fn model(
-    q0: &[f32],
-    rest: &[f32],
-    states: &[Vec<f32>],
-    fields: &[Vec<f32>],
-    use_states: &[usize],
-    rest_states: usize,
-    channels: usize,
-    order: usize,
-    spec: &TransferSpec,
-) -> TransferData {
+/// The transfer basis of the fields at `use_states` about `rest`: `rank` modes
+/// [vertex·channel][rank] and each used state's coordinates in them.
+struct Reduced {
+    rank: usize,
+    basis: Vec<f32>,
+    coords: Vec<Vec<f64>>,
+}
+
+fn reduce(rest: &[f32], fields: &[Vec<f32>], use_states: &[usize], spec: &TransferSpec) -> Reduced {
     let n = rest.len();
     let m = use_states.len();
     let column = |s: usize| -> Vec<f64> { fields[s].iter().zip(rest).map(|(a, b)| (*a - *b) as f64).collect() };
@@ -168,7 +167,24 @@ fn model(
             cell[j] = (columns.iter().zip(v).map(|(c, w)| c[i] * w).sum::<f64>() / sigma) as f32;
         }
     }
-    let coords = |a: usize| -> Vec<f64> { picked.iter().map(|(sigma, v)| sigma * v[a]).chain(std::iter::repeat(0.0)).take(rank).collect() };
+    let coords = (0..m).map(|a| picked.iter().map(|(sigma, v)| sigma * v[a]).chain(std::iter::repeat(0.0)).take(rank).collect()).collect();
+    Reduced { rank, basis, coords }
+}
+
+/// `XFER` from a reduction of the fields at `use_states`: the map of `order` fitted to
+/// their coordinates.
+#[allow(clippy::too_many_arguments)]
+fn model(
+    reduced: &Reduced,
+    q0: &[f32],
+    rest: &[f32],
+    states: &[Vec<f32>],
+    use_states: &[usize],
+    rest_states: usize,
+    channels: usize,
+    order: usize,
+) -> TransferData {
+    let (n, m, rank, basis) = (rest.len(), use_states.len(), reduced.rank, &reduced.basis);
     // Ridge least squares c ≈ W φ on scaled features, rest states weighted up.
     let f = feature_count(q0.len(), order);
     let phis: Vec<Vec<f64>> = use_states.iter().map(|&s| features(&states[s], q0, order)).collect();
@@ -180,7 +196,7 @@ fn model(
         let weight = if s < rest_states { REST_WEIGHT } else { 1.0 };
         let x = DVector::from_iterator(f, phi.iter().zip(&scale).map(|(p, s)| p / s));
         a += weight * &x * x.transpose();
-        b += weight * &x * DVector::from_vec(coords(row)).transpose();
+        b += weight * &x * DVector::from_vec(reduced.coords[row].clone()).transpose();
     }
     let ridge = 1e-6 * a.trace().max(1e-300) / f as f64;
     a += DMatrix::identity(f, f) * ridge;

@@ -186,8 +186,9 @@ pub fn bake_transfer(
         progress();
         fields
     };
-    let rest = cast(&q0);
     let fields: Vec<Vec<f32>> = states.par_iter().map(|q| cast(q)).collect();
+    // The first state chosen is force 0's rest state, q0 itself.
+    let rest = fields[0].clone();
     let rest_states = data.forces.len();
     let (transfer, mut report) = fit::fit(&q0, &rest, &states, &fields, rest_states, rays.channels(), spec);
     report.rays = rays.count;
