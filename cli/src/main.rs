@@ -10,6 +10,7 @@ use quaver_bake::bake::BakeOptions;
 use quaver_bake::error::{self, Error};
 use quaver_bake::eval;
 use quaver_bake::scene::Scene;
+use quaver_cli::view;
 
 #[derive(Parser)]
 #[command(name = "quaver", version, about = "Bake, inspect and evaluate quaver portraits")]
@@ -57,6 +58,30 @@ enum Command {
     },
     /// Show a portrait's sections and their bytes, counts and parameters.
     Inspect { portrait: PathBuf },
+    /// Play a portrait in the browser: a page on 127.0.0.1 that hits it and draws it
+    /// through the real player (or, with --record, a scripted run written as PNGs).
+    View {
+        portrait: PathBuf,
+        #[arg(long, default_value_t = 8642)]
+        port: u16,
+        /// Listen on another interface than 127.0.0.1 (anyone who reaches it can connect).
+        #[arg(long, default_value = "127.0.0.1")]
+        host: String,
+        /// Open the page in the default browser.
+        #[arg(long)]
+        open: bool,
+        /// The scene, for its obstacles (default: PORTRAIT with .toml, when it exists).
+        #[arg(long)]
+        scene: Option<PathBuf>,
+        /// Page connections served at once.
+        #[arg(long, default_value_t = 8)]
+        max_connections: usize,
+        /// Play this script of hits in a headless Chromium and write frames to --out.
+        #[arg(long)]
+        record: Option<PathBuf>,
+        #[arg(long, default_value = "quaver-record")]
+        out: PathBuf,
+    },
     /// Build the built-in demo portrait into DIR, play it back and summarise.
     Demo {
         #[arg(long, default_value = "quaver-demo")]
@@ -71,6 +96,14 @@ fn main() -> ExitCode {
         Command::Eval { scene, portrait, out, scripts, sweep, stress } => eval(&scene, &portrait, &out, scripts, sweep, stress),
         Command::Stability { out } => stability(&out),
         Command::Inspect { portrait } => inspect(&portrait),
+        Command::View { portrait, port, host, open, scene, max_connections, record, out } => {
+            let options = view::Options { host, port, max_connections, ..view::Options::default() };
+            match record {
+                Some(script) => view::record::record(&portrait, scene.as_deref(), &script, &out, &mut |line| println!("{line}"))
+                    .map(|frames| println!("wrote {frames} frames to {}", out.display())),
+                None => serve(&portrait, scene.as_deref(), options, open),
+            }
+        }
         Command::Demo { out } => demo(&out),
     };
     match result {
@@ -126,6 +159,34 @@ fn inspect(path: &Path) -> Result<(), Error> {
     let portrait = Portrait::open(&bytes).map_err(|s| Error::player(path.display().to_string(), s))?;
     print!("{}", quaver_bake::inspect::describe(&portrait));
     Ok(())
+}
+
+fn serve(portrait: &Path, scene: Option<&Path>, options: view::Options, open: bool) -> Result<(), Error> {
+    if !matches!(options.host.as_str(), "127.0.0.1" | "localhost" | "::1") {
+        eprintln!("warning: serving on {}: anyone who can reach it can open the page and play the portrait", options.host);
+    }
+    let server = view::Server::bind(portrait, scene, options)?;
+    let url = format!("http://{}/", server.local_addr());
+    println!("quaver view: {} at {url} (Ctrl-C stops)", portrait.display());
+    if open {
+        open_browser(&url);
+    }
+    server.run();
+    Ok(())
+}
+
+/// The platform's "open this URL" command; failing to start it is only a warning.
+fn open_browser(url: &str) {
+    let (program, args): (&str, Vec<&str>) = if cfg!(target_os = "macos") {
+        ("open", vec![url])
+    } else if cfg!(windows) {
+        ("cmd", vec!["/C", "start", "", url])
+    } else {
+        ("xdg-open", vec![url])
+    };
+    if let Err(e) = std::process::Command::new(program).args(args).spawn() {
+        eprintln!("warning: could not open a browser ({program}: {e}); open {url} yourself");
+    }
 }
 
 fn demo(out: &Path) -> Result<(), Error> {
