@@ -287,6 +287,24 @@ fn shaders_validate_and_bind_the_layout_qv_portrait_basis_describes() {
                 .arg(work.join(format!("{entry}.spv")))
                 .arg(dir.join("quaver.hlsl")));
         }
+        // The GLSL ES 3.00 library (WebGL2; what `quaver view` draws through) compiles
+        // under glslang's ES front end, with and without its options, in a vertex
+        // shader that calls every function.
+        let es3 = std::fs::read_to_string(dir.join("quaver.es3.glsl")).unwrap();
+        for (name, defines) in [
+            ("es3", ""),
+            ("es3-normals-transfer", "#define QUAVER_NORMALS 1\n#define QUAVER_TRANSFER 1\n#define QUAVER_TRANSFER_RANK 5\n#define QUAVER_VERTEX_COUNT 100\n"),
+        ] {
+            let mut main = String::from("in vec3 rest;\nvoid main() {\n    vec3 p = quaver_position(gl_VertexID, rest);\n");
+            if !defines.is_empty() {
+                main += "    p += quaver_normal(gl_VertexID, rest) * quaver_ambient_occlusion(gl_VertexID, 0.5);\n";
+            }
+            main += "    gl_Position = vec4(p, 1.0);\n}\n";
+            let source = format!("#version 300 es\nprecision highp float;\nprecision highp int;\n#define QUAVER_R 7\n{defines}{es3}\n{main}");
+            let path = work.join(format!("{name}.vert"));
+            std::fs::write(&path, source).unwrap();
+            run(Command::new("glslangValidator").arg(&path));
+        }
     }
     for needle in [
         "float quaver_element(uint v, uint i, uint a)",

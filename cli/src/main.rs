@@ -99,8 +99,10 @@ fn main() -> ExitCode {
         Command::View { portrait, port, host, open, scene, max_connections, record, out } => {
             let options = view::Options { host, port, max_connections, ..view::Options::default() };
             match record {
-                Some(script) => view::record::record(&portrait, scene.as_deref(), &script, &out, &mut |line| println!("{line}"))
-                    .map(|frames| println!("wrote {frames} frames to {}", out.display())),
+                Some(script) => view::record::record(&portrait, scene.as_deref(), &script, &out, &mut |line| println!("{line}")).map(|r| {
+                    println!("wrote {} frames to {}", r.frames, out.display());
+                    println!("page draw (reconstruction on the GPU, shading, waited for): {:.2} ms per frame, mean of 30", r.draw_ms);
+                }),
                 None => serve(&portrait, scene.as_deref(), options, open),
             }
         }

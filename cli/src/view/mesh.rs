@@ -88,6 +88,7 @@ pub(crate) fn describe(p: &Portrait<'_>, scene: Option<&Scene>, options: &Option
         "extent": { "min": lo, "max": hi },
         "excitations": (0..m.excitation_count).map(|e| excitation(p, e)).collect::<Vec<_>>(),
         "obstacles": scene.map(obstacles).unwrap_or_default(),
+        "up": up(scene),
         "layout": blob.layout,
     });
     (meta.to_string(), blob.bytes)
@@ -112,7 +113,10 @@ fn excitation(p: &Portrait<'_>, e: u32) -> Value {
     let name = p.name(e).map(str::to_string).unwrap_or_else(|| format!("excitation {e}"));
     let range = p.strength_range(e);
     let point = ex.and_then(|ex| hit_point(p, ex.irf_first));
-    json!({ "index": e, "name": name, "force": ex.map(|x| x.force), "strengths": range.map(|(a, b)| [a, b]), "point": point })
+    // Members of a strength family play through their head's excite_scaled.
+    let family = p.strength_of(e).map_or(e, |(family, _)| family);
+    let strengths = range.filter(|(a, b)| a < b).map(|(a, b)| [a, b]);
+    json!({ "index": e, "name": name, "force": ex.map(|x| x.force), "family": family, "strengths": strengths, "point": point })
 }
 
 fn hit_point(p: &Portrait<'_>, j: u32) -> Option<[f32; 3]> {
@@ -137,6 +141,17 @@ fn hit_point(p: &Portrait<'_>, j: u32) -> Option<[f32; 3]> {
         }
     }
     (weight > 0.0).then(|| sum.map(|s| (s / weight) as f32))
+}
+
+/// Against gravity; the baker's default gravity is −z, so z is up without a scene.
+fn up(scene: Option<&Scene>) -> [f64; 3] {
+    let g = scene.map_or([0.0, 0.0, -1.0], |s| s.simulation.gravity_m_s2);
+    let norm = (g[0] * g[0] + g[1] * g[1] + g[2] * g[2]).sqrt();
+    if norm > 0.0 {
+        g.map(|x| -x / norm)
+    } else {
+        [0.0, 0.0, 1.0]
+    }
 }
 
 fn obstacles(scene: &Scene) -> Vec<Value> {

@@ -61,9 +61,15 @@ fn one() -> f32 {
     1.0
 }
 
-/// Records `script_path` played on `portrait` into `out/frame-NNNN.png`; returns the
-/// number of frames written.
-pub fn record(portrait: &Path, scene: Option<&Path>, script_path: &Path, out: &Path, log: &mut dyn FnMut(&str)) -> Result<usize, Error> {
+/// What a recording wrote and measured.
+pub struct Recording {
+    pub frames: usize,
+    /// The page's draw (GPU reconstruction and shading, waited for), ms per frame.
+    pub draw_ms: f64,
+}
+
+/// Records `script_path` played on `portrait` into `out/frame-NNNN.png`.
+pub fn record(portrait: &Path, scene: Option<&Path>, script_path: &Path, out: &Path, log: &mut dyn FnMut(&str)) -> Result<Recording, Error> {
     let text = String::from_utf8_lossy(&error::read(script_path)?).into_owned();
     let bad = |message: String| Error::Scene { path: script_path.to_path_buf(), message };
     let script: Script = toml::from_str(&text).map_err(|e| bad(e.to_string()))?;
@@ -113,7 +119,8 @@ pub fn record(portrait: &Path, scene: Option<&Path>, script_path: &Path, out: &P
             log(&format!("record: frame {frame}/{frames} (t = {played:.2} s)"));
         }
     }
-    Ok(frames)
+    let draw_ms = chrome.eval("window.quaver.timeDraw(30)").map_err(fail)?.as_f64().unwrap_or(f64::NAN);
+    Ok(Recording { frames, draw_ms })
 }
 
 fn next_hit(hits: &[(u64, u32, f32)], tick: u64) -> Option<u64> {

@@ -59,7 +59,7 @@ const uniforms = {
   quaver_basis: { value: dataTexture(slice('basis', f32), meta.basis_rows, THREE.RGBAFormat) },
   quaver_q: { value: q4 },
   use_ao: { value: 1.0 },
-  light_dir: { value: new THREE.Vector3(0.4, 0.9, 0.5).normalize() },
+  light_dir: { value: new THREE.Vector3(...meta.up).multiplyScalar(0.9).add(new THREE.Vector3(0.4, 0.3, 0.5)).normalize() },
 };
 if (meta.normals) {
   defines.QUAVER_NORMALS = 1;
@@ -143,8 +143,14 @@ const lo = new THREE.Vector3(...meta.extent.min);
 const hi = new THREE.Vector3(...meta.extent.max);
 const center = lo.clone().add(hi).multiplyScalar(0.5);
 const size = Math.max(hi.clone().sub(lo).length(), 1e-3);
+const up = new THREE.Vector3(...meta.up);
+// A side and a front perpendicular to up, for the camera and the default floor.
+const side = Math.abs(up.x) < 0.9 ? new THREE.Vector3(1, 0, 0) : new THREE.Vector3(0, 1, 0);
+side.sub(up.clone().multiplyScalar(side.dot(up))).normalize();
+const front = new THREE.Vector3().crossVectors(up, side);
 const camera = new THREE.PerspectiveCamera(40, 1, size * 0.01, size * 100);
-camera.position.copy(center).add(new THREE.Vector3(0.9, 0.55, 1.3).multiplyScalar(size * 1.3));
+camera.up.copy(up);
+camera.position.copy(center).add(side.clone().multiplyScalar(0.8).add(front.clone().multiplyScalar(-1.4)).add(up.clone().multiplyScalar(0.6)).multiplyScalar(size * 1.3));
 const controls = new OrbitControls(camera, renderer.domElement);
 controls.target.copy(center);
 controls.update();
@@ -168,7 +174,11 @@ for (const o of meta.obstacles) {
 if (floors.length === 0) {
   // No floor in the scene: a grid under the body at rest, for scale.
   const grid = new THREE.GridHelper(size * 4, 40, 0x8a96a3, gridColor);
-  grid.position.set(center.x, lo.y - size * 0.02, center.z);
+  grid.quaternion.setFromUnitVectors(new THREE.Vector3(0, 1, 0), up);
+  // Through the lowest rest vertex along up.
+  let low = Infinity;
+  for (let v = 0; v < V; v++) low = Math.min(low, rest[3 * v] * up.x + rest[3 * v + 1] * up.y + rest[3 * v + 2] * up.z);
+  grid.position.copy(center).add(up.clone().multiplyScalar(low - center.dot(up) - size * 0.02));
   scene.add(grid);
 }
 const box = new THREE.Box3();
@@ -202,15 +212,17 @@ socket.onmessage = (e) => {
 // --- Controls ------------------------------------------------------------------------
 const strength = () => parseFloat($('strength').value);
 const hit = (e) => send({ hit: e, strength: strength() });
-for (const ex of meta.excitations) {
+// One button per palette entry; the extra strengths of a family play through its head.
+const palette = meta.excitations.filter((e) => e.family === e.index);
+for (const [k, ex] of palette.entries()) {
   const b = document.createElement('button');
-  b.textContent = ex.index < 9 ? `${ex.index + 1} ${ex.name}` : ex.name;
+  b.textContent = k < 9 ? `${k + 1} ${ex.name}` : ex.name;
   b.dataset.excitation = ex.index;
   b.onclick = () => hit(ex.index);
   $('excitations').appendChild(b);
 }
-const ranges = meta.excitations.filter((e) => e.strengths).map((e) => `${e.name} ${e.strengths[0]}–${e.strengths[1]}`);
-$('strength-range').textContent = ranges.length ? `(baked: ${ranges.join(', ')})` : '(no strengths baked: plays 1)';
+const ranges = palette.filter((e) => e.strengths).map((e) => `${e.name} ${e.strengths[0]}–${e.strengths[1]}`);
+$('strength-range').textContent = ranges.length ? `(baked: ${ranges.join(', ')}; others play 1)` : '(no strengths baked: plays 1)';
 $('strength').oninput = () => ($('strength-value').textContent = strength().toFixed(2));
 let paused = false;
 const setPaused = (p) => {
@@ -248,7 +260,7 @@ $('png').onclick = () => {
 };
 window.addEventListener('keydown', (e) => {
   const k = parseInt(e.key, 10);
-  if (k >= 1 && k <= 9 && k <= meta.excitations.length) hit(k - 1);
+  if (k >= 1 && k <= 9 && k <= palette.length) hit(palette[k - 1].index);
   if (e.key === ' ') { setPaused(!paused); e.preventDefault(); }
 });
 
@@ -282,7 +294,7 @@ renderer.domElement.addEventListener('pointerup', (e) => {
   if (!first) return;
   const at = new THREE.Vector3().fromArray(rest, 3 * first.face.a);
   let best = null, bestD = Infinity;
-  for (const ex of meta.excitations) {
+  for (const ex of palette) {
     if (!ex.point) continue;
     const d = at.distanceTo(new THREE.Vector3(...ex.point));
     if (d < bestD) { best = ex; bestD = d; }
@@ -311,6 +323,17 @@ function draw() {
   overlay();
 }
 hooks.draw = draw;
+// Milliseconds per frame drawn and waited for (a one-pixel read-back), mean of n.
+hooks.timeDraw = (n) => {
+  const gl = renderer.getContext();
+  const pixel = new Uint8Array(4);
+  const start = performance.now();
+  for (let i = 0; i < n; i++) {
+    renderer.render(scene, camera);
+    gl.readPixels(0, 0, 1, 1, gl.RGBA, gl.UNSIGNED_BYTE, pixel);
+  }
+  return (performance.now() - start) / n;
+};
 hooks.hit = hit;
 hooks.send = send;
 function loop(now) {
