@@ -166,6 +166,16 @@ fn the_page_plays_the_portrait_through_the_real_player() {
     assert_eq!(shown.iter().map(|x| x.to_bits()).collect::<Vec<_>>(), expected.iter().map(|x| x.to_bits()).collect::<Vec<_>>());
     assert!(expected.iter().any(|&x| x != 0.0), "the hit left q at rest");
 
+    // A click on the body at rest fires the excitation whose hit region is there.
+    browser.click_selector("#reset").unwrap();
+    browser.wait_for("window.quaver.frame.at_rest", Duration::from_secs(10)).unwrap();
+    let point = &meta["excitations"][0]["point"];
+    assert!(point.is_array(), "the tip has no hit point: {meta}");
+    let at = browser.eval(&format!("window.quaver.screenOf({point})")).unwrap();
+    browser.click(at[0].as_f64().unwrap(), at[1].as_f64().unwrap()).unwrap();
+    let picked = browser.wait_for("window.quaver.frame.hits === 2 && !window.quaver.frame.at_rest", Duration::from_secs(10));
+    assert!(picked.is_ok(), "{picked:?} clicking at {at}: {}", browser.eval("JSON.stringify(window.quaver.lastPick)").unwrap());
+
     // Bad messages close their own connection with a reason; the page plays on.
     let ws_url = format!("ws://{}/ws", server.addr);
     for (message, reason) in [

@@ -105,9 +105,9 @@ fn extent(rest: &[f32]) -> ([f32; 3], [f32; 3]) {
     (lo, hi)
 }
 
-/// Name, force, strength range and where on the body it strikes: the rest positions
-/// weighted by the fourth power of how far each vertex moves over the first samples of
-/// the excitation's first IRF (the hit region moves first and most).
+/// Name, force, strength range and where on the body it strikes: the positions in the
+/// start state of the excitation's first IRF weighted by the fourth power of how far each
+/// vertex moves over its first samples (the hit region moves first and most).
 fn excitation(p: &Portrait<'_>, e: u32) -> Value {
     let ex = p.excitation(e);
     let name = p.name(e).map(str::to_string).unwrap_or_else(|| format!("excitation {e}"));
@@ -137,7 +137,9 @@ fn hit_point(p: &Portrait<'_>, j: u32) -> Option<[f32; 3]> {
         let w = d2 * d2;
         weight += w;
         for axis in 0..3 {
-            sum[axis] += w * rest[axis] as f64;
+            // Where the vertex is in the IRF's start state (a body at rest sags under its load).
+            let start: f64 = (0..r).map(|i| a[i] as f64 * p.basis_value(vertex, i, axis).unwrap_or(0.0) as f64).sum();
+            sum[axis] += w * (rest[axis] as f64 + start);
         }
     }
     (weight > 0.0).then(|| sum.map(|s| (s / weight) as f32))

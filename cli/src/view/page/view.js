@@ -275,6 +275,7 @@ const pickMesh = new THREE.Mesh(pickGeometry, new THREE.MeshBasicMaterial({ side
 let down = null;
 renderer.domElement.addEventListener('pointerdown', (e) => (down = [e.clientX, e.clientY]));
 renderer.domElement.addEventListener('pointerup', (e) => {
+  hooks.lastPick = { x: e.clientX, y: e.clientY, down };
   if (!down || Math.hypot(e.clientX - down[0], e.clientY - down[1]) > 4 || meta.triangle_count === 0) return;
   const q = hooks.frame ? hooks.frame.q : [];
   for (let v = 0; v < V; v++) {
@@ -291,8 +292,9 @@ renderer.domElement.addEventListener('pointerup', (e) => {
   const ray = new THREE.Raycaster();
   ray.setFromCamera(ndc, camera);
   const [first] = ray.intersectObject(pickMesh);
+  hooks.lastPick.face = first ? first.face.a : null;
   if (!first) return;
-  const at = new THREE.Vector3().fromArray(rest, 3 * first.face.a);
+  const at = first.point;
   let best = null, bestD = Infinity;
   for (const ex of palette) {
     if (!ex.point) continue;
@@ -323,6 +325,12 @@ function draw() {
   overlay();
 }
 hooks.draw = draw;
+// Page coordinates of a world point (tests click on the body through it).
+hooks.screenOf = (p) => {
+  const v = new THREE.Vector3(...p).project(camera);
+  const rect = renderer.domElement.getBoundingClientRect();
+  return [rect.left + ((v.x + 1) / 2) * rect.width, rect.top + ((1 - v.y) / 2) * rect.height];
+};
 // Milliseconds per frame drawn and waited for (a one-pixel read-back), mean of n.
 hooks.timeDraw = (n) => {
   const gl = renderer.getContext();
