@@ -179,8 +179,9 @@ fn missing(checkpoints: &Checkpoints, runs: &[Run]) -> Vec<String> {
     runs.iter().filter(|&&run| checkpoints.load(run).is_none()).map(|run| run.to_string()).collect()
 }
 
-fn reduce<S>(scene: &Scene, stage: &Stage<S>, checkpoints: &Checkpoints) -> Basis {
-    let runs = runs(scene, &stage.setup, scene.sampling.walks);
+/// The basis of the hits from rest and the first `walks` walks.
+fn reduce<S>(scene: &Scene, stage: &Stage<S>, checkpoints: &Checkpoints, walks: usize) -> Basis {
+    let runs = runs(scene, &stage.setup, walks);
     let snapshots =
         WalkSnapshots { checkpoints, runs: &runs, rest_u: &stage.rest_u, excitation_force: &stage.setup.excitation_force, dimension: stage.mass.len() };
     let max_r = scene.reduction.max_r;
@@ -199,11 +200,15 @@ pub struct Variant {
     pub encoding: Encoding,
     /// Multiplies the baked λ.
     pub lambda_scale: f32,
+    /// Made as a bake of only `walks` walks would make it: the basis reduced from its own
+    /// walks and τ_c, λ tuned on its own library. Otherwise every variant shares the
+    /// basis of all the bake's walks and keeps the rules of thumb.
+    pub as_baked: bool,
 }
 
 /// The sweeps of `quaver eval --sweep`: r, library size, quantisation, λ.
 pub fn standard_variants(scene: &Scene, baked_r: usize) -> Vec<Variant> {
-    let base = Variant { label: String::new(), r: None, walks: scene.sampling.walks, encoding: Encoding::F32, lambda_scale: 1.0 };
+    let base = Variant { label: String::new(), r: None, walks: scene.sampling.walks, encoding: Encoding::F32, lambda_scale: 1.0, as_baked: false };
     let mut out = Vec::new();
     let mut rs: Vec<usize> = [1, 2, 3, 5].into_iter().filter(|&r| r < baked_r).collect();
     rs.push(baked_r);
@@ -241,9 +246,16 @@ pub fn variants<S: Simulator>(scene: &Scene, scene_text: &str, setup: Setup<S>, 
     if !missing.is_empty() {
         return Err(Error::MissingWalks { dir: checkpoints.dir.clone(), walks: missing });
     }
-    let basis = reduce(scene, &stage, &checkpoints);
+    let basis = reduce(scene, &stage, &checkpoints, scene.sampling.walks);
     let mut out = Vec::new();
     for v in variants {
+        let own;
+        let basis = if v.as_baked {
+            own = reduce(scene, &stage, &checkpoints, v.walks.clamp(1, scene.sampling.walks));
+            &own
+        } else {
+            &basis
+        };
         let r = v.r.unwrap_or(basis.rank()).clamp(1, basis.rank());
         let truncated = Basis {
             modes: basis.modes[..r].to_vec(),
@@ -262,11 +274,22 @@ pub fn variants<S: Simulator>(scene: &Scene, scene_text: &str, setup: Setup<S>, 
             &stage.rest_u,
             &mut report,
         );
+        if v.as_baked {
+            let options = scene.output.pack_options(v.encoding);
+            crate::tune::tune_lookup(scene, &stage.setup, &mut data, &options, scene.sampling.tuning_scripts, basis, &stage.mass)?;
+        }
         data.lambda_per_s *= v.lambda_scale;
         let bytes = pack::write(&data, &scene.output.pack_options(v.encoding)).map_err(Error::from);
         out.push((v.clone(), bytes));
     }
     Ok(Sweep { basis, portraits: out })
+}
+
+/// Steps simulated by the hits from rest and the first `walks` walks of the bake whose
+/// checkpoints sit beside `output` (runs without a checkpoint count 0).
+pub fn budget_steps<S>(scene: &Scene, scene_text: &str, setup: &Setup<S>, output: &Path, walks: usize) -> usize {
+    let checkpoints = Checkpoints::new(output, scene_text);
+    runs(scene, setup, walks).into_iter().filter_map(|run| checkpoints.steps(run)).sum()
 }
 
 fn walk_seed(seed: u64, walk: usize) -> u64 {
@@ -356,7 +379,7 @@ pub fn bake_setup<S: Simulator>(scene: &Scene, scene_text: &str, setup: Setup<S>
     // Reduction: mass-weighted PCA of all sampled displacements and the rest states.
     let t2 = Instant::now();
     let spin = spinner(options.quiet, "reduction: mass-weighted PCA of the motion");
-    let basis = reduce(scene, &stage, &checkpoints);
+    let basis = reduce(scene, &stage, &checkpoints, scene.sampling.walks);
     spin.finish_and_clear();
     let (rest_u, mass) = (&stage.rest_u, &stage.mass);
     report.r = basis.rank();

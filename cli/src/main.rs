@@ -50,6 +50,20 @@ enum Command {
         #[arg(long, default_value_t = 10_000_000)]
         stress: u64,
     },
+    /// Error against bake budget: bakes SCENE once at the most walks of --budgets
+    /// (resumable) and scores the portrait each budget makes on the same held-out
+    /// scripts; writes budget.md and budget.svg.
+    Budget {
+        scene: PathBuf,
+        #[arg(long, default_value = "quaver-budget")]
+        out: PathBuf,
+        /// Walk counts, comma-separated.
+        #[arg(long, default_value = "1,2,4,8,16", value_delimiter = ',')]
+        budgets: Vec<usize>,
+        /// Scripts per regime (single, sparse, dense).
+        #[arg(long, default_value_t = 4)]
+        scripts: usize,
+    },
     /// Stability matrix: small variants of the demo scene across stiff and extreme
     /// settings, each baked and evaluated; writes a Markdown table.
     Stability {
@@ -94,6 +108,7 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Bake { scene, out, shard, quiet } => bake(&scene, &out, shard, quiet),
         Command::Eval { scene, portrait, out, scripts, sweep, stress } => eval(&scene, &portrait, &out, scripts, sweep, stress),
+        Command::Budget { scene, out, budgets, scripts } => budget(&scene, &out, &budgets, scripts),
         Command::Stability { out } => stability(&out),
         Command::Inspect { portrait } => inspect(&portrait),
         Command::View { portrait, port, host, open, scene, max_connections, record, out } => {
@@ -141,6 +156,18 @@ fn eval(scene_path: &Path, portrait_path: &Path, out: &Path, scripts: usize, swe
     let (scene, text) = Scene::load(scene_path)?;
     let base = scene_path.parent().unwrap_or(Path::new("."));
     eval::run(&scene, &text, base, portrait_path, out, eval::Options { scripts, sweep, stress }, &mut |line| println!("{line}"))
+}
+
+fn budget(scene_path: &Path, out: &Path, budgets: &[usize], scripts: usize) -> Result<(), Error> {
+    let (scene, text) = Scene::load(scene_path)?;
+    let base = scene_path.parent().unwrap_or(Path::new("."));
+    let points = eval::budget::run(&scene, &text, base, out, budgets, scripts, &mut |line| println!("{line}"))?;
+    let table = eval::budget::markdown(&points);
+    print!("{table}");
+    error::write(&out.join("budget.md"), &table)?;
+    error::write(&out.join("budget.svg"), eval::budget::svg(&points))?;
+    println!("wrote {}/budget.md, budget.svg", out.display());
+    Ok(())
 }
 
 fn stability(out: &Path) -> Result<(), Error> {

@@ -10,6 +10,7 @@
 //! studies.
 
 pub mod baselines;
+pub mod budget;
 pub mod lookup;
 pub mod normals;
 pub mod playback;

@@ -22,7 +22,11 @@ pub(crate) fn read_request(stream: &TcpStream) -> Result<Request, String> {
     stream.set_read_timeout(Some(Duration::from_secs(10))).map_err(|e| e.to_string())?;
     let mut buf = vec![0u8; MAX_HEAD];
     let mut seen = 0;
+    let deadline = std::time::Instant::now() + Duration::from_secs(10);
     loop {
+        if std::time::Instant::now() > deadline {
+            return Err("no complete request head within 10 s".into());
+        }
         let n = stream.peek(&mut buf).map_err(|e| format!("reading the request: {e}"))?;
         if n == 0 {
             return Err("connection closed before a request".into());

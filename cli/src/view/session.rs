@@ -14,6 +14,8 @@ use super::Shared;
 
 /// Entries of a connection's log before it stops recording (it keeps playing).
 const MAX_EVENTS: usize = 100_000;
+/// Reports of closed connections kept for `/state`, newest last.
+const KEPT_CLOSED: usize = 32;
 /// Single steps one message may ask for.
 const MAX_STEPS: u32 = 600;
 /// Hits per second the hammer may fire.
@@ -123,24 +125,36 @@ pub(crate) fn run(stream: TcpStream, shared: &Shared, id: usize) -> String {
         Ok(ws) => ws,
         Err(e) => return format!("handshake failed: {e}"),
     };
-    let report = SessionReport { id, ..SessionReport::default() };
-    let slot = match shared.reports.lock() {
-        Ok(mut reports) => {
-            reports.push(report);
-            reports.len() - 1
-        }
+    match shared.reports.lock() {
+        Ok(mut reports) => reports.push(SessionReport { id, ..SessionReport::default() }),
         Err(_) => return "the report table is poisoned".into(),
-    };
-    let reason = play(&mut ws, shared, id, slot);
+    }
+    let reason = play(&mut ws, shared, id);
     let _ = ws.close(None);
     let _ = ws.flush();
+    with_report(shared, id, |report| report.closed = Some(reason.clone()));
     if let Ok(mut reports) = shared.reports.lock() {
-        reports[slot].closed = Some(reason.clone());
+        // Forget the oldest closed connections beyond a few.
+        let mut closed = reports.iter().filter(|r| r.closed.is_some()).count();
+        reports.retain(|r| {
+            let forget = r.closed.is_some() && closed > KEPT_CLOSED;
+            closed -= forget as usize;
+            !forget
+        });
     }
     reason
 }
 
-fn play(ws: &mut WebSocket<TcpStream>, shared: &Shared, id: usize, slot: usize) -> String {
+/// Runs `f` on connection `id`'s report.
+fn with_report(shared: &Shared, id: usize, f: impl FnOnce(&mut SessionReport)) {
+    if let Ok(mut reports) = shared.reports.lock() {
+        if let Some(report) = reports.iter_mut().find(|r| r.id == id) {
+            f(report);
+        }
+    }
+}
+
+fn play(ws: &mut WebSocket<TcpStream>, shared: &Shared, id: usize) -> String {
     let portrait = match Portrait::open(&shared.bytes) {
         Ok(p) => p,
         Err(s) => return format!("portrait: {s}"),
@@ -175,7 +189,7 @@ fn play(ws: &mut WebSocket<TcpStream>, shared: &Shared, id: usize, slot: usize) 
                         Ok(c) => c,
                         Err(e) => return format!("malformed message ({e})"),
                     };
-                    if let Err(reason) = apply(&command, &mut player, &mut controls, shared, slot, excitations, dt as f32) {
+                    if let Err(reason) = apply(&command, &mut player, &mut controls, shared, id, excitations, dt as f32) {
                         return reason;
                     }
                 }
@@ -199,12 +213,12 @@ fn play(ws: &mut WebSocket<TcpStream>, shared: &Shared, id: usize, slot: usize) 
         if !controls.paused && controls.hammer_hz > 0.0 && rng.unit() < (controls.hammer_hz as f64) * dt {
             let e = (rng.next_u64() % excitations as u64) as u32;
             let strength = portrait.strength_range(e).map_or(1.0, |(lo, hi)| lo + (hi - lo) * rng.unit() as f32);
-            if let Err(reason) = hit(&mut player, &mut controls, shared, slot, e, strength) {
+            if let Err(reason) = hit(&mut player, &mut controls, shared, id, e, strength) {
                 return reason;
             }
         }
         if !controls.paused {
-            if let Err(reason) = advance(&mut player, &mut controls, shared, slot, dt as f32, 1) {
+            if let Err(reason) = advance(&mut player, &mut controls, shared, id, dt as f32, 1) {
                 return reason;
             }
         }
@@ -234,28 +248,19 @@ fn play(ws: &mut WebSocket<TcpStream>, shared: &Shared, id: usize, slot: usize) 
             played_s: controls.played_s,
         };
         let text = serde_json::to_string(&frame).unwrap_or_default();
-        if let Ok(mut reports) = shared.reports.lock() {
-            let report = &mut reports[slot];
+        with_report(shared, id, |report| {
             report.ticks = ticks;
             report.paused = controls.paused;
             report.q.clear();
             report.q.extend_from_slice(player.reduced_state());
-        }
+        });
         if let Err(e) = ws.send(Message::text(text)) {
             return format!("sending failed ({e})");
         }
     }
 }
 
-fn apply(
-    command: &Command,
-    player: &mut Player<'_, '_>,
-    controls: &mut Controls,
-    shared: &Shared,
-    slot: usize,
-    excitations: u32,
-    dt: f32,
-) -> Result<(), String> {
+fn apply(command: &Command, player: &mut Player<'_, '_>, controls: &mut Controls, shared: &Shared, id: usize, excitations: u32, dt: f32) -> Result<(), String> {
     if let Some(paused) = command.pause {
         controls.paused = paused;
     }
@@ -273,13 +278,13 @@ fn apply(
     }
     if command.reset == Some(true) {
         player.reset().map_err(|s| format!("reset: {s}"))?;
-        log(shared, slot, Event::Reset);
+        log(shared, id, Event::Reset);
     }
     if let Some(e) = command.hit {
         if e >= excitations {
             return Err(format!("malformed message (excitation {e}; the portrait has {excitations})"));
         }
-        hit(player, controls, shared, slot, e, command.strength.unwrap_or(1.0))?;
+        hit(player, controls, shared, id, e, command.strength.unwrap_or(1.0))?;
     } else if command.strength.is_some() {
         return Err("malformed message (strength without hit)".into());
     }
@@ -287,12 +292,12 @@ fn apply(
         if steps > MAX_STEPS {
             return Err(format!("malformed message (step {steps} over {MAX_STEPS})"));
         }
-        advance(player, controls, shared, slot, dt, steps)?;
+        advance(player, controls, shared, id, dt, steps)?;
     }
     Ok(())
 }
 
-fn hit(player: &mut Player<'_, '_>, controls: &mut Controls, shared: &Shared, slot: usize, e: u32, strength: f32) -> Result<(), String> {
+fn hit(player: &mut Player<'_, '_>, controls: &mut Controls, shared: &Shared, id: usize, e: u32, strength: f32) -> Result<(), String> {
     let started = Instant::now();
     match player.excite_scaled(e, strength) {
         Ok(()) => {
@@ -303,7 +308,7 @@ fn hit(player: &mut Player<'_, '_>, controls: &mut Controls, shared: &Shared, sl
                 None if strength != 1.0 => format!("strength {strength} played as 1 (no strengths baked for this excitation)"),
                 _ => String::new(),
             };
-            log(shared, slot, Event::Excite { excitation: e, strength });
+            log(shared, id, Event::Excite { excitation: e, strength });
             Ok(())
         }
         // A strength the player refuses is the page's mistake, not the server's.
@@ -311,7 +316,7 @@ fn hit(player: &mut Player<'_, '_>, controls: &mut Controls, shared: &Shared, sl
     }
 }
 
-fn advance(player: &mut Player<'_, '_>, controls: &mut Controls, shared: &Shared, slot: usize, dt: f32, count: u32) -> Result<(), String> {
+fn advance(player: &mut Player<'_, '_>, controls: &mut Controls, shared: &Shared, id: usize, dt: f32, count: u32) -> Result<(), String> {
     let dt = dt * controls.scale;
     let started = Instant::now();
     for _ in 0..count {
@@ -320,13 +325,11 @@ fn advance(player: &mut Player<'_, '_>, controls: &mut Controls, shared: &Shared
     controls.frame_us += started.elapsed().as_secs_f64() * 1e6 / count.max(1) as f64;
     controls.played_s += dt as f64 * count as f64;
     if count > 0 {
-        log(shared, slot, Event::Advance { dt_s: dt, count });
+        log(shared, id, Event::Advance { dt_s: dt, count });
     }
     Ok(())
 }
 
-fn log(shared: &Shared, slot: usize, event: Event) {
-    if let Ok(mut reports) = shared.reports.lock() {
-        reports[slot].log(event);
-    }
+fn log(shared: &Shared, id: usize, event: Event) {
+    with_report(shared, id, |report| report.log(event));
 }

@@ -1,0 +1,181 @@
+//! `quaver budget`: error against bake budget. The scene is baked once at the largest
+//! budget (resumable, like any bake); each smaller budget is the portrait a bake of that
+//! many walks would make — the hits from rest and the first n walks, its own basis, its
+//! own τ_c and λ tuning (no radiance transfer: it does not change the motion) — so every
+//! point is scored on the same held-out scripts without resimulating anything.
+
+use std::path::Path;
+use std::time::Instant;
+
+use super::score::score;
+use super::script::Regime;
+use crate::aligned::AlignedBytes;
+use crate::bake::{bake, variants, BakeOptions, Variant};
+use crate::error::{Error, Result};
+use crate::scene::Scene;
+
+/// One budget: what it cost and how well it plays.
+#[derive(Clone, Debug)]
+pub struct BudgetPoint {
+    pub walks: usize,
+    /// Steps simulated by its runs (hits from rest and walks).
+    pub steps: usize,
+    /// What a bake of this budget takes here: its share of the sampling at the
+    /// measured throughput, plus setup, reduction, tabulation and packing, timed.
+    pub bake_seconds: f64,
+    pub portrait_bytes: usize,
+    pub irfs: usize,
+    /// Mean relative error per regime (single, sparse, dense) and over all scripts.
+    pub errors: [f64; 3],
+    pub mean_error: f64,
+    /// The dense scripts' error over their one-frame-late yardstick.
+    pub dense_over_yardstick: f64,
+}
+
+/// Bakes `scene` at `max(budgets)` walks into `dir/budget.qvp` and scores every budget.
+pub fn run(
+    scene: &Scene,
+    scene_text: &str,
+    base_dir: &Path,
+    dir: &Path,
+    budgets: &[usize],
+    scripts: usize,
+    log: &mut dyn FnMut(&str),
+) -> Result<Vec<BudgetPoint>> {
+    let most = budgets.iter().copied().max().filter(|&m| m > 0).ok_or_else(|| Error::Mismatch("budget: no positive walk counts".into()))?;
+    let mut big = scene.clone();
+    big.sampling.walks = most;
+    // Checkpoints are keyed by the scene text: the budget's own, so a rerun resumes.
+    let text = format!("{scene_text}\n# quaver budget: walks = {most}\n");
+    crate::error::create_dir_all(dir)?;
+    let portrait = dir.join("budget.qvp");
+    log(&format!("budget: baking {most} walks into {} (rerun to resume) ...", portrait.display()));
+    let report = bake(&big, &text, base_dir, &portrait, BakeOptions::default())?;
+    // The sampling throughput of the bake that simulated the walks, kept beside them so
+    // that a resumed budget still knows it.
+    let rate_path = dir.join("budget_throughput.txt");
+    if report.steps_now > 0 && report.seconds_sampling > 0.0 {
+        crate::error::write(&rate_path, format!("{} steps in {} s\n", report.steps_now, report.seconds_sampling))?;
+    }
+    let steps_per_second = std::fs::read_to_string(&rate_path).ok().and_then(|text| {
+        let words: Vec<f64> = text.split_whitespace().filter_map(|w| w.parse().ok()).collect();
+        (words.len() == 2 && words[1] > 0.0).then(|| words[0] / words[1])
+    });
+    match steps_per_second {
+        Some(rate) => log(&format!("budget: sampling throughput {rate:.1} steps/s ({})", rate_path.display())),
+        None => log("budget: every walk was resumed and no throughput was recorded: the points' sampling time is unknown, shown as 0"),
+    }
+    let setup = big.build(base_dir)?;
+    let bytes = AlignedBytes::new(&crate::error::read(&portrait)?);
+    let frame_dt = quaver::Portrait::open(&bytes).map_err(|s| Error::player(portrait.display().to_string(), s))?.meta().sample_dt_s as f64;
+    log(&format!("budget: simulating {scripts} held-out scripts per regime ..."));
+    let truth = super::truth::prepare(&big, &setup, frame_dt, scripts)?;
+    let mut points = Vec::new();
+    let mut sorted: Vec<usize> = budgets.iter().copied().filter(|&w| w > 0).collect();
+    sorted.sort_unstable();
+    sorted.dedup();
+    for walks in sorted {
+        let variant = Variant { label: format!("walks={walks}"), r: None, walks, encoding: big.output.encoding(), lambda_scale: 1.0, as_baked: true };
+        let started = Instant::now();
+        let sweep = variants(&big, &text, setup.clone(), &portrait, std::slice::from_ref(&variant))?;
+        let fixed_seconds = started.elapsed().as_secs_f64();
+        let Some((_, Ok(portrait_bytes))) = sweep.portraits.into_iter().next() else {
+            log(&format!("budget: {walks} walks: skipped (the library lacks an excitation)"));
+            continue;
+        };
+        let steps = crate::bake::budget_steps(&big, &text, &setup, &portrait, walks);
+        let evaluation = score(&truth, &AlignedBytes::new(&portrait_bytes))?;
+        let opened = AlignedBytes::new(&portrait_bytes);
+        let irfs = quaver::Portrait::open(&opened).map(|p| p.meta().irf_count as usize).unwrap_or(0);
+        let dense: Vec<_> = evaluation.results.iter().filter(|r| r.regime == Regime::Dense).collect();
+        let dense_over_yardstick = dense.iter().map(|r| r.relative_error).sum::<f64>() / dense.iter().map(|r| r.yardstick).sum::<f64>().max(1e-12);
+        let point = BudgetPoint {
+            walks,
+            steps,
+            bake_seconds: fixed_seconds + steps_per_second.map_or(0.0, |rate| steps as f64 / rate),
+            portrait_bytes: portrait_bytes.len(),
+            irfs,
+            errors: [Regime::Single, Regime::Sparse, Regime::Dense].map(|r| evaluation.regime_error(r)),
+            mean_error: evaluation.mean_error(),
+            dense_over_yardstick,
+        };
+        log(&format!("budget: {}", row(&point)));
+        points.push(point);
+    }
+    Ok(points)
+}
+
+fn row(p: &BudgetPoint) -> String {
+    format!(
+        "| {} | {} | {:.0} | {} | {} | {:.2}% | {:.2}% | {:.2}% | {:.2}% | {:.2}× |",
+        p.walks,
+        p.steps,
+        p.bake_seconds,
+        p.irfs,
+        p.portrait_bytes,
+        100.0 * p.errors[0],
+        100.0 * p.errors[1],
+        100.0 * p.errors[2],
+        100.0 * p.mean_error,
+        p.dense_over_yardstick
+    )
+}
+
+pub fn markdown(points: &[BudgetPoint]) -> String {
+    let mut s = String::from("| walks | steps | bake s | IRFs | portrait bytes | single | sparse | dense | mean | dense / yardstick |\n");
+    s += "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |\n";
+    for p in points {
+        s += &row(p);
+        s.push('\n');
+    }
+    s
+}
+
+/// Error per regime against bake time (log scale), one line per regime, the points
+/// labelled with their walks and portrait size.
+pub fn svg(points: &[BudgetPoint]) -> String {
+    let (w, h, left, bottom) = (760.0, 400.0, 70.0, 45.0);
+    let seconds: Vec<f64> = points.iter().map(|p| p.bake_seconds.max(1e-3)).collect();
+    let lo = seconds.iter().copied().fold(f64::INFINITY, f64::min).log10().floor();
+    let hi = seconds.iter().copied().fold(f64::NEG_INFINITY, f64::max).log10().ceil().max(lo + 1.0);
+    let top = points.iter().flat_map(|p| p.errors).filter(|e| e.is_finite()).fold(0.01f64, f64::max) * 1.1;
+    let x = |s: f64| left + (w - left - 120.0) * (s.max(1e-3).log10() - lo) / (hi - lo);
+    let y = |e: f64| (h - bottom) - (h - bottom - 20.0) * (e.min(top) / top);
+    let mut svg = format!("<svg xmlns='http://www.w3.org/2000/svg' width='{w}' height='{h}' font-family='sans-serif' font-size='11'>\n<rect width='100%' height='100%' fill='white'/>\n");
+    svg += &format!(
+        "<line x1='{left}' y1='{b}' x2='{r}' y2='{b}' stroke='black'/><line x1='{left}' y1='20' x2='{left}' y2='{b}' stroke='black'/>\n",
+        b = h - bottom,
+        r = w - 120.0
+    );
+    let mut decade = lo;
+    while decade <= hi {
+        svg += &format!("<text x='{}' y='{}' text-anchor='middle'>{}</text>\n", x(10f64.powf(decade)), h - bottom + 15.0, 10f64.powf(decade));
+        decade += 1.0;
+    }
+    for k in 0..=4 {
+        let e = top * k as f64 / 4.0;
+        svg += &format!("<text x='{}' y='{}' text-anchor='end'>{:.1}%</text>\n", left - 5.0, y(e) + 4.0, 100.0 * e);
+    }
+    svg += &format!("<text x='{}' y='{}' text-anchor='middle'>bake time on this machine (s, log scale)</text>\n", (w + left - 120.0) / 2.0, h - 8.0);
+    svg += &format!("<text x='18' y='{m}' transform='rotate(-90 18 {m})' text-anchor='middle'>mean relative error</text>\n", m = h / 2.0);
+    for (k, (name, color)) in [("single", "#2ca02c"), ("sparse", "#1f77b4"), ("dense", "#d62728")].into_iter().enumerate() {
+        let line: Vec<String> = points.iter().zip(&seconds).map(|(p, &s)| format!("{:.1},{:.1}", x(s), y(p.errors[k]))).collect();
+        svg += &format!("<polyline points='{}' fill='none' stroke='{color}' stroke-width='2'/>\n", line.join(" "));
+        for (p, &s) in points.iter().zip(&seconds) {
+            svg += &format!("<circle cx='{:.1}' cy='{:.1}' r='3.5' fill='{color}'/>\n", x(s), y(p.errors[k]));
+        }
+        if let (Some(p), Some(&s)) = (points.last(), seconds.last()) {
+            svg += &format!("<text x='{:.1}' y='{:.1}' fill='{color}'>{name}</text>\n", x(s) + 8.0, y(p.errors[k]) + 4.0);
+        }
+    }
+    for (k, (p, &s)) in points.iter().zip(&seconds).enumerate() {
+        let label_y = 30 + 12 * (k % 2);
+        svg += &format!(
+            "<text x='{:.1}' y='{label_y}' text-anchor='middle' fill='#555'>{} walks, {:.0} kB</text>\n",
+            x(s),
+            p.walks,
+            p.portrait_bytes as f64 / 1e3
+        );
+    }
+    svg + "</svg>\n"
+}

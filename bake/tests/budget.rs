@@ -1,0 +1,35 @@
+//! `quaver budget` on the tiny beam: the point at the bake's own walk count is the
+//! portrait a plain bake of that many walks writes, byte for byte, and smaller budgets
+//! simulate and store less.
+
+use std::path::Path;
+
+use quaver_bake::bake::{bake, variants, BakeOptions, Variant};
+use quaver_bake::eval::budget;
+use quaver_bake::scene::Scene;
+
+const SCENE: &str = include_str!("scenes/tiny_beam.toml");
+
+#[test]
+fn every_budget_is_the_bake_of_that_many_walks() {
+    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("budget");
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let scene = Scene::parse(SCENE, Path::new("tiny.toml")).unwrap();
+    assert_eq!(scene.sampling.walks, 2);
+    let points = budget::run(&scene, SCENE, Path::new("."), &dir, &[1, 2], 1, &mut |line| println!("{line}")).unwrap();
+    assert_eq!(points.iter().map(|p| p.walks).collect::<Vec<_>>(), [1, 2]);
+    let (one, two) = (&points[0], &points[1]);
+    assert!(one.steps < two.steps && one.irfs < two.irfs && one.portrait_bytes < two.portrait_bytes, "{points:?}");
+    assert!(points.iter().all(|p| p.errors.iter().all(|e| e.is_finite() && *e >= 0.0) && p.bake_seconds > 0.0), "{points:?}");
+
+    // A plain bake of the scene (2 walks, no tuning scripts) writes the same bytes as the
+    // 2-walk budget built from its own walks.
+    let plain = dir.join("plain.qvp");
+    bake(&scene, SCENE, Path::new("."), &plain, BakeOptions { shard: None, quiet: true }).unwrap();
+    let setup = scene.build(Path::new(".")).unwrap();
+    let own = Variant { label: "walks=2".into(), r: None, walks: 2, encoding: scene.output.encoding(), lambda_scale: 1.0, as_baked: true };
+    let sweep = variants(&scene, SCENE, setup, &plain, &[own]).unwrap();
+    let rebuilt = sweep.portraits.into_iter().next().unwrap().1.unwrap();
+    assert!(rebuilt == std::fs::read(&plain).unwrap(), "the 2-walk variant differs from the bake");
+}
