@@ -131,51 +131,55 @@ pub fn markdown(points: &[BudgetPoint]) -> String {
     s
 }
 
-/// Error per regime against bake time (log scale), one line per regime, the points
-/// labelled with their walks and portrait size.
+/// Error per regime (log scale) against portrait bytes (log scale), one line per
+/// regime, each point labelled with its walks and bake time: bytes grow with the budget
+/// exactly, where the timed bake seconds carry the machine's noise.
 pub fn svg(points: &[BudgetPoint]) -> String {
-    let (w, h, left, bottom) = (760.0, 400.0, 70.0, 45.0);
-    let seconds: Vec<f64> = points.iter().map(|p| p.bake_seconds.max(1e-3)).collect();
-    let lo = seconds.iter().copied().fold(f64::INFINITY, f64::min).log10().floor();
-    let hi = seconds.iter().copied().fold(f64::NEG_INFINITY, f64::max).log10().ceil().max(lo + 1.0);
-    let top = points.iter().flat_map(|p| p.errors).filter(|e| e.is_finite()).fold(0.01f64, f64::max) * 1.1;
-    let x = |s: f64| left + (w - left - 120.0) * (s.max(1e-3).log10() - lo) / (hi - lo);
-    let y = |e: f64| (h - bottom) - (h - bottom - 20.0) * (e.min(top) / top);
+    let (w, h, left, bottom) = (760.0, 420.0, 70.0, 45.0);
+    let right = w - 90.0;
+    let bytes = |p: &BudgetPoint| (p.portrait_bytes as f64).max(1.0);
+    let lo = points.iter().map(bytes).fold(f64::INFINITY, f64::min).log10();
+    let hi = points.iter().map(bytes).fold(f64::NEG_INFINITY, f64::max).log10().max(lo + 0.3);
+    let (lo, hi) = (lo - 0.05 * (hi - lo), hi + 0.05 * (hi - lo));
+    let errors = points.iter().flat_map(|p| p.errors).filter(|e| e.is_finite() && *e > 0.0);
+    let (elo, ehi) = errors.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), e| (a.min(e), b.max(e)));
+    let (elo, ehi) = if elo.is_finite() { (elo.log10().floor(), ehi.log10().ceil().max(elo.log10().floor() + 1.0)) } else { (-3.0, 0.0) };
+    let x = |b: f64| left + (right - left) * (b.log10() - lo) / (hi - lo);
+    let y = |e: f64| (h - bottom) - (h - bottom - 20.0) * ((e.max(10f64.powf(elo)).log10() - elo) / (ehi - elo));
     let mut svg = format!("<svg xmlns='http://www.w3.org/2000/svg' width='{w}' height='{h}' font-family='sans-serif' font-size='11'>\n<rect width='100%' height='100%' fill='white'/>\n");
     svg += &format!(
-        "<line x1='{left}' y1='{b}' x2='{r}' y2='{b}' stroke='black'/><line x1='{left}' y1='20' x2='{left}' y2='{b}' stroke='black'/>\n",
-        b = h - bottom,
-        r = w - 120.0
+        "<line x1='{left}' y1='{b}' x2='{right}' y2='{b}' stroke='black'/><line x1='{left}' y1='20' x2='{left}' y2='{b}' stroke='black'/>\n",
+        b = h - bottom
     );
-    let mut decade = lo;
-    while decade <= hi {
-        svg += &format!("<text x='{}' y='{}' text-anchor='middle'>{}</text>\n", x(10f64.powf(decade)), h - bottom + 15.0, 10f64.powf(decade));
+    for p in points {
+        svg += &format!("<text x='{:.1}' y='{}' text-anchor='middle'>{:.0}</text>\n", x(bytes(p)), h - bottom + 15.0, bytes(p) / 1e3);
+    }
+    let mut decade = elo;
+    while decade <= ehi {
+        let e = 10f64.powf(decade);
+        svg += &format!("<text x='{}' y='{:.1}' text-anchor='end'>{}%</text>\n", left - 5.0, y(e) + 4.0, 100.0 * e);
+        svg += &format!("<line x1='{left}' y1='{y:.1}' x2='{right}' y2='{y:.1}' stroke='#ddd'/>\n", y = y(e));
         decade += 1.0;
     }
-    for k in 0..=4 {
-        let e = top * k as f64 / 4.0;
-        svg += &format!("<text x='{}' y='{}' text-anchor='end'>{:.1}%</text>\n", left - 5.0, y(e) + 4.0, 100.0 * e);
-    }
-    svg += &format!("<text x='{}' y='{}' text-anchor='middle'>bake time on this machine (s, log scale)</text>\n", (w + left - 120.0) / 2.0, h - 8.0);
-    svg += &format!("<text x='18' y='{m}' transform='rotate(-90 18 {m})' text-anchor='middle'>mean relative error</text>\n", m = h / 2.0);
+    svg += &format!(
+        "<text x='{}' y='{}' text-anchor='middle'>portrait kB (log scale); each point: walks baked, bake seconds</text>\n",
+        (left + right) / 2.0,
+        h - 8.0
+    );
+    svg += &format!("<text x='18' y='{m}' transform='rotate(-90 18 {m})' text-anchor='middle'>mean relative error (log scale)</text>\n", m = h / 2.0);
     for (k, (name, color)) in [("single", "#2ca02c"), ("sparse", "#1f77b4"), ("dense", "#d62728")].into_iter().enumerate() {
-        let line: Vec<String> = points.iter().zip(&seconds).map(|(p, &s)| format!("{:.1},{:.1}", x(s), y(p.errors[k]))).collect();
+        let line: Vec<String> = points.iter().map(|p| format!("{:.1},{:.1}", x(bytes(p)), y(p.errors[k]))).collect();
         svg += &format!("<polyline points='{}' fill='none' stroke='{color}' stroke-width='2'/>\n", line.join(" "));
-        for (p, &s) in points.iter().zip(&seconds) {
-            svg += &format!("<circle cx='{:.1}' cy='{:.1}' r='3.5' fill='{color}'/>\n", x(s), y(p.errors[k]));
+        for p in points {
+            svg += &format!("<circle cx='{:.1}' cy='{:.1}' r='3.5' fill='{color}'/>\n", x(bytes(p)), y(p.errors[k]));
         }
-        if let (Some(p), Some(&s)) = (points.last(), seconds.last()) {
-            svg += &format!("<text x='{:.1}' y='{:.1}' fill='{color}'>{name}</text>\n", x(s) + 8.0, y(p.errors[k]) + 4.0);
+        if let Some(p) = points.last() {
+            svg += &format!("<text x='{:.1}' y='{:.1}' fill='{color}'>{name}</text>\n", x(bytes(p)) + 8.0, y(p.errors[k]) + 4.0);
         }
     }
-    for (k, (p, &s)) in points.iter().zip(&seconds).enumerate() {
+    for (k, p) in points.iter().enumerate() {
         let label_y = 30 + 12 * (k % 2);
-        svg += &format!(
-            "<text x='{:.1}' y='{label_y}' text-anchor='middle' fill='#555'>{} walks, {:.0} kB</text>\n",
-            x(s),
-            p.walks,
-            p.portrait_bytes as f64 / 1e3
-        );
+        svg += &format!("<text x='{:.1}' y='{label_y}' text-anchor='middle' fill='#555'>{} walks, {:.0} s</text>\n", x(bytes(p)), p.walks, p.bake_seconds);
     }
     svg + "</svg>\n"
 }
