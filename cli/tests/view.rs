@@ -190,9 +190,15 @@ fn the_page_plays_the_portrait_through_the_real_player() {
         socket.send(message).unwrap();
         // The server answers with frames until it reads the message, then closes.
         while socket.read().is_ok() {}
-        let reports = server.reports();
-        let last = reports.last().unwrap();
-        assert!(last.closed.as_deref().is_some_and(|c| c.starts_with(reason)), "{reason}: {:?}", last.closed);
+        // The server marks it closed once its place is free again.
+        let closed = (0..500).find_map(|_| {
+            let closed = server.reports().last().and_then(|r| r.closed.clone());
+            closed.or_else(|| {
+                std::thread::sleep(Duration::from_millis(10));
+                None
+            })
+        });
+        assert!(closed.as_deref().is_some_and(|c| c.starts_with(reason)), "{reason}: {closed:?}");
     }
     // Connections are bounded: the page and two more, then 503.
     let (_a, _) = tungstenite::connect(&ws_url).unwrap();

@@ -118,6 +118,7 @@ fn connection(stream: TcpStream, shared: &Shared) {
             let reason = session::run(stream, shared, id);
             eprintln!("view: {peer}: page connection {id} closed: {reason}");
             shared.live.fetch_sub(1, Ordering::SeqCst);
+            session::finish(shared, id, &reason);
         }
         Ok(http::Request::Get(path)) => http::serve(stream, shared, &path),
         Err(reason) => {

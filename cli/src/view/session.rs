@@ -132,7 +132,13 @@ pub(crate) fn run(stream: TcpStream, shared: &Shared, id: usize) -> String {
     let reason = play(&mut ws, shared, id);
     let _ = ws.close(None);
     let _ = ws.flush();
-    with_report(shared, id, |report| report.closed = Some(reason.clone()));
+    reason
+}
+
+/// Marks connection `id` closed in `/state`, once its place among the open connections
+/// is free (so a client that sees it closed can connect again).
+pub(crate) fn finish(shared: &Shared, id: usize, reason: &str) {
+    with_report(shared, id, |report| report.closed = Some(reason.to_string()));
     if let Ok(mut reports) = shared.reports.lock() {
         // Forget the oldest closed connections beyond a few.
         let mut closed = reports.iter().filter(|r| r.closed.is_some()).count();
@@ -142,7 +148,6 @@ pub(crate) fn run(stream: TcpStream, shared: &Shared, id: usize) -> String {
             !forget
         });
     }
-    reason
 }
 
 /// Runs `f` on connection `id`'s report.
