@@ -115,7 +115,7 @@ fn main() -> ExitCode {
             let options = view::Options { host, port, max_connections, ..view::Options::default() };
             match record {
                 Some(script) => view::record::record(&portrait, scene.as_deref(), &script, &out, &mut |line| println!("{line}")).map(|r| {
-                    println!("wrote {} frames to {}", r.frames, out.display());
+                    println!("wrote {} frames to {} and record.gif ({} bytes, the canvas at half size)", r.frames, out.display(), r.gif_bytes);
                     println!("page draw (reconstruction on the GPU, shading, waited for): {:.2} ms per frame, mean of 30", r.draw_ms);
                 }),
                 None => serve(&portrait, scene.as_deref(), options, open),

@@ -64,6 +64,8 @@ fn one() -> f32 {
 /// What a recording wrote and measured.
 pub struct Recording {
     pub frames: usize,
+    /// The canvas at half size, every frame, as `DIR/record.gif`.
+    pub gif_bytes: usize,
     /// The page's draw (GPU reconstruction and shading, waited for), ms per frame.
     pub draw_ms: f64,
 }
@@ -97,6 +99,11 @@ pub fn record(portrait: &Path, scene: Option<&Path>, script_path: &Path, out: &P
         hits.push(((h.at_s * tick_hz).round() as u64, e as u32, h.strength));
     }
     let frames = (script.duration_s * script.fps).round() as usize;
+    let canvas = chrome
+        .eval("(() => { const r = document.querySelector('#view canvas').getBoundingClientRect(); return [r.x, r.y, r.width, r.height]; })()")
+        .map_err(fail)?;
+    let canvas: Vec<u32> = canvas.as_array().map(|a| a.iter().filter_map(|v| v.as_f64()).map(|v| v.max(0.0) as u32).collect()).unwrap_or_default();
+    let mut animation = Animation::new(&canvas, script.fps);
     let mut tick = 0u64;
     for frame in 0..frames {
         let target = ((frame as f64 / script.fps) * tick_hz).round() as u64;
@@ -114,13 +121,91 @@ pub fn record(portrait: &Path, scene: Option<&Path>, script_path: &Path, out: &P
         chrome.wait_for(&format!("window.quaver.frame.played_s >= {} - 1e-6", played), Duration::from_secs(30)).map_err(fail)?;
         chrome.eval("window.quaver.draw(), true").map_err(fail)?;
         let png = chrome.screenshot().map_err(fail)?;
+        animation.add(&png).map_err(fail)?;
         error::write(&out.join(format!("frame-{frame:04}.png")), png)?;
         if frame % 10 == 0 {
             log(&format!("record: frame {frame}/{frames} (t = {played:.2} s)"));
         }
     }
     let draw_ms = chrome.eval("window.quaver.timeDraw(30)").map_err(fail)?.as_f64().unwrap_or(f64::NAN);
-    Ok(Recording { frames, draw_ms })
+    let gif = animation.finish().map_err(fail)?;
+    error::write(&out.join("record.gif"), &gif)?;
+    Ok(Recording { frames, gif_bytes: gif.len(), draw_ms })
+}
+
+/// The canvas of every frame, halved, into one looping GIF.
+struct Animation {
+    /// x, y, width, height of the canvas on the page, in pixels.
+    crop: [u32; 4],
+    delay_cs: u16,
+    frames: Vec<gif::Frame<'static>>,
+    /// The last frame's pixels: a pixel that did not change is left transparent, so the
+    /// GIF stores only what moved.
+    previous: Vec<u8>,
+}
+
+impl Animation {
+    fn new(canvas: &[u32], fps: f64) -> Self {
+        let crop = match canvas {
+            &[x, y, w, h] => [x, y, w, h],
+            _ => [0, 0, 0, 0],
+        };
+        Self { crop, delay_cs: (100.0 / fps).round().max(2.0) as u16, frames: Vec::new(), previous: Vec::new() }
+    }
+
+    fn add(&mut self, png_bytes: &[u8]) -> Result<(), String> {
+        let mut reader = png::Decoder::new(std::io::Cursor::new(png_bytes)).read_info().map_err(|e| e.to_string())?;
+        let mut pixels = vec![0; reader.output_buffer_size().ok_or("screenshot too large")?];
+        let info = reader.next_frame(&mut pixels).map_err(|e| e.to_string())?;
+        let (width, channels) = (info.width as usize, info.color_type.samples());
+        let [x0, y0, w, h] = self.crop.map(|v| v as usize);
+        let (w, h) = (w.min(width.saturating_sub(x0)) / 2, h.min((info.height as usize).saturating_sub(y0)) / 2);
+        if w == 0 || h == 0 || channels < 3 {
+            return Err("the screenshot holds no canvas".into());
+        }
+        let mut rgba = Vec::with_capacity(4 * w * h);
+        for y in 0..h {
+            for x in 0..w {
+                // The mean of each 2×2 block.
+                let mut sum = [0u32; 3];
+                for (dx, dy) in [(0, 0), (1, 0), (0, 1), (1, 1)] {
+                    let at = ((y0 + 2 * y + dy) * width + x0 + 2 * x + dx) * channels;
+                    for c in 0..3 {
+                        sum[c] += pixels[at + c] as u32;
+                    }
+                }
+                rgba.extend(sum.map(|s| (s / 4) as u8));
+                rgba.push(255);
+            }
+        }
+        let mut delta = rgba.clone();
+        if self.previous.len() == rgba.len() {
+            for (pixel, before) in delta.chunks_exact_mut(4).zip(self.previous.chunks_exact(4)) {
+                if pixel == before {
+                    pixel[3] = 0;
+                }
+            }
+        }
+        self.previous = rgba;
+        let mut frame = gif::Frame::from_rgba_speed(w as u16, h as u16, &mut delta, 10);
+        frame.delay = self.delay_cs;
+        frame.dispose = gif::DisposalMethod::Keep;
+        self.frames.push(frame);
+        Ok(())
+    }
+
+    fn finish(self) -> Result<Vec<u8>, String> {
+        let Some(first) = self.frames.first() else { return Err("no frames".into()) };
+        let mut out = Vec::new();
+        {
+            let mut encoder = gif::Encoder::new(&mut out, first.width, first.height, &[]).map_err(|e| e.to_string())?;
+            encoder.set_repeat(gif::Repeat::Infinite).map_err(|e| e.to_string())?;
+            for frame in &self.frames {
+                encoder.write_frame(frame).map_err(|e| e.to_string())?;
+            }
+        }
+        Ok(out)
+    }
 }
 
 fn next_hit(hits: &[(u64, u32, f32)], tick: u64) -> Option<u64> {
