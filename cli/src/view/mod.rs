@@ -13,7 +13,7 @@ pub mod record;
 mod session;
 
 use std::net::{SocketAddr, TcpListener, TcpStream};
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex};
 
@@ -68,9 +68,12 @@ impl Server {
     pub fn bind(portrait: &Path, scene: Option<&Path>, options: Options) -> Result<Self, Error> {
         let bytes = AlignedBytes::new(&error::read(portrait)?);
         let opened = Portrait::open(&bytes).map_err(|s| Error::player(portrait.display().to_string(), s))?;
-        let scene = match scene_path(portrait, scene) {
-            Some(path) => Some(Scene::load(&path)?.0),
-            None => None,
+        let scene = match (scene, portrait.with_extension("toml")) {
+            (Some(named), _) => Some(Scene::load(named)?.0),
+            // The scene beside the portrait only adds obstacles and the up axis: one that
+            // does not load is a warning, not a reason to refuse the portrait.
+            (None, beside) if beside.is_file() => Scene::load(&beside).map(|(s, _)| s).map_err(|e| eprintln!("warning: no obstacles: {e}")).ok(),
+            (None, _) => None,
         };
         let (meta_json, mesh_bin) = mesh::describe(&opened, scene.as_ref(), &options);
         let addr = format!("{}:{}", options.host, options.port);
@@ -92,15 +95,6 @@ impl Server {
             std::thread::spawn(move || connection(stream, &shared));
         }
     }
-}
-
-/// The scene for obstacles: the one named, else `NAME.toml` beside `NAME.qvp` when there.
-fn scene_path(portrait: &Path, named: Option<&Path>) -> Option<PathBuf> {
-    if let Some(path) = named {
-        return Some(path.to_path_buf());
-    }
-    let beside = portrait.with_extension("toml");
-    beside.is_file().then_some(beside)
 }
 
 fn connection(stream: TcpStream, shared: &Shared) {
