@@ -84,9 +84,9 @@ pub fn run(
             continue;
         };
         let steps = crate::bake::budget_steps(&big, &text, &setup, &portrait, walks);
-        let evaluation = score(&truth, &AlignedBytes::new(&portrait_bytes))?;
-        let opened = AlignedBytes::new(&portrait_bytes);
-        let irfs = quaver::Portrait::open(&opened).map(|p| p.meta().irf_count as usize).unwrap_or(0);
+        let aligned = AlignedBytes::new(&portrait_bytes);
+        let evaluation = score(&truth, &aligned)?;
+        let irfs = quaver::Portrait::open(&aligned).map(|p| p.meta().irf_count as usize).unwrap_or(0);
         let dense: Vec<_> = evaluation.results.iter().filter(|r| r.regime == Regime::Dense).collect();
         let dense_over_yardstick = dense.iter().map(|r| r.relative_error).sum::<f64>() / dense.iter().map(|r| r.yardstick).sum::<f64>().max(1e-12);
         let point = BudgetPoint {

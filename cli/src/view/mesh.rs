@@ -129,17 +129,21 @@ fn hit_point(p: &Portrait<'_>, j: u32) -> Option<[f32; 3]> {
     let rest = p.rest_positions();
     let (mut sum, mut weight) = ([0.0f64; 3], 0.0f64);
     for (vertex, rest) in rest.chunks_exact(3).enumerate() {
-        let mut d2 = 0.0f64;
+        // How far it moves, and where it is in the IRF's start state (a body at rest sags
+        // under its load), from one read of its basis rows.
+        let (mut moved, mut start) = ([0.0f64; 3], [0.0f64; 3]);
         for axis in 0..3 {
-            let d: f64 = (0..r).map(|i| (b[i] - a[i]) as f64 * p.basis_value(vertex, i, axis).unwrap_or(0.0) as f64).sum();
-            d2 += d * d;
+            for i in 0..r {
+                let u = p.basis_value(vertex, i, axis).unwrap_or(0.0) as f64;
+                moved[axis] += (b[i] - a[i]) as f64 * u;
+                start[axis] += a[i] as f64 * u;
+            }
         }
+        let d2: f64 = moved.iter().map(|d| d * d).sum();
         let w = d2 * d2;
         weight += w;
         for axis in 0..3 {
-            // Where the vertex is in the IRF's start state (a body at rest sags under its load).
-            let start: f64 = (0..r).map(|i| a[i] as f64 * p.basis_value(vertex, i, axis).unwrap_or(0.0) as f64).sum();
-            sum[axis] += w * (rest[axis] as f64 + start);
+            sum[axis] += w * (rest[axis] as f64 + start[axis]);
         }
     }
     (weight > 0.0).then(|| sum.map(|s| (s / weight) as f32))
