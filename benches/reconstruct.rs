@@ -5,7 +5,8 @@
 //! basis's bytes (eight running sums: the read limit). Then instances: K players of one
 //! portrait through one batched call against K single calls. Last, radiance transfer
 //! (`XFER`) next to positions on the same mesh: AO alone and every channel, with the
-//! transfer rank equal to r.
+//! transfer rank equal to r. And triangle normals from a frame's positions next to those
+//! positions, on square grids.
 //!
 //! `cargo bench -p quaver --bench reconstruct`; `QUAVER_RECON_VERTICES=1000,100000` and
 //! `QUAVER_RECON_R=8` choose the sizes. Prints tables (GB/s of basis bytes); no
@@ -213,4 +214,33 @@ fn main() {
             coordinates * 1e6
         );
     }
+    // Triangle normals from this frame's positions, next to the positions, on grids.
+    println!("\n| vertices | triangles | r | positions µs | normals from positions µs | normals / positions |");
+    println!("| --- | --- | --- | --- | --- | --- |");
+    for vertices in [10_000usize, 100_489] {
+        let r = 8;
+        let mut d = data(r, vertices);
+        d.triangles = grid_triangles(vertices);
+        let options = PackOptions::default().with_basis(BasisLayout::Blocked).with(quaver::sections::triangles::TAG);
+        let bytes = AlignedBytes::new(&pack::write(&d, &options).unwrap());
+        let p = Portrait::open(&bytes).unwrap();
+        let mut buffer = vec![0.0; Player::buffer_len(&p)];
+        let mut player = Player::new(p, &mut buffer).unwrap();
+        player.excite(0).unwrap();
+        player.advance(0.02).unwrap();
+        let (mut xyz, mut normals) = (vec![0.0f32; 3 * vertices], vec![0.0f32; 3 * vertices]);
+        let n = vertices as u32;
+        let positions = time(|| player.positions(0, n, black_box(&mut xyz)).unwrap());
+        let shading = time(|| player.normals(Some(&xyz), 0, n, black_box(&mut normals)).unwrap());
+        println!("| {vertices} | {} | {r} | {:.1} | {:.1} | {:.2} |", d.triangles.len(), positions * 1e6, shading * 1e6, shading / positions);
+    }
+}
+
+/// Two triangles per cell of a square grid over the first w² vertices (w = ⌊√vertices⌋).
+fn grid_triangles(vertices: usize) -> Vec<[u32; 3]> {
+    let w = (vertices as f64).sqrt() as u32;
+    let at = |i: u32, j: u32| i * w + j;
+    (0..w.saturating_sub(1))
+        .flat_map(|i| (0..w - 1).flat_map(move |j| [[at(i, j), at(i + 1, j), at(i, j + 1)], [at(i + 1, j), at(i + 1, j + 1), at(i, j + 1)]]))
+        .collect()
 }

@@ -396,7 +396,7 @@ fn decode_f16(h: u16) -> f32 {
 
 /// What the CPU offers beyond the target's baseline, read once with `cpuid`.
 #[cfg(target_arch = "x86_64")]
-mod cpu {
+pub(crate) mod cpu {
     use core::sync::atomic::{AtomicU8, Ordering};
 
     const UNKNOWN: u8 = 0;

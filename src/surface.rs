@@ -147,24 +147,55 @@ fn triangle_normals(
 }
 
 /// `triangle_normals` over the whole mesh from its positions: the same sums with the
-/// range tests hoisted out.
+/// range tests hoisted out, each triangle's normal added to its corners as xyz triples
+/// (in vector lanes on x86-64), then every sum normalised.
 fn all_normals(triangles: &Triangles<'_>, positions: &[f32], out: &mut [f32]) -> QvResult<()> {
-    let at = |v: u32| -> QvResult<Vec3> { vec3(positions.get(3 * v as usize..3 * v as usize + 3)).ok_or(MALFORMED) };
-    for corners in triangles.indices().chunks_exact(3) {
-        let [a, b, c] = [corners[0], corners[1], corners[2]];
-        let pa = at(a)?;
-        let n = (at(b)? - pa).cross(at(c)? - pa);
-        for (k, corner) in [a, b, c].into_iter().enumerate() {
-            if k == 0 || (k == 1 && corner != a) || (k == 2 && corner != a && corner != b) {
-                let sum = out.get_mut(3 * corner as usize..3 * corner as usize + 3).ok_or(MALFORMED)?;
-                sum[0] += n.x;
-                sum[1] += n.y;
-                sum[2] += n.z;
-            }
-        }
-    }
+    lanes::add_triangle_normals(triangles.indices(), positions, out)?;
     normalize_sums(out);
     Ok(())
+}
+
+/// Each triangle's (pb − pa) × (pc − pa) added to the sums of its distinct corners, in
+/// triangle order, one xyz triple at a time.
+#[cfg_attr(all(target_arch = "x86_64", not(test)), allow(dead_code))]
+fn add_triangle_normals(indices: &[u32], positions: &[f32], out: &mut [f32]) -> QvResult<()> {
+    let point = |v: u32| -> QvResult<[f32; 3]> {
+        match positions.get(3 * v as usize..3 * v as usize + 3) {
+            Some(&[x, y, z]) => Ok([x, y, z]),
+            _ => Err(MALFORMED),
+        }
+    };
+    let mut add = |v: u32, n: [f32; 3]| -> QvResult<()> {
+        let sum = out.get_mut(3 * v as usize..3 * v as usize + 3).ok_or(MALFORMED)?;
+        for (s, x) in sum.iter_mut().zip(n) {
+            *s += x;
+        }
+        Ok(())
+    };
+    for corners in indices.chunks_exact(3) {
+        let &[a, b, c] = corners else { return Err(MALFORMED) };
+        let pa = point(a)?;
+        let n = cross(sub(point(b)?, pa), sub(point(c)?, pa));
+        add(a, n)?;
+        if b != a {
+            add(b, n)?;
+        }
+        if c != a && c != b {
+            add(c, n)?;
+        }
+    }
+    Ok(())
+}
+
+#[inline(always)]
+fn sub(a: [f32; 3], b: [f32; 3]) -> [f32; 3] {
+    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
+}
+
+/// `Vec3::cross`, product for product.
+#[inline(always)]
+fn cross(a: [f32; 3], b: [f32; 3]) -> [f32; 3] {
+    [a[1] * b[2] - b[1] * a[2], a[2] * b[0] - b[2] * a[0], a[0] * b[1] - b[0] * a[1]]
 }
 
 /// normalise(n_rest + Σᵢ qᵢ Nᵢ) per vertex: the area-weighted normal sum linearised at the
@@ -184,10 +215,201 @@ fn basis_normals(r: usize, (rest, derivatives): (&[f32], &[f32]), q: &[f32], ran
     Ok(())
 }
 
-/// Each xyz sum of triangle normals in `out` to its unit vector (zero stays zero).
+/// Each xyz sum of triangle normals in `out` to its unit vector (zero stays zero), rounded
+/// as `Vec3::normalize_or_zero` rounds it: n × 1/√(n·n) with the square root correctly
+/// rounded, or zero where that reciprocal is not finite and positive. Four vertices at a
+/// time in vector lanes where the target's baseline has them (SSE2, NEON).
 fn normalize_sums(out: &mut [f32]) {
-    for n in out.chunks_exact_mut(3) {
+    let mut quads = out.chunks_exact_mut(12);
+    for quad in &mut quads {
+        if let Ok(quad) = <&mut [f32; 12]>::try_from(quad) {
+            lanes::normalize4(quad);
+        }
+    }
+    for n in quads.into_remainder().chunks_exact_mut(3) {
         let unit = Vec3::new(n[0], n[1], n[2]).normalize_or_zero();
         n.copy_from_slice(&unit.to_array());
+    }
+}
+
+#[cfg(not(target_arch = "x86_64"))]
+mod lanes {
+    pub(super) use super::add_triangle_normals;
+
+    /// Four vertices' xyz, in place, lane by lane.
+    #[inline(always)]
+    pub(super) fn normalize4(quad: &mut [f32; 12]) {
+        for n in quad.chunks_exact_mut(3) {
+            let rcp = 1.0 / libm::sqrtf(n[0] * n[0] + n[1] * n[1] + n[2] * n[2]);
+            let keep = (rcp > 0.0) & (rcp < f32::INFINITY);
+            for x in n.iter_mut() {
+                *x = if keep { *x * rcp } else { 0.0 };
+            }
+        }
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+mod lanes {
+    use core::arch::x86_64::*;
+
+    use crate::sections::MALFORMED;
+    use crate::status::QvResult;
+
+    /// `super::add_triangle_normals` with each point loaded as one vector [x y z next-x]
+    /// (a triangle on the last vertex of `positions` as three floats each) and the cross
+    /// product in three shuffles: the same products and differences as `Vec3::cross`, so
+    /// the same bits. The fourth lane is never stored.
+    pub(super) fn add_triangle_normals(indices: &[u32], positions: &[f32], out: &mut [f32]) -> QvResult<()> {
+        if crate::reconstruct::cpu::has_avx_f16c() {
+            // SAFETY: the CPU and the OS support AVX (checked just above).
+            return unsafe { add_avx(indices, positions, out) };
+        }
+        add(indices, positions, out)
+    }
+
+    /// # Safety
+    /// The CPU supports AVX.
+    #[target_feature(enable = "avx")]
+    unsafe fn add_avx(indices: &[u32], positions: &[f32], out: &mut [f32]) -> QvResult<()> {
+        add(indices, positions, out)
+    }
+
+    #[inline(always)]
+    fn add(indices: &[u32], positions: &[f32], out: &mut [f32]) -> QvResult<()> {
+        let vertices = (positions.len() / 3).min(out.len() / 3);
+        // Vertices below this have a float after their z inside `positions`.
+        let whole = positions.len().saturating_sub(1) / 3;
+        let (points, sums) = (positions.as_ptr(), out.as_mut_ptr());
+        for corners in indices.chunks_exact(3) {
+            let &[a, b, c] = corners else { return Err(MALFORMED) };
+            let (a, b, c) = (a as usize, b as usize, c as usize);
+            let last = a.max(b).max(c);
+            if last >= vertices {
+                return Err(MALFORMED);
+            }
+            // SAFETY: SSE2 is in the x86-64 baseline. Every corner v < vertices, so floats
+            // 3v .. 3v + 3 are inside `positions` and `out`, and 3v + 3 inside `positions`
+            // too when v < whole. Loads and stores are unaligned.
+            unsafe {
+                let whole_vector = |v: usize| _mm_loadu_ps(points.add(3 * v));
+                let three = |v: usize| {
+                    let p = points.add(3 * v);
+                    _mm_set_ps(0.0, *p.add(2), *p.add(1), *p)
+                };
+                let [pa, pb, pc] = if last < whole { [a, b, c].map(whole_vector) } else { [a, b, c].map(three) };
+                let (e1, e2) = (_mm_sub_ps(pb, pa), _mm_sub_ps(pc, pa));
+                // t = e₁·yzx(e₂) − yzx(e₁)·e₂ holds (n_z, n_x, n_y): n = yzx(t), and t's
+                // first lane is n_z.
+                let yzx = |v: __m128| _mm_shuffle_ps::<0b11_00_10_01>(v, v);
+                let t = _mm_sub_ps(_mm_mul_ps(e1, yzx(e2)), _mm_mul_ps(yzx(e1), e2));
+                let (n, nz) = (yzx(t), t);
+                let add = |v: usize| {
+                    let at = sums.add(3 * v);
+                    let xy = _mm_castsi128_ps(_mm_loadl_epi64(at.cast()));
+                    _mm_storel_epi64(at.cast(), _mm_castps_si128(_mm_add_ps(xy, n)));
+                    _mm_store_ss(at.add(2), _mm_add_ss(_mm_load_ss(at.add(2)), nz));
+                };
+                add(a);
+                if b != a {
+                    add(b);
+                }
+                if c != a && c != b {
+                    add(c);
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// Four vertices' xyz, in place: the three vectors [x0 y0 z0 x1] [y1 z1 x2 y2]
+    /// [z2 x3 y3 z3] transposed to x, y and z lanes, n·n, √, 1/√ and the keep mask per
+    /// lane, spread back to the triples.
+    #[inline(always)]
+    pub(super) fn normalize4(quad: &mut [f32; 12]) {
+        // SAFETY: SSE2 is in the x86-64 baseline; the loads and stores are the 12 floats
+        // of `quad` (unaligned).
+        unsafe {
+            let p = quad.as_mut_ptr();
+            let (a, b, c) = (_mm_loadu_ps(p), _mm_loadu_ps(p.add(4)), _mm_loadu_ps(p.add(8)));
+            // Lanes 0 and 2 of [a0 a0 a3 a3] and [b2 b2 c1 c1] are x; likewise y and z.
+            let pick = |lo: __m128, hi: __m128| _mm_shuffle_ps::<0b10_00_10_00>(lo, hi);
+            let x = pick(_mm_shuffle_ps::<0b11_11_00_00>(a, a), _mm_shuffle_ps::<0b01_01_10_10>(b, c));
+            let y = pick(_mm_shuffle_ps::<0b00_00_01_01>(a, b), _mm_shuffle_ps::<0b10_10_11_11>(b, c));
+            let z = pick(_mm_shuffle_ps::<0b01_01_10_10>(a, b), _mm_shuffle_ps::<0b11_11_00_00>(c, c));
+            let squared = _mm_add_ps(_mm_add_ps(_mm_mul_ps(x, x), _mm_mul_ps(y, y)), _mm_mul_ps(z, z));
+            let rcp = _mm_div_ps(_mm_set1_ps(1.0), _mm_sqrt_ps(squared));
+            // NaN fails both comparisons.
+            let keep = _mm_and_ps(_mm_cmpgt_ps(rcp, _mm_setzero_ps()), _mm_cmplt_ps(rcp, _mm_set1_ps(f32::INFINITY)));
+            let (sa, sb, sc) =
+                (_mm_shuffle_ps::<0b01_00_00_00>(rcp, rcp), _mm_shuffle_ps::<0b10_10_01_01>(rcp, rcp), _mm_shuffle_ps::<0b11_11_11_10>(rcp, rcp));
+            let (ka, kb, kc) =
+                (_mm_shuffle_ps::<0b01_00_00_00>(keep, keep), _mm_shuffle_ps::<0b10_10_01_01>(keep, keep), _mm_shuffle_ps::<0b11_11_11_10>(keep, keep));
+            _mm_storeu_ps(p, _mm_and_ps(_mm_mul_ps(a, sa), ka));
+            _mm_storeu_ps(p.add(4), _mm_and_ps(_mm_mul_ps(b, sb), kb));
+            _mm_storeu_ps(p.add(8), _mm_and_ps(_mm_mul_ps(c, sc), kc));
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The vector triangle loop gives the portable loop's bits, on a strip that uses the
+    /// last vertex and has repeated corners, and refuses a corner out of range.
+    #[test]
+    fn the_vector_triangle_loop_adds_what_the_portable_loop_adds() {
+        let vertices = 50usize;
+        let positions: [f32; 150] = core::array::from_fn(|k| ((k * 7919) % 101) as f32 * 0.37 - 17.0);
+        let mut corners = [[0u32; 3]; 60];
+        for (t, c) in corners.iter_mut().enumerate() {
+            let a = (t * 13 % vertices) as u32;
+            *c = match t % 10 {
+                0 => [a, a, (a + 1) % vertices as u32],
+                1 => [a, (a + 3) % vertices as u32, a],
+                2 => [vertices as u32 - 1, a, (a + 7) % vertices as u32],
+                _ => [a, (a + 1) % vertices as u32, (a + 11) % vertices as u32],
+            };
+        }
+        let (mut vector, mut portable) = ([0.0f32; 150], [0.0f32; 150]);
+        lanes::add_triangle_normals(corners.as_flattened(), &positions, &mut vector).unwrap();
+        add_triangle_normals(corners.as_flattened(), &positions, &mut portable).unwrap();
+        assert_eq!(vector.map(f32::to_bits), portable.map(f32::to_bits));
+        assert!(vector.iter().any(|&x| x != 0.0));
+        corners[7][1] = vertices as u32;
+        assert_eq!(lanes::add_triangle_normals(corners.as_flattened(), &positions, &mut vector), Err(MALFORMED));
+    }
+
+    /// The lanes give `Vec3::normalize_or_zero`'s bits on every vertex of a quad: ordinary
+    /// and signed values, zero, subnormal and huge sums (whose n·n underflows or
+    /// overflows), infinities and NaN.
+    #[test]
+    fn normalising_four_at_a_time_gives_the_bits_of_one_at_a_time() {
+        let special = [0.0, -0.0, 1e-45, -3e-39, 1e-20, 1.0, -2.5, 3e19, -1e30, f32::MAX, f32::INFINITY, f32::NEG_INFINITY, f32::NAN];
+        let mut seed = 0x9E37_79B9u32;
+        let mut next = || {
+            seed ^= seed << 13;
+            seed ^= seed >> 17;
+            seed ^= seed << 5;
+            seed
+        };
+        for round in 0..20_000 {
+            let values: [f32; 15] = core::array::from_fn(|_| {
+                let bits = next();
+                if round % 2 == 0 {
+                    special[bits as usize % special.len()]
+                } else {
+                    (bits as f32 / u32::MAX as f32 - 0.5) * 10f32.powi((bits % 9) as i32 - 4)
+                }
+            });
+            let mut lanes = values;
+            normalize_sums(&mut lanes);
+            for (k, (got, n)) in lanes.chunks_exact(3).zip(values.chunks_exact(3)).enumerate() {
+                let want = Vec3::new(n[0], n[1], n[2]).normalize_or_zero().to_array();
+                let got: [u32; 3] = core::array::from_fn(|a| got[a].to_bits());
+                assert_eq!(got, want.map(f32::to_bits), "vertex {k} of {n:?}");
+            }
+        }
     }
 }

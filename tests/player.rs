@@ -426,7 +426,7 @@ fn normals_match_the_triangles_of_the_reconstructed_mesh_for_any_range() {
             let want = reference_normals(&xyz, &data.triangles, v);
             let mut given = vec![0.0f32; 3 * v];
             p.normals(Some(&xyz), 0, v as u32, &mut given).unwrap();
-            for (first, count) in [(0u32, v as u32), (3, 5), (v as u32 - 1, 1)] {
+            for (first, count) in [(0u32, v as u32), (3, 5), (v as u32 - 1, 1), (1, v as u32 / 2)] {
                 let mut own = vec![7.0f32; 3 * count as usize];
                 p.normals(None, first, count, &mut own).unwrap();
                 for (k, n) in own.chunks_exact(3).enumerate() {
@@ -437,7 +437,8 @@ fn normals_match_the_triangles_of_the_reconstructed_mesh_for_any_range() {
                     assert!((length - 1.0).abs() < 1e-5, "vertex {i}: |n| = {length}");
                     for a in 0..3 {
                         assert!((n[a] as f64 - w[a]).abs() < 1e-4, "vertex {i}: {n:?} vs {w:?}");
-                        assert!((n[a] - g[a]).abs() < 1e-5, "vertex {i}: reconstructed {n:?} vs from positions {g:?}");
+                        // Every path adds the same products in the same order.
+                        assert_eq!(n[a].to_bits(), g[a].to_bits(), "vertex {i}: reconstructed {n:?} vs from positions {g:?}");
                     }
                 }
             }
