@@ -3,7 +3,8 @@
 //! and 1k to 1M vertices, the player's `positions`, a plain scalar loop over a
 //! vertex-major basis (what an engine would write by hand), and a vector read of the
 //! basis's bytes (eight running sums: the read limit). Then instances: K players of one
-//! portrait through one batched call against K single calls. Last, radiance transfer
+//! portrait through one batched call against K single calls, next to a plain write of
+//! the K outputs (what no batch can go below). Last, radiance transfer
 //! (`XFER`) next to positions on the same mesh: AO alone and every channel, with the
 //! transfer rank equal to r. And triangle normals from a frame's positions next to those
 //! positions, on square grids.
@@ -148,8 +149,8 @@ fn main() {
         }
     }
     // Instances: K players of one portrait, one batched call against K single calls.
-    println!("\n| layout | vertices | r | K | K single calls | one batched call | speed-up |");
-    println!("| --- | --- | --- | --- | --- | --- | --- |");
+    println!("\n| layout | vertices | r | K | K single calls | one batched call | speed-up | writing the K outputs | speed-up at that floor |");
+    println!("| --- | --- | --- | --- | --- | --- | --- | --- | --- |");
     let (vertices, r) = (10_000usize, 8usize);
     let d = data(r, vertices);
     for layout in [BasisLayout::Vertex, BasisLayout::Blocked] {
@@ -170,7 +171,16 @@ fn main() {
             });
             let states: Vec<&[f32]> = players.iter().map(|p| p.reduced_state()).collect();
             let batched = time(|| reconstruct_many(&p, &states, 0, vertices as u32, black_box(&mut out), 3 * vertices).unwrap());
-            println!("| {layout:?} | {vertices} | {r} | {k} | {:.0} µs | {:.0} µs | {:.1}x |", single * 1e6, batched * 1e6, single / batched);
+            // The floor of any batch: writing the K outputs once.
+            let write = time(|| black_box(&mut out).fill(black_box(1.0)));
+            println!(
+                "| {layout:?} | {vertices} | {r} | {k} | {:.0} µs | {:.0} µs | {:.1}x | {:.0} µs | {:.1}x |",
+                single * 1e6,
+                batched * 1e6,
+                single / batched,
+                write * 1e6,
+                single / write
+            );
         }
     }
     // Radiance transfer next to positions, same mesh.
