@@ -2,7 +2,7 @@
 //! run: for each basis layout (vertex-major f32, blocked f32, blocked f16), r = 8 and 32,
 //! and 1k to 1M vertices, the player's `positions`, a plain scalar loop over a
 //! vertex-major basis (what an engine would write by hand), and a vector read of the
-//! basis's bytes (eight running sums: the read limit). Then instances: K players of one
+//! basis's bytes (32 running sums: the read limit). Then instances: K players of one
 //! portrait through one batched call against K single calls, next to a plain write of
 //! the K outputs (what no batch can go below). Last, radiance transfer
 //! (`XFER`) next to positions on the same mesh: AO alone and every channel, with the
@@ -66,11 +66,12 @@ fn time(mut f: impl FnMut()) -> f64 {
         .fold(f64::INFINITY, f64::min)
 }
 
-/// Reads every float of `values` with eight independent sums: the vector read limit.
+/// Reads every float of `values` with 32 independent sums (four 8-lane vectors, so no
+/// add waits on the one before): the vector read limit.
 fn read_sum(values: &[f32]) -> f32 {
-    let mut acc = [0.0f32; 8];
-    for chunk in values.chunks_exact(8) {
-        for lane in 0..8 {
+    let mut acc = [0.0f32; 32];
+    for chunk in values.chunks_exact(32) {
+        for lane in 0..32 {
             acc[lane] += chunk[lane];
         }
     }
@@ -79,9 +80,9 @@ fn read_sum(values: &[f32]) -> f32 {
 
 /// The same for f16 bits (the bytes a half basis reads).
 fn read_sum_u16(values: &[u16]) -> u32 {
-    let mut acc = [0u32; 16];
-    for chunk in values.chunks_exact(16) {
-        for lane in 0..16 {
+    let mut acc = [0u32; 64];
+    for chunk in values.chunks_exact(64) {
+        for lane in 0..64 {
             acc[lane] = acc[lane].wrapping_add(chunk[lane] as u32);
         }
     }
