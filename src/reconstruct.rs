@@ -129,66 +129,33 @@ struct Job<'a, 'b> {
     stride: usize,
 }
 
-/// The block loop around `$f32` and `$f16`: kernels that take `$ways` tasks at once
-/// (each a block's basis, a state and the block's rest lanes) and give their lanes.
-/// Every (block, state) pair of the call is a task; tasks run `$ways` at a time so their
-/// independent sums overlap in the pipeline (one block alone waits on each add). A last,
-/// short group repeats its first task in the empty places and drops those lanes.
+/// The block loop around `$f32` and `$f16`: block kernels (u, q, start) -> Lanes over
+/// r × 3 × 8 elements.
 macro_rules! block_loop {
-    ($job:expr, $out:expr, $ways:literal, $f32:expr, $f16:expr) => {{
+    ($job:expr, $out:expr, $f32:expr, $f16:expr) => {{
         let job: &Job<'_, '_> = $job;
-        match job.blocks {
-            Blocks::F32(v) => block_loop!(@typed job, $out, $ways, v, $f32),
-            Blocks::F16(v) => block_loop!(@typed job, $out, $ways, v, $f16),
-        }
-    }};
-    (@typed $job:expr, $out:expr, $ways:literal, $basis:expr, $kernel:expr) => {{
-        let (job, out, basis) = ($job, $out, $basis);
+        let out: &mut [f32] = $out;
         let r = job.r;
         let block_len = r * 3 * BLOCK;
         let (first, n) = (job.first, job.n);
         let (first_block, end_block) = (first / BLOCK, (first + n).div_ceil(BLOCK));
-        // The group being filled: each task's basis, state and rest lanes, and where its
-        // lanes go (offset in `out`, first and end lane).
-        let mut bases = [basis.as_ptr(); $ways];
-        let mut states: [&[f32]; $ways] = [&[]; $ways];
-        let mut starts: [Lanes; $ways] = [[[0.0; BLOCK]; 3]; $ways];
-        let mut targets = [(0usize, 0usize, 0usize); $ways];
-        let mut queued = 0;
-        let mut run = |bases: &mut [_; $ways], states: &mut [&[f32]; $ways], starts: &[Lanes; $ways], targets: &[(usize, usize, usize); $ways], queued: usize| -> QvResult<()> {
-            for k in queued..$ways {
-                bases[k] = bases[0];
-                states[k] = states[0];
-            }
-            let lanes: [Lanes; $ways] = $kernel(*bases, *states, starts);
-            for (lanes, &(at, lo, hi)) in lanes.iter().zip(targets).take(queued) {
-                scatter(lanes, lo, out.get_mut(at..at + 3 * (hi - lo)).ok_or(Status::QV_ERROR_MALFORMED)?);
-            }
-            Ok(())
-        };
         for b in first_block..end_block {
             // The lanes of this block inside the range, and where they go.
             let lane_lo = first.max(b * BLOCK) - b * BLOCK;
             let lane_hi = (first + n).min((b + 1) * BLOCK) - b * BLOCK;
             let base = 3 * (b * BLOCK + lane_lo - first);
             let here = job.rest.get(base..base + 3 * (lane_hi - lane_lo)).ok_or(Status::QV_ERROR_MALFORMED)?;
-            let block = basis.get(b * block_len..(b + 1) * block_len).ok_or(Status::QV_ERROR_MALFORMED)?;
             let start = gather(here, lane_lo);
+            let range = b * block_len..(b + 1) * block_len;
             for (k, q) in job.states.iter().enumerate() {
                 let q = q.get(..r).ok_or(Status::QV_ERROR_OUT_OF_RANGE)?;
-                let (Some(u), Some(state), Some(s), Some(t)) = (bases.get_mut(queued), states.get_mut(queued), starts.get_mut(queued), targets.get_mut(queued)) else {
-                    return Err(Status::QV_ERROR_MALFORMED);
+                let lanes = match job.blocks {
+                    Blocks::F32(v) => $f32(v.get(range.clone()).ok_or(Status::QV_ERROR_MALFORMED)?, q, &start),
+                    Blocks::F16(v) => $f16(v.get(range.clone()).ok_or(Status::QV_ERROR_MALFORMED)?, q, &start),
                 };
-                (*u, *state, *s, *t) = (block.as_ptr(), q, start, (k * job.stride + base, lane_lo, lane_hi));
-                queued += 1;
-                if queued == $ways {
-                    run(&mut bases, &mut states, &starts, &targets, queued)?;
-                    queued = 0;
-                }
+                let at = k * job.stride + base;
+                scatter(&lanes, lane_lo, out.get_mut(at..at + 3 * (lane_hi - lane_lo)).ok_or(Status::QV_ERROR_MALFORMED)?);
             }
-        }
-        if queued > 0 {
-            run(&mut bases, &mut states, &starts, &targets, queued)?;
         }
         Ok(())
     }};
@@ -232,33 +199,22 @@ fn scatter(lanes: &Lanes, lane_lo: usize, xyz: &mut [f32]) {
     }
 }
 
-/// The kernel in plain Rust (what other targets compile, NEON on aarch64): four tasks at
-/// a time, 24 vector sums (NEON has 32 registers).
+/// The kernel in plain Rust (what other targets compile, NEON on aarch64).
 #[cfg_attr(all(target_arch = "x86_64", not(test)), allow(dead_code))]
 mod portable {
     use super::*;
 
-    const WAYS: usize = 4;
-
     pub(super) fn blocked(job: &Job<'_, '_>, out: &mut [f32]) -> QvResult<()> {
-        let r = job.r;
-        block_loop!(job, out, 4, |u, q, start| block(u, q, start, r, |x: f32| x), |u, q, start| block(u, q, start, r, decode_f16))
+        block_loop!(job, out, |u: &[f32], q, start| block(u, q, start, |x| x), |u: &[u16], q, start| block(u, q, start, decode_f16))
     }
 
-    /// `WAYS` tasks; each `u[k]` is the start of a block of r × 3 × 8 elements (the loop
-    /// took it from a slice of that length).
     #[inline(always)]
-    fn block<T: Copy>(u: [*const T; WAYS], q: [&[f32]; WAYS], start: &[Lanes; WAYS], r: usize, decode: impl Fn(T) -> f32) -> [Lanes; WAYS] {
+    fn block<T: Copy>(u: &[T], q: &[f32], start: &Lanes, decode: impl Fn(T) -> f32) -> Lanes {
         let mut lanes = *start;
-        for i in 0..r {
-            for ((sums, &u), q) in lanes.iter_mut().zip(&u).zip(&q) {
-                // SAFETY: u points at r × 3 × 8 elements of one block (see above).
-                let mode = unsafe { core::slice::from_raw_parts(u.add(i * 3 * BLOCK), 3 * BLOCK) };
-                let Some(&qi) = q.get(i) else { continue };
-                for (axis, sums) in sums.iter_mut().enumerate() {
-                    for (lane, s) in sums.iter_mut().enumerate() {
-                        *s += decode(mode[axis * BLOCK + lane]) * qi;
-                    }
+        for (mode, &qi) in u.chunks_exact(3 * BLOCK).zip(q) {
+            for (axis, sums) in lanes.iter_mut().enumerate() {
+                for (lane, s) in sums.iter_mut().enumerate() {
+                    *s += decode(mode[axis * BLOCK + lane]) * qi;
                 }
             }
         }
@@ -272,89 +228,63 @@ mod x86 {
 
     use super::*;
 
-    /// Tasks per SSE2 kernel call: 2 × 6 accumulators of the 16 XMM registers.
-    const SSE2_WAYS: usize = 2;
-    /// Tasks per AVX kernel call: 4 × 3 accumulators of the 16 YMM registers.
-    const AVX_WAYS: usize = 4;
-
     pub(super) fn blocked_sse2(job: &Job<'_, '_>, out: &mut [f32]) -> QvResult<()> {
-        let f32_kernel = |u: [*const f32; SSE2_WAYS], q: [&[f32]; SSE2_WAYS], start: &[Lanes; SSE2_WAYS]| -> [Lanes; SSE2_WAYS] {
-            // SAFETY: the loop hands the kernel the starts of blocks of r × 3 × 8 floats,
-            // and r floats of each state.
-            unsafe { sse2_tasks(u, q, start, |at: *const f32| [_mm_loadu_ps(at), _mm_loadu_ps(at.add(4))]) }
+        let f32_kernel = |u: &[f32], q: &[f32], start: &Lanes| {
+            // SAFETY: the loop hands the kernel exactly r × 3 × 8 floats.
+            unsafe { sse2_f32(u.as_ptr(), q, start) }
         };
-        let f16_kernel = |u: [*const u16; SSE2_WAYS], q: [&[f32]; SSE2_WAYS], start: &[Lanes; SSE2_WAYS]| -> [Lanes; SSE2_WAYS] {
-            // SAFETY: the loop hands the kernel the starts of blocks of r × 3 × 8 halves
-            // (one unaligned 128-bit load per axis), and r floats of each state.
-            unsafe {
-                sse2_tasks(u, q, start, |at: *const u16| {
-                    let raw = _mm_loadu_si128(at.cast());
-                    [sse2_half4(raw), sse2_half4(_mm_srli_si128::<8>(raw))]
-                })
-            }
+        let f16_kernel = |u: &[u16], q: &[f32], start: &Lanes| {
+            // SAFETY: the loop hands the kernel exactly r × 3 × 8 halves.
+            unsafe { sse2_f16(u.as_ptr(), q, start) }
         };
-        block_loop!(job, out, 2, f32_kernel, f16_kernel)
-    }
-
-    /// The SSE2 kernel over `SSE2_WAYS` tasks: per mode, each task's q_i broadcast times
-    /// its three axes' two half vectors (`load` reads eight elements as floats), added in
-    /// mode order.
-    ///
-    /// # Safety
-    /// Each `blocks[k]` points at q[0].len() × 3 × 8 readable elements, every state holds
-    /// q[0].len() floats, and `load` reads eight elements at the pointer it is given.
-    #[inline(always)]
-    unsafe fn sse2_tasks<T>(
-        blocks: [*const T; SSE2_WAYS],
-        q: [&[f32]; SSE2_WAYS],
-        start: &[Lanes; SSE2_WAYS],
-        load: impl Fn(*const T) -> [__m128; 2],
-    ) -> [Lanes; SSE2_WAYS] {
-        // SAFETY: the caller guarantees the reads; SSE2 is in the x86-64 baseline.
-        unsafe {
-            let mut acc = [[[_mm_setzero_ps(); 2]; 3]; SSE2_WAYS];
-            for (acc, start) in acc.iter_mut().zip(start) {
-                for (a, s) in acc.iter_mut().zip(start) {
-                    *a = [_mm_loadu_ps(s.as_ptr()), _mm_loadu_ps(s.as_ptr().add(4))];
-                }
-            }
-            for i in 0..q[0].len() {
-                for ((acc, block), q) in acc.iter_mut().zip(blocks).zip(q) {
-                    let qv = _mm_set1_ps(*q.get_unchecked(i));
-                    let mode = block.add(i * 3 * BLOCK);
-                    for (axis, a) in acc.iter_mut().enumerate() {
-                        let u = load(mode.add(axis * BLOCK));
-                        a[0] = _mm_add_ps(a[0], _mm_mul_ps(u[0], qv));
-                        a[1] = _mm_add_ps(a[1], _mm_mul_ps(u[1], qv));
-                    }
-                }
-            }
-            let mut lanes = [[[0.0f32; BLOCK]; 3]; SSE2_WAYS];
-            for (lanes, acc) in lanes.iter_mut().zip(&acc) {
-                for (l, a) in lanes.iter_mut().zip(acc) {
-                    _mm_storeu_ps(l.as_mut_ptr(), a[0]);
-                    _mm_storeu_ps(l.as_mut_ptr().add(4), a[1]);
-                }
-            }
-            lanes
-        }
+        block_loop!(job, out, f32_kernel, f16_kernel)
     }
 
     /// # Safety
     /// The CPU supports AVX and F16C.
     #[target_feature(enable = "avx,f16c")]
     pub(super) unsafe fn blocked_avx(job: &Job<'_, '_>, out: &mut [f32]) -> QvResult<()> {
-        let f32_kernel = |u: [*const f32; AVX_WAYS], q: [&[f32]; AVX_WAYS], start: &[Lanes; AVX_WAYS]| {
-            // SAFETY: blocks of r × 3 × 8 floats and r floats per state, and AVX with F16C
-            // per this function's contract.
-            unsafe { avx_f32(u, q, start) }
+        let f32_kernel = |u: &[f32], q: &[f32], start: &Lanes| {
+            // SAFETY: r × 3 × 8 floats, and AVX with F16C per this function's contract.
+            unsafe { avx_f32(u.as_ptr(), q, start) }
         };
-        let f16_kernel = |u: [*const u16; AVX_WAYS], q: [&[f32]; AVX_WAYS], start: &[Lanes; AVX_WAYS]| {
-            // SAFETY: blocks of r × 3 × 8 halves and r floats per state, and AVX with F16C
-            // per this function's contract.
-            unsafe { avx_f16(u, q, start) }
+        let f16_kernel = |u: &[u16], q: &[f32], start: &Lanes| {
+            // SAFETY: r × 3 × 8 halves, and AVX with F16C per this function's contract.
+            unsafe { avx_f16(u.as_ptr(), q, start) }
         };
-        block_loop!(job, out, 4, f32_kernel, f16_kernel)
+        block_loop!(job, out, f32_kernel, f16_kernel)
+    }
+
+    /// # Safety
+    /// `block` points at q.len() × 3 × 8 readable floats.
+    #[inline(always)]
+    unsafe fn sse2_f32(block: *const f32, q: &[f32], start: &Lanes) -> Lanes {
+        // SAFETY: the caller guarantees the reads; loads are unaligned.
+        unsafe {
+            let mut acc = [[_mm_setzero_ps(); 2]; 3];
+            for axis in 0..3 {
+                for half in 0..2 {
+                    acc[axis][half] = _mm_loadu_ps(start[axis].as_ptr().add(4 * half));
+                }
+            }
+            for (i, &qi) in q.iter().enumerate() {
+                let qv = _mm_set1_ps(qi);
+                let mode = block.add(i * 3 * BLOCK);
+                for axis in 0..3 {
+                    for half in 0..2 {
+                        let u = _mm_loadu_ps(mode.add(axis * BLOCK + 4 * half));
+                        acc[axis][half] = _mm_add_ps(acc[axis][half], _mm_mul_ps(u, qv));
+                    }
+                }
+            }
+            let mut lanes = [[0.0f32; BLOCK]; 3];
+            for axis in 0..3 {
+                for half in 0..2 {
+                    _mm_storeu_ps(lanes[axis].as_mut_ptr().add(4 * half), acc[axis][half]);
+                }
+            }
+            lanes
+        }
     }
 
     /// Four halves to floats, exactly (finite inputs): magnitude bits into an f32,
@@ -372,59 +302,81 @@ mod x86 {
     }
 
     /// # Safety
-    /// Each `blocks[k]` points at q[0].len() × 3 × 8 readable floats, every state holds
-    /// q[0].len() floats, and the CPU supports AVX.
-    #[inline]
-    #[target_feature(enable = "avx,f16c")]
-    unsafe fn avx_f32(blocks: [*const f32; AVX_WAYS], q: [&[f32]; AVX_WAYS], start: &[Lanes; AVX_WAYS]) -> [Lanes; AVX_WAYS] {
-        // SAFETY: the caller guarantees the reads and AVX.
-        unsafe { avx_tasks(blocks, q, start, |mode: *const f32| _mm256_loadu_ps(mode)) }
-    }
-
-    /// # Safety
-    /// As `avx_f32` with halves, and the CPU supports F16C (exact half conversion).
-    #[inline]
-    #[target_feature(enable = "avx,f16c")]
-    unsafe fn avx_f16(blocks: [*const u16; AVX_WAYS], q: [&[f32]; AVX_WAYS], start: &[Lanes; AVX_WAYS]) -> [Lanes; AVX_WAYS] {
-        // SAFETY: the caller guarantees the reads, AVX and F16C.
-        unsafe { avx_tasks(blocks, q, start, |mode: *const u16| _mm256_cvtph_ps(_mm_loadu_si128(mode.cast()))) }
-    }
-
-    /// The AVX kernel over `AVX_WAYS` tasks: per mode, each task's q_i broadcast times
-    /// its three axis vectors (`load` reads eight elements as floats), added in mode
-    /// order.
-    ///
-    /// # Safety
-    /// As `avx_f32`, with `load` reading eight elements at the pointer it is given.
+    /// `block` points at q.len() × 3 × 8 readable halves.
     #[inline(always)]
-    unsafe fn avx_tasks<T>(
-        blocks: [*const T; AVX_WAYS],
-        q: [&[f32]; AVX_WAYS],
-        start: &[Lanes; AVX_WAYS],
-        load: impl Fn(*const T) -> __m256,
-    ) -> [Lanes; AVX_WAYS] {
+    unsafe fn sse2_f16(block: *const u16, q: &[f32], start: &Lanes) -> Lanes {
+        // SAFETY: the caller guarantees the reads (8 halves = one unaligned 128-bit
+        // load per axis).
+        unsafe {
+            let mut acc = [[_mm_setzero_ps(); 2]; 3];
+            for axis in 0..3 {
+                for half in 0..2 {
+                    acc[axis][half] = _mm_loadu_ps(start[axis].as_ptr().add(4 * half));
+                }
+            }
+            for (i, &qi) in q.iter().enumerate() {
+                let qv = _mm_set1_ps(qi);
+                let mode = block.add(i * 3 * BLOCK);
+                for axis in 0..3 {
+                    let raw = _mm_loadu_si128(mode.add(axis * BLOCK).cast());
+                    let lo = sse2_half4(raw);
+                    let hi = sse2_half4(_mm_srli_si128(raw, 8));
+                    acc[axis][0] = _mm_add_ps(acc[axis][0], _mm_mul_ps(lo, qv));
+                    acc[axis][1] = _mm_add_ps(acc[axis][1], _mm_mul_ps(hi, qv));
+                }
+            }
+            let mut lanes = [[0.0f32; BLOCK]; 3];
+            for axis in 0..3 {
+                for half in 0..2 {
+                    _mm_storeu_ps(lanes[axis].as_mut_ptr().add(4 * half), acc[axis][half]);
+                }
+            }
+            lanes
+        }
+    }
+
+    /// # Safety
+    /// As `sse2_f32`, and the CPU supports AVX.
+    #[inline]
+    #[target_feature(enable = "avx,f16c")]
+    unsafe fn avx_f32(block: *const f32, q: &[f32], start: &Lanes) -> Lanes {
         // SAFETY: the caller guarantees the reads and AVX.
         unsafe {
-            let mut acc = [[_mm256_setzero_ps(); 3]; AVX_WAYS];
-            for (acc, start) in acc.iter_mut().zip(start) {
-                for (a, s) in acc.iter_mut().zip(start) {
-                    *a = _mm256_loadu_ps(s.as_ptr());
+            let mut acc = [_mm256_loadu_ps(start[0].as_ptr()), _mm256_loadu_ps(start[1].as_ptr()), _mm256_loadu_ps(start[2].as_ptr())];
+            for (i, &qi) in q.iter().enumerate() {
+                let qv = _mm256_set1_ps(qi);
+                let mode = block.add(i * 3 * BLOCK);
+                for (axis, a) in acc.iter_mut().enumerate() {
+                    *a = _mm256_add_ps(*a, _mm256_mul_ps(_mm256_loadu_ps(mode.add(axis * BLOCK)), qv));
                 }
             }
-            for i in 0..q[0].len() {
-                for ((acc, block), q) in acc.iter_mut().zip(blocks).zip(q) {
-                    let qv = _mm256_set1_ps(*q.get_unchecked(i));
-                    let mode = block.add(i * 3 * BLOCK);
-                    for (axis, a) in acc.iter_mut().enumerate() {
-                        *a = _mm256_add_ps(*a, _mm256_mul_ps(load(mode.add(axis * BLOCK)), qv));
-                    }
+            let mut lanes = [[0.0f32; BLOCK]; 3];
+            for (axis, a) in acc.iter().enumerate() {
+                _mm256_storeu_ps(lanes[axis].as_mut_ptr(), *a);
+            }
+            lanes
+        }
+    }
+
+    /// # Safety
+    /// As `sse2_f16`, and the CPU supports AVX and F16C (exact half conversion).
+    #[inline]
+    #[target_feature(enable = "avx,f16c")]
+    unsafe fn avx_f16(block: *const u16, q: &[f32], start: &Lanes) -> Lanes {
+        // SAFETY: the caller guarantees the reads, AVX and F16C.
+        unsafe {
+            let mut acc = [_mm256_loadu_ps(start[0].as_ptr()), _mm256_loadu_ps(start[1].as_ptr()), _mm256_loadu_ps(start[2].as_ptr())];
+            for (i, &qi) in q.iter().enumerate() {
+                let qv = _mm256_set1_ps(qi);
+                let mode = block.add(i * 3 * BLOCK);
+                for (axis, a) in acc.iter_mut().enumerate() {
+                    let u = _mm256_cvtph_ps(_mm_loadu_si128(mode.add(axis * BLOCK).cast()));
+                    *a = _mm256_add_ps(*a, _mm256_mul_ps(u, qv));
                 }
             }
-            let mut lanes = [[[0.0f32; BLOCK]; 3]; AVX_WAYS];
-            for (lanes, acc) in lanes.iter_mut().zip(&acc) {
-                for (l, a) in lanes.iter_mut().zip(acc) {
-                    _mm256_storeu_ps(l.as_mut_ptr(), *a);
-                }
+            let mut lanes = [[0.0f32; BLOCK]; 3];
+            for (axis, a) in acc.iter().enumerate() {
+                _mm256_storeu_ps(lanes[axis].as_mut_ptr(), *a);
             }
             lanes
         }
@@ -483,8 +435,8 @@ pub(crate) mod cpu {
 mod tests {
     use super::*;
 
-    /// Every kernel gives the same bits, for one state and for groups of states that do
-    /// not fill the last group of tasks, on ranges that start and end inside blocks.
+    /// Every kernel (portable, SSE2, AVX) gives the same bits, for one state and for
+    /// several, on ranges that start and end inside blocks.
     #[test]
     fn every_kernel_gives_the_same_bits_for_any_range_and_any_number_of_states() {
         let (r, vertices) = (5usize, 37usize);
