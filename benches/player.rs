@@ -12,7 +12,7 @@ use quaver::sections::{bounds, normal_basis, triangles};
 use quaver::{Player, Portrait};
 use quaver_bake::aligned::AlignedBytes;
 use quaver_bake::pack::{self, BasisLayout, Entry, ExcitationData, ForceData, IrfData, PackOptions, PortraitData};
-use quaver_bake::synthetic::{synthetic, SplitMix, SyntheticSpec};
+use quaver_bake::synthetic::{grid_triangles, synthetic, SplitMix, SyntheticSpec};
 
 /// One excitation with `irfs` random start states at dimension `r`, `vertices` vertices.
 /// Coordinate i has spread 1/(1 + i), as PCA coordinates' variances decay.
@@ -41,15 +41,6 @@ fn portrait_with(irfs: usize, r: usize, vertices: usize, options: PackOptions) -
         transfer: None,
     };
     AlignedBytes::new(&pack::write(&data, &options).unwrap())
-}
-
-/// Two triangles per cell of a square grid over the first w² vertices (w = ⌊√vertices⌋).
-fn grid_triangles(vertices: usize) -> Vec<[u32; 3]> {
-    let w = (vertices as f64).sqrt() as u32;
-    let at = |i: u32, j: u32| i * w + j;
-    (0..w.saturating_sub(1))
-        .flat_map(|i| (0..w - 1).flat_map(move |j| [[at(i, j), at(i + 1, j), at(i, j + 1)], [at(i + 1, j), at(i + 1, j + 1), at(i, j + 1)]]))
-        .collect()
 }
 
 fn configure(c: &mut Criterion) -> Criterion {

@@ -20,7 +20,7 @@ use quaver::reconstruct::reconstruct_many;
 use quaver::{Player, Portrait};
 use quaver_bake::aligned::AlignedBytes;
 use quaver_bake::pack::{self, BasisLayout, Entry, ExcitationData, ForceData, IrfData, PackOptions, PortraitData};
-use quaver_bake::synthetic::SplitMix;
+use quaver_bake::synthetic::{grid_triangles, SplitMix};
 
 fn data(r: usize, vertices: usize) -> PortraitData {
     let mut rng = SplitMix(9);
@@ -203,11 +203,8 @@ fn main() {
         });
         let options = PackOptions::default().with_basis(BasisLayout::Blocked).with(quaver::sections::transfer::TAG);
         let bytes = AlignedBytes::new(&pack::write(&d, &options).unwrap());
-        let p = Portrait::open(&bytes).unwrap();
-        let mut buffer = vec![0.0; Player::buffer_len(&p)];
-        let mut player = Player::new(p, &mut buffer).unwrap();
-        player.excite(0).unwrap();
-        player.advance(0.02).unwrap();
+        let mut buffer = Vec::new();
+        let player = playing(&bytes, &mut buffer);
         let mut out = vec![0.0f32; 4 * vertices];
         let n = vertices as u32;
         let positions = time(|| player.positions(0, n, black_box(&mut out)).unwrap());
@@ -234,11 +231,8 @@ fn main() {
         d.triangles = grid_triangles(vertices);
         let options = PackOptions::default().with_basis(BasisLayout::Blocked).with(quaver::sections::triangles::TAG);
         let bytes = AlignedBytes::new(&pack::write(&d, &options).unwrap());
-        let p = Portrait::open(&bytes).unwrap();
-        let mut buffer = vec![0.0; Player::buffer_len(&p)];
-        let mut player = Player::new(p, &mut buffer).unwrap();
-        player.excite(0).unwrap();
-        player.advance(0.02).unwrap();
+        let mut buffer = Vec::new();
+        let player = playing(&bytes, &mut buffer);
         let (mut xyz, mut normals) = (vec![0.0f32; 3 * vertices], vec![0.0f32; 3 * vertices]);
         let n = vertices as u32;
         let positions = time(|| player.positions(0, n, black_box(&mut xyz)).unwrap());
@@ -247,11 +241,12 @@ fn main() {
     }
 }
 
-/// Two triangles per cell of a square grid over the first w² vertices (w = ⌊√vertices⌋).
-fn grid_triangles(vertices: usize) -> Vec<[u32; 3]> {
-    let w = (vertices as f64).sqrt() as u32;
-    let at = |i: u32, j: u32| i * w + j;
-    (0..w.saturating_sub(1))
-        .flat_map(|i| (0..w - 1).flat_map(move |j| [[at(i, j), at(i + 1, j), at(i, j + 1)], [at(i + 1, j), at(i + 1, j + 1), at(i, j + 1)]]))
-        .collect()
+/// A player of `bytes` 0.02 s into its first excitation, in `buffer`.
+fn playing<'p, 'b>(bytes: &'p AlignedBytes, buffer: &'b mut Vec<f32>) -> Player<'p, 'b> {
+    let p = Portrait::open(bytes).unwrap();
+    buffer.resize(Player::buffer_len(&p), 0.0);
+    let mut player = Player::new(p, buffer).unwrap();
+    player.excite(0).unwrap();
+    player.advance(0.02).unwrap();
+    player
 }

@@ -289,3 +289,13 @@ pub fn walk_library(spec: &WalkLibrarySpec) -> (PortraitData, SyntheticSystem) {
     };
     (data, system)
 }
+
+/// Two triangles per cell of a square grid over the first w² vertices (w = ⌊√vertices⌋):
+/// a render mesh for benchmarks of normals.
+pub fn grid_triangles(vertices: usize) -> Vec<[u32; 3]> {
+    let w = (vertices as f64).sqrt() as u32;
+    let at = |i: u32, j: u32| i * w + j;
+    (0..w.saturating_sub(1))
+        .flat_map(|i| (0..w - 1).flat_map(move |j| [[at(i, j), at(i + 1, j), at(i, j + 1)], [at(i + 1, j), at(i + 1, j + 1), at(i, j + 1)]]))
+        .collect()
+}
