@@ -218,7 +218,7 @@ fn basis_normals(r: usize, (rest, derivatives): (&[f32], &[f32]), q: &[f32], ran
 /// Each xyz sum of triangle normals in `out` to its unit vector (zero stays zero), rounded
 /// as `Vec3::normalize_or_zero` rounds it: n × 1/√(n·n) with the square root correctly
 /// rounded, or zero where that reciprocal is not finite and positive. Four vertices at a
-/// time in vector lanes where the target's baseline has them (SSE2, NEON).
+/// time: in SSE2 lanes on x86-64, one after another on other targets.
 fn normalize_sums(out: &mut [f32]) {
     let mut quads = out.chunks_exact_mut(12);
     for quad in &mut quads {
