@@ -1,8 +1,9 @@
 //! Reconstruction p = p_rest + U q against the limit of reading the same bytes, in one
 //! run: for each basis layout (vertex-major f32, blocked f32, blocked f16), r = 8 and 32,
 //! and 1k to 1M vertices, the player's `positions`, a plain scalar loop over a
-//! vertex-major basis (what an engine would write by hand), and a vector read of the
-//! basis's bytes (32 running sums: the read limit). Then instances: K players of one
+//! vertex-major basis (what an engine would write by hand), a vector read of the
+//! basis's bytes (32 running sums: the read limit), and that read plus a copy of p_rest
+//! into the output (the call's whole memory traffic). Then instances: K players of one
 //! portrait through one batched call against K single calls, next to a plain write of
 //! the K outputs (what no batch can go below). Last, radiance transfer
 //! (`XFER`) next to positions on the same mesh: AO alone and every channel, with the
@@ -110,8 +111,8 @@ fn list(name: &str, default: &[usize]) -> Vec<usize> {
 fn main() {
     let vertex_counts = list("QUAVER_RECON_VERTICES", &[1_000, 10_000, 100_000, 1_000_000]);
     let dims = list("QUAVER_RECON_R", &[8, 32]);
-    println!("| layout | vertices | r | basis MB | player GB/s | plain loop GB/s | read limit GB/s | player / limit |");
-    println!("| --- | --- | --- | --- | --- | --- | --- | --- |");
+    println!("| layout | vertices | r | basis MB | player GB/s | plain loop GB/s | read limit GB/s | player / limit | player / (read + rest copied to output) |");
+    println!("| --- | --- | --- | --- | --- | --- | --- | --- | --- |");
     for &r in &dims {
         for &vertices in &vertex_counts {
             let d = data(r, vertices);
@@ -136,15 +137,19 @@ fn main() {
                         black_box(read_sum_u16(black_box(v)));
                     }),
                 };
+                // The whole call's traffic: that read, plus p_rest read and the output
+                // written (a copy of one into the other).
+                let traffic = limit + time(|| black_box(&mut out).copy_from_slice(black_box(&d.rest_positions)));
                 let plain = time(|| plain_loop(&d.rest_positions, black_box(&d.basis), &q, black_box(&mut out)));
                 let gbs = |s: f64| basis_bytes as f64 / s / 1e9;
                 println!(
-                    "| {layout:?} | {vertices} | {r} | {:.2} | {:.1} | {:.1} (f32 bytes) | {:.1} | {:.2} |",
+                    "| {layout:?} | {vertices} | {r} | {:.2} | {:.1} | {:.1} (f32 bytes) | {:.1} | {:.2} | {:.2} |",
                     basis_bytes as f64 / 1e6,
                     gbs(player),
                     (vertices * r * 12) as f64 / plain / 1e9,
                     gbs(limit),
-                    limit / player
+                    limit / player,
+                    traffic / player
                 );
             }
         }
