@@ -111,7 +111,9 @@ fn list(name: &str, default: &[usize]) -> Vec<usize> {
 fn main() {
     let vertex_counts = list("QUAVER_RECON_VERTICES", &[1_000, 10_000, 100_000, 1_000_000]);
     let dims = list("QUAVER_RECON_R", &[8, 32]);
-    println!("| layout | vertices | r | basis MB | player GB/s | plain loop GB/s | read limit GB/s | player / limit | player / (read + rest copied to output) |");
+    println!(
+        "| layout | vertices | r | basis MB | player GB/s | plain loop GB/s | read limit GB/s | player / limit | player / (read + rest copied to output) |"
+    );
     println!("| --- | --- | --- | --- | --- | --- | --- | --- | --- |");
     for &r in &dims {
         for &vertices in &vertex_counts {
