@@ -226,9 +226,14 @@ fn normalize_sums(out: &mut [f32]) {
             lanes::normalize4(quad);
         }
     }
-    for n in quads.into_remainder().chunks_exact_mut(3) {
-        let unit = Vec3::new(n[0], n[1], n[2]).normalize_or_zero();
-        n.copy_from_slice(&unit.to_array());
+    quads.into_remainder().chunks_exact_mut(3).for_each(normalize_one);
+}
+
+/// One xyz sum to its unit vector, in place.
+fn normalize_one(n: &mut [f32]) {
+    if let [x, y, z] = n {
+        let unit = Vec3::new(*x, *y, *z).normalize_or_zero();
+        (*x, *y, *z) = (unit.x, unit.y, unit.z);
     }
 }
 
@@ -236,16 +241,10 @@ fn normalize_sums(out: &mut [f32]) {
 mod lanes {
     pub(super) use super::add_triangle_normals;
 
-    /// Four vertices' xyz, in place, lane by lane.
+    /// Four vertices' xyz, in place, one after another.
     #[inline(always)]
     pub(super) fn normalize4(quad: &mut [f32; 12]) {
-        for n in quad.chunks_exact_mut(3) {
-            let rcp = 1.0 / libm::sqrtf(n[0] * n[0] + n[1] * n[1] + n[2] * n[2]);
-            let keep = (rcp > 0.0) & (rcp < f32::INFINITY);
-            for x in n.iter_mut() {
-                *x = if keep { *x * rcp } else { 0.0 };
-            }
-        }
+        quad.chunks_exact_mut(3).for_each(super::normalize_one);
     }
 }
 
