@@ -159,15 +159,10 @@ fn all_normals(triangles: &Triangles<'_>, positions: &[f32], out: &mut [f32]) ->
 /// triangle order, one xyz triple at a time.
 #[cfg_attr(all(target_arch = "x86_64", not(test)), allow(dead_code))]
 fn add_triangle_normals(indices: &[u32], positions: &[f32], out: &mut [f32]) -> QvResult<()> {
-    let point = |v: u32| -> QvResult<[f32; 3]> {
-        match positions.get(3 * v as usize..3 * v as usize + 3) {
-            Some(&[x, y, z]) => Ok([x, y, z]),
-            _ => Err(MALFORMED),
-        }
-    };
-    let mut add = |v: u32, n: [f32; 3]| -> QvResult<()> {
+    let point = |v: u32| vec3(positions.get(3 * v as usize..3 * v as usize + 3)).ok_or(MALFORMED);
+    let mut add = |v: u32, n: Vec3| -> QvResult<()> {
         let sum = out.get_mut(3 * v as usize..3 * v as usize + 3).ok_or(MALFORMED)?;
-        for (s, x) in sum.iter_mut().zip(n) {
+        for (s, x) in sum.iter_mut().zip(n.to_array()) {
             *s += x;
         }
         Ok(())
@@ -175,7 +170,7 @@ fn add_triangle_normals(indices: &[u32], positions: &[f32], out: &mut [f32]) -> 
     for corners in indices.chunks_exact(3) {
         let &[a, b, c] = corners else { return Err(MALFORMED) };
         let pa = point(a)?;
-        let n = cross(sub(point(b)?, pa), sub(point(c)?, pa));
+        let n = (point(b)? - pa).cross(point(c)? - pa);
         add(a, n)?;
         if b != a {
             add(b, n)?;
@@ -185,17 +180,6 @@ fn add_triangle_normals(indices: &[u32], positions: &[f32], out: &mut [f32]) -> 
         }
     }
     Ok(())
-}
-
-#[inline(always)]
-fn sub(a: [f32; 3], b: [f32; 3]) -> [f32; 3] {
-    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
-}
-
-/// `Vec3::cross`, product for product.
-#[inline(always)]
-fn cross(a: [f32; 3], b: [f32; 3]) -> [f32; 3] {
-    [a[1] * b[2] - b[1] * a[2], a[2] * b[0] - b[2] * a[0], a[0] * b[1] - b[0] * a[1]]
 }
 
 /// normalise(n_rest + Σᵢ qᵢ Nᵢ) per vertex: the area-weighted normal sum linearised at the
