@@ -67,21 +67,38 @@ pub fn nearest(starts: &[f32], x: &[f32], tau_c_s: f32) -> Option<(u32, f32)> {
 /// rule (lowest index), so the answer is the scan's. `None` if the tree does not match
 /// the starts (only on bytes `Portrait::open` rejected).
 fn search(index: &LookupIndex<'_>, entry: u32, root: u32, axes: &[u32], starts: &[f32], x: &[f32], tau_c_s: f32) -> Option<(u32, f32)> {
+    // The baker's box width, known at compile time, unrolls the bounds into a few
+    // vector operations; any other width takes the same code with a run-time count.
+    match axes.len() {
+        8 => search_with::<8>(index, entry, root, axes, starts, x, tau_c_s),
+        _ => search_with::<0>(index, entry, root, axes, starts, x, tau_c_s),
+    }
+}
+
+/// Starts whose compact bounds a leaf computes together, before reading any start in
+/// full: one branch per survivor instead of one per start.
+const BOUND_BATCH: usize = 16;
+
+/// `search` over boxes of `M` coordinates (0: as many as `axes`).
+fn search_with<const M: usize>(index: &LookupIndex<'_>, entry: u32, root: u32, axes: &[u32], starts: &[f32], x: &[f32], tau_c_s: f32) -> Option<(u32, f32)> {
     const LEVELS: usize = MAX_DEPTH as usize + 2;
     let width = x.len();
     let w = tau_c_s * tau_c_s;
+    let m = if M == 0 { axes.len().min(MAX_BOX_AXES) } else { M };
     // The query on the boxes' coordinates, with each one's weight in the metric.
     let (mut xs, mut ws) = ([0.0f32; MAX_BOX_AXES], [0.0f32; MAX_BOX_AXES]);
-    for ((xk, wk), &k) in xs.iter_mut().zip(ws.iter_mut()).zip(axes) {
+    for ((xk, wk), &k) in xs.iter_mut().zip(ws.iter_mut()).zip(axes.get(..m)?) {
         *xk = *x.get(k as usize)?;
         *wk = if (k as usize) < width / 2 { 1.0 } else { w };
     }
-    let m = axes.len().min(MAX_BOX_AXES);
     let (xs, ws) = (&xs[..m], &ws[..m]);
     // A box bound and a point's distance each carry a relative f32 error below
     // (2r + 8) ε; scaling the bound down by twice both keeps every pruned start strictly
     // farther than the best.
     let keep = 1.0 - 4.0 * (width as f32 + 8.0) * f32::EPSILON;
+    // `!(a > b)`, not `a <= b`: a NaN bound (an overflowed gap times a zero weight)
+    // prunes nothing.
+    let ruled_out = |bound: f32, limit: f32| bound * keep > limit;
     let mut best: Option<(u32, f32)> = None;
     let mut stack = [(0u32, 0.0f32); LEVELS];
     stack[0] = (root, 0.0);
@@ -90,33 +107,54 @@ fn search(index: &LookupIndex<'_>, entry: u32, root: u32, axes: &[u32], starts: 
         top -= 1;
         let (node, bound) = stack[top];
         let limit = best.map_or(f32::INFINITY, |(_, d)| d);
-        if bound * keep > limit {
+        if ruled_out(bound, limit) {
             continue;
         }
         match index.node(node)? {
             Node::Leaf { first, count, .. } => {
                 let run = starts.get((first as usize).checked_mul(width)?..(first as usize).checked_add(count as usize)?.checked_mul(width)?)?;
                 let points = index.points(entry, first, count)?;
-                for ((i, start), point) in (first..).zip(run.chunks_exact(width)).zip(points.chunks_exact(m)) {
-                    let limit = best.map_or(f32::INFINITY, |(_, d)| d);
-                    // The compact copy first: most starts are ruled out from its few
+                for ((batch_first, run), points) in (first..).step_by(BOUND_BATCH).zip(run.chunks(BOUND_BATCH * width)).zip(points.chunks(BOUND_BATCH * m)) {
+                    // The compact copies first: most starts are ruled out from their few
                     // coordinates, without reading the whole start.
-                    if point_distance(point, xs, ws, limit / keep) * keep > limit {
-                        continue;
+                    let limit = best.map_or(f32::INFINITY, |(_, d)| d);
+                    let mut near = 0u32;
+                    if M == 8 {
+                        near = lanes::survivors8(points, xs.try_into().ok()?, ws.try_into().ok()?, keep, limit);
+                    } else {
+                        for (bit, point) in points.chunks_exact(m).enumerate() {
+                            near |= u32::from(!ruled_out(point_distance(point, xs, ws), limit)) << bit;
+                        }
                     }
-                    if let Some(d) = bounded_distance(start, x, w, limit, true) {
-                        if best.is_none_or(|(j, b)| d < b || (d == b && i < j)) {
-                            best = Some((i, d));
+                    while near != 0 {
+                        let bit = near.trailing_zeros();
+                        near &= near - 1;
+                        let start = run.get(bit as usize * width..)?.get(..width)?;
+                        let i = batch_first + bit;
+                        let limit = best.map_or(f32::INFINITY, |(_, d)| d);
+                        if let Some(d) = bounded_distance(start, x, w, limit, true) {
+                            if best.is_none_or(|(j, b)| d < b || (d == b && i < j)) {
+                                best = Some((i, d));
+                            }
                         }
                     }
                 }
             }
             Node::Inner { children: [a, b], .. } => {
-                let reach = |child: u32| -> Option<(u32, f32)> {
+                let corners = |child: u32| -> Option<(&[f32], &[f32])> {
                     let (Node::Inner { low, high, .. } | Node::Leaf { low, high, .. }) = index.node(child)?;
-                    Some((child, box_distance(low, high, xs, ws, limit / keep)))
+                    Some((low.get(..m)?, high.get(..m)?))
                 };
-                let (ea, eb) = (reach(a)?, reach(b)?);
+                let (ca, cb) = (corners(a)?, corners(b)?);
+                let (da, db) = if M == 8 {
+                    fn eight(c: &[f32]) -> Option<&[f32; 8]> {
+                        c.try_into().ok()
+                    }
+                    lanes::box_pair8([eight(ca.0)?, eight(ca.1)?, eight(cb.0)?, eight(cb.1)?], xs.try_into().ok()?, ws.try_into().ok()?)
+                } else {
+                    (box_distance(ca.0, ca.1, xs, ws), box_distance(cb.0, cb.1, xs, ws))
+                };
+                let (ea, eb) = ((a, da), (b, db));
                 let (near, far) = if ea.1 <= eb.1 { (ea, eb) } else { (eb, ea) };
                 if top + 2 > LEVELS {
                     return None;
@@ -130,18 +168,16 @@ fn search(index: &LookupIndex<'_>, entry: u32, root: u32, axes: &[u32], starts: 
     best
 }
 
-/// Σ wₖ max(0, lₖ − xₖ, xₖ − hₖ)² over the box's coordinates (zero inside the box), or
-/// infinity once a partial sum exceeds `limit`. Four lanes; a check per 8 coordinates.
-fn box_distance(low: &[f32], high: &[f32], x: &[f32], weight: &[f32], limit: f32) -> f32 {
+/// Σ wₖ max(0, lₖ − xₖ, xₖ − hₖ)² over the box's coordinates (zero inside the box), in
+/// four lanes.
+#[inline(always)]
+fn box_distance(low: &[f32], high: &[f32], x: &[f32], weight: &[f32]) -> f32 {
     let mut acc = [0.0f32; 4];
     let (mut cl, mut ch, mut cx, mut cw) = (low.chunks_exact(4), high.chunks_exact(4), x.chunks_exact(4), weight.chunks_exact(4));
-    for (n, (((l, h), v), w)) in (&mut cl).zip(&mut ch).zip(&mut cx).zip(&mut cw).enumerate() {
+    for (((l, h), v), w) in (&mut cl).zip(&mut ch).zip(&mut cx).zip(&mut cw) {
         for lane in 0..4 {
             let gap = (l[lane] - v[lane]).max(v[lane] - h[lane]).max(0.0);
             acc[lane] += w[lane] * gap * gap;
-        }
-        if n % 2 == 1 && (acc[0] + acc[1]) + (acc[2] + acc[3]) > limit {
-            return f32::INFINITY;
         }
     }
     let mut sum = (acc[0] + acc[1]) + (acc[2] + acc[3]);
@@ -152,17 +188,15 @@ fn box_distance(low: &[f32], high: &[f32], x: &[f32], weight: &[f32], limit: f32
     sum
 }
 
-/// Σ wₖ (pₖ − xₖ)² over the compact coordinates, or infinity once it exceeds `limit`.
-fn point_distance(point: &[f32], x: &[f32], weight: &[f32], limit: f32) -> f32 {
+/// Σ wₖ (pₖ − xₖ)² over the compact coordinates, in four lanes.
+#[inline(always)]
+fn point_distance(point: &[f32], x: &[f32], weight: &[f32]) -> f32 {
     let mut acc = [0.0f32; 4];
     let (mut cp, mut cx, mut cw) = (point.chunks_exact(4), x.chunks_exact(4), weight.chunks_exact(4));
-    for (n, ((p, v), w)) in (&mut cp).zip(&mut cx).zip(&mut cw).enumerate() {
+    for ((p, v), w) in (&mut cp).zip(&mut cx).zip(&mut cw) {
         for lane in 0..4 {
             let d = p[lane] - v[lane];
             acc[lane] += w[lane] * d * d;
-        }
-        if n % 2 == 1 && (acc[0] + acc[1]) + (acc[2] + acc[3]) > limit {
-            return f32::INFINITY;
         }
     }
     let mut sum = (acc[0] + acc[1]) + (acc[2] + acc[3]);
@@ -170,6 +204,95 @@ fn point_distance(point: &[f32], x: &[f32], weight: &[f32], limit: f32) -> f32 {
         sum += w * (p - v) * (p - v);
     }
     sum
+}
+
+#[cfg(not(target_arch = "x86_64"))]
+mod lanes {
+    /// Bit i set when point i (8 coordinates each, at most 32 points) may be nearer
+    /// than `limit`: `!(point_distance · keep > limit)`.
+    #[inline(always)]
+    pub(super) fn survivors8(points: &[f32], x: &[f32; 8], weight: &[f32; 8], keep: f32, limit: f32) -> u32 {
+        let mut near = 0;
+        for (bit, point) in points.chunks_exact(8).enumerate() {
+            near |= u32::from(!(super::point_distance(point, x, weight) * keep > limit)) << bit;
+        }
+        near
+    }
+
+    /// `box_distance` of two boxes [low a, high a, low b, high b] of 8 coordinates.
+    #[inline(always)]
+    pub(super) fn box_pair8(corners: [&[f32; 8]; 4], x: &[f32; 8], weight: &[f32; 8]) -> (f32, f32) {
+        (super::box_distance(corners[0], corners[1], x, weight), super::box_distance(corners[2], corners[3], x, weight))
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+mod lanes {
+    use core::arch::x86_64::*;
+
+    /// `survivors8` of the portable build, four points at a time: each point's two
+    /// vectors of lane sums are `point_distance`'s four partial sums, and a 4 × 4
+    /// transpose adds them in its order, so every bound has the same bits.
+    #[inline(always)]
+    pub(super) fn survivors8(points: &[f32], x: &[f32; 8], weight: &[f32; 8], keep: f32, limit: f32) -> u32 {
+        let mut quads = points.chunks_exact(32);
+        let mut near = 0u32;
+        let mut bit = 0;
+        // SAFETY: SSE2 is in the x86-64 baseline; every load reads 4 floats inside `x`,
+        // `weight` or a 32-float quad of `points`.
+        unsafe {
+            let (x0, x1) = (_mm_loadu_ps(x.as_ptr()), _mm_loadu_ps(x.as_ptr().add(4)));
+            let (w0, w1) = (_mm_loadu_ps(weight.as_ptr()), _mm_loadu_ps(weight.as_ptr().add(4)));
+            let lane_sums = |p: *const f32| {
+                let (d0, d1) = (_mm_sub_ps(_mm_loadu_ps(p), x0), _mm_sub_ps(_mm_loadu_ps(p.add(4)), x1));
+                _mm_add_ps(_mm_mul_ps(_mm_mul_ps(w0, d0), d0), _mm_mul_ps(_mm_mul_ps(w1, d1), d1))
+            };
+            let (keep4, limit4) = (_mm_set1_ps(keep), _mm_set1_ps(limit));
+            for quad in &mut quads {
+                let p = quad.as_ptr();
+                let (s0, s1, s2, s3) = (lane_sums(p), lane_sums(p.add(8)), lane_sums(p.add(16)), lane_sums(p.add(24)));
+                let (lo01, hi01, lo23, hi23) = (_mm_unpacklo_ps(s0, s1), _mm_unpackhi_ps(s0, s1), _mm_unpacklo_ps(s2, s3), _mm_unpackhi_ps(s2, s3));
+                let (a0, a1) = (_mm_movelh_ps(lo01, lo23), _mm_movehl_ps(lo23, lo01));
+                let (a2, a3) = (_mm_movelh_ps(hi01, hi23), _mm_movehl_ps(hi23, hi01));
+                let sums = _mm_add_ps(_mm_add_ps(a0, a1), _mm_add_ps(a2, a3));
+                near |= (_mm_movemask_ps(_mm_cmpngt_ps(_mm_mul_ps(sums, keep4), limit4)) as u32) << bit;
+                bit += 4;
+            }
+        }
+        for point in quads.remainder().chunks_exact(8) {
+            near |= u32::from(!(super::point_distance(point, x, weight) * keep > limit)) << bit;
+            bit += 1;
+        }
+        near
+    }
+
+    /// `box_distance` of two boxes [low a, high a, low b, high b] of 8 coordinates, the
+    /// same bits: each box's lane sums are its four partial sums, added in their order.
+    #[inline(always)]
+    pub(super) fn box_pair8(corners: [&[f32; 8]; 4], x: &[f32; 8], weight: &[f32; 8]) -> (f32, f32) {
+        let mut sums = [0.0f32; 4];
+        // SAFETY: SSE2 is in the x86-64 baseline; every load and store reads or writes 4
+        // floats inside an 8-float array or `sums`.
+        unsafe {
+            let (x0, x1) = (_mm_loadu_ps(x.as_ptr()), _mm_loadu_ps(x.as_ptr().add(4)));
+            let (w0, w1) = (_mm_loadu_ps(weight.as_ptr()), _mm_loadu_ps(weight.as_ptr().add(4)));
+            let zero = _mm_setzero_ps();
+            // max(max(l − x, x − h), 0) as `f32::max` takes it: nothing here is NaN.
+            let term = |l: *const f32, h: *const f32, x: __m128, w: __m128| {
+                let gap = _mm_max_ps(_mm_max_ps(_mm_sub_ps(_mm_loadu_ps(l), x), _mm_sub_ps(x, _mm_loadu_ps(h))), zero);
+                _mm_mul_ps(_mm_mul_ps(w, gap), gap)
+            };
+            let lane_sums = |low: &[f32; 8], high: &[f32; 8]| {
+                let (l, h) = (low.as_ptr(), high.as_ptr());
+                _mm_add_ps(term(l, h, x0, w0), term(l.add(4), h.add(4), x1, w1))
+            };
+            let (s0, s1) = (lane_sums(corners[0], corners[1]), lane_sums(corners[2], corners[3]));
+            let (lo, hi) = (_mm_unpacklo_ps(s0, s1), _mm_unpackhi_ps(s0, s1));
+            let (a0, a1, a2, a3) = (_mm_movelh_ps(lo, zero), _mm_movehl_ps(zero, lo), _mm_movelh_ps(hi, zero), _mm_movehl_ps(zero, hi));
+            _mm_storeu_ps(sums.as_mut_ptr(), _mm_add_ps(_mm_add_ps(a0, a1), _mm_add_ps(a2, a3)));
+        }
+        (sums[0], sums[1])
+    }
 }
 
 /// d² of one start state, computed exactly as `distance_squared` computes it, or `None`
@@ -240,6 +363,40 @@ mod tests {
         assert_eq!(nearest(&[], &[0.0, 0.0], 1.0), None);
         // Exact ties go to the lower index.
         assert_eq!(nearest(&[1.0, 0.0, -1.0, 0.0], &[0.0, 0.0], 1.0).map(|(i, _)| i), Some(0));
+    }
+
+    /// The vector bounds (on x86-64; the portable ones elsewhere, trivially) give the
+    /// bits of `point_distance` and `box_distance`, also where a gap overflows and a zero
+    /// weight makes it NaN.
+    #[test]
+    fn vector_bounds_have_the_bits_of_the_portable_ones() {
+        let special = [0.0, -0.0, 1e-45, 1e-20, 1.0, -2.5, 3e19, -1e30, f32::MAX, -f32::MAX];
+        let mut seed = 0x2545_F491u32;
+        let mut next = || {
+            seed ^= seed << 13;
+            seed ^= seed >> 17;
+            seed ^= seed << 5;
+            seed
+        };
+        for round in 0..20_000 {
+            let value = |bits: u32| if round % 3 == 0 { special[bits as usize % special.len()] } else { (bits as f32 / u32::MAX as f32 - 0.5) * 4.0 };
+            let points: [f32; 8 * 13] = core::array::from_fn(|_| value(next()));
+            let x: [f32; 8] = core::array::from_fn(|_| value(next()));
+            let w: [f32; 8] = core::array::from_fn(|k| if k < 4 { 1.0 } else { [0.0, 0.25][round % 2] });
+            let keep = 1.0 - 4.0 * 72.0 * f32::EPSILON;
+            let count = 1 + round % 13;
+            let points = &points[..8 * count];
+            // Limits on a point's own bound (and just below it) show a bound off by one bit.
+            let edge = point_distance(&points[8 * (round % count)..][..8], &x, &w) * keep;
+            let limit = [f32::INFINITY, edge, f32::from_bits(edge.to_bits().saturating_sub(1)), 1.0][round % 4];
+            let want = points.chunks_exact(8).enumerate().fold(0u32, |near, (bit, p)| near | (u32::from(!(point_distance(p, &x, &w) * keep > limit)) << bit));
+            assert_eq!(lanes::survivors8(points, &x, &w, keep, limit), want, "round {round}");
+            let corner = |i: usize| -> [f32; 8] { core::array::from_fn(|k| points[(8 * i + k) % points.len()]) };
+            let (la, lb) = (corner(0), corner(1));
+            let (ha, hb): ([f32; 8], [f32; 8]) = (core::array::from_fn(|k| la[k].max(lb[k])), core::array::from_fn(|k| la[k].min(lb[k])));
+            let (a, b) = lanes::box_pair8([&la, &ha, &hb, &la], &x, &w);
+            assert_eq!((a.to_bits(), b.to_bits()), (box_distance(&la, &ha, &x, &w).to_bits(), box_distance(&hb, &la, &x, &w).to_bits()), "round {round}");
+        }
     }
 
     #[test]

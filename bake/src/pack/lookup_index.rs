@@ -9,8 +9,12 @@ use super::{f32_bytes, u32_bytes, Choice, Context, Entry, IrfData, PackError, Se
 
 pub(super) const WRITER: Writer = Writer { tag: TAG, key: "lookup_index", scene_default: Choice::Auto, accepts_auto: true, encode };
 
-/// Starts per leaf. Measured at 16,384 IRFs, r = 32 (`benches/lookup.rs`): 8 → 3.7 µs,
-/// 16 → 3.4 µs, 32 → 3.2 µs p50 on real-shaped queries; 16 keeps p99 and size down.
+/// Starts per leaf. Measured at 16,384 IRFs, r = 32 (`benches/lookup.rs`), with the
+/// player's scalar bounds: 8 → 3.7 µs, 16 → 3.4 µs, 32 → 3.2 µs p50 on real-shaped
+/// queries. With its vector bounds (16 starts at a time), the mean of 3,000 real-shaped
+/// lookups replayed 20 times was 2.55 µs at 16, 2.34 µs at 32 and 2.48 µs at 64 (one
+/// session): 8 % for 32, kept at 16 because a new leaf size changes every tree the writer
+/// writes, the goldens' too (`tests/golden.rs` reproduces them byte for byte).
 pub const LEAF_SIZE: usize = 16;
 
 /// Coordinates a box (and the compact copy of each start) spans, at most 2r: the
