@@ -119,8 +119,8 @@ fn search_with<const M: usize>(index: &LookupIndex<'_>, entry: u32, root: u32, a
                     // coordinates, without reading the whole start.
                     let limit = best.map_or(f32::INFINITY, |(_, d)| d);
                     let mut near = 0u32;
-                    if M == 8 {
-                        near = lanes::survivors8(points, xs.try_into().ok()?, ws.try_into().ok()?, keep, limit);
+                    if M != 0 {
+                        near = lanes::survivors::<M>(points, xs.try_into().ok()?, ws.try_into().ok()?, keep, limit);
                     } else {
                         for (bit, point) in points.chunks_exact(m).enumerate() {
                             near |= u32::from(!ruled_out(point_distance(point, xs, ws), limit)) << bit;
@@ -146,11 +146,11 @@ fn search_with<const M: usize>(index: &LookupIndex<'_>, entry: u32, root: u32, a
                     Some((low.get(..m)?, high.get(..m)?))
                 };
                 let (ca, cb) = (corners(a)?, corners(b)?);
-                let (da, db) = if M == 8 {
-                    fn eight(c: &[f32]) -> Option<&[f32; 8]> {
+                let (da, db) = if M != 0 {
+                    fn fixed<const M: usize>(c: &[f32]) -> Option<&[f32; M]> {
                         c.try_into().ok()
                     }
-                    lanes::box_pair8([eight(ca.0)?, eight(ca.1)?, eight(cb.0)?, eight(cb.1)?], xs.try_into().ok()?, ws.try_into().ok()?)
+                    lanes::box_pair::<M>([fixed(ca.0)?, fixed(ca.1)?, fixed(cb.0)?, fixed(cb.1)?], xs.try_into().ok()?, ws.try_into().ok()?)
                 } else {
                     (box_distance(ca.0, ca.1, xs, ws), box_distance(cb.0, cb.1, xs, ws))
                 };
@@ -208,88 +208,143 @@ fn point_distance(point: &[f32], x: &[f32], weight: &[f32]) -> f32 {
 
 #[cfg(not(target_arch = "x86_64"))]
 mod lanes {
-    /// Bit i set when point i (8 coordinates each, at most 32 points) may be nearer
+    /// Bit i set when point i (`N` coordinates each, at most 32 points) may be nearer
     /// than `limit`: `!(point_distance · keep > limit)`.
     #[inline(always)]
-    pub(super) fn survivors8(points: &[f32], x: &[f32; 8], weight: &[f32; 8], keep: f32, limit: f32) -> u32 {
+    pub(super) fn survivors<const N: usize>(points: &[f32], x: &[f32; N], weight: &[f32; N], keep: f32, limit: f32) -> u32 {
         let mut near = 0;
-        for (bit, point) in points.chunks_exact(8).enumerate() {
+        for (bit, point) in points.chunks_exact(N).enumerate() {
             near |= u32::from(!(super::point_distance(point, x, weight) * keep > limit)) << bit;
         }
         near
     }
 
-    /// `box_distance` of two boxes [low a, high a, low b, high b] of 8 coordinates.
+    /// `box_distance` of two boxes [low a, high a, low b, high b] of `N` coordinates.
     #[inline(always)]
-    pub(super) fn box_pair8(corners: [&[f32; 8]; 4], x: &[f32; 8], weight: &[f32; 8]) -> (f32, f32) {
+    pub(super) fn box_pair<const N: usize>(corners: [&[f32; N]; 4], x: &[f32; N], weight: &[f32; N]) -> (f32, f32) {
         (super::box_distance(corners[0], corners[1], x, weight), super::box_distance(corners[2], corners[3], x, weight))
     }
 }
 
+/// Vector bounds for `N` = 4, 8, 12 or 16 coordinates (checked at compile time), with
+/// the portable bounds' bits: a point's (or box's) four lane sums accumulate its
+/// coordinates four at a time in `point_distance`'s order, and a 4 × 4 transpose adds
+/// them as it does.
 #[cfg(target_arch = "x86_64")]
 mod lanes {
     use core::arch::x86_64::*;
 
-    /// `survivors8` of the portable build, four points at a time: each point's two
-    /// vectors of lane sums are `point_distance`'s four partial sums, and a 4 × 4
-    /// transpose adds them in its order, so every bound has the same bits.
+    /// The query and the weights as up to four vectors.
+    struct Query {
+        x: [__m128; 4],
+        w: [__m128; 4],
+    }
+
+    impl Query {
+        #[inline(always)]
+        fn new<const N: usize>(x: &[f32; N], weight: &[f32; N]) -> Self {
+            // (`search_with::<0>` names these too, but never calls them.)
+            const { assert!(N % 4 == 0 && N <= 16) };
+            // SAFETY: SSE2 is in the x86-64 baseline; chunk c < N / 4 reads floats
+            // 4c .. 4c + 4 of an N-float array.
+            unsafe {
+                let zero = _mm_setzero_ps();
+                let (mut xs, mut ws) = ([zero; 4], [zero; 4]);
+                for c in 0..N / 4 {
+                    xs[c] = _mm_loadu_ps(x.as_ptr().add(4 * c));
+                    ws[c] = _mm_loadu_ps(weight.as_ptr().add(4 * c));
+                }
+                Self { x: xs, w: ws }
+            }
+        }
+
+        /// The four lane sums of Σ w (p − x)² over the N floats at `p`.
+        ///
+        /// # Safety
+        /// `p` points to N readable floats.
+        #[inline(always)]
+        unsafe fn point<const N: usize>(&self, p: *const f32) -> __m128 {
+            // SAFETY: SSE2 is in the x86-64 baseline; the caller gives N floats at `p`.
+            unsafe {
+                let mut acc = _mm_setzero_ps();
+                for c in 0..N / 4 {
+                    let d = _mm_sub_ps(_mm_loadu_ps(p.add(4 * c)), self.x[c]);
+                    acc = _mm_add_ps(acc, _mm_mul_ps(_mm_mul_ps(self.w[c], d), d));
+                }
+                acc
+            }
+        }
+
+        /// The four lane sums of Σ w max(l − x, x − h, 0)² (nothing here is NaN, so
+        /// `maxps` takes what `f32::max` takes).
+        ///
+        /// # Safety
+        /// `l` and `h` point to N readable floats.
+        #[inline(always)]
+        unsafe fn gap<const N: usize>(&self, l: *const f32, h: *const f32) -> __m128 {
+            // SAFETY: SSE2 is in the x86-64 baseline; the caller gives N floats at each.
+            unsafe {
+                let mut acc = _mm_setzero_ps();
+                for c in 0..N / 4 {
+                    let x = self.x[c];
+                    let gap = _mm_max_ps(_mm_max_ps(_mm_sub_ps(_mm_loadu_ps(l.add(4 * c)), x), _mm_sub_ps(x, _mm_loadu_ps(h.add(4 * c)))), _mm_setzero_ps());
+                    acc = _mm_add_ps(acc, _mm_mul_ps(_mm_mul_ps(self.w[c], gap), gap));
+                }
+                acc
+            }
+        }
+    }
+
+    /// (s0₀ + s0₁) + (s0₂ + s0₃), … for four vectors of lane sums: one sum per lane.
     #[inline(always)]
-    pub(super) fn survivors8(points: &[f32], x: &[f32; 8], weight: &[f32; 8], keep: f32, limit: f32) -> u32 {
-        let mut quads = points.chunks_exact(32);
+    fn add_lanes(s0: __m128, s1: __m128, s2: __m128, s3: __m128) -> __m128 {
+        // SAFETY: SSE2 is in the x86-64 baseline; register operations only.
+        unsafe {
+            let (lo01, hi01, lo23, hi23) = (_mm_unpacklo_ps(s0, s1), _mm_unpackhi_ps(s0, s1), _mm_unpacklo_ps(s2, s3), _mm_unpackhi_ps(s2, s3));
+            let (a0, a1) = (_mm_movelh_ps(lo01, lo23), _mm_movehl_ps(lo23, lo01));
+            let (a2, a3) = (_mm_movelh_ps(hi01, hi23), _mm_movehl_ps(hi23, hi01));
+            _mm_add_ps(_mm_add_ps(a0, a1), _mm_add_ps(a2, a3))
+        }
+    }
+
+    /// Bit i set when point i (`N` coordinates each, at most 32 points) may be nearer
+    /// than `limit`: `!(point_distance · keep > limit)`, four points at a time.
+    #[inline(always)]
+    pub(super) fn survivors<const N: usize>(points: &[f32], x: &[f32; N], weight: &[f32; N], keep: f32, limit: f32) -> u32 {
+        let query = Query::new(x, weight);
+        let mut quads = points.chunks_exact(4 * N);
         let mut near = 0u32;
         let mut bit = 0;
-        // SAFETY: SSE2 is in the x86-64 baseline; every load reads 4 floats inside `x`,
-        // `weight` or a 32-float quad of `points`.
+        // SAFETY: SSE2 is in the x86-64 baseline; each point read is one of a quad's four
+        // N-float points.
         unsafe {
-            let (x0, x1) = (_mm_loadu_ps(x.as_ptr()), _mm_loadu_ps(x.as_ptr().add(4)));
-            let (w0, w1) = (_mm_loadu_ps(weight.as_ptr()), _mm_loadu_ps(weight.as_ptr().add(4)));
-            let lane_sums = |p: *const f32| {
-                let (d0, d1) = (_mm_sub_ps(_mm_loadu_ps(p), x0), _mm_sub_ps(_mm_loadu_ps(p.add(4)), x1));
-                _mm_add_ps(_mm_mul_ps(_mm_mul_ps(w0, d0), d0), _mm_mul_ps(_mm_mul_ps(w1, d1), d1))
-            };
             let (keep4, limit4) = (_mm_set1_ps(keep), _mm_set1_ps(limit));
             for quad in &mut quads {
                 let p = quad.as_ptr();
-                let (s0, s1, s2, s3) = (lane_sums(p), lane_sums(p.add(8)), lane_sums(p.add(16)), lane_sums(p.add(24)));
-                let (lo01, hi01, lo23, hi23) = (_mm_unpacklo_ps(s0, s1), _mm_unpackhi_ps(s0, s1), _mm_unpacklo_ps(s2, s3), _mm_unpackhi_ps(s2, s3));
-                let (a0, a1) = (_mm_movelh_ps(lo01, lo23), _mm_movehl_ps(lo23, lo01));
-                let (a2, a3) = (_mm_movelh_ps(hi01, hi23), _mm_movehl_ps(hi23, hi01));
-                let sums = _mm_add_ps(_mm_add_ps(a0, a1), _mm_add_ps(a2, a3));
+                let sums = add_lanes(query.point::<N>(p), query.point::<N>(p.add(N)), query.point::<N>(p.add(2 * N)), query.point::<N>(p.add(3 * N)));
                 near |= (_mm_movemask_ps(_mm_cmpngt_ps(_mm_mul_ps(sums, keep4), limit4)) as u32) << bit;
                 bit += 4;
             }
         }
-        for point in quads.remainder().chunks_exact(8) {
+        for point in quads.remainder().chunks_exact(N) {
             near |= u32::from(!(super::point_distance(point, x, weight) * keep > limit)) << bit;
             bit += 1;
         }
         near
     }
 
-    /// `box_distance` of two boxes [low a, high a, low b, high b] of 8 coordinates, the
-    /// same bits: each box's lane sums are its four partial sums, added in their order.
+    /// `box_distance` of two boxes [low a, high a, low b, high b] of `N` coordinates.
     #[inline(always)]
-    pub(super) fn box_pair8(corners: [&[f32; 8]; 4], x: &[f32; 8], weight: &[f32; 8]) -> (f32, f32) {
+    pub(super) fn box_pair<const N: usize>(corners: [&[f32; N]; 4], x: &[f32; N], weight: &[f32; N]) -> (f32, f32) {
+        let query = Query::new(x, weight);
         let mut sums = [0.0f32; 4];
-        // SAFETY: SSE2 is in the x86-64 baseline; every load and store reads or writes 4
-        // floats inside an 8-float array or `sums`.
+        // SAFETY: SSE2 is in the x86-64 baseline; the corners are N-float arrays and the
+        // store writes the 4 floats of `sums`.
         unsafe {
-            let (x0, x1) = (_mm_loadu_ps(x.as_ptr()), _mm_loadu_ps(x.as_ptr().add(4)));
-            let (w0, w1) = (_mm_loadu_ps(weight.as_ptr()), _mm_loadu_ps(weight.as_ptr().add(4)));
             let zero = _mm_setzero_ps();
-            // max(max(l − x, x − h), 0) as `f32::max` takes it: nothing here is NaN.
-            let term = |l: *const f32, h: *const f32, x: __m128, w: __m128| {
-                let gap = _mm_max_ps(_mm_max_ps(_mm_sub_ps(_mm_loadu_ps(l), x), _mm_sub_ps(x, _mm_loadu_ps(h))), zero);
-                _mm_mul_ps(_mm_mul_ps(w, gap), gap)
-            };
-            let lane_sums = |low: &[f32; 8], high: &[f32; 8]| {
-                let (l, h) = (low.as_ptr(), high.as_ptr());
-                _mm_add_ps(term(l, h, x0, w0), term(l.add(4), h.add(4), x1, w1))
-            };
-            let (s0, s1) = (lane_sums(corners[0], corners[1]), lane_sums(corners[2], corners[3]));
-            let (lo, hi) = (_mm_unpacklo_ps(s0, s1), _mm_unpackhi_ps(s0, s1));
-            let (a0, a1, a2, a3) = (_mm_movelh_ps(lo, zero), _mm_movehl_ps(zero, lo), _mm_movelh_ps(hi, zero), _mm_movehl_ps(zero, hi));
-            _mm_storeu_ps(sums.as_mut_ptr(), _mm_add_ps(_mm_add_ps(a0, a1), _mm_add_ps(a2, a3)));
+            let a = query.gap::<N>(corners[0].as_ptr(), corners[1].as_ptr());
+            let b = query.gap::<N>(corners[2].as_ptr(), corners[3].as_ptr());
+            _mm_storeu_ps(sums.as_mut_ptr(), add_lanes(a, b, zero, zero));
         }
         (sums[0], sums[1])
     }
@@ -370,6 +425,11 @@ mod tests {
     /// weight makes it NaN.
     #[test]
     fn vector_bounds_have_the_bits_of_the_portable_ones() {
+        same_bits::<8>();
+        same_bits::<16>();
+    }
+
+    fn same_bits<const N: usize>() {
         let special = [0.0, -0.0, 1e-45, 1e-20, 1.0, -2.5, 3e19, -1e30, f32::MAX, -f32::MAX];
         let mut seed = 0x2545_F491u32;
         let mut next = || {
@@ -380,22 +440,26 @@ mod tests {
         };
         for round in 0..20_000 {
             let value = |bits: u32| if round % 3 == 0 { special[bits as usize % special.len()] } else { (bits as f32 / u32::MAX as f32 - 0.5) * 4.0 };
-            let points: [f32; 8 * 13] = core::array::from_fn(|_| value(next()));
-            let x: [f32; 8] = core::array::from_fn(|_| value(next()));
-            let w: [f32; 8] = core::array::from_fn(|k| if k < 4 { 1.0 } else { [0.0, 0.25][round % 2] });
+            let points: [f32; 16 * 13] = core::array::from_fn(|_| value(next()));
+            let x: [f32; N] = core::array::from_fn(|_| value(next()));
+            let w: [f32; N] = core::array::from_fn(|k| if k < N / 2 { 1.0 } else { [0.0, 0.25][round % 2] });
             let keep = 1.0 - 4.0 * 72.0 * f32::EPSILON;
             let count = 1 + round % 13;
-            let points = &points[..8 * count];
+            let points = &points[..N * count];
             // Limits on a point's own bound (and just below it) show a bound off by one bit.
-            let edge = point_distance(&points[8 * (round % count)..][..8], &x, &w) * keep;
+            let edge = point_distance(&points[N * (round % count)..][..N], &x, &w) * keep;
             let limit = [f32::INFINITY, edge, f32::from_bits(edge.to_bits().saturating_sub(1)), 1.0][round % 4];
-            let want = points.chunks_exact(8).enumerate().fold(0u32, |near, (bit, p)| near | (u32::from(!(point_distance(p, &x, &w) * keep > limit)) << bit));
-            assert_eq!(lanes::survivors8(points, &x, &w, keep, limit), want, "round {round}");
-            let corner = |i: usize| -> [f32; 8] { core::array::from_fn(|k| points[(8 * i + k) % points.len()]) };
+            let want = points.chunks_exact(N).enumerate().fold(0u32, |near, (bit, p)| near | (u32::from(!(point_distance(p, &x, &w) * keep > limit)) << bit));
+            assert_eq!(lanes::survivors::<N>(points, &x, &w, keep, limit), want, "N = {N}, round {round}");
+            let corner = |i: usize| -> [f32; N] { core::array::from_fn(|k| points[(N * i + k) % points.len()]) };
             let (la, lb) = (corner(0), corner(1));
-            let (ha, hb): ([f32; 8], [f32; 8]) = (core::array::from_fn(|k| la[k].max(lb[k])), core::array::from_fn(|k| la[k].min(lb[k])));
-            let (a, b) = lanes::box_pair8([&la, &ha, &hb, &la], &x, &w);
-            assert_eq!((a.to_bits(), b.to_bits()), (box_distance(&la, &ha, &x, &w).to_bits(), box_distance(&hb, &la, &x, &w).to_bits()), "round {round}");
+            let (ha, hb): ([f32; N], [f32; N]) = (core::array::from_fn(|k| la[k].max(lb[k])), core::array::from_fn(|k| la[k].min(lb[k])));
+            let (a, b) = lanes::box_pair::<N>([&la, &ha, &hb, &la], &x, &w);
+            assert_eq!(
+                (a.to_bits(), b.to_bits()),
+                (box_distance(&la, &ha, &x, &w).to_bits(), box_distance(&hb, &la, &x, &w).to_bits()),
+                "N = {N}, round {round}"
+            );
         }
     }
 

@@ -20,6 +20,10 @@ pub const LEAF_SIZE: usize = 16;
 /// Coordinates a box (and the compact copy of each start) spans, at most 2r: the
 /// widest-spread ones carry most of a distance, and fewer are fewer bytes to read. At
 /// 16,384 IRFs, r = 32: 4 → 4.6 µs, 8 → 3.4 µs, 16 → 3.7 µs p50 (real-shaped queries).
+/// With the player's vector bounds, twice each in one session: 8 → 2.67 / 2.63 µs,
+/// 16 → 2.85 / 2.86 µs. At r = 8, 16 axes (all of them) are 2.31 against 2.06–2.15 µs
+/// on real-shaped queries but 6 against 34 µs p50 on uniform ones; the bars are on the
+/// real-shaped ones, so 8.
 pub const BOX_AXES: usize = 8;
 
 /// Below this many IRFs `Auto` leaves an entry to the scan. At 64 IRFs the tree already
