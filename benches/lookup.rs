@@ -1,9 +1,10 @@
 //! Excite cost with the lookup index against the scan, side by side on the same library
 //! (walks of the analytic oscillators, shaped like a bake's), at 64 to 65,536 IRFs and
-//! r = 8, 32, 64. Two kinds of query:
+//! r = 8, 32, 64. Three kinds of query:
 //! - real-shaped: `qv_player_excite` during random play (the state lies along an IRF,
 //!   plus the decaying mismatch), timed one call at a time;
-//! - uniform: `lookup::nearest_in` at random states over the library's range.
+//! - uniform: `lookup::nearest_in` at random states over the library's range;
+//! - at rest: `qv_player_excite` on a body at rest, where every walk's first hit starts.
 //!
 //! Prints p50 / p99 / mean per call (the bars are on percentiles, which criterion does
 //! not report), then criterion's own estimate of the mean excite.
@@ -61,6 +62,27 @@ fn excite_times_of(bytes: &[u8], excitation: u32, calls: usize, seed: u64) -> Ve
     times
 }
 
+/// Per-call times of `excite` on a body at rest (a player just reset): the start every
+/// walk's first hit shares, so the library holds many exact ties there.
+fn rest_times(bytes: &[u8], calls: usize, _seed: u64) -> Vec<f64> {
+    rest_times_of(bytes, 0, calls)
+}
+
+/// `rest_times` for excitation `excitation`.
+fn rest_times_of(bytes: &[u8], excitation: u32, calls: usize) -> Vec<f64> {
+    let p = Portrait::open(bytes).unwrap();
+    let mut buffer = vec![0.0; Player::buffer_len(&p)];
+    let mut player = Player::new(p, &mut buffer).unwrap();
+    (0..calls)
+        .map(|_| {
+            player.reset().unwrap();
+            let t = Instant::now();
+            player.excite(black_box(excitation)).unwrap();
+            t.elapsed().as_nanos() as f64
+        })
+        .collect()
+}
+
 /// Per-call times of a lookup at uniform random states.
 fn uniform_times(bytes: &[u8], calls: usize, seed: u64) -> Vec<f64> {
     let p = Portrait::open(bytes).unwrap();
@@ -99,11 +121,21 @@ fn baked_library() {
         sizes.join(" / "),
         t.elapsed().as_secs_f64()
     );
-    println!("| excitation | scan p50 | scan p99 | index p50 | index p99 |\n| --- | --- | --- | --- | --- |");
+    println!("| excitation | scan p50 | scan p99 | index p50 | index p99 | at rest: scan p50 | index p50 |\n| --- | --- | --- | --- | --- | --- | --- |");
     for e in 0..p.meta().excitation_count {
         let (s50, s99, _) = percentiles(excite_times_of(&scan, e, 3_000, 5));
         let (i50, i99, _) = percentiles(excite_times_of(&index, e, 3_000, 5));
-        println!("| {} | {:.2} µs | {:.2} µs | {:.2} µs | {:.2} µs |", p.name(e).unwrap_or("?"), s50 / 1e3, s99 / 1e3, i50 / 1e3, i99 / 1e3);
+        let (rs, ri) = (percentiles(rest_times_of(&scan, e, 1_000)).0, percentiles(rest_times_of(&index, e, 1_000)).0);
+        println!(
+            "| {} | {:.2} µs | {:.2} µs | {:.2} µs | {:.2} µs | {:.2} µs | {:.2} µs |",
+            p.name(e).unwrap_or("?"),
+            s50 / 1e3,
+            s99 / 1e3,
+            i50 / 1e3,
+            i99 / 1e3,
+            rs / 1e3,
+            ri / 1e3
+        );
     }
 }
 
@@ -126,7 +158,7 @@ fn main() {
             let index = library(irfs, r, Choice::On);
             let index_bytes = pack::section_table(&index).iter().find(|s| s.0 == "LKIX").map_or(0, |s| s.3);
             let calls = if irfs * r > 500_000 { 300 } else { 3_000 };
-            for (kind, times) in [("real-shaped", excite_times as fn(&[u8], usize, u64) -> Vec<f64>), ("uniform", uniform_times)] {
+            for (kind, times) in [("real-shaped", excite_times as fn(&[u8], usize, u64) -> Vec<f64>), ("uniform", uniform_times), ("at rest", rest_times)] {
                 let (s50, s99, _) = percentiles(times(&scan, calls, 11));
                 let (i50, i99, imean) = percentiles(times(&index, 10 * calls, 11));
                 println!(

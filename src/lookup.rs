@@ -110,6 +110,16 @@ fn search_with<const M: usize>(index: &LookupIndex<'_>, entry: u32, root: u32, a
         if ruled_out(bound, limit) {
             continue;
         }
+        // Every start below is at least as far as the best: only a lower index could
+        // still win the tie. Exact ties are common (every walk of a bake starts its first
+        // hit from rest), and without this a hit at rest would read every tied start.
+        // (Nearer-first with ties to the first child finds the lowest tied index first;
+        // the index test keeps the rule right whatever the order.)
+        if let Some((j, _)) = best {
+            if bound * keep >= limit && first_irf(index, node)? > j {
+                continue;
+            }
+        }
         match index.node(node)? {
             Node::Leaf { first, count, .. } => {
                 let run = starts.get((first as usize).checked_mul(width)?..(first as usize).checked_add(count as usize)?.checked_mul(width)?)?;
@@ -166,6 +176,19 @@ fn search_with<const M: usize>(index: &LookupIndex<'_>, entry: u32, root: u32, a
         }
     }
     best
+}
+
+/// The lowest IRF (relative to the entry) under `node`: its leftmost leaf's first, as
+/// the leaves tile the entry in depth-first order, first child first. At most
+/// `MAX_DEPTH` steps on a validated tree (children come after their parent).
+fn first_irf(index: &LookupIndex<'_>, mut node: u32) -> Option<u32> {
+    for _ in 0..=MAX_DEPTH {
+        match index.node(node)? {
+            Node::Leaf { first, .. } => return Some(first),
+            Node::Inner { children: [a, _], .. } => node = a,
+        }
+    }
+    None
 }
 
 /// Σ wₖ max(0, lₖ − xₖ, xₖ − hₖ)² over the box's coordinates (zero inside the box), in
