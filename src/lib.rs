@@ -42,6 +42,8 @@ pub mod sections;
 mod status;
 /// cbindgen:ignore
 pub mod surface;
+#[cfg(test)]
+mod test_rng;
 /// cbindgen:ignore
 pub mod transfer;
 

@@ -454,13 +454,7 @@ mod tests {
 
     fn same_bits<const N: usize>() {
         let special = [0.0, -0.0, 1e-45, 1e-20, 1.0, -2.5, 3e19, -1e30, f32::MAX, -f32::MAX];
-        let mut seed = 0x2545_F491u32;
-        let mut next = || {
-            seed ^= seed << 13;
-            seed ^= seed >> 17;
-            seed ^= seed << 5;
-            seed
-        };
+        let mut next = crate::test_rng::xorshift(0x2545_F491);
         for round in 0..20_000 {
             let value = |bits: u32| if round % 3 == 0 { special[bits as usize % special.len()] } else { (bits as f32 / u32::MAX as f32 - 0.5) * 4.0 };
             let points: [f32; 16 * 13] = core::array::from_fn(|_| value(next()));

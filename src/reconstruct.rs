@@ -441,13 +441,8 @@ mod tests {
     fn every_kernel_gives_the_same_bits_for_any_range_and_any_number_of_states() {
         let (r, vertices) = (5usize, 37usize);
         let blocks = vertices.div_ceil(BLOCK);
-        let mut seed = 7u32;
-        let mut next = || {
-            seed ^= seed << 13;
-            seed ^= seed >> 17;
-            seed ^= seed << 5;
-            (seed as f32 / u32::MAX as f32 - 0.5) * 4.0
-        };
+        let mut bits = crate::test_rng::xorshift(7);
+        let mut next = || (bits() as f32 / u32::MAX as f32 - 0.5) * 4.0;
         let basis: [f32; 5 * 3 * BLOCK * 5] = core::array::from_fn(|_| next());
         // Finite halves of both signs (exponent field below 31).
         let halves: [u16; 5 * 3 * BLOCK * 5] = core::array::from_fn(|k| (k as u16).wrapping_mul(40503) & 0xFBFF);

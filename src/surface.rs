@@ -370,13 +370,7 @@ mod tests {
     #[test]
     fn normalising_four_at_a_time_gives_the_bits_of_one_at_a_time() {
         let special = [0.0, -0.0, 1e-45, -3e-39, 1e-20, 1.0, -2.5, 3e19, -1e30, f32::MAX, f32::INFINITY, f32::NEG_INFINITY, f32::NAN];
-        let mut seed = 0x9E37_79B9u32;
-        let mut next = || {
-            seed ^= seed << 13;
-            seed ^= seed >> 17;
-            seed ^= seed << 5;
-            seed
-        };
+        let mut next = crate::test_rng::xorshift(0x9E37_79B9);
         for round in 0..20_000 {
             let values: [f32; 15] = core::array::from_fn(|_| {
                 let bits = next();
