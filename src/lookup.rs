@@ -96,8 +96,6 @@ fn search_with<const M: usize>(index: &LookupIndex<'_>, entry: u32, root: u32, a
     // (2r + 8) ε; scaling the bound down by twice both keeps every pruned start strictly
     // farther than the best.
     let keep = 1.0 - 4.0 * (width as f32 + 8.0) * f32::EPSILON;
-    // `!(a > b)`, not `a <= b`: a NaN bound (an overflowed gap times a zero weight)
-    // prunes nothing.
     let ruled_out = |bound: f32, limit: f32| bound * keep > limit;
     let mut best: Option<(u32, f32)> = None;
     let mut stack = [(0u32, 0.0f32); LEVELS];
@@ -128,14 +126,11 @@ fn search_with<const M: usize>(index: &LookupIndex<'_>, entry: u32, root: u32, a
                     // The compact copies first: most starts are ruled out from their few
                     // coordinates, without reading the whole start.
                     let limit = best.map_or(f32::INFINITY, |(_, d)| d);
-                    let mut near = 0u32;
-                    if M != 0 {
-                        near = lanes::survivors::<M>(points, xs.try_into().ok()?, ws.try_into().ok()?, keep, limit);
+                    let mut near = if M != 0 {
+                        lanes::survivors::<M>(points, xs.try_into().ok()?, ws.try_into().ok()?, keep, limit)
                     } else {
-                        for (bit, point) in points.chunks_exact(m).enumerate() {
-                            near |= u32::from(!ruled_out(point_distance(point, xs, ws), limit)) << bit;
-                        }
-                    }
+                        survivors(points, xs, ws, keep, limit)
+                    };
                     while near != 0 {
                         let bit = near.trailing_zeros();
                         near &= near - 1;
@@ -211,6 +206,13 @@ fn box_distance(low: &[f32], high: &[f32], x: &[f32], weight: &[f32]) -> f32 {
     sum
 }
 
+/// Bit i set when point i (`x.len()` coordinates each, at most 32 points) may be nearer
+/// than `limit`: `!(point_distance · keep > limit)`, not `≤`, so that a NaN bound (an
+/// overflowed gap times a zero weight) rules nothing out.
+fn survivors(points: &[f32], x: &[f32], weight: &[f32], keep: f32, limit: f32) -> u32 {
+    points.chunks_exact(x.len()).enumerate().fold(0, |near, (bit, point)| near | (u32::from(!(point_distance(point, x, weight) * keep > limit)) << bit))
+}
+
 /// Σ wₖ (pₖ − xₖ)² over the compact coordinates, in four lanes.
 #[inline(always)]
 fn point_distance(point: &[f32], x: &[f32], weight: &[f32]) -> f32 {
@@ -231,15 +233,10 @@ fn point_distance(point: &[f32], x: &[f32], weight: &[f32]) -> f32 {
 
 #[cfg(not(target_arch = "x86_64"))]
 mod lanes {
-    /// Bit i set when point i (`N` coordinates each, at most 32 points) may be nearer
-    /// than `limit`: `!(point_distance · keep > limit)`.
+    /// `super::survivors` of points of `N` coordinates.
     #[inline(always)]
     pub(super) fn survivors<const N: usize>(points: &[f32], x: &[f32; N], weight: &[f32; N], keep: f32, limit: f32) -> u32 {
-        let mut near = 0;
-        for (bit, point) in points.chunks_exact(N).enumerate() {
-            near |= u32::from(!(super::point_distance(point, x, weight) * keep > limit)) << bit;
-        }
-        near
+        super::survivors(points, x, weight, keep, limit)
     }
 
     /// `box_distance` of two boxes [low a, high a, low b, high b] of `N` coordinates.
@@ -330,8 +327,7 @@ mod lanes {
         }
     }
 
-    /// Bit i set when point i (`N` coordinates each, at most 32 points) may be nearer
-    /// than `limit`: `!(point_distance · keep > limit)`, four points at a time.
+    /// `super::survivors` of points of `N` coordinates, four points at a time.
     #[inline(always)]
     pub(super) fn survivors<const N: usize>(points: &[f32], x: &[f32; N], weight: &[f32; N], keep: f32, limit: f32) -> u32 {
         let query = Query::new(x, weight);
@@ -349,11 +345,7 @@ mod lanes {
                 bit += 4;
             }
         }
-        for point in quads.remainder().chunks_exact(N) {
-            near |= u32::from(!(super::point_distance(point, x, weight) * keep > limit)) << bit;
-            bit += 1;
-        }
-        near
+        near | super::survivors(quads.remainder(), x, weight, keep, limit) << bit
     }
 
     /// `box_distance` of two boxes [low a, high a, low b, high b] of `N` coordinates.
