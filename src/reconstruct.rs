@@ -129,10 +129,12 @@ struct Job<'a, 'b> {
     stride: usize,
 }
 
-/// The block loop around `$f32` and `$f16`: block kernels (u, q, start) -> Lanes over
-/// r × 3 × 8 elements.
+/// The block loop around two kernels per basis encoding: `$f32` and `$f16` take
+/// (u, q, start lanes) and return lanes, for blocks the range covers in part; `$full32`
+/// and `$full16` take (u, q, the block's 8 rest points, its 8 output points) as xyz
+/// triples, for whole blocks, so a vector kernel can transpose them in registers.
 macro_rules! block_loop {
-    ($job:expr, $out:expr, $f32:expr, $f16:expr) => {{
+    ($job:expr, $out:expr, $f32:expr, $f16:expr, $full32:expr, $full16:expr) => {{
         let job: &Job<'_, '_> = $job;
         let out: &mut [f32] = $out;
         let r = job.r;
@@ -145,8 +147,21 @@ macro_rules! block_loop {
             let lane_hi = (first + n).min((b + 1) * BLOCK) - b * BLOCK;
             let base = 3 * (b * BLOCK + lane_lo - first);
             let here = job.rest.get(base..base + 3 * (lane_hi - lane_lo)).ok_or(Status::QV_ERROR_MALFORMED)?;
-            let start = gather(here, lane_lo);
             let range = b * block_len..(b + 1) * block_len;
+            if let Ok(whole) = <&[f32; 3 * BLOCK]>::try_from(here) {
+                for (k, q) in job.states.iter().enumerate() {
+                    let q = q.get(..r).ok_or(Status::QV_ERROR_OUT_OF_RANGE)?;
+                    let at = k * job.stride + base;
+                    let dst = out.get_mut(at..at + 3 * BLOCK).ok_or(Status::QV_ERROR_MALFORMED)?;
+                    let dst = <&mut [f32; 3 * BLOCK]>::try_from(dst).map_err(|_| Status::QV_ERROR_MALFORMED)?;
+                    match job.blocks {
+                        Blocks::F32(v) => $full32(v.get(range.clone()).ok_or(Status::QV_ERROR_MALFORMED)?, q, whole, dst),
+                        Blocks::F16(v) => $full16(v.get(range.clone()).ok_or(Status::QV_ERROR_MALFORMED)?, q, whole, dst),
+                    }
+                }
+                continue;
+            }
+            let start = gather(here, lane_lo);
             for (k, q) in job.states.iter().enumerate() {
                 let q = q.get(..r).ok_or(Status::QV_ERROR_OUT_OF_RANGE)?;
                 let lanes = match job.blocks {
@@ -205,7 +220,14 @@ mod portable {
     use super::*;
 
     pub(super) fn blocked(job: &Job<'_, '_>, out: &mut [f32]) -> QvResult<()> {
-        block_loop!(job, out, |u: &[f32], q, start| block(u, q, start, |x| x), |u: &[u16], q, start| block(u, q, start, decode_f16))
+        block_loop!(
+            job,
+            out,
+            |u: &[f32], q, start| block(u, q, start, |x| x),
+            |u: &[u16], q, start| block(u, q, start, decode_f16),
+            |u: &[f32], q, rest: &[f32; 3 * BLOCK], out: &mut [f32; 3 * BLOCK]| scatter(&block(u, q, &gather(rest, 0), |x| x), 0, out),
+            |u: &[u16], q, rest: &[f32; 3 * BLOCK], out: &mut [f32; 3 * BLOCK]| scatter(&block(u, q, &gather(rest, 0), decode_f16), 0, out)
+        )
     }
 
     #[inline(always)]
@@ -229,44 +251,121 @@ mod x86 {
     use super::*;
 
     pub(super) fn blocked_sse2(job: &Job<'_, '_>, out: &mut [f32]) -> QvResult<()> {
-        let f32_kernel = |u: &[f32], q: &[f32], start: &Lanes| {
-            // SAFETY: the loop hands the kernel exactly r × 3 × 8 floats.
-            unsafe { sse2_f32(u.as_ptr(), q, start) }
-        };
-        let f16_kernel = |u: &[u16], q: &[f32], start: &Lanes| {
-            // SAFETY: the loop hands the kernel exactly r × 3 × 8 halves.
-            unsafe { sse2_f16(u.as_ptr(), q, start) }
-        };
-        block_loop!(job, out, f32_kernel, f16_kernel)
+        // SAFETY (all four): the loop hands each kernel exactly r × 3 × 8 elements of u;
+        // SSE2 is in the x86-64 baseline.
+        block_loop!(
+            job,
+            out,
+            |u: &[f32], q: &[f32], start: &Lanes| unsafe { sse2_lanes(sse2_sums_f32(u.as_ptr(), q, sse2_from_lanes(start))) },
+            |u: &[u16], q: &[f32], start: &Lanes| unsafe { sse2_lanes(sse2_sums_f16(u.as_ptr(), q, sse2_from_lanes(start))) },
+            |u: &[f32], q: &[f32], rest: &[f32; 3 * BLOCK], out: &mut [f32; 3 * BLOCK]| unsafe {
+                sse2_store_points(sse2_sums_f32(u.as_ptr(), q, sse2_load_points(rest)), out)
+            },
+            |u: &[u16], q: &[f32], rest: &[f32; 3 * BLOCK], out: &mut [f32; 3 * BLOCK]| unsafe {
+                sse2_store_points(sse2_sums_f16(u.as_ptr(), q, sse2_load_points(rest)), out)
+            }
+        )
     }
 
     /// # Safety
     /// The CPU supports AVX and F16C.
     #[target_feature(enable = "avx,f16c")]
     pub(super) unsafe fn blocked_avx(job: &Job<'_, '_>, out: &mut [f32]) -> QvResult<()> {
-        let f32_kernel = |u: &[f32], q: &[f32], start: &Lanes| {
-            // SAFETY: r × 3 × 8 floats, and AVX with F16C per this function's contract.
-            unsafe { avx_f32(u.as_ptr(), q, start) }
-        };
-        let f16_kernel = |u: &[u16], q: &[f32], start: &Lanes| {
-            // SAFETY: r × 3 × 8 halves, and AVX with F16C per this function's contract.
-            unsafe { avx_f16(u.as_ptr(), q, start) }
-        };
-        block_loop!(job, out, f32_kernel, f16_kernel)
+        // SAFETY (all four): r × 3 × 8 elements of u, and AVX with F16C per this
+        // function's contract.
+        block_loop!(
+            job,
+            out,
+            |u: &[f32], q: &[f32], start: &Lanes| unsafe { avx_lanes(avx_sums_f32(u.as_ptr(), q, avx_from_lanes(start))) },
+            |u: &[u16], q: &[f32], start: &Lanes| unsafe { avx_lanes(avx_sums_f16(u.as_ptr(), q, avx_from_lanes(start))) },
+            |u: &[f32], q: &[f32], rest: &[f32; 3 * BLOCK], out: &mut [f32; 3 * BLOCK]| unsafe {
+                avx_store_points(avx_sums_f32(u.as_ptr(), q, avx_load_points(rest)), out)
+            },
+            |u: &[u16], q: &[f32], rest: &[f32; 3 * BLOCK], out: &mut [f32; 3 * BLOCK]| unsafe {
+                avx_store_points(avx_sums_f16(u.as_ptr(), q, avx_load_points(rest)), out)
+            }
+        )
     }
 
+    /// Eight lanes per axis as two SSE vectors.
+    type Sse = [[__m128; 2]; 3];
+
+    #[inline(always)]
+    fn sse2_from_lanes(start: &Lanes) -> Sse {
+        // SAFETY: SSE2 is in the x86-64 baseline; each load reads 4 of a lane row's 8.
+        core::array::from_fn(|axis| core::array::from_fn(|half| unsafe { _mm_loadu_ps(start[axis].as_ptr().add(4 * half)) }))
+    }
+
+    #[inline(always)]
+    fn sse2_lanes(acc: Sse) -> Lanes {
+        let mut lanes = [[0.0f32; BLOCK]; 3];
+        for (row, sums) in lanes.iter_mut().zip(acc) {
+            for (half, v) in sums.into_iter().enumerate() {
+                // SAFETY: 4 floats into a row of 8.
+                unsafe { _mm_storeu_ps(row.as_mut_ptr().add(4 * half), v) };
+            }
+        }
+        lanes
+    }
+
+    /// Four xyz points (12 floats) to their x, y and z vectors: three loads and five
+    /// shuffles.
+    ///
+    /// # Safety
+    /// `p` points at 12 readable floats.
+    #[inline(always)]
+    unsafe fn sse2_points_to_axes(p: *const f32) -> [__m128; 3] {
+        // SAFETY: the caller guarantees the reads.
+        unsafe {
+            let (m0, m1, m2) = (_mm_loadu_ps(p), _mm_loadu_ps(p.add(4)), _mm_loadu_ps(p.add(8)));
+            // m0 = x0 y0 z0 x1, m1 = y1 z1 x2 y2, m2 = z2 x3 y3 z3
+            let xy = _mm_shuffle_ps::<0b10_01_11_10>(m1, m2); // x2 y2 x3 y3
+            let yz = _mm_shuffle_ps::<0b01_00_10_01>(m0, m1); // y0 z0 y1 z1
+            [_mm_shuffle_ps::<0b10_00_11_00>(m0, xy), _mm_shuffle_ps::<0b11_01_10_00>(yz, xy), _mm_shuffle_ps::<0b11_00_11_01>(yz, m2)]
+        }
+    }
+
+    /// The inverse of `sse2_points_to_axes`: six shuffles and three stores.
+    ///
+    /// # Safety
+    /// `p` points at 12 writable floats.
+    #[inline(always)]
+    unsafe fn sse2_axes_to_points([x, y, z]: [__m128; 3], p: *mut f32) {
+        // SAFETY: the caller guarantees the writes.
+        unsafe {
+            let xy = _mm_shuffle_ps::<0b10_00_10_00>(x, y); // x0 x2 y0 y2
+            let yz = _mm_shuffle_ps::<0b11_01_11_01>(y, z); // y1 y3 z1 z3
+            let zx = _mm_shuffle_ps::<0b11_01_10_00>(z, x); // z0 z2 x1 x3
+            _mm_storeu_ps(p, _mm_shuffle_ps::<0b10_00_10_00>(xy, zx));
+            _mm_storeu_ps(p.add(4), _mm_shuffle_ps::<0b11_01_10_00>(yz, xy));
+            _mm_storeu_ps(p.add(8), _mm_shuffle_ps::<0b11_01_11_01>(zx, yz));
+        }
+    }
+
+    #[inline(always)]
+    fn sse2_load_points(rest: &[f32; 3 * BLOCK]) -> Sse {
+        // SAFETY: 12 floats at 0 and at 12 of 24.
+        let [lo, hi] = [0, 12].map(|at| unsafe { sse2_points_to_axes(rest.as_ptr().add(at)) });
+        core::array::from_fn(|axis| [lo[axis], hi[axis]])
+    }
+
+    #[inline(always)]
+    fn sse2_store_points(acc: Sse, out: &mut [f32; 3 * BLOCK]) {
+        // SAFETY: 12 floats at 0 and at 12 of 24.
+        unsafe {
+            sse2_axes_to_points(acc.map(|a| a[0]), out.as_mut_ptr());
+            sse2_axes_to_points(acc.map(|a| a[1]), out.as_mut_ptr().add(12));
+        }
+    }
+
+    /// acc + Σᵢ uᵢ qᵢ, mode by mode, lane by lane.
+    ///
     /// # Safety
     /// `block` points at q.len() × 3 × 8 readable floats.
     #[inline(always)]
-    unsafe fn sse2_f32(block: *const f32, q: &[f32], start: &Lanes) -> Lanes {
+    unsafe fn sse2_sums_f32(block: *const f32, q: &[f32], mut acc: Sse) -> Sse {
         // SAFETY: the caller guarantees the reads; loads are unaligned.
         unsafe {
-            let mut acc = [[_mm_setzero_ps(); 2]; 3];
-            for axis in 0..3 {
-                for half in 0..2 {
-                    acc[axis][half] = _mm_loadu_ps(start[axis].as_ptr().add(4 * half));
-                }
-            }
             for (i, &qi) in q.iter().enumerate() {
                 let qv = _mm_set1_ps(qi);
                 let mode = block.add(i * 3 * BLOCK);
@@ -277,13 +376,7 @@ mod x86 {
                     }
                 }
             }
-            let mut lanes = [[0.0f32; BLOCK]; 3];
-            for axis in 0..3 {
-                for half in 0..2 {
-                    _mm_storeu_ps(lanes[axis].as_mut_ptr().add(4 * half), acc[axis][half]);
-                }
-            }
-            lanes
+            acc
         }
     }
 
@@ -301,19 +394,15 @@ mod x86 {
         }
     }
 
+    /// As `sse2_sums_f32` over halves.
+    ///
     /// # Safety
     /// `block` points at q.len() × 3 × 8 readable halves.
     #[inline(always)]
-    unsafe fn sse2_f16(block: *const u16, q: &[f32], start: &Lanes) -> Lanes {
+    unsafe fn sse2_sums_f16(block: *const u16, q: &[f32], mut acc: Sse) -> Sse {
         // SAFETY: the caller guarantees the reads (8 halves = one unaligned 128-bit
         // load per axis).
         unsafe {
-            let mut acc = [[_mm_setzero_ps(); 2]; 3];
-            for axis in 0..3 {
-                for half in 0..2 {
-                    acc[axis][half] = _mm_loadu_ps(start[axis].as_ptr().add(4 * half));
-                }
-            }
             for (i, &qi) in q.iter().enumerate() {
                 let qv = _mm_set1_ps(qi);
                 let mode = block.add(i * 3 * BLOCK);
@@ -325,24 +414,83 @@ mod x86 {
                     acc[axis][1] = _mm_add_ps(acc[axis][1], _mm_mul_ps(hi, qv));
                 }
             }
-            let mut lanes = [[0.0f32; BLOCK]; 3];
-            for axis in 0..3 {
-                for half in 0..2 {
-                    _mm_storeu_ps(lanes[axis].as_mut_ptr().add(4 * half), acc[axis][half]);
-                }
-            }
-            lanes
+            acc
         }
     }
 
     /// # Safety
-    /// As `sse2_f32`, and the CPU supports AVX.
+    /// The CPU supports AVX.
     #[inline]
     #[target_feature(enable = "avx,f16c")]
-    unsafe fn avx_f32(block: *const f32, q: &[f32], start: &Lanes) -> Lanes {
+    unsafe fn avx_from_lanes(start: &Lanes) -> [__m256; 3] {
+        // SAFETY: 8 floats from each row of 8; AVX per the contract.
+        start.map(|row| unsafe { _mm256_loadu_ps(row.as_ptr()) })
+    }
+
+    /// # Safety
+    /// The CPU supports AVX.
+    #[inline]
+    #[target_feature(enable = "avx,f16c")]
+    unsafe fn avx_lanes(acc: [__m256; 3]) -> Lanes {
+        let mut lanes = [[0.0f32; BLOCK]; 3];
+        for (row, v) in lanes.iter_mut().zip(acc) {
+            // SAFETY: 8 floats into a row of 8; AVX per the contract.
+            unsafe { _mm256_storeu_ps(row.as_mut_ptr(), v) };
+        }
+        lanes
+    }
+
+    /// Eight xyz points to their x, y and z vectors: six loads and five shuffles
+    /// (`sse2_points_to_axes` in each 128-bit half).
+    ///
+    /// # Safety
+    /// The CPU supports AVX.
+    #[inline]
+    #[target_feature(enable = "avx,f16c")]
+    unsafe fn avx_load_points(rest: &[f32; 3 * BLOCK]) -> [__m256; 3] {
+        // SAFETY: six loads of 4 inside 24 floats; AVX per the contract.
+        unsafe {
+            let p = rest.as_ptr();
+            let pair = |at: usize| _mm256_insertf128_ps::<1>(_mm256_castps128_ps256(_mm_loadu_ps(p.add(at))), _mm_loadu_ps(p.add(at + 12)));
+            let (m0, m1, m2) = (pair(0), pair(4), pair(8));
+            let xy = _mm256_shuffle_ps::<0b10_01_11_10>(m1, m2);
+            let yz = _mm256_shuffle_ps::<0b01_00_10_01>(m0, m1);
+            [_mm256_shuffle_ps::<0b10_00_11_00>(m0, xy), _mm256_shuffle_ps::<0b11_01_10_00>(yz, xy), _mm256_shuffle_ps::<0b11_00_11_01>(yz, m2)]
+        }
+    }
+
+    /// The inverse of `avx_load_points`.
+    ///
+    /// # Safety
+    /// The CPU supports AVX.
+    #[inline]
+    #[target_feature(enable = "avx,f16c")]
+    unsafe fn avx_store_points([x, y, z]: [__m256; 3], out: &mut [f32; 3 * BLOCK]) {
+        // SAFETY: six stores of 4 inside 24 floats; AVX per the contract.
+        unsafe {
+            let xy = _mm256_shuffle_ps::<0b10_00_10_00>(x, y);
+            let yz = _mm256_shuffle_ps::<0b11_01_11_01>(y, z);
+            let zx = _mm256_shuffle_ps::<0b11_01_10_00>(z, x);
+            let m0 = _mm256_shuffle_ps::<0b10_00_10_00>(xy, zx);
+            let m1 = _mm256_shuffle_ps::<0b11_01_10_00>(yz, xy);
+            let m2 = _mm256_shuffle_ps::<0b11_01_11_01>(zx, yz);
+            let p = out.as_mut_ptr();
+            for (at, m) in [(0, m0), (4, m1), (8, m2)] {
+                _mm_storeu_ps(p.add(at), _mm256_castps256_ps128(m));
+                _mm_storeu_ps(p.add(at + 12), _mm256_extractf128_ps::<1>(m));
+            }
+        }
+    }
+
+    /// acc + Σᵢ uᵢ qᵢ, mode by mode, 8 lanes per axis.
+    ///
+    /// # Safety
+    /// As `sse2_sums_f32`, and the CPU supports AVX.
+    #[inline]
+    #[target_feature(enable = "avx,f16c")]
+    unsafe fn avx_sums_f32(block: *const f32, q: &[f32], mut acc: [__m256; 3]) -> [__m256; 3] {
         // SAFETY: the caller guarantees the reads and AVX.
         unsafe {
-            let mut acc = [_mm256_loadu_ps(start[0].as_ptr()), _mm256_loadu_ps(start[1].as_ptr()), _mm256_loadu_ps(start[2].as_ptr())];
             for (i, &qi) in q.iter().enumerate() {
                 let qv = _mm256_set1_ps(qi);
                 let mode = block.add(i * 3 * BLOCK);
@@ -350,22 +498,19 @@ mod x86 {
                     *a = _mm256_add_ps(*a, _mm256_mul_ps(_mm256_loadu_ps(mode.add(axis * BLOCK)), qv));
                 }
             }
-            let mut lanes = [[0.0f32; BLOCK]; 3];
-            for (axis, a) in acc.iter().enumerate() {
-                _mm256_storeu_ps(lanes[axis].as_mut_ptr(), *a);
-            }
-            lanes
+            acc
         }
     }
 
+    /// As `avx_sums_f32` over halves.
+    ///
     /// # Safety
-    /// As `sse2_f16`, and the CPU supports AVX and F16C (exact half conversion).
+    /// As `sse2_sums_f16`, and the CPU supports AVX and F16C (exact half conversion).
     #[inline]
     #[target_feature(enable = "avx,f16c")]
-    unsafe fn avx_f16(block: *const u16, q: &[f32], start: &Lanes) -> Lanes {
+    unsafe fn avx_sums_f16(block: *const u16, q: &[f32], mut acc: [__m256; 3]) -> [__m256; 3] {
         // SAFETY: the caller guarantees the reads, AVX and F16C.
         unsafe {
-            let mut acc = [_mm256_loadu_ps(start[0].as_ptr()), _mm256_loadu_ps(start[1].as_ptr()), _mm256_loadu_ps(start[2].as_ptr())];
             for (i, &qi) in q.iter().enumerate() {
                 let qv = _mm256_set1_ps(qi);
                 let mode = block.add(i * 3 * BLOCK);
@@ -374,11 +519,7 @@ mod x86 {
                     *a = _mm256_add_ps(*a, _mm256_mul_ps(u, qv));
                 }
             }
-            let mut lanes = [[0.0f32; BLOCK]; 3];
-            for (axis, a) in acc.iter().enumerate() {
-                _mm256_storeu_ps(lanes[axis].as_mut_ptr(), *a);
-            }
-            lanes
+            acc
         }
     }
 }
