@@ -5,7 +5,7 @@
 use crate::lookup;
 use crate::reconstruct::reconstruct;
 use crate::sections::bounds::Reference;
-use crate::sections::transport::exp2;
+use crate::sections::transport::{exp2, slowest_rate};
 use crate::sections::Portrait;
 use crate::status::{QvResult, Status};
 use crate::surface;
@@ -19,6 +19,15 @@ pub const MAX_HOPS_PER_ADVANCE: u32 = 16;
 
 /// Time since the last transition stops growing here (e^(−λτ) is long zero by then).
 const TAU_CAP_S: f32 = 1.0e6;
+
+/// ln of the smallest normal f32: a mismatch faded by a factor below e^GONE is dropped.
+const GONE: f32 = -87.33;
+
+/// A transported mode whose faded mismatch is below this (reduced coordinates, of the
+/// order of metres) is dropped: it moves no vertex by anything a frame can show, and
+/// adding it would take the products into the subnormal range, where x86 arithmetic
+/// is two orders of magnitude slower.
+const FADED: f32 = 1.0e-18;
 
 /// Bookkeeping of a player, apart from its float buffers.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -420,7 +429,14 @@ impl<'p, 'b> Player<'p, 'b> {
                 }
             }
         }
-        let fade = libm::expf(-portrait.meta().lambda_per_s * st.tau_s);
+        // ln of the fade; below GONE the mismatch is under the smallest normal f32 times
+        // its size: nothing left to add, and subnormal arithmetic is slow on x86 (a
+        // player at rest keeps τ growing for as long as it rests).
+        let decay = -portrait.meta().lambda_per_s * st.tau_s;
+        if decay < GONE {
+            return Ok(());
+        }
+        let fade = libm::expf(decay);
         match portrait.transport(st.force) {
             None => {
                 for (c, &d) in current.iter_mut().zip(delta.iter()) {
@@ -435,9 +451,15 @@ impl<'p, 'b> Player<'p, 'b> {
                         continue;
                     }
                     let (s, column) = transport.mode(i).ok_or(Status::QV_ERROR_MALFORMED)?;
+                    if slowest_rate(s) * st.tau_s + decay < GONE {
+                        continue;
+                    }
                     let e = exp2(s, st.tau_s);
                     let zi = clamp_mismatch((e[0] * z[i] + e[1] * zdot[i]) * fade);
                     let vi = clamp_mismatch((e[2] * z[i] + e[3] * zdot[i]) * fade);
+                    if zi.abs().max(vi.abs()) < FADED {
+                        continue;
+                    }
                     for ((q, v), &u) in q.iter_mut().zip(v.iter_mut()).zip(column) {
                         *q += u * zi;
                         *v += u * vi;

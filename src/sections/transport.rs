@@ -88,6 +88,20 @@ impl<'a> Portrait<'a> {
     }
 }
 
+/// The larger real part of S's eigenvalues (≤ 0 for a validated S, up to rounding): how
+/// fast the slowest part of a mode decays, so exp(S τ) is at most of order
+/// e^(rate τ).
+pub fn slowest_rate(s: [f32; 4]) -> f32 {
+    let [a, b, c, d] = s;
+    let m = 0.5 * (a + d);
+    let disc = m * m - (a * d - b * c);
+    if disc < 0.0 {
+        m
+    } else {
+        m + libm::sqrtf(disc)
+    }
+}
+
 /// exp(S τ) for a stable 2 × 2 generator S = (a b; c d), τ ≥ 0, in closed form:
 /// e^(mτ) (C I + D (S − m I)) with m = tr/2 and, by the sign of m² − det, C, D the
 /// cos/sin, cosh/sinh or 1/τ of κτ (κ² = |m² − det|). The hyperbolic case is summed as
