@@ -251,40 +251,35 @@ mod x86 {
     use super::*;
 
     pub(super) fn blocked_sse2(job: &Job<'_, '_>, out: &mut [f32]) -> QvResult<()> {
-        // SAFETY (all four): the loop hands each kernel exactly r × 3 × 8 elements of u;
-        // SSE2 is in the x86-64 baseline.
-        block_loop!(
-            job,
-            out,
-            |u: &[f32], q: &[f32], start: &Lanes| unsafe { sse2_lanes(sse2_sums_f32(u.as_ptr(), q, sse2_from_lanes(start))) },
-            |u: &[u16], q: &[f32], start: &Lanes| unsafe { sse2_lanes(sse2_sums_f16(u.as_ptr(), q, sse2_from_lanes(start))) },
-            |u: &[f32], q: &[f32], rest: &[f32; 3 * BLOCK], out: &mut [f32; 3 * BLOCK]| unsafe {
-                sse2_store_points(sse2_sums_f32(u.as_ptr(), q, sse2_load_points(rest)), out)
-            },
-            |u: &[u16], q: &[f32], rest: &[f32; 3 * BLOCK], out: &mut [f32; 3 * BLOCK]| unsafe {
-                sse2_store_points(sse2_sums_f16(u.as_ptr(), q, sse2_load_points(rest)), out)
-            }
-        )
+        type Rest = [f32; 3 * BLOCK];
+        // SAFETY: the loop hands each kernel exactly r × 3 × 8 elements of u; SSE2 is in
+        // the x86-64 baseline.
+        let part32 = |u: &[f32], q: &[f32], start: &Lanes| unsafe { sse2_lanes(sse2_sums_f32(u.as_ptr(), q, sse2_from_lanes(start))) };
+        // SAFETY: as above.
+        let part16 = |u: &[u16], q: &[f32], start: &Lanes| unsafe { sse2_lanes(sse2_sums_f16(u.as_ptr(), q, sse2_from_lanes(start))) };
+        // SAFETY: as above.
+        let whole32 =
+            |u: &[f32], q: &[f32], rest: &Rest, out: &mut Rest| unsafe { sse2_store_points(sse2_sums_f32(u.as_ptr(), q, sse2_load_points(rest)), out) };
+        // SAFETY: as above.
+        let whole16 =
+            |u: &[u16], q: &[f32], rest: &Rest, out: &mut Rest| unsafe { sse2_store_points(sse2_sums_f16(u.as_ptr(), q, sse2_load_points(rest)), out) };
+        block_loop!(job, out, part32, part16, whole32, whole16)
     }
 
     /// # Safety
     /// The CPU supports AVX and F16C.
     #[target_feature(enable = "avx,f16c")]
     pub(super) unsafe fn blocked_avx(job: &Job<'_, '_>, out: &mut [f32]) -> QvResult<()> {
-        // SAFETY (all four): r × 3 × 8 elements of u, and AVX with F16C per this
-        // function's contract.
-        block_loop!(
-            job,
-            out,
-            |u: &[f32], q: &[f32], start: &Lanes| unsafe { avx_lanes(avx_sums_f32(u.as_ptr(), q, avx_from_lanes(start))) },
-            |u: &[u16], q: &[f32], start: &Lanes| unsafe { avx_lanes(avx_sums_f16(u.as_ptr(), q, avx_from_lanes(start))) },
-            |u: &[f32], q: &[f32], rest: &[f32; 3 * BLOCK], out: &mut [f32; 3 * BLOCK]| unsafe {
-                avx_store_points(avx_sums_f32(u.as_ptr(), q, avx_load_points(rest)), out)
-            },
-            |u: &[u16], q: &[f32], rest: &[f32; 3 * BLOCK], out: &mut [f32; 3 * BLOCK]| unsafe {
-                avx_store_points(avx_sums_f16(u.as_ptr(), q, avx_load_points(rest)), out)
-            }
-        )
+        type Rest = [f32; 3 * BLOCK];
+        // SAFETY: r × 3 × 8 elements of u, and AVX with F16C per this function's contract.
+        let part32 = |u: &[f32], q: &[f32], start: &Lanes| unsafe { avx_lanes(avx_sums_f32(u.as_ptr(), q, avx_from_lanes(start))) };
+        // SAFETY: as above.
+        let part16 = |u: &[u16], q: &[f32], start: &Lanes| unsafe { avx_lanes(avx_sums_f16(u.as_ptr(), q, avx_from_lanes(start))) };
+        // SAFETY: as above.
+        let whole32 = |u: &[f32], q: &[f32], rest: &Rest, out: &mut Rest| unsafe { avx_store_points(avx_sums_f32(u.as_ptr(), q, avx_load_points(rest)), out) };
+        // SAFETY: as above.
+        let whole16 = |u: &[u16], q: &[f32], rest: &Rest, out: &mut Rest| unsafe { avx_store_points(avx_sums_f16(u.as_ptr(), q, avx_load_points(rest)), out) };
+        block_loop!(job, out, part32, part16, whole32, whole16)
     }
 
     /// Eight lanes per axis as two SSE vectors.
