@@ -51,6 +51,8 @@ pub struct BakeReport {
     pub contact_samples: usize,
     pub excitation_irfs: usize,
     pub continuation_irfs: usize,
+    /// IRFs left out because an earlier IRF of their entry starts from the same state.
+    pub repeated_irfs: usize,
     pub r: usize,
     /// Modes spanning the rest states (the rest are PCA modes of the motion).
     pub rest_modes: usize,
@@ -488,6 +490,15 @@ fn tabulate<S: Simulator>(
         sum_q2 += irf.q.chunks_exact(r).flat_map(|row| row.iter().zip(&rest_q[force]).map(|(a, b)| ((a - b) as f64).powi(2))).sum::<f64>();
         sum_v2 += irf.qdot.iter().map(|x| (*x as f64).powi(2)).sum::<f64>();
     }
+    // An IRF whose start is bit for bit an earlier one's of the same entry is never
+    // played: the lookup breaks ties by the lowest index, and the packer keeps the bake's
+    // order within an entry. Every walk's first hit from rest repeats a from-rest run.
+    // Dropped after τ_c, which stays the rule over every simulated sample, so playback
+    // is bit for bit what it was with them.
+    let mut seen = std::collections::BTreeSet::new();
+    let simulated = projected.len();
+    projected.retain(|irf| seen.insert((irf.entry, irf.start.iter().map(|x| x.to_bits()).collect::<Vec<u32>>())));
+    report.repeated_irfs = simulated - projected.len();
     report.excitation_irfs = projected.iter().filter(|i| matches!(i.entry, Entry::Excitation(_))).count();
     report.continuation_irfs = projected.len() - report.excitation_irfs;
     // τ_c = RMS|q| / RMS|q̇| ≈ 1/ω of the dominant motion, so positions and velocities
@@ -630,8 +641,8 @@ impl BakeReport {
         }
         let _ = writeln!(
             s,
-            "IRFs: {} excitation, {} continuation; {} samples in contact (walks simulated this run)",
-            self.excitation_irfs, self.continuation_irfs, self.contact_samples
+            "IRFs: {} excitation, {} continuation ({} left out: they start where an earlier IRF of their entry starts, so the lookup never plays them); {} samples in contact (walks simulated this run)",
+            self.excitation_irfs, self.continuation_irfs, self.repeated_irfs, self.contact_samples
         );
         let motion = self.r - self.rest_modes;
         let captured: Vec<String> = self.captured.iter().take(motion + 3).enumerate().map(|(i, c)| format!("{}: {:.5}", i + 1, c)).collect();

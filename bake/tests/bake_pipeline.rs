@@ -42,6 +42,19 @@ fn tiny_scene_bakes_opens_in_c_and_replays_the_simulation() {
     assert!(report.continuation_irfs > 0, "no continuation chains were recorded");
     let bytes = AlignedBytes::new(&std::fs::read(&out).unwrap());
 
+    // Every walk's first hit from rest repeats a from-rest run, which the lookup could
+    // never play (ties go to the lowest index): none is packed, and the report says so.
+    assert!(report.repeated_irfs > 0, "the walks' first hits from rest were not recognised as repeats");
+    let portrait = Portrait::open(&bytes).unwrap();
+    let (m, width) = (portrait.meta(), 2 * portrait.reduced_dim());
+    assert_eq!((report.excitation_irfs + report.continuation_irfs) as u32, m.irf_count);
+    for entry in 0..m.excitation_count + m.force_count {
+        let (first, count) = portrait.entry_irfs(entry).unwrap();
+        let starts: std::collections::BTreeSet<Vec<u32>> =
+            portrait.start_states(first, count).unwrap().chunks_exact(width).map(|s| s.iter().map(|x| x.to_bits()).collect()).collect();
+        assert_eq!(starts.len(), count as usize, "entry {entry}: two IRFs start from the same state");
+    }
+
     // Through the C ABI.
     let mut handle = std::ptr::null();
     let mut info = qv_portrait_info::default();
