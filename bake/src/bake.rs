@@ -14,7 +14,7 @@ use crate::aligned::AlignedBytes;
 use crate::error::{Error, Result};
 use crate::pack::{self, Choice, Entry, ExcitationData, ForceData, IrfData, PackOptions, PortraitData};
 use crate::reduce::{mass_pca, with_rest, Basis, Snapshots};
-use crate::sample::{library_runs, Checkpoints, Run, Sampler};
+use crate::sample::{library_runs, Checkpoints, Opening, Run, Sampler};
 use crate::scene::{Scene, Setup};
 use crate::sim::Simulator;
 
@@ -53,6 +53,9 @@ pub struct BakeReport {
     pub continuation_irfs: usize,
     /// IRFs left out because an earlier IRF of their entry starts from the same state.
     pub repeated_irfs: usize,
+    /// Walks (simulated in this bake) that took their first hit from the run of that
+    /// excitation from rest instead of simulating it again.
+    pub openings_reused: usize,
     pub r: usize,
     /// Modes spanning the rest states (the rest are PCA modes of the motion).
     pub rest_modes: usize,
@@ -306,6 +309,16 @@ pub fn bake(scene: &Scene, scene_text: &str, base_dir: &Path, output: &Path, opt
     bake_setup(scene, scene_text, setup, output, options, t0)
 }
 
+/// One sampling run's outcome: steps simulated (or resumed), samples in contact, its
+/// time, and whether a walk took its first hit from a run from rest.
+struct Ran {
+    steps: usize,
+    resumed: bool,
+    contact: usize,
+    seconds: f64,
+    reused: bool,
+}
+
 /// Bakes `scene` with the simulator of `setup`: the palette, sampling, reduction and
 /// output of the scene, whatever simulates it. `t0` is when setup began.
 pub fn bake_setup<S: Simulator>(scene: &Scene, scene_text: &str, setup: Setup<S>, output: &Path, options: BakeOptions, t0: Instant) -> Result<BakeReport> {
@@ -328,28 +341,36 @@ pub fn bake_setup<S: Simulator>(scene: &Scene, scene_text: &str, setup: Setup<S>
         Run::Walk(_) => scene.sampling.hits_per_walk as u64,
     };
     let progress = bar(options.quiet, mine.iter().map(hits_of).sum(), "sampling");
+    // A walk's first hit lands on the body at rest under no force: where the library
+    // has that hit from rest, the walk takes its IRF from that run's checkpoint.
+    let opening_irf = |e: usize| checkpoints.load(Run::FromRest { excitation: e, force: 0 }).and_then(|(irfs, _)| irfs.into_iter().next());
+    let opening = if scene.sampling.from_rest { Opening::FromRest(&opening_irf) } else { Opening::Record };
     // Each run: resumed from its checkpoint, or simulated and checkpointed. Only its
     // step count stays in memory; the trajectories are read back from disk when needed.
-    let results: Vec<Result<(usize, bool, usize, f64)>> = mine
-        .par_iter()
-        .map(|&run| {
-            if let Some(steps) = checkpoints.steps(run) {
-                progress.inc(hits_of(&run));
-                return Ok((steps, true, 0, 0.0));
-            }
-            let started = Instant::now();
-            let (irfs, steps) = match run {
-                Run::FromRest { excitation, force } => sampler.from_rest(excitation, force).inspect(|_| progress.inc(1)),
-                Run::Walk(w) => sampler.walk(walk_seed(scene.sampling.seed, w), scene.sampling.is_burst(w), |n| progress.inc(n as u64)),
-            }
-            .map_err(|e| Error::simulation(run.to_string(), e))?;
-            checkpoints.store(run, &irfs, steps).map_err(|e| Error::io(&checkpoints.dir, e))?;
-            Ok((steps, false, irfs.iter().map(|i| i.contact_samples).sum(), started.elapsed().as_secs_f64()))
-        })
-        .collect();
+    // The runs from rest go first, so the walks find them.
+    let one = |&run: &Run| -> Result<Ran> {
+        if let Some(steps) = checkpoints.steps(run) {
+            progress.inc(hits_of(&run));
+            return Ok(Ran { steps, resumed: true, contact: 0, seconds: 0.0, reused: false });
+        }
+        let started = Instant::now();
+        let (irfs, steps, reused) = match run {
+            Run::FromRest { excitation, force } => sampler.from_rest(excitation, force).inspect(|_| progress.inc(1)).map(|(irfs, steps)| (irfs, steps, false)),
+            Run::Walk(w) => sampler
+                .walk(walk_seed(scene.sampling.seed, w), scene.sampling.is_burst(w), opening, |n| progress.inc(n as u64))
+                .map(|walk| (walk.irfs, walk.steps, walk.reused)),
+        }
+        .map_err(|e| Error::simulation(run.to_string(), e))?;
+        checkpoints.store(run, &irfs, steps).map_err(|e| Error::io(&checkpoints.dir, e))?;
+        Ok(Ran { steps, resumed: false, contact: irfs.iter().map(|i| i.contact_samples).sum(), seconds: started.elapsed().as_secs_f64(), reused })
+    };
+    let (rest_runs, walks): (Vec<Run>, Vec<Run>) = mine.iter().partition(|run| matches!(run, Run::FromRest { .. }));
+    let mut results: Vec<Result<Ran>> = rest_runs.par_iter().map(one).collect();
+    results.par_extend(walks.par_iter().map(one));
     progress.finish_and_clear();
     for r in results {
-        let (steps, resumed, contact, seconds) = r?;
+        let Ran { steps, resumed, contact, seconds, reused } = r?;
+        report.openings_reused += reused as usize;
         report.simulated_steps += steps;
         if !resumed {
             report.steps_now += steps;
@@ -492,9 +513,10 @@ fn tabulate<S: Simulator>(
     }
     // An IRF whose start is bit for bit an earlier one's of the same entry is never
     // played: the lookup breaks ties by the lowest index, and the packer keeps the bake's
-    // order within an entry. Every walk's first hit from rest repeats a from-rest run.
-    // Dropped after τ_c, which stays the rule over every simulated sample, so playback
-    // is bit for bit what it was with them.
+    // order within an entry. Walks that draw the same excitations at the same moments
+    // repeat each other until their draws part (and, in a library without hits from
+    // rest, every walk opening with one excitation repeats the first). Dropped after
+    // τ_c, so playback is bit for bit what it is with them.
     let mut seen = std::collections::BTreeSet::new();
     let simulated = projected.len();
     projected.retain(|irf| seen.insert((irf.entry, irf.start.iter().map(|x| x.to_bits()).collect::<Vec<u32>>())));
@@ -627,12 +649,13 @@ impl BakeReport {
         if self.steps_now > 0 {
             let _ = writeln!(
                 s,
-                "sampling throughput: {:.0} steps/s; runs overlapped {:.2}x on {} threads (sum of run times {:.1} s over {:.1} s: an upper bound on the speed-up, runs sharing cores run slower)",
+                "sampling throughput: {:.0} steps/s; runs overlapped {:.2}x on {} threads (sum of run times {:.1} s over {:.1} s: an upper bound on the speed-up, runs sharing cores run slower); {} walks took their first hit from its run from rest instead of simulating it",
                 self.steps_now as f64 / self.seconds_sampling.max(1e-9),
                 self.run_seconds / self.seconds_sampling.max(1e-9),
                 rayon::current_num_threads(),
                 self.run_seconds,
-                self.seconds_sampling
+                self.seconds_sampling,
+                self.openings_reused
             );
         }
         if self.shard_only {

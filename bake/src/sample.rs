@@ -1,9 +1,11 @@
 //! Phase-portrait sampling: first every excitation from every rest state a body can be
 //! hit in (so a hit on a body standing still always finds its own IRF), then random
 //! walks through the palette that never wait for rest; each hit is followed by a chain
-//! of continuation IRFs until the body is near rest. Runs are independent (walks seeded
-//! by scene seed and walk index), run in parallel, and are checkpointed one file each,
-//! so an interrupted bake resumes and shards merge.
+//! of continuation IRFs until the body is near rest. A walk's first hit lands on the body
+//! at rest, which the runs from rest already hold: the walk takes it from there and
+//! records only what follows. Runs are independent (walks seeded by scene seed and walk
+//! index), run in parallel, and are checkpointed one file each, so an interrupted bake
+//! resumes and shards merge.
 
 use std::io::{Read, Write};
 use std::path::{Path, PathBuf};
@@ -134,13 +136,15 @@ impl<S: Simulator> Sampler<'_, S> {
     /// A `burst` walk fires its hits at short gaps (see `SamplingSpec::burst_share`) and
     /// chains only after its last: between hits of a burst the body never gets to play
     /// a continuation, and where a burst ends is where another, shorter one ends.
-    pub fn walk(&self, seed: u64, burst: bool, mut progress: impl FnMut(usize)) -> Result<(Vec<RecordedIrf>, usize), SimError> {
+    /// `opening` says how the first hit is had (see `Opening`); the walk from there on is
+    /// the same bits either way.
+    pub fn walk(&self, seed: u64, burst: bool, opening: Opening<'_>, mut progress: impl FnMut(usize)) -> Result<Walk, SimError> {
         let mut rng = SplitMix(seed);
         let mut sim = self.simulator.clone();
         sim.set_state(&self.rest_states[0], &vec![DVec3::ZERO; sim.vertex_count()])?;
         sim.set_force(0)?;
         let rest = sim.rest_positions().to_vec();
-        let (mut irfs, mut steps) = (Vec::new(), 0);
+        let (mut irfs, mut steps, mut reused) = (Vec::new(), 0, false);
         let spec = &self.scene.sampling;
         for hit in 0..spec.hits_per_walk {
             // A declared excitation, then one of its strengths: each declared excitation
@@ -148,7 +152,20 @@ impl<S: Simulator> Sampler<'_, S> {
             let draw = rng.next_u64();
             let e = self.scene.draw_entry(draw, || rng.next_u64());
             let last = hit + 1 == spec.hits_per_walk;
-            let irf = self.hit(&mut sim, e, !burst || last, &mut irfs, &mut steps)?;
+            let record = !(hit == 0 && matches!(opening, Opening::FromRest(_)));
+            let irf = match opening {
+                Opening::FromRest(load) if !record => match load(e) {
+                    Some(irf) => {
+                        // The state the simulated hit leaves, but for where the rewind
+                        // below puts the body: its force.
+                        sim.set_force(self.excitation_force[e])?;
+                        reused = true;
+                        irf
+                    }
+                    None => self.hit(&mut sim, e, !burst || last, &mut Vec::new(), &mut steps)?,
+                },
+                _ => self.hit(&mut sim, e, !burst || last, &mut irfs, &mut steps)?,
+            };
             // The next hit lands at a random gap into this IRF (in samples, from its
             // first): rewind to that sample.
             let samples = irf.samples(sim.vertex_count());
@@ -161,11 +178,33 @@ impl<S: Simulator> Sampler<'_, S> {
             let x: Vec<DVec3> = at(&irf.u, gap).iter().zip(&rest).map(|(d, r)| r + d).collect();
             let v = at(&irf.v, gap);
             sim.set_state(&x, &v)?;
-            irfs.push(irf);
+            if record {
+                irfs.push(irf);
+            }
             progress(1);
         }
-        Ok((irfs, steps))
+        Ok(Walk { irfs, steps, reused })
     }
+}
+
+/// How a walk has its first hit, on the body at rest under no force.
+#[derive(Clone, Copy)]
+pub enum Opening<'f> {
+    /// Simulated and recorded like every other hit (a library without hits from rest).
+    Record,
+    /// The library's run of that excitation from the rest state of no force holds this
+    /// IRF and its chain bit for bit (the same simulation of the same state): take the
+    /// IRF from `load` (a finished run's checkpoint) where it is there, else simulate
+    /// it; record neither, so the walk does not depend on which happened.
+    FromRest(&'f (dyn Fn(usize) -> Option<RecordedIrf> + Sync)),
+}
+
+/// What a walk recorded, the steps it simulated, and whether it took its first hit
+/// from a run from rest instead of simulating it.
+pub struct Walk {
+    pub irfs: Vec<RecordedIrf>,
+    pub steps: usize,
+    pub reused: bool,
 }
 
 /// One unit of sampling, checkpointed on its own.
@@ -209,7 +248,9 @@ pub struct Checkpoints {
     pub scene_hash: u64,
 }
 
-const WALK_MAGIC: &[u8; 8] = b"QVWALK01";
+/// 02: walks no longer record their first hit when the library has it from rest, so
+/// checkpoints of an earlier baker are simulated again rather than mixed in.
+const WALK_MAGIC: &[u8; 8] = b"QVWALK02";
 
 impl Checkpoints {
     pub fn new(output: &Path, scene_text: &str) -> Self {

@@ -42,9 +42,10 @@ fn tiny_scene_bakes_opens_in_c_and_replays_the_simulation() {
     assert!(report.continuation_irfs > 0, "no continuation chains were recorded");
     let bytes = AlignedBytes::new(&std::fs::read(&out).unwrap());
 
-    // Every walk's first hit from rest repeats a from-rest run, which the lookup could
-    // never play (ties go to the lowest index): none is packed, and the report says so.
-    assert!(report.repeated_irfs > 0, "the walks' first hits from rest were not recognised as repeats");
+    // Every walk's first hit lands on the body at rest, as the run from rest does: both
+    // walks take it from that run instead of simulating it again, and the portrait holds
+    // no IRF the lookup could never play (ties go to the lowest index).
+    assert_eq!(report.openings_reused, 2, "the walks simulated their first hit again");
     let portrait = Portrait::open(&bytes).unwrap();
     let (m, width) = (portrait.meta(), 2 * portrait.reduced_dim());
     assert_eq!((report.excitation_irfs + report.continuation_irfs) as u32, m.irf_count);
