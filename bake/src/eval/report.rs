@@ -47,14 +47,17 @@ impl Evaluation {
         let _ = writeln!(s);
         let _ = writeln!(
             s,
-            "run time per frame ({} vertices, r = {}, frame dt {:.4} s): player {:.0} ns (advance and lookups), reconstruction {:.0} ns, full simulator {:.2} ms; the player is {:.0}x faster",
+            "run time per frame ({} vertices, r = {}, frame dt {:.4} s): player {:.0} ns (advance and lookups), reconstruction {:.0} ns, full simulator {:.2} ms; the player is {:.0}x faster. Played again back to back (caches warm): {:.0} + {:.0} ns, {:.0}x",
             self.vertices,
             self.r,
             self.frame_dt_s,
             t.player_ns_per_frame,
             t.reconstruction_ns_per_frame,
             t.simulator_ms_per_frame,
-            1e6 * t.simulator_ms_per_frame / (t.player_ns_per_frame + t.reconstruction_ns_per_frame).max(1e-9)
+            1e6 * t.simulator_ms_per_frame / (t.player_ns_per_frame + t.reconstruction_ns_per_frame).max(1e-9),
+            t.hot_player_ns_per_frame,
+            t.hot_reconstruction_ns_per_frame,
+            1e6 * t.simulator_ms_per_frame / (t.hot_player_ns_per_frame + t.hot_reconstruction_ns_per_frame).max(1e-9)
         );
         if let Some(n) = self.normal_basis {
             let _ = writeln!(

@@ -34,8 +34,13 @@ pub struct ScriptResult {
 /// Timings measured in the same run.
 #[derive(Clone, Debug, Default)]
 pub struct Timings {
+    /// Timed frame by frame between the error sums (the basis out of L1, as in a game
+    /// that does other work between frames).
     pub player_ns_per_frame: f64,
     pub reconstruction_ns_per_frame: f64,
+    /// The same frames played again back to back, doing nothing else: the caches warm.
+    pub hot_player_ns_per_frame: f64,
+    pub hot_reconstruction_ns_per_frame: f64,
     pub simulator_ms_per_frame: f64,
 }
 
@@ -120,10 +125,23 @@ pub fn score_with(truth: &Truth, portrait_bytes: &[u8], blend: Option<Blend>) ->
             displacement_over_time: displacement,
         });
     }
+    // Every script again, back to back, doing nothing but play.
+    let (mut hot_player_s, mut hot_recon_s) = (0.0, 0.0);
+    let mut xyz = vec![0.0f32; 3 * n];
+    for script in &truth.scripts {
+        hot_player_s += play_timing_hits(portrait, script, truth.frame_dt_s as f32, blend, &mut Vec::new(), |_, player| {
+            let t = Instant::now();
+            player.positions(0, n as u32, &mut xyz).map_err(|s| Error::player("positions", s))?;
+            hot_recon_s += t.elapsed().as_secs_f64();
+            Ok(())
+        })?;
+    }
     let per_frame = |s: f64| 1e9 * s / frames_total.max(1) as f64;
     let timings = Timings {
         player_ns_per_frame: per_frame(player_s),
         reconstruction_ns_per_frame: per_frame(recon_s),
+        hot_player_ns_per_frame: per_frame(hot_player_s),
+        hot_reconstruction_ns_per_frame: per_frame(hot_recon_s),
         simulator_ms_per_frame: truth.simulator_ms_per_frame,
     };
     Ok(Evaluation { results, timings, frame_dt_s: truth.frame_dt_s, vertices: n, r: portrait.reduced_dim(), normal_basis: None })
