@@ -92,14 +92,19 @@ impl<'a> Portrait<'a> {
 /// fast the slowest part of a mode decays, so exp(S τ) is at most of order
 /// e^(rate τ).
 pub fn slowest_rate(s: [f32; 4]) -> f32 {
-    let [a, b, c, d] = s;
-    let m = 0.5 * (a + d);
-    let disc = m * m - (a * d - b * c);
+    let (m, disc) = centre_and_discriminant(s);
     if disc < 0.0 {
         m
     } else {
         m + libm::sqrtf(disc)
     }
+}
+
+/// m = tr S / 2 and m² − det S: S's eigenvalues are m ± √(m² − det S).
+#[inline(always)]
+fn centre_and_discriminant([a, b, c, d]: [f32; 4]) -> (f32, f32) {
+    let m = 0.5 * (a + d);
+    (m, m * m - (a * d - b * c))
 }
 
 /// exp(S τ) for a stable 2 × 2 generator S = (a b; c d), τ ≥ 0, in closed form:
@@ -108,8 +113,7 @@ pub fn slowest_rate(s: [f32; 4]) -> f32 {
 /// exponentials of the two (non-positive) eigenvalues, so nothing overflows.
 pub fn exp2(s: [f32; 4], tau: f32) -> [f32; 4] {
     let [a, b, c, d] = s;
-    let m = 0.5 * (a + d);
-    let disc = m * m - (a * d - b * c);
+    let (m, disc) = centre_and_discriminant(s);
     let (cc, dd) = if disc < 0.0 {
         let kappa = libm::sqrtf(-disc);
         let e = libm::expf(m * tau);
