@@ -152,19 +152,20 @@ impl<S: Simulator> Sampler<'_, S> {
             let draw = rng.next_u64();
             let e = self.scene.draw_entry(draw, || rng.next_u64());
             let last = hit + 1 == spec.hits_per_walk;
-            let record = !(hit == 0 && matches!(opening, Opening::FromRest(_)));
-            let irf = match opening {
-                Opening::FromRest(load) if !record => match load(e) {
-                    Some(irf) => {
-                        // The state the simulated hit leaves, but for where the rewind
-                        // below puts the body: its force.
-                        sim.set_force(self.excitation_force[e])?;
-                        reused = true;
-                        irf
-                    }
-                    None => self.hit(&mut sim, e, !burst || last, &mut Vec::new(), &mut steps)?,
-                },
-                _ => self.hit(&mut sim, e, !burst || last, &mut irfs, &mut steps)?,
+            let from_rest = match opening {
+                Opening::FromRest(load) if hit == 0 => Some(load),
+                _ => None,
+            };
+            let irf = match from_rest.map(|load| load(e)) {
+                Some(Some(irf)) => {
+                    // The state the simulated hit leaves, but for where the rewind below
+                    // puts the body: its force.
+                    sim.set_force(self.excitation_force[e])?;
+                    reused = true;
+                    irf
+                }
+                Some(None) => self.hit(&mut sim, e, !burst || last, &mut Vec::new(), &mut steps)?,
+                None => self.hit(&mut sim, e, !burst || last, &mut irfs, &mut steps)?,
             };
             // The next hit lands at a random gap into this IRF (in samples, from its
             // first): rewind to that sample.
@@ -178,7 +179,7 @@ impl<S: Simulator> Sampler<'_, S> {
             let x: Vec<DVec3> = at(&irf.u, gap).iter().zip(&rest).map(|(d, r)| r + d).collect();
             let v = at(&irf.v, gap);
             sim.set_state(&x, &v)?;
-            if record {
+            if from_rest.is_none() {
                 irfs.push(irf);
             }
             progress(1);
