@@ -262,47 +262,73 @@ mod lanes {
     fn add(indices: &[u32], positions: &[f32], out: &mut [f32]) -> QvResult<()> {
         let vertices = (positions.len() / 3).min(out.len() / 3);
         // Vertices below this have a float after their z inside `positions`.
-        let whole = positions.len().saturating_sub(1) / 3;
+        let whole = (positions.len().saturating_sub(1) / 3).min(vertices);
         let (points, sums) = (positions.as_ptr(), out.as_mut_ptr());
-        for corners in indices.chunks_exact(3) {
-            let &[a, b, c] = corners else { return Err(MALFORMED) };
-            let (a, b, c) = (a as usize, b as usize, c as usize);
-            let last = a.max(b).max(c);
-            if last >= vertices {
-                return Err(MALFORMED);
-            }
-            // SAFETY: SSE2 is in the x86-64 baseline. Every corner v < vertices, so floats
-            // 3v .. 3v + 3 are inside `positions` and `out`, and 3v + 3 inside `positions`
-            // too when v < whole. Loads and stores are unaligned.
-            unsafe {
-                let whole_vector = |v: usize| _mm_loadu_ps(points.add(3 * v));
-                let three = |v: usize| {
-                    let p = points.add(3 * v);
-                    _mm_set_ps(0.0, *p.add(2), *p.add(1), *p)
-                };
-                let [pa, pb, pc] = if last < whole { [a, b, c].map(whole_vector) } else { [a, b, c].map(three) };
-                let (e1, e2) = (_mm_sub_ps(pb, pa), _mm_sub_ps(pc, pa));
-                // t = e₁·yzx(e₂) − yzx(e₁)·e₂ holds (n_z, n_x, n_y): n = yzx(t), and t's
-                // first lane is n_z.
-                let yzx = |v: __m128| _mm_shuffle_ps::<0b11_00_10_01>(v, v);
-                let t = _mm_sub_ps(_mm_mul_ps(e1, yzx(e2)), _mm_mul_ps(yzx(e1), e2));
-                let (n, nz) = (yzx(t), t);
-                let add = |v: usize| {
-                    let at = sums.add(3 * v);
-                    let xy = _mm_castsi128_ps(_mm_loadl_epi64(at.cast()));
-                    _mm_storel_epi64(at.cast(), _mm_castps_si128(_mm_add_ps(xy, n)));
-                    _mm_store_ss(at.add(2), _mm_add_ss(_mm_load_ss(at.add(2)), nz));
-                };
-                add(a);
-                if b != a {
-                    add(b);
+        // Runs of triangles whose corners all lie below `whole` (the usual mesh but for
+        // the triangles on its last vertex) go through the loop without a test, after
+        // one vectorised pass for their largest corner.
+        for run in indices.chunks(3 * 64) {
+            if run.iter().fold(0, |m, &i| m.max(i)) < whole as u32 {
+                for corners in run.chunks_exact(3) {
+                    let corners = [corners[0] as usize, corners[1] as usize, corners[2] as usize];
+                    // SAFETY: SSE2 is in the x86-64 baseline. Every corner v < whole, so
+                    // floats 3v .. 3v + 4 are inside `positions` and 3v .. 3v + 3 inside
+                    // `out` (unaligned loads).
+                    unsafe { add_one(corners, corners.map(|v| _mm_loadu_ps(points.add(3 * v))), sums) };
                 }
-                if c != a && c != b {
-                    add(c);
+                continue;
+            }
+            for corners in run.chunks_exact(3) {
+                let corners = [corners[0] as usize, corners[1] as usize, corners[2] as usize];
+                let last = corners.into_iter().fold(0, usize::max);
+                // SAFETY: SSE2 is in the x86-64 baseline. Every corner v < vertices (the
+                // branches return before any access otherwise), so floats 3v .. 3v + 3
+                // are inside `positions` and `out`, and 3v + 3 inside `positions` too
+                // when v < whole.
+                unsafe {
+                    let three = |v: usize| {
+                        let p = points.add(3 * v);
+                        _mm_set_ps(0.0, *p.add(2), *p.add(1), *p)
+                    };
+                    let points = if last < whole {
+                        corners.map(|v| _mm_loadu_ps(points.add(3 * v)))
+                    } else if last < vertices {
+                        corners.map(three)
+                    } else {
+                        return Err(MALFORMED);
+                    };
+                    add_one(corners, points, sums);
                 }
             }
         }
         Ok(())
+    }
+
+    /// One triangle's normal from its corner points (xyz in lanes 0..3) added to the xyz
+    /// sums of its corners in `sums`.
+    ///
+    /// # Safety
+    /// Floats 3v .. 3v + 3 of `sums` are writable for every corner v.
+    #[inline(always)]
+    unsafe fn add_one(corners: [usize; 3], [pa, pb, pc]: [__m128; 3], sums: *mut f32) {
+        // SAFETY: SSE2 is in the x86-64 baseline; the caller vouches for the sums touched
+        // (unaligned loads and stores).
+        unsafe {
+            let (e1, e2) = (_mm_sub_ps(pb, pa), _mm_sub_ps(pc, pa));
+            // t = e₁·yzx(e₂) − yzx(e₁)·e₂ holds (n_z, n_x, n_y): n = yzx(t), and t's
+            // first lane is n_z.
+            let yzx = |v: __m128| _mm_shuffle_ps::<0b11_00_10_01>(v, v);
+            let t = _mm_sub_ps(_mm_mul_ps(e1, yzx(e2)), _mm_mul_ps(yzx(e1), e2));
+            let (n, nz) = (yzx(t), t);
+            // A repeated corner is added to twice, with the bits of adding once: its
+            // triangle's normal is ±0 or NaN in every lane, and s + n + n = s + n then.
+            for v in corners {
+                let at = sums.add(3 * v);
+                let xy = _mm_castsi128_ps(_mm_loadl_epi64(at.cast()));
+                _mm_storel_epi64(at.cast(), _mm_castps_si128(_mm_add_ps(xy, n)));
+                _mm_store_ss(at.add(2), _mm_add_ss(_mm_load_ss(at.add(2)), nz));
+            }
+        }
     }
 
     /// Four vertices' xyz, in place: the three vectors [x0 y0 z0 x1] [y1 z1 x2 y2]
@@ -339,29 +365,37 @@ mod lanes {
 mod tests {
     use super::*;
 
-    /// The vector triangle loop gives the portable loop's bits, on a strip that uses the
-    /// last vertex and has repeated corners, and refuses a corner out of range.
+    /// The vector triangle loop gives the portable loop's bits, on a strip with repeated
+    /// corners (degenerate triangles) in runs tested once (no corner on the last vertex)
+    /// and in the run that uses the last vertex (tested per triangle), with and without a
+    /// float after the positions; and refuses a corner out of range in either kind of run.
     #[test]
     fn the_vector_triangle_loop_adds_what_the_portable_loop_adds() {
-        let vertices = 50usize;
-        let positions: [f32; 150] = core::array::from_fn(|k| ((k * 7919) % 101) as f32 * 0.37 - 17.0);
-        let mut corners = [[0u32; 3]; 60];
+        const V: usize = 50;
+        let positions: [f32; 3 * V + 1] = core::array::from_fn(|k| ((k * 7919) % 101) as f32 * 0.37 - 17.0);
+        let mut corners = [[0u32; 3]; 300];
         for (t, c) in corners.iter_mut().enumerate() {
-            let a = (t * 13 % vertices) as u32;
+            let at = |k: usize| ((t * 13 + k) % (V - 1)) as u32;
             *c = match t % 10 {
-                0 => [a, a, (a + 1) % vertices as u32],
-                1 => [a, (a + 3) % vertices as u32, a],
-                2 => [vertices as u32 - 1, a, (a + 7) % vertices as u32],
-                _ => [a, (a + 1) % vertices as u32, (a + 11) % vertices as u32],
+                _ if t >= 297 => [at(0), V as u32 - 1, at(5)],
+                0 => [at(0), at(0), at(1)],
+                1 => [at(0), at(3), at(0)],
+                2 => [at(0), at(2), at(2)],
+                _ => [at(0), at(1), at(11)],
             };
         }
-        let (mut vector, mut portable) = ([0.0f32; 150], [0.0f32; 150]);
-        lanes::add_triangle_normals(corners.as_flattened(), &positions, &mut vector).unwrap();
-        add_triangle_normals(corners.as_flattened(), &positions, &mut portable).unwrap();
-        assert_eq!(vector.map(f32::to_bits), portable.map(f32::to_bits));
-        assert!(vector.iter().any(|&x| x != 0.0));
-        corners[7][1] = vertices as u32;
-        assert_eq!(lanes::add_triangle_normals(corners.as_flattened(), &positions, &mut vector), Err(MALFORMED));
+        for floats in [3 * V, 3 * V + 1] {
+            let (mut vector, mut portable) = ([0.0f32; 3 * V], [0.0f32; 3 * V]);
+            lanes::add_triangle_normals(corners.as_flattened(), &positions[..floats], &mut vector).unwrap();
+            add_triangle_normals(corners.as_flattened(), &positions[..floats], &mut portable).unwrap();
+            assert_eq!(vector.map(f32::to_bits), portable.map(f32::to_bits));
+            assert!(vector.iter().any(|&x| x != 0.0));
+            for bad in [7, 298] {
+                let mut wrong = corners;
+                wrong[bad][1] = V as u32;
+                assert_eq!(lanes::add_triangle_normals(wrong.as_flattened(), &positions[..floats], &mut vector), Err(MALFORMED));
+            }
+        }
     }
 
     /// The lanes give `Vec3::normalize_or_zero`'s bits on every vertex of a quad: ordinary
