@@ -183,20 +183,31 @@ fn add_triangle_normals(indices: &[u32], positions: &[f32], out: &mut [f32]) -> 
 }
 
 /// normalise(n_rest + Σᵢ qᵢ Nᵢ) per vertex: the area-weighted normal sum linearised at the
-/// rest shape (exact to first order; the baker takes the derivative exactly).
+/// rest shape (exact to first order; the baker takes the derivative exactly). The sums
+/// first (in vector lanes on x86-64), then all of them normalised.
 fn basis_normals(r: usize, (rest, derivatives): (&[f32], &[f32]), q: &[f32], range: core::ops::Range<u32>, out: &mut [f32]) -> QvResult<()> {
     let q = q.get(..r).ok_or(MALFORMED)?;
     let (first, count) = (range.start as usize, range.len());
     let rest = rest.get(3 * first..3 * (first + count)).ok_or(MALFORMED)?;
-    let rows = derivatives.get(3 * r * first..3 * r * (first + count)).ok_or(MALFORMED)?;
-    for ((n, n0), row) in out.chunks_exact_mut(3).zip(rest.chunks_exact(3)).zip(rows.chunks_exact(3 * r)) {
+    // The range's rows and every float after them (the vector loads read one past a row).
+    let rows = derivatives.get(3 * r * first..).filter(|rows| rows.len() >= 3 * r * count).ok_or(MALFORMED)?;
+    let out = out.get_mut(..3 * count).ok_or(MALFORMED)?;
+    lanes::add_basis_normals(q, rest, rows, out);
+    normalize_sums(out);
+    Ok(())
+}
+
+/// n_rest + Σᵢ qᵢ Nᵢ into `out`, vertex by vertex (`rest` and `out` hold the same number
+/// of xyz triples, `rows` at least 3r floats for each).
+#[cfg_attr(all(target_arch = "x86_64", not(test)), allow(dead_code))]
+fn add_basis_normals(q: &[f32], rest: &[f32], rows: &[f32], out: &mut [f32]) {
+    for ((n, n0), row) in out.chunks_exact_mut(3).zip(rest.chunks_exact(3)).zip(rows.chunks_exact(3 * q.len().max(1))) {
         let mut sum = Vec3::new(n0[0], n0[1], n0[2]);
         for (d, &qi) in row.chunks_exact(3).zip(q) {
             sum += Vec3::new(d[0], d[1], d[2]) * qi;
         }
-        n.copy_from_slice(&sum.normalize_or_zero().to_array());
+        n.copy_from_slice(&sum.to_array());
     }
-    Ok(())
 }
 
 /// Each xyz sum of triangle normals in `out` to its unit vector (zero stays zero), rounded
@@ -223,7 +234,7 @@ fn normalize_one(n: &mut [f32]) {
 
 #[cfg(not(target_arch = "x86_64"))]
 mod lanes {
-    pub(super) use super::add_triangle_normals;
+    pub(super) use super::{add_basis_normals, add_triangle_normals};
 
     /// Four vertices' xyz, in place, one after another.
     #[inline(always)]
@@ -331,6 +342,57 @@ mod lanes {
         }
     }
 
+    /// `super::add_basis_normals` with each vertex's sum in one vector [x y z 0] and each
+    /// mode's derivative loaded as [x y z next]: the same products and sums per lane, so
+    /// the same bits. A vertex whose last mode has no float after it (the last one of the
+    /// basis) goes the portable way.
+    pub(super) fn add_basis_normals(q: &[f32], rest: &[f32], rows: &[f32], out: &mut [f32]) {
+        let row = 3 * q.len().max(1);
+        let count = (rest.len() / 3).min(out.len() / 3).min(rows.len() / row);
+        // Vertices below this have a float after their row inside `rows`.
+        let whole = (rows.len().saturating_sub(1) / row).min(count);
+        let (n0, d, sums) = (rest.as_ptr(), rows.as_ptr(), out.as_mut_ptr());
+        // Two vertices at a time (two independent sums in flight), then the odd one.
+        let mut k = 0;
+        while k < whole {
+            let pair = k + 1 < whole;
+            // SAFETY: SSE2 is in the x86-64 baseline. k (and k + 1 when `pair`) < whole ≤
+            // count, so floats 3k .. 3k + 3 are inside `rest` and `out`, and 3rk ..
+            // 3r(k + 1) + 1 inside `rows`: each mode's 4-float load ends inside it. Loads
+            // and stores are unaligned.
+            unsafe {
+                let start = |k: usize| {
+                    let at = n0.add(3 * k);
+                    _mm_movelh_ps(_mm_castsi128_ps(_mm_loadl_epi64(at.cast())), _mm_load_ss(at.add(2)))
+                };
+                let store = |k: usize, sum: __m128| {
+                    let to = sums.add(3 * k);
+                    _mm_storel_epi64(to.cast(), _mm_castps_si128(sum));
+                    _mm_store_ss(to.add(2), _mm_movehl_ps(sum, sum));
+                };
+                let (first, second) = (d.add(row * k), d.add(row * (k + 1)));
+                let mut a = start(k);
+                if pair {
+                    let mut b = start(k + 1);
+                    for (i, &qi) in q.iter().enumerate() {
+                        let qv = _mm_set1_ps(qi);
+                        a = _mm_add_ps(a, _mm_mul_ps(_mm_loadu_ps(first.add(3 * i)), qv));
+                        b = _mm_add_ps(b, _mm_mul_ps(_mm_loadu_ps(second.add(3 * i)), qv));
+                    }
+                    store(k + 1, b);
+                } else {
+                    for (i, &qi) in q.iter().enumerate() {
+                        a = _mm_add_ps(a, _mm_mul_ps(_mm_loadu_ps(first.add(3 * i)), _mm_set1_ps(qi)));
+                    }
+                }
+                store(k, a);
+            }
+            k += 2;
+        }
+        let (rest, out) = (rest.get(3 * whole..).unwrap_or(&[]), out.get_mut(3 * whole..).unwrap_or(&mut []));
+        super::add_basis_normals(q, rest, rows.get(row * whole..).unwrap_or(&[]), out);
+    }
+
     /// Four vertices' xyz, in place: the three vectors [x0 y0 z0 x1] [y1 z1 x2 y2]
     /// [z2 x3 y3 z3] transposed to x, y and z lanes, n·n, √, 1/√ and the keep mask per
     /// lane, spread back to the triples.
@@ -394,6 +456,29 @@ mod tests {
                 let mut wrong = corners;
                 wrong[bad][1] = V as u32;
                 assert_eq!(lanes::add_triangle_normals(wrong.as_flattened(), &positions[..floats], &mut vector), Err(MALFORMED));
+            }
+        }
+    }
+
+    /// The vector normal-basis sums give the portable loop's bits for several r, with the
+    /// basis ending right after the last vertex's row (which goes the portable way) and
+    /// with floats after it.
+    #[test]
+    fn the_vector_normal_basis_sums_are_the_portable_ones() {
+        const V: usize = 13;
+        let mut next = crate::test_rng::xorshift(0x51ED_2701);
+        let mut value = || (next() as f32 / u32::MAX as f32 - 0.5) * 4.0;
+        let rest: [f32; 3 * V] = core::array::from_fn(|_| value());
+        let basis: [f32; 3 * 40 * V + 2] = core::array::from_fn(|_| value());
+        let q: [f32; 40] = core::array::from_fn(|_| value());
+        for r in [1, 3, 8, 40] {
+            for extra in [0, 1, 2] {
+                let rows = &basis[..3 * r * V + extra];
+                let (mut vector, mut portable) = ([0.0f32; 3 * V], [0.0f32; 3 * V]);
+                lanes::add_basis_normals(&q[..r], &rest, rows, &mut vector);
+                add_basis_normals(&q[..r], &rest, rows, &mut portable);
+                assert_eq!(vector.map(f32::to_bits), portable.map(f32::to_bits), "r = {r}, {extra} floats after");
+                assert_ne!(vector, rest);
             }
         }
     }
