@@ -614,7 +614,8 @@ qv_status qv_player_get_state(const qv_player *player, qv_player_state *out);
  * (about 13 vertex reconstructions per normal), or this frame's positions of *all*
  * vertices from `qv_player_positions` (positions_len ≥ 3 × vertex_count of the portrait),
  * which makes a normal cost a few cross products. Without triangles but with a normal
- * basis: normalize(n_rest + N q), as cheap as positions (`positions` is ignored).
+ * basis: normalize(n_rest + N q), about twice the time of positions (the same basis
+ * bytes, then a normalisation; `positions` is ignored).
  * QV_ERROR_MISSING_SECTION when the portrait has neither, QV_ERROR_UNSUPPORTED_FEATURE
  * when the library was built without `normals`. Concurrent calls on one player are safe.
  *

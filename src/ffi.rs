@@ -802,7 +802,8 @@ pub unsafe extern "C" fn qv_player_get_state(player: *const qv_player, out: *mut
 /// (about 13 vertex reconstructions per normal), or this frame's positions of *all*
 /// vertices from `qv_player_positions` (positions_len ≥ 3 × vertex_count of the portrait),
 /// which makes a normal cost a few cross products. Without triangles but with a normal
-/// basis: normalize(n_rest + N q), as cheap as positions (`positions` is ignored).
+/// basis: normalize(n_rest + N q), about twice the time of positions (the same basis
+/// bytes, then a normalisation; `positions` is ignored).
 /// QV_ERROR_MISSING_SECTION when the portrait has neither, QV_ERROR_UNSUPPORTED_FEATURE
 /// when the library was built without `normals`. Concurrent calls on one player are safe.
 ///
