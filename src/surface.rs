@@ -117,9 +117,8 @@ fn triangle_normals(
         return Ok(());
     }
     // Most of the mesh: every triangle's normal once, added to its corners in the range,
-    // in triangle order: the order of each vertex's own (ascending) list, so the sums are
-    // the same bits as above. A corner repeated in a degenerate triangle counts once, as
-    // it is listed once.
+    // in triangle order: the order of each vertex's own list (ascending and complete in a
+    // validated portrait), so the sums are the same bits as above.
     out.fill(0.0);
     if let (Some(all), true) = (positions, range.start == 0 && range.len() == vertices) {
         return all_normals(triangles, all.get(..3 * vertices).ok_or(MALFORMED)?, out);

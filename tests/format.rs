@@ -265,6 +265,20 @@ fn structurally_bad_files_with_a_correct_checksum_are_malformed() {
         }),
         MALFORMED
     );
+    // A vertex's triangle list out of order (both triangles do have the vertex).
+    assert_eq!(
+        open_edited(|b| {
+            let (o, _) = section(b, "TRIS");
+            let word = |b: &[u8], k: usize| u32::from_le_bytes(b[o + 4 * k..o + 4 * k + 4].try_into().unwrap()) as usize;
+            let (offsets, incident) = (1 + 30, 1 + 30 + 13);
+            let vertex = (0..12).find(|&v| word(b, offsets + v + 1) - word(b, offsets + v) >= 2).unwrap();
+            let at = incident + word(b, offsets + vertex);
+            let (first, second) = (word(b, at), word(b, at + 1));
+            put_u32(b, o + 4 * at, second as u32);
+            put_u32(b, o + 4 * (at + 1), first as u32);
+        }),
+        MALFORMED
+    );
     // Adjacency offsets that do not end at 3T.
     assert_eq!(
         open_edited(|b| {

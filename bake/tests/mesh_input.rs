@@ -101,6 +101,11 @@ fn bad_mesh_files_name_the_file_line_and_problem() {
     assert!(e.contains("bad.ele:2") && e.contains("vertex index 9"), "{e}");
     let e = load_obj(&scratch("missing.obj")).unwrap_err().to_string();
     assert!(e.contains("missing.obj"), "{e}");
+    // A render triangle that repeats a corner is refused with its index.
+    let obj = scratch("zero_area.obj");
+    std::fs::write(&obj, "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\nf 1 2 2\n").unwrap();
+    let e = load_obj(&obj).unwrap_err().to_string();
+    assert!(e.contains("zero_area.obj") && e.contains("triangle 1 (vertices 0, 1, 1) repeats a corner"), "{e}");
     // A degenerate tet is refused with its index.
     std::fs::write(&node, "4 3 0 0\n1 0 0 0\n2 1 0 0\n3 2 0 0\n4 3 0 0\n").unwrap();
     std::fs::write(scratch("bad.ele"), "1 4 0\n1 1 2 3 4\n").unwrap();

@@ -60,8 +60,11 @@ impl<'a> Triangles<'a> {
     }
 }
 
-/// Every index in range, offsets ascending from 0 to 3T, and every incident triangle
-/// really has that vertex as a corner.
+/// Every index in range, offsets ascending from 0 to 3T, every vertex's list strictly
+/// ascending, and every incident triangle really has that vertex as a corner. With 3T
+/// entries in all, that makes every list complete (each triangle listed once for each of
+/// its corners, and so no triangle with a repeated corner): the order in which
+/// `qv_player_normals` adds each vertex's triangles, whichever path it takes.
 fn validate(p: &Portrait<'_>) -> QvResult<()> {
     let bytes = p.slot(SLOT).ok_or(MALFORMED)?;
     let tris = Triangles::layout(bytes, p.meta().vertex_count)?;
@@ -72,6 +75,9 @@ fn validate(p: &Portrait<'_>) -> QvResult<()> {
     }
     for (vertex, pair) in tris.offsets.windows(2).enumerate() {
         let list = tris.incident.get(pair[0] as usize..pair[1] as usize).ok_or(MALFORMED)?;
+        if list.windows(2).any(|w| w[0] >= w[1]) {
+            return Err(MALFORMED);
+        }
         for &tri in list {
             let corners = tris.corners(tri).filter(|_| (tri as usize) < t).ok_or(MALFORMED)?;
             if !corners.contains(&(vertex as u32)) {

@@ -176,6 +176,11 @@ impl PortraitData {
         if let Some(t) = self.triangles.iter().position(|t| t.iter().any(|&i| i as usize >= v)) {
             return fail(format!("triangles[{t}] = {:?} names a vertex past the {v} render vertices", self.triangles[t]));
         }
+        // `TRIS` lists each triangle once for each corner; one that repeats a corner (zero
+        // area) has no such list.
+        if let Some(t) = self.triangles.iter().position(|&[a, b, c]| a == b || b == c || a == c) {
+            return fail(format!("triangles[{t}] = {:?} repeats a corner (a zero-area triangle); leave it out", self.triangles[t]));
+        }
         if let Some(t) = &self.transfer {
             let f = crate::transfer::feature_count(r, t.order);
             let shape = matches!(t.channels, 1 | 4) && (1..=crate::transfer::MAX_RANK).contains(&t.rank) && matches!(t.order, 1 | 2);
@@ -386,6 +391,18 @@ pub fn write(data: &PortraitData, options: &PackOptions) -> Result<Vec<u8>, Pack
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A triangle that repeats a corner is refused by name, not written into a `TRIS`
+    /// the player would reject.
+    #[test]
+    fn a_triangle_with_a_repeated_corner_is_refused() {
+        let (mut data, _) = crate::synthetic::synthetic(&crate::synthetic::SyntheticSpec::default());
+        data.triangles = vec![[0, 1, 2], [3, 4, 3]];
+        let error = write(&data, &PackOptions::default()).unwrap_err().to_string();
+        assert!(error.contains("triangles[1] = [3, 4, 3] repeats a corner"), "{error}");
+        data.triangles.pop();
+        assert!(write(&data, &PackOptions::default()).is_ok());
+    }
 
     #[test]
     fn every_optional_section_of_the_registry_has_one_writer() {

@@ -293,6 +293,9 @@ fn check_surface(path: &Path, surface: SurfaceMesh) -> Result<SurfaceMesh, MeshE
     if surface.positions.iter().any(|p| !p.is_finite()) {
         return Err(error(path, None, "a vertex position is not finite"));
     }
+    if let Some((t, &[a, b, c])) = surface.triangles.iter().enumerate().find(|(_, &[a, b, c])| a == b || b == c || a == c) {
+        return Err(error(path, None, format!("triangle {t} (vertices {a}, {b}, {c}) repeats a corner: remove this zero-area triangle")));
+    }
     Ok(surface)
 }
 
