@@ -97,25 +97,36 @@ fn blocked(blocks: Blocks<'_>, r: usize, rest: &[f32], states: &[&[f32]], first:
 /// sum alone, in the kernels' order, so the same bits.
 #[allow(clippy::too_many_arguments)]
 fn lanes_alone(blocks: Blocks<'_>, r: usize, rest: &[f32], states: &[&[f32]], first: usize, n: usize, out: &mut [f32], stride: usize) -> QvResult<()> {
-    let element = |at: usize| -> Option<f32> {
-        match blocks {
-            Blocks::F32(v) => v.get(at).copied(),
-            Blocks::F16(v) => v.get(at).map(|&h| decode_f16(h)),
-        }
-    };
+    let block_len = r * 3 * BLOCK;
     for (k, q) in states.iter().enumerate() {
+        let q = q.get(..r).ok_or(Status::QV_ERROR_OUT_OF_RANGE)?;
         for vertex in first..first + n {
-            let (b, lane) = (vertex / BLOCK, vertex % BLOCK);
-            for axis in 0..3 {
-                let mut sum = *rest.get(3 * (vertex - first) + axis).ok_or(Status::QV_ERROR_MALFORMED)?;
-                for (i, &qi) in q.iter().take(r).enumerate() {
-                    sum += element(((b * r + i) * 3 + axis) * BLOCK + lane).ok_or(Status::QV_ERROR_MALFORMED)? * qi;
-                }
-                *out.get_mut(k * stride + 3 * (vertex - first) + axis).ok_or(Status::QV_ERROR_MALFORMED)? = sum;
+            let (b, lane, at) = (vertex / BLOCK, vertex % BLOCK, 3 * (vertex - first));
+            let start = rest.get(at..at + 3).ok_or(Status::QV_ERROR_MALFORMED)?;
+            let dst = out.get_mut(k * stride + at..k * stride + at + 3).ok_or(Status::QV_ERROR_MALFORMED)?;
+            let range = b * block_len..(b + 1) * block_len;
+            match blocks {
+                Blocks::F32(v) => lane_alone(v.get(range).ok_or(Status::QV_ERROR_MALFORMED)?, q, lane, start, dst, |u| u),
+                Blocks::F16(v) => lane_alone(v.get(range).ok_or(Status::QV_ERROR_MALFORMED)?, q, lane, start, dst, decode_f16),
             }
         }
     }
     Ok(())
+}
+
+/// One lane of one block: x = p₀ + Σᵢ uᵢ qᵢ per axis, mode by mode.
+#[inline(always)]
+fn lane_alone<T: Copy>(block: &[T], q: &[f32], lane: usize, start: &[f32], dst: &mut [f32], decode: impl Fn(T) -> f32) {
+    let mut sum = [0.0f32; 3];
+    sum.copy_from_slice(start);
+    for (mode, &qi) in block.chunks_exact(3 * BLOCK).zip(q) {
+        for (axis, s) in sum.iter_mut().enumerate() {
+            if let Some(&u) = mode.get(axis * BLOCK + lane) {
+                *s += decode(u) * qi;
+            }
+        }
+    }
+    dst.copy_from_slice(&sum);
 }
 
 /// One call's work.
@@ -607,6 +618,10 @@ mod tests {
                         unsafe { x86::blocked_avx(&job, &mut avx[..len]) }.unwrap();
                         assert_eq!(avx.map(f32::to_bits), want.map(f32::to_bits), "AVX, vertices {first}+{n}, {count} states");
                     }
+                    // Lane by lane, as single vertices and pairs are reconstructed.
+                    let mut alone = [0.0f32; 7 * (3 * 37 + 1)];
+                    lanes_alone(blocks, r, rest, &refs[..count], first, n, &mut alone[..len], job.stride).unwrap();
+                    assert_eq!(alone.map(f32::to_bits), want.map(f32::to_bits), "lane by lane, vertices {first}+{n}, {count} states");
                     // One state alone: the scalar sum, mode by mode.
                     let (q, v) = (&states[0], first + n / 2);
                     let (b, lane) = (v / BLOCK, v % BLOCK);
