@@ -11,12 +11,12 @@ fn encode(cx: &Context<'_>, _: Choice, _: &[Section]) -> Result<Option<Vec<u8>>,
     if triangles.is_empty() {
         return Ok(None);
     }
+    // Ascending lists, each triangle once per corner (`PortraitData::check` refused any
+    // triangle that repeats a corner).
     let mut around: Vec<Vec<u32>> = vec![Vec::new(); cx.data.rest_positions.len() / 3];
     for (t, tri) in triangles.iter().enumerate() {
         for &v in tri {
-            if around[v as usize].last() != Some(&(t as u32)) {
-                around[v as usize].push(t as u32);
-            }
+            around[v as usize].push(t as u32);
         }
     }
     let mut words = vec![triangles.len() as u32];
