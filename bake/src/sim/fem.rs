@@ -310,8 +310,8 @@ impl FemSimulator {
     fn elastic_hessian(&self, w: f64) -> Vec<f64> {
         let mut values = vec![0.0; self.pattern.nonzeros()];
         for (t, scatter) in all_terms(&self.elements, &self.config.material, &self.x, true).iter().zip(&self.pattern.scatter) {
-            for &(i, j, at) in scatter {
-                values[at as usize] += w * t.hessian[(i as usize, j as usize)];
+            for &(entry, at) in scatter {
+                values[at as usize] += w * t.hessian[entry as usize];
             }
         }
         values
@@ -402,8 +402,8 @@ impl FemSimulator {
                     }
                 }
             }
-            for &(i, j, at) in scatter {
-                values[at as usize] += term.hessian[(i as usize, j as usize)];
+            for &(entry, at) in scatter {
+                values[at as usize] += term.hessian[entry as usize];
             }
         }
         if !t.damping_stiffness.is_empty() {

@@ -3,6 +3,8 @@
 
 use nalgebra::{Matrix3, SMatrix, SymmetricEigen, Vector3};
 
+use super::svd3::rotation_svd;
+
 pub type Matrix9 = SMatrix<f64, 9, 9>;
 
 /// Constitutive model of the body.
@@ -67,16 +69,33 @@ impl Material {
 
     /// First Piola–Kirchhoff stress P(F) in Pa.
     pub fn stress(&self, f: &Matrix3<f64>) -> Matrix3<f64> {
+        self.density(f, false).stress
+    }
+
+    /// Ψ, P and (when asked for) the projected ∂²Ψ/∂F² at F, sharing the determinant, the
+    /// cofactor and the SVD between them: what a Newton iteration needs of each element.
+    pub fn density(&self, f: &Matrix3<f64>, with_hessian: bool) -> Density {
         match self.model {
             Model::StableNeoHookean => {
                 let (mu, lam) = (self.mu_pa, self.lambda_pa + self.mu_pa);
                 let j = f.determinant();
-                f * mu + cofactor(f) * (lam * (j - 1.0) - mu)
+                let cof = cofactor(f);
+                let s = lam * (j - 1.0) - mu;
+                let hessian = with_hessian.then(|| match self.projection {
+                    Projection::Analytic => stable_neo_hookean_hessian(f, j, &cof, mu, lam),
+                    Projection::Numerical => project_psd(stable_neo_hookean_exact(f, j, &cof, mu, lam)),
+                });
+                Density { energy: 0.5 * mu * (f.norm_squared() - 3.0) - mu * (j - 1.0) + 0.5 * lam * (j - 1.0) * (j - 1.0), stress: f * mu + cof * s, hessian }
             }
             Model::Corotational => {
-                let r = rotation(f);
-                let s = r.transpose() * f;
-                (f - r) * (2.0 * self.mu_pa) + r * (self.lambda_pa * (s.trace() - 3.0))
+                let svd = rotation_svd(f);
+                let r = svd.map_or_else(Matrix3::identity, |(u, _, v)| u * v.transpose());
+                let trace_s = (r.transpose() * f).trace();
+                Density {
+                    energy: self.mu_pa * (f - r).norm_squared() + 0.5 * self.lambda_pa * (trace_s - 3.0).powi(2),
+                    stress: (f - r) * (2.0 * self.mu_pa) + r * (self.lambda_pa * (trace_s - 3.0)),
+                    hessian: with_hessian.then(|| corotational_hessian(svd, self.mu_pa, self.lambda_pa)),
+                }
             }
         }
     }
@@ -85,29 +104,30 @@ impl Material {
     /// SVD of F, the nine eigenpairs of Smith, de Goes and Kim, "Analytic Eigensystems for
     /// Isotropic Distortion Energies" (TOG 2019), each negative eigenvalue clamped.
     pub fn hessian(&self, f: &Matrix3<f64>) -> Matrix9 {
-        match self.model {
-            Model::StableNeoHookean if self.projection == Projection::Numerical => self.hessian_numerical(f),
-            Model::StableNeoHookean => stable_neo_hookean_hessian(f, self.mu_pa, self.lambda_pa + self.mu_pa),
-            Model::Corotational => corotational_hessian(f, self.mu_pa, self.lambda_pa),
-        }
+        self.density(f, true).hessian.expect("asked for")
     }
 
     /// The same projection by a numerical 9×9 eigen-decomposition: what `hessian` was
     /// before the closed form, kept to measure against (`benches/sim_step.rs`) and to
     /// test the closed form.
     pub fn hessian_numerical(&self, f: &Matrix3<f64>) -> Matrix9 {
-        match self.model {
-            Model::StableNeoHookean => project_psd(stable_neo_hookean_exact(f, self.mu_pa, self.lambda_pa + self.mu_pa)),
-            Model::Corotational => corotational_hessian(f, self.mu_pa, self.lambda_pa),
-        }
+        Material { projection: Projection::Numerical, ..*self }.hessian(f)
     }
+}
+
+/// What [`Material::density`] gives at one F.
+pub struct Density {
+    /// Ψ in J/m³.
+    pub energy: f64,
+    /// First Piola–Kirchhoff stress P in Pa.
+    pub stress: Matrix3<f64>,
+    pub hessian: Option<Matrix9>,
 }
 
 /// ∂²Ψ/∂F² of stable Neo-Hookean Ψ = μ/2 (‖F‖² − 3) − μ (J − 1) + λ/2 (J − 1)², unprojected:
 /// μ I + λ g gᵀ + (λ (J − 1) − μ) ∂²J/∂F², g = vec(cof F).
-fn stable_neo_hookean_exact(f: &Matrix3<f64>, mu: f64, lam: f64) -> Matrix9 {
-    let j = f.determinant();
-    let g = vec9(&cofactor(f));
+fn stable_neo_hookean_exact(f: &Matrix3<f64>, j: f64, cof: &Matrix3<f64>, mu: f64, lam: f64) -> Matrix9 {
+    let g = vec9(cof);
     Matrix9::identity() * mu + g * g.transpose() * lam + determinant_hessian(f) * (lam * (j - 1.0) - mu)
 }
 
@@ -117,8 +137,13 @@ fn stable_neo_hookean_exact(f: &Matrix3<f64>, mu: f64, lam: f64) -> Matrix9 {
 /// eigenvalue μ + s σ_c and the flip vec(U (eₐe_bᵀ + e_beₐᵀ) Vᵀ)/√2 with μ − s σ_c, where
 /// s = λ (J − 1) − μ; and three scalings vec(U diag(w) Vᵀ) from the eigenvectors w of
 /// μ I + λ ĝ ĝᵀ + s [[0, σ₃, σ₂], [σ₃, 0, σ₁], [σ₂, σ₁, 0]], ĝ = (σ₂σ₃, σ₁σ₃, σ₁σ₂).
-fn stable_neo_hookean_hessian(f: &Matrix3<f64>, mu: f64, lam: f64) -> Matrix9 {
-    let h = stable_neo_hookean_exact(f, mu, lam);
+fn stable_neo_hookean_hessian(f: &Matrix3<f64>, j: f64, cof: &Matrix3<f64>, mu: f64, lam: f64) -> Matrix9 {
+    // Exactly symmetric as built (every product appears in both triangles), so the
+    // rank-one corrections below keep it so.
+    let mut h = stable_neo_hookean_exact(f, j, cof, mu, lam);
+    if certainly_positive_definite(f, j, mu, lam) {
+        return h;
+    }
     let Some((u, sigma, v)) = rotation_svd(f) else {
         // Only a non-finite F gets here; μ I is positive and keeps Newton defined.
         return Matrix9::identity() * mu;
@@ -153,18 +178,51 @@ fn stable_neo_hookean_hessian(f: &Matrix3<f64>, mu: f64, lam: f64) -> Matrix9 {
             add(eig.eigenvalues[k], Matrix3::from_diagonal(&eig.eigenvectors.column(k).into_owned()));
         }
     }
-    let mut h = (h + h.transpose()) * 0.5;
     for (eigenvalue, e) in &negative[..count] {
         h -= e * e.transpose() * *eigenvalue;
     }
     h
 }
 
+/// Whether the exact stable Neo-Hookean Hessian at F is positive definite, decided from
+/// invariants of C = FᵀF and J = det F, without the SVD, with a relative margin of 1e-9
+/// against rounding (false near the boundary: the caller then takes the SVD and projects).
+/// Over the eigenpairs of [`stable_neo_hookean_hessian`], with s = λ (J − 1) − μ:
+/// - the twists and flips, μ ± s σ_c, are all positive iff σ_max² < (μ/s)², that is iff
+///   (μ/s)² I − C is positive definite (Sylvester: its leading minors are positive);
+/// - the scaling block S = M + λ ĝ ĝᵀ, M = μ I + s K, is positive definite iff the
+///   coefficients of its characteristic polynomial are, each a symmetric function of the
+///   σᵢ and so of tr C, I₂ = ½ ((tr C)² − tr C²) = |ĝ|² and J:
+///   tr S = 3μ + λ I₂; the sum of its 2×2 principal minors
+///   3μ² + 2μλ I₂ − s² tr C − 2λ s J tr C; and det S = det M + λ ĝᵀ adj(M) ĝ
+///   = μ³ − μ s² tr C + 2 s³ J + λ (μ² I₂ + 3 s² J² − 2 s μ J tr C).
+fn certainly_positive_definite(f: &Matrix3<f64>, j: f64, mu: f64, lam: f64) -> bool {
+    const MARGIN: f64 = 1e-9;
+    let c = f.transpose() * f;
+    let s = lam * (j - 1.0) - mu;
+    let trace = c.trace();
+    let i2 = 0.5 * (trace * trace - c.norm_squared());
+    let tau = (mu / s).powi(2) * (1.0 - MARGIN);
+    let d = Matrix3::identity() * tau - c;
+    let twists = s == 0.0 || (d[(0, 0)] > 0.0 && d.fixed_view::<2, 2>(0, 0).determinant() > 0.0 && d.determinant() > 0.0);
+    if !twists {
+        return false;
+    }
+    let positive = |terms: &[f64]| {
+        let (sum, size) = terms.iter().fold((0.0, 0.0), |(sum, size), t| (sum + t, size + t.abs()));
+        sum > MARGIN * size
+    };
+    let (s2, sj) = (s * s, s * j);
+    positive(&[3.0 * mu, lam * i2])
+        && positive(&[3.0 * mu * mu, 2.0 * mu * lam * i2, -s2 * trace, -2.0 * lam * sj * trace])
+        && positive(&[mu * mu * mu, -mu * s2 * trace, 2.0 * s2 * sj, lam * mu * mu * i2, 3.0 * lam * sj * sj, -2.0 * lam * mu * sj * trace])
+}
+
 /// H = 2μI + λ r rᵀ + (λ(tr S − 3) − 2μ) ∂R/∂F, with ∂R/∂F = Σ 2/(σᵢ+σⱼ) tᵢⱼtᵢⱼᵀ over the
 /// three twist modes tᵢⱼ = vec(U (eᵢeⱼᵀ − eⱼeᵢᵀ) Vᵀ)/√2 (orthogonal to r = vec R). Each twist
 /// eigenvalue is clamped at zero; the others (2μ, and 2μ + 3λ along r) are positive.
-fn corotational_hessian(f: &Matrix3<f64>, mu: f64, lambda: f64) -> Matrix9 {
-    let Some((u, sigma, v)) = rotation_svd(f) else {
+fn corotational_hessian(svd: Option<(Matrix3<f64>, Vector3<f64>, Matrix3<f64>)>, mu: f64, lambda: f64) -> Matrix9 {
+    let Some((u, sigma, v)) = svd else {
         return Matrix9::identity() * (2.0 * mu);
     };
     let r = u * v.transpose();
@@ -221,27 +279,6 @@ fn project_psd(h: Matrix9) -> Matrix9 {
     }
     let clamped = eig.eigenvalues.map(|l| l.max(0.0));
     eig.eigenvectors * SMatrix::<f64, 9, 9>::from_diagonal(&clamped) * eig.eigenvectors.transpose()
-}
-
-/// Rotation-variant SVD F = U Σ Vᵀ with U, V proper rotations: for an inverted element
-/// the smallest singular value turns negative instead (Irving et al. 2004).
-fn rotation_svd(f: &Matrix3<f64>) -> Option<(Matrix3<f64>, Vector3<f64>, Matrix3<f64>)> {
-    let svd = f.svd(true, true);
-    let (mut u, v_t) = (svd.u?, svd.v_t?);
-    let mut v = v_t.transpose();
-    let mut sigma = svd.singular_values;
-    let smallest = (0..3).min_by(|&a, &b| sigma[a].total_cmp(&sigma[b])).unwrap_or(2);
-    if u.determinant() < 0.0 {
-        let c = -u.column(smallest);
-        u.set_column(smallest, &c);
-        sigma[smallest] = -sigma[smallest];
-    }
-    if v.determinant() < 0.0 {
-        let c = -v.column(smallest);
-        v.set_column(smallest, &c);
-        sigma[smallest] = -sigma[smallest];
-    }
-    Some((u, sigma, v))
 }
 
 /// Rotation of the polar decomposition F = R S, reflections removed.
@@ -319,6 +356,41 @@ mod tests {
             let eigenvalues = nalgebra::SymmetricEigen::new(closed).eigenvalues;
             assert!(eigenvalues.iter().all(|&l| l >= -1e-9 * scale), "not PSD: {eigenvalues}");
         }
+    }
+
+    /// The invariant test certifies exactly the F whose exact Hessian is positive definite,
+    /// up to its margin: never one with an eigenvalue ≤ 0, always one whose eigenvalues are
+    /// all clear of zero; and it certifies most of a body's small strains.
+    #[test]
+    fn the_definiteness_certificate_is_the_eigenvalues_sign() {
+        let mut seed = 3u64;
+        let mut next = || {
+            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+        };
+        let (mut certified, mut definite) = (0, 0);
+        for poisson in [0.0, 0.3, 0.45, 0.49] {
+            let m = Material::new(Model::StableNeoHookean, 1e5, poisson).unwrap();
+            let (mu, lam) = (m.mu_pa, m.lambda_pa + m.mu_pa);
+            for n in 0..2000 {
+                let scale = [0.003, 0.03, 0.2, 0.8][n % 4];
+                let mut f = Matrix3::identity() + Matrix3::from_fn(|_, _| scale * next());
+                if n % 5 == 0 {
+                    f.set_column(0, &(-f.column(0)));
+                }
+                let j = f.determinant();
+                let exact = stable_neo_hookean_exact(&f, j, &cofactor(&f), mu, lam);
+                let smallest = SymmetricEigen::new(exact).eigenvalues.min();
+                let says = certainly_positive_definite(&f, j, mu, lam);
+                assert!(!says || smallest > 0.0, "ν = {poisson}, F = {f}: certified with eigenvalue {smallest:.3e}");
+                assert!(says || smallest <= 1e-6 * lam, "ν = {poisson}, F = {f}: not certified, smallest eigenvalue {smallest:.3e}");
+                if scale == 0.003 {
+                    definite += usize::from(smallest > 0.0);
+                    certified += usize::from(says);
+                }
+            }
+        }
+        assert!(certified == definite && certified > 0, "small strains: {certified} certified, {definite} definite");
     }
 
     #[test]

@@ -13,6 +13,7 @@ pub mod meshio;
 pub mod obstacle;
 pub mod sparse;
 pub mod subspace;
+pub mod svd3;
 
 use glam::DVec3;
 

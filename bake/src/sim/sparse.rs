@@ -7,6 +7,8 @@ use faer::sparse::linalg::solvers::{Llt, SymbolicLlt};
 use faer::sparse::{SparseColMatRef, SymbolicSparseColMatRef};
 use faer::{MatMut, Side};
 
+use super::elements::packed;
+
 /// Lower triangle (row ≥ column) of a symmetric matrix over the free DOFs.
 #[derive(Clone)]
 pub struct Pattern {
@@ -14,8 +16,9 @@ pub struct Pattern {
     pub col_ptr: Vec<usize>,
     pub row_idx: Vec<usize>,
     /// Per element: value index of each (row DOF, column DOF) of its 12×12 block that lies
-    /// in the lower triangle and on free DOFs, as (local row, local column, value index).
-    pub scatter: Vec<Vec<(u8, u8, u32)>>,
+    /// in the lower triangle and on free DOFs, as (where the entry lies in the element's
+    /// packed Hessian, value index).
+    pub scatter: Vec<Vec<(u8, u32)>>,
     /// Value index of each free DOF's diagonal entry.
     pub diagonal: Vec<usize>,
     symbolic: Option<SymbolicLlt<usize>>,
@@ -74,7 +77,7 @@ impl Pattern {
                             for j in 0..3 {
                                 let (row, col) = (da + i, db + j);
                                 if row >= col {
-                                    s.push(((3 * k + i) as u8, (3 * l + j) as u8, find(row, col) as u32));
+                                    s.push((packed(3 * k + i, 3 * l + j) as u8, find(row, col) as u32));
                                 }
                             }
                         }
