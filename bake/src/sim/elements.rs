@@ -4,6 +4,8 @@
 
 use glam::DVec3;
 use nalgebra::Matrix3;
+use std::sync::{Mutex, PoisonError};
+
 use rayon::prelude::*;
 
 use super::material::Material;
@@ -73,20 +75,34 @@ impl Element {
     /// V (B ⊗ I)ᵀ H₉ (B ⊗ I) on vertices 1–3, with vertex 0's rows and columns the
     /// negated sums of theirs.
     pub fn terms(&self, material: &Material, x: &[DVec3], with_hessian: bool) -> ElementTerms {
+        let mut terms = ElementTerms { energy_j: 0.0, gradient: [0.0; 12], hessian: [0.0; PACKED_12] };
+        self.terms_into(material, x, with_hessian, &mut terms);
+        terms
+    }
+
+    /// [`Element::terms`], written in place.
+    pub fn terms_into(&self, material: &Material, x: &[DVec3], with_hessian: bool, out: &mut ElementTerms) {
         let f = self.deformation_gradient(x);
         let v = self.rest_volume_m3;
         let b = &self.rest_inverse;
         let density = material.density(&f, with_hessian);
-        let mut gradient = [0.0; 12];
+        let gradient = &mut out.gradient;
         let pb = density.stress * b.transpose() * v; // column k−1: vertex k's force
         for k in 1..4 {
             for i in 0..3 {
                 gradient[3 * k + i] = pb[(i, k - 1)];
-                gradient[i] -= pb[(i, k - 1)];
             }
         }
-        let mut hessian = [0.0; PACKED_12];
-        if let Some(h9) = density.hessian {
+        for i in 0..3 {
+            gradient[i] = -(gradient[3 + i] + gradient[6 + i] + gradient[9 + i]);
+        }
+        out.energy_j = v * density.energy;
+        let hessian = &mut out.hessian;
+        let Some(h9) = density.hessian else {
+            hessian.fill(0.0);
+            return;
+        };
+        {
             // T = H₉ (B ⊗ I): column (l, m) of vertices 1–3 is Σ_n B[l][n] H₉[:, 3n + m].
             let mut t = [[0.0; 9]; 9]; // t[column][row]
             for l in 0..3 {
@@ -126,7 +142,6 @@ impl Element {
                 }
             }
         }
-        ElementTerms { energy_j: v * density.energy, gradient, hessian }
     }
 
     /// First Piola stress (for the patch test and reports).
@@ -135,9 +150,26 @@ impl Element {
     }
 }
 
-/// Terms of every element, in element order.
-pub fn all_terms(elements: &[Element], material: &Material, x: &[DVec3], with_hessian: bool) -> Vec<ElementTerms> {
-    elements.par_iter().with_min_len(64).map(|e| e.terms(material, x, with_hessian)).collect()
+/// Memory for the terms of every element, kept from one Newton iteration to the next (a
+/// fresh 1.4 MB vector per iteration at 2k tets held one of two threads back). A clone
+/// starts empty.
+#[derive(Default)]
+pub struct TermsBuffer(Mutex<Vec<ElementTerms>>);
+
+impl Clone for TermsBuffer {
+    fn clone(&self) -> Self {
+        Self::default()
+    }
+}
+
+impl TermsBuffer {
+    /// `use_terms` of the terms of every element at x, in element order.
+    pub fn with<R>(&self, elements: &[Element], material: &Material, x: &[DVec3], with_hessian: bool, use_terms: impl FnOnce(&[ElementTerms]) -> R) -> R {
+        let mut terms = self.0.lock().unwrap_or_else(PoisonError::into_inner);
+        terms.resize_with(elements.len(), || ElementTerms { energy_j: 0.0, gradient: [0.0; 12], hessian: [0.0; PACKED_12] });
+        terms.par_iter_mut().zip(elements).with_min_len(64).for_each(|(t, e)| e.terms_into(material, x, with_hessian, t));
+        use_terms(&terms)
+    }
 }
 
 /// Total elastic energy, summed in element order (deterministic).

@@ -8,7 +8,7 @@
 
 use glam::DVec3;
 
-use super::elements::{all_terms, elastic_energy, elements, lumped_mass, Element};
+use super::elements::{elastic_energy, elements, lumped_mass, Element, TermsBuffer};
 use super::material::Material;
 use super::mesh::TetMesh;
 use super::obstacle::{Barrier, Obstacle};
@@ -97,6 +97,7 @@ pub struct FemSimulator {
     force: usize,
     x: Vec<DVec3>,
     v: Vec<DVec3>,
+    terms: TermsBuffer,
 }
 
 /// Objective pieces that stay fixed during one step.
@@ -151,7 +152,7 @@ impl FemSimulator {
         let pattern = Pattern::new(&mesh.tets, &dof_of, dofs);
         let x = mesh.positions.clone();
         let v = vec![DVec3::ZERO; x.len()];
-        Ok(Self { config, mesh, elements, mass, dof_of, pattern, barrier, tolerance_m, force: 0, x, v })
+        Ok(Self { config, mesh, elements, mass, dof_of, pattern, barrier, tolerance_m, force: 0, x, v, terms: TermsBuffer::default() })
     }
 
     pub fn mesh(&self) -> &TetMesh {
@@ -309,11 +310,13 @@ impl FemSimulator {
     /// w times the elastic Hessian at the current positions, on the pattern.
     fn elastic_hessian(&self, w: f64) -> Vec<f64> {
         let mut values = vec![0.0; self.pattern.nonzeros()];
-        for (t, scatter) in all_terms(&self.elements, &self.config.material, &self.x, true).iter().zip(&self.pattern.scatter) {
-            for &(entry, at) in scatter {
-                values[at as usize] += w * t.hessian[entry as usize];
+        self.terms.with(&self.elements, &self.config.material, &self.x, true, |terms| {
+            for (t, scatter) in terms.iter().zip(&self.pattern.scatter) {
+                for &(entry, at) in scatter {
+                    values[at as usize] += w * t.hessian[entry as usize];
+                }
             }
-        }
+        });
         values
     }
 
@@ -393,19 +396,20 @@ impl FemSimulator {
     fn assemble(&self, x: &[DVec3], t: &StepTerms) -> (Vec<f64>, Vec<f64>) {
         let mut gradient = vec![0.0; self.pattern.dofs];
         let mut values = if t.damping_stiffness.is_empty() { vec![0.0; self.pattern.nonzeros()] } else { t.damping_stiffness.clone() };
-        let terms = all_terms(&self.elements, &self.config.material, x, true);
-        for ((e, term), scatter) in self.elements.iter().zip(&terms).zip(&self.pattern.scatter) {
-            for (k, &v) in e.vertices.iter().enumerate() {
-                if let Some(d) = self.dof_of[v] {
-                    for i in 0..3 {
-                        gradient[d + i] += term.gradient[3 * k + i];
+        self.terms.with(&self.elements, &self.config.material, x, true, |terms| {
+            for ((e, term), scatter) in self.elements.iter().zip(terms).zip(&self.pattern.scatter) {
+                for (k, &v) in e.vertices.iter().enumerate() {
+                    if let Some(d) = self.dof_of[v] {
+                        for i in 0..3 {
+                            gradient[d + i] += term.gradient[3 * k + i];
+                        }
                     }
                 }
+                for &(entry, at) in scatter {
+                    values[at as usize] += term.hessian[entry as usize];
+                }
             }
-            for &(entry, at) in scatter {
-                values[at as usize] += term.hessian[entry as usize];
-            }
-        }
+        });
         if !t.damping_stiffness.is_empty() {
             // + β K(xₙ)/h (x − xₙ), using the stored lower triangle.
             let dx = self.free_vector(&x.iter().zip(&t.start).map(|(a, b)| a - b).collect::<Vec<_>>());

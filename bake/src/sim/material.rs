@@ -126,9 +126,22 @@ pub struct Density {
 
 /// ∂²Ψ/∂F² of stable Neo-Hookean Ψ = μ/2 (‖F‖² − 3) − μ (J − 1) + λ/2 (J − 1)², unprojected:
 /// μ I + λ g gᵀ + (λ (J − 1) − μ) ∂²J/∂F², g = vec(cof F).
+/// Built in one pass: block (i, k) of ∂²J/∂F² is ε_ikl times the cross-product matrix
+/// of column l, so entry (3i + a, 3k + b) is ε_ikl ε_abc F_cl.
 fn stable_neo_hookean_exact(f: &Matrix3<f64>, j: f64, cof: &Matrix3<f64>, mu: f64, lam: f64) -> Matrix9 {
+    const PERMUTATIONS: [(usize, usize, usize, f64); 6] = [(0, 1, 2, 1.0), (1, 2, 0, 1.0), (2, 0, 1, 1.0), (1, 0, 2, -1.0), (2, 1, 0, -1.0), (0, 2, 1, -1.0)];
     let g = vec9(cof);
-    Matrix9::identity() * mu + g * g.transpose() * lam + determinant_hessian(f) * (lam * (j - 1.0) - mu)
+    let s = lam * (j - 1.0) - mu;
+    let mut h = Matrix9::from_fn(|r, c| g[r] * g[c] * lam);
+    for r in 0..9 {
+        h[(r, r)] += mu;
+    }
+    for (i, k, l, sign_ikl) in PERMUTATIONS {
+        for (a, b, c, sign_abc) in PERMUTATIONS {
+            h[(3 * i + a, 3 * k + b)] += s * (sign_ikl * sign_abc) * f[(c, l)];
+        }
+    }
+    h
 }
 
 /// The exact Hessian with its negative eigenvalues removed: H − Σ_{λₖ<0} λₖ eₖ eₖᵀ over
@@ -151,20 +164,17 @@ fn stable_neo_hookean_hessian(f: &Matrix3<f64>, j: f64, cof: &Matrix3<f64>, mu: 
     let s = lam * (sigma.product() - 1.0) - mu;
     let mut negative: [(f64, SMatrix<f64, 9, 1>); 9] = [(0.0, SMatrix::zeros()); 9];
     let mut count = 0;
-    let mut add = |eigenvalue: f64, m: Matrix3<f64>| {
+    // vec(U M Vᵀ) = Σ M_ab vec(u_a v_bᵀ), vec(u vᵀ)[3c + r] = u_r v_c.
+    let outer = |a: usize, b: usize| SMatrix::<f64, 9, 1>::from_fn(|k, _| u[(k % 3, a)] * v[(k / 3, b)]);
+    let mut add = |eigenvalue: f64, e: &dyn Fn() -> SMatrix<f64, 9, 1>| {
         if eigenvalue < 0.0 {
-            negative[count] = (eigenvalue, vec9(&(u * m * v.transpose())));
+            negative[count] = (eigenvalue, e());
             count += 1;
         }
     };
     for (a, b, c) in [(1, 2, 0), (0, 2, 1), (0, 1, 2)] {
-        let mut twist = Matrix3::zeros();
-        twist[(a, b)] = std::f64::consts::FRAC_1_SQRT_2;
-        twist[(b, a)] = -std::f64::consts::FRAC_1_SQRT_2;
-        let mut flip = twist;
-        flip[(b, a)] = std::f64::consts::FRAC_1_SQRT_2;
-        add(mu + s * sigma[c], twist);
-        add(mu - s * sigma[c], flip);
+        add(mu + s * sigma[c], &|| (outer(a, b) - outer(b, a)) * std::f64::consts::FRAC_1_SQRT_2);
+        add(mu - s * sigma[c], &|| (outer(a, b) + outer(b, a)) * std::f64::consts::FRAC_1_SQRT_2);
     }
     let g = Vector3::new(sigma[1] * sigma[2], sigma[0] * sigma[2], sigma[0] * sigma[1]);
     let coupling = Matrix3::new(0.0, sigma[2], sigma[1], sigma[2], 0.0, sigma[0], sigma[1], sigma[0], 0.0);
@@ -175,11 +185,16 @@ fn stable_neo_hookean_hessian(f: &Matrix3<f64>, j: f64, cof: &Matrix3<f64>, mu: 
     if minors.iter().any(|&m| !(m > 0.0)) {
         let eig = nalgebra::SymmetricEigen::new(scaling);
         for k in 0..3 {
-            add(eig.eigenvalues[k], Matrix3::from_diagonal(&eig.eigenvectors.column(k).into_owned()));
+            let w = eig.eigenvectors.column(k);
+            add(eig.eigenvalues[k], &|| outer(0, 0) * w[0] + outer(1, 1) * w[1] + outer(2, 2) * w[2]);
         }
     }
     for (eigenvalue, e) in &negative[..count] {
-        h -= e * e.transpose() * *eigenvalue;
+        for c in 0..9 {
+            for r in 0..9 {
+                h[(r, c)] -= e[r] * e[c] * eigenvalue;
+            }
+        }
     }
     h
 }
@@ -250,24 +265,6 @@ pub fn vec9(m: &Matrix3<f64>) -> SMatrix<f64, 9, 1> {
 fn cofactor(f: &Matrix3<f64>) -> Matrix3<f64> {
     let (f0, f1, f2) = (f.column(0).into_owned(), f.column(1).into_owned(), f.column(2).into_owned());
     Matrix3::from_columns(&[f1.cross(&f2), f2.cross(&f0), f0.cross(&f1)])
-}
-
-fn hat(v: &Vector3<f64>) -> Matrix3<f64> {
-    Matrix3::new(0.0, -v.z, v.y, v.z, 0.0, -v.x, -v.y, v.x, 0.0)
-}
-
-/// ∂²J/∂F² in column blocks: block (i, j) = ∂²J/∂f_i∂f_j.
-fn determinant_hessian(f: &Matrix3<f64>) -> Matrix9 {
-    let col = |i: usize| f.column(i).into_owned();
-    let mut h = Matrix9::zeros();
-    let mut put = |i: usize, j: usize, m: Matrix3<f64>| h.fixed_view_mut::<3, 3>(3 * i, 3 * j).copy_from(&m);
-    put(0, 1, -hat(&col(2)));
-    put(0, 2, hat(&col(1)));
-    put(1, 0, hat(&col(2)));
-    put(1, 2, -hat(&col(0)));
-    put(2, 0, -hat(&col(1)));
-    put(2, 1, hat(&col(0)));
-    h
 }
 
 /// Clamps negative eigenvalues of a symmetric matrix to zero.

@@ -25,7 +25,8 @@ pub fn rotation_svd(f: &Matrix3<f64>) -> Option<(Matrix3<f64>, Vector3<f64>, Mat
     if largest == 0.0 {
         return Some((Matrix3::identity(), Vector3::zeros(), Matrix3::identity()));
     }
-    let scale = 2f64.powi(largest.log2().floor() as i32);
+    let scale = f64::from_bits(largest.to_bits() & 0x7ff0_0000_0000_0000); // 2^⌊log₂⌋; 0 for subnormals
+    let scale = if scale == 0.0 { f64::MIN_POSITIVE } else { scale };
     let fs = f / scale;
     let mut a = [[0.0; 3]; 3];
     for i in 0..3 {
@@ -36,9 +37,7 @@ pub fn rotation_svd(f: &Matrix3<f64>) -> Option<(Matrix3<f64>, Vector3<f64>, Mat
     }
     let mut v = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]; // columns
     for _ in 0..MAX_SWEEPS {
-        let off = a[0][1] * a[0][1] + a[0][2] * a[0][2] + a[1][2] * a[1][2];
-        let diagonal = a[0][0] * a[0][0] + a[1][1] * a[1][1] + a[2][2] * a[2][2];
-        if off <= f64::EPSILON * f64::EPSILON * diagonal {
+        if a[0][1] == 0.0 && a[0][2] == 0.0 && a[1][2] == 0.0 {
             break;
         }
         for (p, q) in [(0, 1), (0, 2), (1, 2)] {
@@ -72,16 +71,31 @@ pub fn rotation_svd(f: &Matrix3<f64>) -> Option<(Matrix3<f64>, Vector3<f64>, Mat
 }
 
 /// One Jacobi rotation in the (p, q) plane that zeroes a[p][q] (Golub and Van Loan,
-/// Algorithm 8.4.1), applied to the columns of v.
+/// Algorithm 8.4.1), applied to the columns of v; none where a[p][q] is already negligible
+/// against the diagonal (|a_pq| ≤ ε √(a_pp a_qq), the classical threshold).
 fn rotate(a: &mut [[f64; 3]; 3], v: &mut [[f64; 3]; 3], p: usize, q: usize) {
     let apq = a[p][q];
-    if apq == 0.0 {
+    if apq * apq <= f64::EPSILON * f64::EPSILON * (a[p][p] * a[q][q]).abs() {
+        a[p][q] = 0.0;
+        a[q][p] = 0.0;
         return;
     }
-    let tau = (a[q][q] - a[p][p]) / (2.0 * apq);
-    // t = tan θ, the smaller root of t² + 2τt − 1 = 0; for huge τ, 1/(2τ) without τ².
-    let t = if tau.abs() > 1e100 { 0.5 / tau } else { tau.signum() / (tau.abs() + (1.0 + tau * tau).sqrt()) };
-    let c = 1.0 / (1.0 + t * t).sqrt();
+    let d = a[q][q] - a[p][p];
+    // t = tan θ solves t² + (d/a_pq) t − 1 = 0, the root of smaller size, and c = cos θ.
+    let (t, c) = if apq.abs() < 1e-5 * d.abs() {
+        // Small rotation (every sweep after the first two, as Jacobi converges
+        // quadratically): with x = a_pq/d, t = x (1 − x² + O(x⁴)) and c = 1 − t²/2 + O(t⁴),
+        // both exact in f64 for |x| < 1e-5, with one division instead of two square roots.
+        let x = apq / d;
+        let t = x * (1.0 - x * x);
+        (t, 1.0 - 0.5 * t * t)
+    } else {
+        // r = √((d/2)² + a_pq²), w = |d|/2 + r: t = sign(d) a_pq / w, and 1 + t² = 2r/w.
+        let half = 0.5 * d;
+        let r = (half * half + apq * apq).sqrt();
+        let w = half.abs() + r;
+        (if half < 0.0 { -apq / w } else { apq / w }, (w / (2.0 * r)).sqrt())
+    };
     let s = t * c;
     a[p][p] -= t * apq;
     a[q][q] += t * apq;
