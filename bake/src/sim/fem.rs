@@ -501,6 +501,7 @@ impl FemSimulator {
             return Err(SimError::NotFinite("the starting state (a vertex inside an obstacle?)"));
         }
         let mut last_step = f64::INFINITY;
+        let mut previous_full_step_m = None;
         for iteration in 1..=max_iterations {
             report.newton_iterations = iteration;
             let (gradient, mut values) = self.assemble(&x, t);
@@ -555,6 +556,22 @@ impl FemSimulator {
             last_step = step_m * alpha;
             if last_step <= absolute_tolerance_m {
                 return Ok((x, report));
+            }
+            // Two full Newton steps in a row that contract predict the next one at no more
+            // than e_k (e_k / e_{k−1}) (at least linear convergence: projected Hessians do
+            // not always give Newton's quadratic rate, and a quadratic prediction stopped
+            // early, 5.8x farther from a tight solve on the sim_step beam). When that is a
+            // tenth of the tolerance, the next iteration would only assemble and factorise
+            // to find a step below the tolerance and return this x: return it now.
+            if alpha == 1.0 {
+                if let Some(previous) = previous_full_step_m {
+                    if step_m <= 0.25 * previous && step_m * step_m <= 0.1 * tolerance_m * previous {
+                        return Ok((x, report));
+                    }
+                }
+                previous_full_step_m = Some(step_m);
+            } else {
+                previous_full_step_m = None;
             }
         }
         Err(SimError::NoConvergence { iterations: max_iterations, step_m: last_step, tolerance_m: absolute_tolerance_m })
