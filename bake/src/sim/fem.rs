@@ -486,8 +486,28 @@ impl FemSimulator {
         alpha
     }
 
-    /// Newton on E from `x`, over all free DOFs or, with `subspace`, within it.
+    /// Newton on E from `x`, over all free DOFs or, with `subspace`, within it, on a
+    /// worker of rayon's pool. Called from a thread outside it (a single simulation, not
+    /// the bake's walks, which already run on the pool), every parallel loop over the
+    /// elements would wake both workers and then the caller, three thread switches between
+    /// serial factorisations; on a worker it wakes one. The element terms of the 810-tet
+    /// bench beam took 0.48 ms per iteration from outside and 0.30 ms on the pool.
     fn minimize(
+        &mut self,
+        x: Vec<DVec3>,
+        t: &StepTerms,
+        max_iterations: usize,
+        absolute_tolerance_m: f64,
+        subspace: Option<&Subspace>,
+    ) -> Result<(Vec<DVec3>, StepReport), SimError> {
+        if rayon::current_thread_index().is_some() {
+            self.newton(x, t, max_iterations, absolute_tolerance_m, subspace)
+        } else {
+            rayon::scope(|_| self.newton(x, t, max_iterations, absolute_tolerance_m, subspace))
+        }
+    }
+
+    fn newton(
         &mut self,
         mut x: Vec<DVec3>,
         t: &StepTerms,
