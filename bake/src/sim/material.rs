@@ -330,11 +330,7 @@ mod tests {
     /// inverted ones, flat ones and rest.
     #[test]
     fn the_closed_form_projection_equals_the_numerical_one() {
-        let mut seed = 7u64;
-        let mut next = || {
-            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-            (seed >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
-        };
+        let mut next = crate::sim::test_uniform(7);
         let m = Material::new(Model::StableNeoHookean, 1e5, 0.45).unwrap();
         let mut cases: Vec<Matrix3<f64>> =
             vec![Matrix3::identity(), Matrix3::from_diagonal(&Vector3::new(1.5, 0.7, 0.01)), Matrix3::from_diagonal(&Vector3::new(2.0, 2.0, 2.0))];
@@ -360,11 +356,7 @@ mod tests {
     /// all clear of zero; and it certifies most of a body's small strains.
     #[test]
     fn the_definiteness_certificate_is_the_eigenvalues_sign() {
-        let mut seed = 3u64;
-        let mut next = || {
-            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-            (seed >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
-        };
+        let mut next = crate::sim::test_uniform(3);
         let (mut certified, mut definite) = (0, 0);
         for poisson in [0.0, 0.3, 0.45, 0.49] {
             let m = Material::new(Model::StableNeoHookean, 1e5, poisson).unwrap();

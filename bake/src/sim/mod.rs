@@ -19,6 +19,16 @@ use glam::DVec3;
 
 pub use fem::{FemSimulator, SimConfig};
 
+/// The unit tests' random numbers, uniform in [−1, 1): the same sequence from the same
+/// seed on every target (a 64-bit LCG with Knuth's MMIX constants, top 53 bits).
+#[cfg(test)]
+pub(crate) fn test_uniform(mut seed: u64) -> impl FnMut() -> f64 {
+    move || {
+        seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        (seed >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+    }
+}
+
 /// What one step or static solve took.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct StepReport {

@@ -156,11 +156,7 @@ mod tests {
 
     #[test]
     fn decomposes_random_inverted_flat_and_degenerate_gradients() {
-        let mut seed = 11u64;
-        let mut next = || {
-            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-            (seed >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
-        };
+        let mut next = crate::sim::test_uniform(11);
         let mut cases = vec![
             Matrix3::identity(),
             Matrix3::zeros(),
