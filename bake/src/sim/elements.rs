@@ -70,17 +70,17 @@ impl Element {
         self.rest_volume_m3 * material.energy(&self.deformation_gradient(x))
     }
 
-    /// With F = D_s B (B = D_m⁻¹), ∂F_ij/∂x_k,i = B[k−1][j] for k = 1, 2, 3 and vertex 0
-    /// the negated sum of the three: the gradient is V P Bᵀ per vertex, and the Hessian
-    /// V (B ⊗ I)ᵀ H₉ (B ⊗ I) on vertices 1–3, with vertex 0's rows and columns the
-    /// negated sums of theirs.
+    /// The element's energy, gradient and (when asked for) projected Hessian at x.
     pub fn terms(&self, material: &Material, x: &[DVec3], with_hessian: bool) -> ElementTerms {
         let mut terms = ElementTerms { energy_j: 0.0, gradient: [0.0; 12], hessian: [0.0; PACKED_12] };
         self.terms_into(material, x, with_hessian, &mut terms);
         terms
     }
 
-    /// [`Element::terms`], written in place.
+    /// [`Element::terms`], written in place. With F = D_s B (B = D_m⁻¹), ∂F_ij/∂x_k,i =
+    /// B[k−1][j] for k = 1, 2, 3 and vertex 0 the negated sum of the three: the gradient is
+    /// V P Bᵀ per vertex, and the Hessian V (B ⊗ I)ᵀ H₉ (B ⊗ I) on vertices 1–3, with
+    /// vertex 0's rows and columns the negated sums of theirs.
     pub fn terms_into(&self, material: &Material, x: &[DVec3], with_hessian: bool, out: &mut ElementTerms) {
         let f = self.deformation_gradient(x);
         let v = self.rest_volume_m3;
@@ -102,44 +102,42 @@ impl Element {
             hessian.fill(0.0);
             return;
         };
-        {
-            // T = H₉ (B ⊗ I): column (l, m) of vertices 1–3 is Σ_n B[l][n] H₉[:, 3n + m].
-            let mut t = [[0.0; 9]; 9]; // t[column][row]
-            for l in 0..3 {
-                for m in 0..3 {
-                    for r in 0..9 {
-                        t[3 * l + m][r] = b[(l, 0)] * h9[(r, m)] + b[(l, 1)] * h9[(r, 3 + m)] + b[(l, 2)] * h9[(r, 6 + m)];
-                    }
+        // T = H₉ (B ⊗ I): column (l, m) of vertices 1–3 is Σ_n B[l][n] H₉[:, 3n + m].
+        let mut t = [[0.0; 9]; 9]; // t[column][row]
+        for l in 0..3 {
+            for m in 0..3 {
+                for r in 0..9 {
+                    t[3 * l + m][r] = b[(l, 0)] * h9[(r, m)] + b[(l, 1)] * h9[(r, 3 + m)] + b[(l, 2)] * h9[(r, 6 + m)];
                 }
             }
-            // G = V (B ⊗ I)ᵀ T, vertices 1–3, lower triangle.
-            let mut full = [[0.0; 12]; 12];
-            for k in 0..3 {
-                for i in 0..3 {
-                    let row = 3 * k + i;
-                    for col in 0..=row {
-                        let c = &t[col];
-                        full[3 + row][3 + col] = v * (b[(k, 0)] * c[i] + b[(k, 1)] * c[3 + i] + b[(k, 2)] * c[6 + i]);
-                        full[3 + col][3 + row] = full[3 + row][3 + col];
-                    }
-                }
-            }
-            // Vertex 0: its row of blocks is minus the sum of the other three rows.
-            for col in 3..12 {
-                for i in 0..3 {
-                    full[i][col] = -(full[3 + i][col] + full[6 + i][col] + full[9 + i][col]);
-                    full[col][i] = full[i][col];
-                }
-            }
+        }
+        // G = V (B ⊗ I)ᵀ T, vertices 1–3, lower triangle.
+        let mut full = [[0.0; 12]; 12];
+        for k in 0..3 {
             for i in 0..3 {
-                for j in 0..=i {
-                    full[i][j] = -(full[i][3 + j] + full[i][6 + j] + full[i][9 + j]);
+                let row = 3 * k + i;
+                for col in 0..=row {
+                    let c = &t[col];
+                    full[3 + row][3 + col] = v * (b[(k, 0)] * c[i] + b[(k, 1)] * c[3 + i] + b[(k, 2)] * c[6 + i]);
+                    full[3 + col][3 + row] = full[3 + row][3 + col];
                 }
             }
-            for (row, full_row) in full.iter().enumerate() {
-                for (col, &value) in full_row[..=row].iter().enumerate() {
-                    hessian[packed(row, col)] = value;
-                }
+        }
+        // Vertex 0: its row of blocks is minus the sum of the other three rows.
+        for col in 3..12 {
+            for i in 0..3 {
+                full[i][col] = -(full[3 + i][col] + full[6 + i][col] + full[9 + i][col]);
+                full[col][i] = full[i][col];
+            }
+        }
+        for i in 0..3 {
+            for j in 0..=i {
+                full[i][j] = -(full[i][3 + j] + full[i][6 + j] + full[i][9 + j]);
+            }
+        }
+        for (row, full_row) in full.iter().enumerate() {
+            for (col, &value) in full_row[..=row].iter().enumerate() {
+                hessian[packed(row, col)] = value;
             }
         }
     }
