@@ -51,19 +51,12 @@ impl Material {
         Ok(Self { model, mu_pa: e / (2.0 * (1.0 + nu)), lambda_pa: e * nu / ((1.0 + nu) * (1.0 - 2.0 * nu)), projection: Projection::Analytic })
     }
 
-    /// Energy density Ψ(F) in J/m³.
+    /// Energy density Ψ(F) in J/m³ (for stable Neo-Hookean without the cofactor: the line
+    /// search evaluates it at every trial).
     pub fn energy(&self, f: &Matrix3<f64>) -> f64 {
         match self.model {
-            Model::StableNeoHookean => {
-                let (mu, lam) = (self.mu_pa, self.lambda_pa + self.mu_pa);
-                let j = f.determinant();
-                0.5 * mu * (f.norm_squared() - 3.0) - mu * (j - 1.0) + 0.5 * lam * (j - 1.0) * (j - 1.0)
-            }
-            Model::Corotational => {
-                let r = rotation(f);
-                let s = r.transpose() * f;
-                self.mu_pa * (f - r).norm_squared() + 0.5 * self.lambda_pa * (s.trace() - 3.0).powi(2)
-            }
+            Model::StableNeoHookean => stable_neo_hookean_energy(f, f.determinant(), self.mu_pa, self.lambda_pa + self.mu_pa),
+            Model::Corotational => self.density(f, false).energy,
         }
     }
 
@@ -85,7 +78,7 @@ impl Material {
                     Projection::Analytic => stable_neo_hookean_hessian(f, j, &cof, mu, lam),
                     Projection::Numerical => project_psd(stable_neo_hookean_exact(f, j, &cof, mu, lam)),
                 });
-                Density { energy: 0.5 * mu * (f.norm_squared() - 3.0) - mu * (j - 1.0) + 0.5 * lam * (j - 1.0) * (j - 1.0), stress: f * mu + cof * s, hessian }
+                Density { energy: stable_neo_hookean_energy(f, j, mu, lam), stress: f * mu + cof * s, hessian }
             }
             Model::Corotational => {
                 let svd = rotation_svd(f);
@@ -124,7 +117,12 @@ pub struct Density {
     pub hessian: Option<Matrix9>,
 }
 
-/// ∂²Ψ/∂F² of stable Neo-Hookean Ψ = μ/2 (‖F‖² − 3) − μ (J − 1) + λ/2 (J − 1)², unprojected:
+/// Stable Neo-Hookean Ψ = μ/2 (‖F‖² − 3) − μ (J − 1) + λ/2 (J − 1)², J = det F.
+fn stable_neo_hookean_energy(f: &Matrix3<f64>, j: f64, mu: f64, lam: f64) -> f64 {
+    0.5 * mu * (f.norm_squared() - 3.0) - mu * (j - 1.0) + 0.5 * lam * (j - 1.0) * (j - 1.0)
+}
+
+/// ∂²Ψ/∂F² of stable Neo-Hookean, unprojected:
 /// μ I + λ g gᵀ + (λ (J − 1) − μ) ∂²J/∂F², g = vec(cof F).
 /// Built in one pass: block (i, k) of ∂²J/∂F² is ε_ikl times the cross-product matrix
 /// of column l, so entry (3i + a, 3k + b) is ε_ikl ε_abc F_cl.
@@ -276,11 +274,6 @@ fn project_psd(h: Matrix9) -> Matrix9 {
     }
     let clamped = eig.eigenvalues.map(|l| l.max(0.0));
     eig.eigenvectors * SMatrix::<f64, 9, 9>::from_diagonal(&clamped) * eig.eigenvectors.transpose()
-}
-
-/// Rotation of the polar decomposition F = R S, reflections removed.
-pub fn rotation(f: &Matrix3<f64>) -> Matrix3<f64> {
-    rotation_svd(f).map_or_else(Matrix3::identity, |(u, _, v)| u * v.transpose())
 }
 
 #[cfg(test)]
