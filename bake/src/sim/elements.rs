@@ -40,6 +40,10 @@ pub struct ElementTerms {
     pub hessian: [f64; PACKED_12],
 }
 
+impl ElementTerms {
+    const ZERO: Self = Self { energy_j: 0.0, gradient: [0.0; 12], hessian: [0.0; PACKED_12] };
+}
+
 pub fn elements(mesh: &TetMesh) -> Vec<Element> {
     mesh.tets
         .iter()
@@ -72,7 +76,7 @@ impl Element {
 
     /// The element's energy, gradient and (when asked for) projected Hessian at x.
     pub fn terms(&self, material: &Material, x: &[DVec3], with_hessian: bool) -> ElementTerms {
-        let mut terms = ElementTerms { energy_j: 0.0, gradient: [0.0; 12], hessian: [0.0; PACKED_12] };
+        let mut terms = ElementTerms::ZERO;
         self.terms_into(material, x, with_hessian, &mut terms);
         terms
     }
@@ -164,7 +168,7 @@ impl TermsBuffer {
     /// `use_terms` of the terms of every element at x, in element order.
     pub fn with<R>(&self, elements: &[Element], material: &Material, x: &[DVec3], with_hessian: bool, use_terms: impl FnOnce(&[ElementTerms]) -> R) -> R {
         let mut terms = self.0.lock().unwrap_or_else(PoisonError::into_inner);
-        terms.resize_with(elements.len(), || ElementTerms { energy_j: 0.0, gradient: [0.0; 12], hessian: [0.0; PACKED_12] });
+        terms.resize_with(elements.len(), || ElementTerms::ZERO);
         terms.par_iter_mut().zip(elements).with_min_len(64).for_each(|(t, e)| e.terms_into(material, x, with_hessian, t));
         use_terms(&terms)
     }
