@@ -2,10 +2,13 @@
 //! for a mesh, with a precomputed scatter table per element and a faer Cholesky whose
 //! symbolic analysis is done once and reused by every factorisation.
 
-use faer::linalg::solvers::Solve;
-use faer::sparse::linalg::solvers::{Llt, SymbolicLlt};
+use std::sync::Arc;
+
+use faer::dyn_stack::{MemBuffer, MemStack};
+use faer::sparse::linalg::cholesky::{factorize_symbolic_cholesky, CholeskySymbolicParams, LltRef, SymbolicCholesky, SymmetricOrdering};
+use faer::sparse::linalg::SupernodalThreshold;
 use faer::sparse::{SparseColMatRef, SymbolicSparseColMatRef};
-use faer::{MatMut, Side};
+use faer::{Conj, MatMut, Par, Side};
 
 use super::elements::packed;
 
@@ -21,7 +24,7 @@ pub struct Pattern {
     pub scatter: Vec<Vec<(u8, u32)>>,
     /// Value index of each free DOF's diagonal entry.
     pub diagonal: Vec<usize>,
-    symbolic: Option<SymbolicLlt<usize>>,
+    symbolic: Option<Arc<SymbolicCholesky<usize>>>,
 }
 
 impl Pattern {
@@ -116,23 +119,38 @@ impl Pattern {
     /// (fill-reducing ordering, elimination tree) is computed on first use and reused.
     pub fn factorize(&mut self, values: &[f64]) -> Result<Factor, String> {
         if self.symbolic.is_none() {
-            let symbolic = SymbolicLlt::try_new(self.symbolic_ref(), Side::Lower).map_err(|e| format!("symbolic Cholesky: {e:?}"))?;
-            self.symbolic = Some(symbolic);
+            // Supernodal at every size. faer's automatic choice (a flop-per-nonzero ratio)
+            // takes the simplicial factorisation for the 810-tet bench beam, where it
+            // measured 1.2 ms against the supernodal one's 0.4-0.7 ms (a step 7.5-9.9 ->
+            // 4.2-5.5 ms); at 240 tets they tie and from 1,920 tets up it picks supernodal.
+            let params = CholeskySymbolicParams { supernodal_flop_ratio_threshold: SupernodalThreshold::FORCE_SUPERNODAL, ..Default::default() };
+            let symbolic = factorize_symbolic_cholesky(self.symbolic_ref(), Side::Lower, SymmetricOrdering::Amd, params)
+                .map_err(|e| format!("symbolic Cholesky: {e:?}"))?;
+            self.symbolic = Some(Arc::new(symbolic));
         }
         let symbolic = self.symbolic.clone().expect("set above");
         let matrix = SparseColMatRef::new(self.symbolic_ref(), values);
-        Llt::try_new_with_symbolic(symbolic, matrix, Side::Lower).map(Factor).map_err(|e| format!("{e:?}"))
+        let mut l = vec![0.0; symbolic.len_val()];
+        let mut buffer = MemBuffer::new(symbolic.factorize_numeric_llt_scratch::<f64>(Par::Seq, Default::default()));
+        symbolic
+            .factorize_numeric_llt(&mut l, matrix, Side::Lower, Default::default(), Par::Seq, MemStack::new(&mut buffer), Default::default())
+            .map_err(|e| format!("{e:?}"))?;
+        Ok(Factor { symbolic, l })
     }
 }
 
 /// A numeric Cholesky factor.
-pub struct Factor(Llt<usize, f64>);
+pub struct Factor {
+    symbolic: Arc<SymbolicCholesky<usize>>,
+    l: Vec<f64>,
+}
 
 impl Factor {
     /// Solves A x = b in place.
     pub fn solve_in_place(&self, b: &mut [f64]) {
         let n = b.len();
         let rhs = MatMut::from_column_major_slice_mut(b, n, 1);
-        self.0.solve_in_place(rhs);
+        let mut buffer = MemBuffer::new(self.symbolic.solve_in_place_scratch::<f64>(1, Par::Seq));
+        LltRef::new(&self.symbolic, &self.l).solve_in_place_with_conj(Conj::No, rhs, Par::Seq, MemStack::new(&mut buffer));
     }
 }
