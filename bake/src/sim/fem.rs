@@ -97,6 +97,14 @@ pub struct FemSimulator {
     force: usize,
     x: Vec<DVec3>,
     v: Vec<DVec3>,
+    /// The last step's time step and velocities before and after it: while `v` is still
+    /// that step's result, the next step starts Newton from the velocity extrapolated
+    /// linearly (see `advance`).
+    last_step: Option<(f64, Vec<DVec3>, Vec<DVec3>)>,
+    /// The elastic Hessian's values at these positions, kept from the Newton iteration
+    /// that found the last step converged there: the next step's stiffness damping needs
+    /// exactly this matrix.
+    stiffness_at: Option<(Vec<DVec3>, Vec<f64>)>,
     terms: TermsBuffer,
 }
 
@@ -152,7 +160,22 @@ impl FemSimulator {
         let pattern = Pattern::new(&mesh.tets, &dof_of, dofs);
         let x = mesh.positions.clone();
         let v = vec![DVec3::ZERO; x.len()];
-        Ok(Self { config, mesh, elements, mass, dof_of, pattern, barrier, tolerance_m, force: 0, x, v, terms: TermsBuffer::default() })
+        Ok(Self {
+            config,
+            mesh,
+            elements,
+            mass,
+            dof_of,
+            pattern,
+            barrier,
+            tolerance_m,
+            force: 0,
+            x,
+            v,
+            last_step: None,
+            stiffness_at: None,
+            terms: TermsBuffer::default(),
+        })
     }
 
     pub fn mesh(&self) -> &TetMesh {
@@ -206,7 +229,7 @@ impl FemSimulator {
     /// Stiffness of the system linearised at the current state (pattern values, lower
     /// triangle, free DOFs), its Cholesky factor, and the lumped mass per free DOF.
     fn linearized(&mut self) -> Result<(Vec<f64>, super::sparse::Factor, Vec<f64>), SimError> {
-        let (_, values) = self.assemble(&self.x.clone(), &self.still_terms());
+        let (_, values, _) = self.assemble(&self.x.clone(), &self.still_terms());
         let factor = self.pattern.factorize(&values).map_err(SimError::Solver)?;
         let mut mass = vec![0.0; self.pattern.dofs];
         for (v, d) in self.dof_of.iter().enumerate() {
@@ -298,7 +321,7 @@ impl FemSimulator {
     /// (symbolic analysis excluded, as in every step): the floor of a Newton iteration.
     pub fn time_factorization(&mut self, repeats: usize) -> Result<f64, SimError> {
         let terms = self.step_terms();
-        let (_, values) = self.assemble(&self.x.clone(), &terms);
+        let (_, values, _) = self.assemble(&self.x.clone(), &terms);
         self.pattern.factorize(&values).map_err(SimError::Solver)?; // symbolic, once
         let start = std::time::Instant::now();
         for _ in 0..repeats.max(1) {
@@ -307,13 +330,24 @@ impl FemSimulator {
         Ok(start.elapsed().as_secs_f64() / repeats.max(1) as f64)
     }
 
-    /// w times the elastic Hessian at the current positions, on the pattern.
+    /// w times the elastic Hessian at the current positions, on the pattern: the one the
+    /// last step's final Newton iteration assembled when it converged there, else anew.
     fn elastic_hessian(&self, w: f64) -> Vec<f64> {
+        let mut values = match &self.stiffness_at {
+            Some((at, values)) if *at == self.x => values.clone(),
+            _ => self.elastic_values(&self.x),
+        };
+        values.iter_mut().for_each(|v| *v *= w);
+        values
+    }
+
+    /// The elastic Hessian at x, on the pattern.
+    fn elastic_values(&self, x: &[DVec3]) -> Vec<f64> {
         let mut values = vec![0.0; self.pattern.nonzeros()];
-        self.terms.with(&self.elements, &self.config.material, &self.x, true, |terms| {
+        self.terms.with(&self.elements, &self.config.material, x, true, |terms| {
             for (t, scatter) in terms.iter().zip(&self.pattern.scatter) {
                 for &(entry, at) in scatter {
-                    values[at as usize] += w * t.hessian[entry as usize];
+                    values[at as usize] += t.hessian[entry as usize];
                 }
             }
         });
@@ -392,10 +426,11 @@ impl FemSimulator {
         sum
     }
 
-    /// Gradient (free DOFs) and Hessian values of E at x.
-    fn assemble(&self, x: &[DVec3], t: &StepTerms) -> (Vec<f64>, Vec<f64>) {
+    /// Gradient (free DOFs) and Hessian values of E at x, and with stiffness damping the
+    /// elastic Hessian's values alone (empty without).
+    fn assemble(&self, x: &[DVec3], t: &StepTerms) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
         let mut gradient = vec![0.0; self.pattern.dofs];
-        let mut values = if t.damping_stiffness.is_empty() { vec![0.0; self.pattern.nonzeros()] } else { t.damping_stiffness.clone() };
+        let mut values = vec![0.0; self.pattern.nonzeros()];
         self.terms.with(&self.elements, &self.config.material, x, true, |terms| {
             for ((e, term), scatter) in self.elements.iter().zip(terms).zip(&self.pattern.scatter) {
                 for (k, &v) in e.vertices.iter().enumerate() {
@@ -410,7 +445,10 @@ impl FemSimulator {
                 }
             }
         });
+        let mut elastic = Vec::new();
         if !t.damping_stiffness.is_empty() {
+            elastic = values.clone();
+            values.iter_mut().zip(&t.damping_stiffness).for_each(|(v, d)| *v += d);
             // + β K(xₙ)/h (x − xₙ), using the stored lower triangle.
             let dx = self.free_vector(&x.iter().zip(&t.start).map(|(a, b)| a - b).collect::<Vec<_>>());
             for col in 0..self.pattern.dofs {
@@ -444,7 +482,7 @@ impl FemSimulator {
                 }
             }
         }
-        (gradient, values)
+        (gradient, values, elastic)
     }
 
     /// Newton direction −H⁻¹g, with regularisation and a gradient fallback.
@@ -524,7 +562,7 @@ impl FemSimulator {
         let mut previous_full_step_m = None;
         for iteration in 1..=max_iterations {
             report.newton_iterations = iteration;
-            let (gradient, mut values) = self.assemble(&x, t);
+            let (gradient, mut values, elastic) = self.assemble(&x, t);
             if gradient.iter().chain(&values).any(|g| !g.is_finite()) {
                 return Err(SimError::NotFinite("forces or stiffness"));
             }
@@ -550,6 +588,9 @@ impl FemSimulator {
             let motion_m = if t.inertia_weight > 0.0 { x.iter().zip(&t.start).map(|(a, b)| (a - b).length()).fold(0.0, f64::max) } else { 0.0 };
             let tolerance_m = absolute_tolerance_m.max(1e-5 * motion_m);
             if step_m <= tolerance_m {
+                if !elastic.is_empty() {
+                    self.stiffness_at = Some((x.clone(), elastic));
+                }
                 return Ok((x, report));
             }
             let mut alpha = self.feasible_fraction(&x, &dx);
@@ -705,7 +746,7 @@ impl Simulator for FemSimulator {
     /// (the Rayleigh damping the step freezes at its start); backward Euler.
     fn linear_dynamics(&self, modes: &[Vec<f64>]) -> Option<LinearDynamics> {
         let subspace = self.subspace(modes);
-        let (_, total) = self.assemble(&self.x, &self.still_terms());
+        let (_, total, _) = self.assemble(&self.x, &self.still_terms());
         let elastic = self.elastic_hessian(1.0);
         let r = modes.len();
         let (alpha, beta) = (self.config.mass_damping_per_s, self.config.stiffness_damping_s);
@@ -830,8 +871,16 @@ impl FemSimulator {
     fn advance(&mut self, subspace: Option<&Subspace>) -> Result<StepReport, SimError> {
         let terms = self.step_terms();
         let h = self.config.dt_s;
-        // Start Newton from the inertial prediction when it is outside every obstacle.
-        let predicted: Vec<DVec3> = terms.target.clone();
+        // Start Newton from a prediction when it is outside every obstacle: right after
+        // a step of this size, x + h v' with v' = 2v − v_before, the velocity extrapolated
+        // linearly (3.4-3.5 Newton iterations a step on the sim_step beams, against 4.5
+        // from the inertial x + h v, which follows a hit, a new state or a new dt).
+        let predicted: Vec<DVec3> = match &self.last_step {
+            Some((dt, before, after)) if *dt == h && *after == self.v => {
+                self.x.iter().zip(&self.v).zip(before).map(|((x, v), b)| x + (v * 2.0 - b) * h).collect()
+            }
+            _ => terms.target.clone(),
+        };
         let start = if self.objective(&predicted, &terms).is_finite() { predicted } else { self.x.clone() };
         let start = start.into_iter().enumerate().map(|(v, p)| if self.dof_of[v].is_some() { p } else { self.mesh.positions[v] }).collect();
         let max = self.config.max_newton_iterations;
@@ -841,7 +890,60 @@ impl FemSimulator {
             return Err(SimError::NotFinite("the new state"));
         }
         self.x = x;
-        self.v = v;
+        self.last_step = Some((h, std::mem::replace(&mut self.v, v.clone()), v));
         Ok(report)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sim::generate::beam;
+    use crate::sim::material::{Material, Model};
+
+    /// A clamped beam with stiffness damping, kicked into bending.
+    fn kicked_beam() -> FemSimulator {
+        let mut config = SimConfig::new(Material::new(Model::StableNeoHookean, 1e5, 0.4).unwrap(), 1000.0, 1.0 / 60.0);
+        config.stiffness_damping_s = 0.002;
+        config.fixed = vec![Region::Box { min: DVec3::splat(-1.0), max: DVec3::new(1e-9, 1.0, 1.0) }];
+        let mut sim = FemSimulator::new(beam(0.5, 0.1, 0.1, 2), config).unwrap();
+        let kick: Vec<DVec3> = sim.rest_positions().iter().zip(sim.masses()).map(|(p, m)| DVec3::new(0.0, 1.0, 0.0) * (m * p.x * 2.0)).collect();
+        sim.apply_impulse(&kick).unwrap();
+        sim
+    }
+
+    #[test]
+    fn stiffness_damping_kept_from_the_last_newton_iteration_is_the_matrix_assembled_anew() {
+        let mut sim = kicked_beam();
+        let mut kept = 0;
+        for _ in 0..10 {
+            sim.step().unwrap();
+            if sim.stiffness_at.as_ref().is_some_and(|(at, _)| *at == sim.x) {
+                kept += 1;
+                let fresh = sim.elastic_values(&sim.x.clone());
+                let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+                assert_eq!(bits(&sim.elastic_hessian(1.0)), bits(&fresh));
+            }
+        }
+        assert!(kept > 0, "the last iteration's Hessian was never kept (10 steps)");
+    }
+
+    #[test]
+    fn the_extrapolated_start_reaches_the_step_the_inertial_start_reaches_in_fewer_iterations() {
+        let mut extrapolated = kicked_beam();
+        let mut iterations = [0, 0];
+        for _ in 0..12 {
+            let mut inertial = extrapolated.clone();
+            inertial.last_step = None;
+            let start = extrapolated.x.clone();
+            iterations[0] += extrapolated.step().unwrap().newton_iterations;
+            iterations[1] += inertial.step().unwrap().newton_iterations;
+            // Each stops when its next Newton step would move no vertex more than the
+            // tolerance: 1e-5 of the motion of this step here.
+            let motion_m = extrapolated.x.iter().zip(&start).map(|(a, b)| (a - b).length()).fold(0.0, f64::max);
+            let apart_m = extrapolated.x.iter().zip(&inertial.x).map(|(a, b)| (a - b).length()).fold(0.0, f64::max);
+            assert!(apart_m <= 4.0 * 1e-5 * motion_m, "{apart_m:e} m apart after a step of {motion_m:e} m");
+        }
+        assert!(iterations[0] < iterations[1], "Newton iterations, extrapolated against inertial start: {iterations:?}");
     }
 }
