@@ -524,37 +524,37 @@ impl FemSimulator {
         alpha
     }
 
-    /// Newton on E from `x`, over all free DOFs or, with `subspace`, within it, on a
-    /// worker of rayon's pool. Called from a thread outside it (a single simulation, not
+    /// Newton on E from `start` (positions, and E there when known), over all free DOFs
+    /// or, with `subspace`, within it, on a worker of rayon's pool. Called from a thread outside it (a single simulation, not
     /// the bake's walks, which already run on the pool), every parallel loop over the
     /// elements would wake both workers and then the caller, three thread switches between
     /// serial factorisations; on a worker it wakes one. The element terms of the 810-tet
     /// bench beam took 0.48 ms per iteration from outside and 0.30 ms on the pool.
     fn minimize(
         &mut self,
-        x: Vec<DVec3>,
+        start: (Vec<DVec3>, Option<f64>),
         t: &StepTerms,
         max_iterations: usize,
         absolute_tolerance_m: f64,
         subspace: Option<&Subspace>,
     ) -> Result<(Vec<DVec3>, StepReport), SimError> {
         if rayon::current_thread_index().is_some() {
-            self.newton(x, t, max_iterations, absolute_tolerance_m, subspace)
+            self.newton(start, t, max_iterations, absolute_tolerance_m, subspace)
         } else {
-            rayon::scope(|_| self.newton(x, t, max_iterations, absolute_tolerance_m, subspace))
+            rayon::scope(|_| self.newton(start, t, max_iterations, absolute_tolerance_m, subspace))
         }
     }
 
     fn newton(
         &mut self,
-        mut x: Vec<DVec3>,
+        (mut x, energy): (Vec<DVec3>, Option<f64>),
         t: &StepTerms,
         max_iterations: usize,
         absolute_tolerance_m: f64,
         subspace: Option<&Subspace>,
     ) -> Result<(Vec<DVec3>, StepReport), SimError> {
         let mut report = StepReport::default();
-        let mut energy = self.objective(&x, t);
+        let mut energy = energy.unwrap_or_else(|| self.objective(&x, t));
         if !energy.is_finite() {
             return Err(SimError::NotFinite("the starting state (a vertex inside an obstacle?)"));
         }
@@ -773,7 +773,7 @@ impl FemSimulator {
         };
         let x0 = self.x.clone();
         let max = self.config.max_newton_iterations.max(200);
-        let (x, report) = self.minimize(x0, &terms, max, self.static_tolerance_m(), None)?;
+        let (x, report) = self.minimize((x0, None), &terms, max, self.static_tolerance_m(), None)?;
         self.x = x;
         self.v.iter_mut().for_each(|v| *v = DVec3::ZERO);
         Ok(report)
@@ -881,8 +881,12 @@ impl FemSimulator {
             }
             _ => terms.target.clone(),
         };
-        let start = if self.objective(&predicted, &terms).is_finite() { predicted } else { self.x.clone() };
-        let start = start.into_iter().enumerate().map(|(v, p)| if self.dof_of[v].is_some() { p } else { self.mesh.positions[v] }).collect();
+        let clamped = |x: Vec<DVec3>| -> Vec<DVec3> {
+            x.into_iter().enumerate().map(|(v, p)| if self.dof_of[v].is_some() { p } else { self.mesh.positions[v] }).collect()
+        };
+        let predicted = clamped(predicted);
+        let energy = self.objective(&predicted, &terms);
+        let start = if energy.is_finite() { (predicted, Some(energy)) } else { (clamped(self.x.clone()), None) };
         let max = self.config.max_newton_iterations;
         let (x, report) = self.minimize(start, &terms, max, self.tolerance_m, subspace)?;
         let v: Vec<DVec3> = x.iter().zip(&self.x).map(|(a, b)| (a - b) / h).collect();
