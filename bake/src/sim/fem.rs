@@ -12,7 +12,7 @@ use super::elements::{elastic_energy, elements, lumped_mass, Element, TermsBuffe
 use super::material::Material;
 use super::mesh::TetMesh;
 use super::obstacle::{Barrier, Obstacle};
-use super::sparse::Pattern;
+use super::sparse::{Factor, Pattern};
 use super::subspace::Subspace;
 use super::{Integrator, LinearDynamics, SimError, Simulator, StepReport};
 
@@ -429,9 +429,18 @@ impl FemSimulator {
     /// Gradient (free DOFs) and Hessian values of E at x, and with stiffness damping the
     /// elastic Hessian's values alone (empty without).
     fn assemble(&self, x: &[DVec3], t: &StepTerms) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
+        self.assemble_with(x, t, true)
+    }
+
+    /// The gradient of E at x (free DOFs).
+    fn gradient(&self, x: &[DVec3], t: &StepTerms) -> Vec<f64> {
+        self.assemble_with(x, t, false).0
+    }
+
+    fn assemble_with(&self, x: &[DVec3], t: &StepTerms, with_hessian: bool) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
         let mut gradient = vec![0.0; self.pattern.dofs];
-        let mut values = vec![0.0; self.pattern.nonzeros()];
-        self.terms.with(&self.elements, &self.config.material, x, true, |terms| {
+        let mut values = if with_hessian { vec![0.0; self.pattern.nonzeros()] } else { Vec::new() };
+        self.terms.with(&self.elements, &self.config.material, x, with_hessian, |terms| {
             for ((e, term), scatter) in self.elements.iter().zip(terms).zip(&self.pattern.scatter) {
                 for (k, &v) in e.vertices.iter().enumerate() {
                     if let Some(d) = self.dof_of[v] {
@@ -440,15 +449,19 @@ impl FemSimulator {
                         }
                     }
                 }
-                for &(entry, at) in scatter {
-                    values[at as usize] += term.hessian[entry as usize];
+                if with_hessian {
+                    for &(entry, at) in scatter {
+                        values[at as usize] += term.hessian[entry as usize];
+                    }
                 }
             }
         });
         let mut elastic = Vec::new();
         if !t.damping_stiffness.is_empty() {
-            elastic = values.clone();
-            values.iter_mut().zip(&t.damping_stiffness).for_each(|(v, d)| *v += d);
+            if with_hessian {
+                elastic = values.clone();
+                values.iter_mut().zip(&t.damping_stiffness).for_each(|(v, d)| *v += d);
+            }
             // + β K(xₙ)/h (x − xₙ), using the stored lower triangle.
             let dx = self.free_vector(&x.iter().zip(&t.start).map(|(a, b)| a - b).collect::<Vec<_>>());
             for col in 0..self.pattern.dofs {
@@ -475,6 +488,9 @@ impl FemSimulator {
             }
             for i in 0..3 {
                 gradient[d + i] += g[i];
+                if !with_hessian {
+                    continue;
+                }
                 for j in 0..=i {
                     // Lower triangle of the diagonal block: row d+i ≥ column d+j.
                     let at = self.pattern.col_ptr[d + j] + (i - j);
@@ -485,8 +501,9 @@ impl FemSimulator {
         (gradient, values, elastic)
     }
 
-    /// Newton direction −H⁻¹g, with regularisation and a gradient fallback.
-    fn direction(&mut self, gradient: &[f64], values: &mut [f64], report: &mut StepReport) -> Vec<f64> {
+    /// Newton direction −H⁻¹g, with regularisation and a gradient fallback, and the
+    /// factor of the matrix it solved with (none for the fallback).
+    fn direction(&mut self, gradient: &[f64], values: &mut [f64], report: &mut StepReport) -> (Vec<f64>, Option<Factor>) {
         let mut rhs: Vec<f64> = gradient.iter().map(|g| -g).collect();
         let scale = self.pattern.diagonal.iter().map(|&at| values[at].abs()).fold(0.0, f64::max).max(1e-300);
         let mut shift = 0.0;
@@ -502,13 +519,79 @@ impl FemSimulator {
             if let Ok(factor) = self.pattern.factorize(values) {
                 factor.solve_in_place(&mut rhs);
                 if rhs.iter().all(|x| x.is_finite()) {
-                    return rhs;
+                    return (rhs, Some(factor));
                 }
                 rhs = gradient.iter().map(|g| -g).collect();
             }
         }
         report.gradient_fallbacks += 1;
-        gradient.iter().zip(&self.pattern.diagonal).map(|(g, &at)| -g / values[at].abs().max(1e-300)).collect()
+        (gradient.iter().zip(&self.pattern.diagonal).map(|(g, &at)| -g / values[at].abs().max(1e-300)).collect(), None)
+    }
+
+    /// Chord steps x ← x − F⁻¹ g(x) with the factor F of the last Newton iteration's
+    /// matrix, from where that iteration left x near the solution: true when one finds
+    /// its step within the tolerance (x converged, as a Newton iteration would decide, at
+    /// the cost of a gradient and a triangular solve instead of a Hessian and a
+    /// factorisation); false when a step is too long to take without a line search, would
+    /// enter an obstacle, or `CHORD_STEPS` did not get there. On the sim_step beams a
+    /// chord step at x equals the Newton step there to four digits (so the matrix barely
+    /// changes within the tolerance); on the demo's bake, of 6,463 steps that a chord
+    /// step ended away from obstacles, the next Newton step would have moved no vertex
+    /// farther than the tolerance (at most 0.9999 of it). In contact the barrier's Hessian
+    /// changes faster (3 of 68 would have moved up to 2.2 tolerances), so there the
+    /// iteration goes on with Newton.
+    fn chord_steps(&self, x: &mut [DVec3], t: &StepTerms, factor: &Factor, absolute_tolerance_m: f64, report: &mut StepReport) -> bool {
+        if self.touches(x) {
+            return false;
+        }
+        for _ in 0..CHORD_STEPS {
+            let mut d: Vec<f64> = self.gradient(x, t).iter().map(|g| -g).collect();
+            factor.solve_in_place(&mut d);
+            let step_m = self.largest_vertex_step(&d);
+            let tolerance_m = self.tolerance_m(x, t, absolute_tolerance_m);
+            if !step_m.is_finite() || step_m > CHORD_FROM * tolerance_m {
+                return false;
+            }
+            if step_m <= tolerance_m {
+                return true;
+            }
+            let dx = self.per_vertex(&d);
+            if self.feasible_fraction(x, &dx) < 1.0 {
+                return false;
+            }
+            x.iter_mut().zip(&dx).for_each(|(x, d)| *x += *d);
+            report.chord_steps += 1;
+            if self.touches(x) {
+                return false;
+            }
+        }
+        false
+    }
+
+    /// Converged when no vertex would move more than the absolute tolerance, or more than
+    /// 1e-5 of how far the body moves in this step (a relative velocity error of 1e-5).
+    /// Both are relative to motion that is really there: an absolute threshold on energy
+    /// or on a coarse length would accept the inertial prediction of a small vibration and
+    /// drop its elastic forces.
+    fn tolerance_m(&self, x: &[DVec3], t: &StepTerms, absolute_tolerance_m: f64) -> f64 {
+        let motion_m = if t.inertia_weight > 0.0 { x.iter().zip(&t.start).map(|(a, b)| (a - b).length()).fold(0.0, f64::max) } else { 0.0 };
+        absolute_tolerance_m.max(1e-5 * motion_m)
+    }
+
+    /// True when some vertex of x is within the barrier's activation distance of an
+    /// obstacle.
+    fn touches(&self, x: &[DVec3]) -> bool {
+        x.iter().any(|x| self.config.obstacles.iter().any(|o| o.distance(x).0 < self.barrier.d_hat_m))
+    }
+
+    /// A free-DOF vector as one vector per vertex (zero on fixed ones).
+    fn per_vertex(&self, d: &[f64]) -> Vec<DVec3> {
+        self.dof_of.iter().map(|dof| dof.map_or(DVec3::ZERO, |k| DVec3::new(d[k], d[k + 1], d[k + 2]))).collect()
+    }
+
+    /// The longest vertex displacement of a free-DOF vector.
+    fn largest_vertex_step(&self, d: &[f64]) -> f64 {
+        d.chunks_exact(3).map(|v| DVec3::new(v[0], v[1], v[2]).length()).fold(0.0, f64::max)
     }
 
     /// Largest step fraction (≤ 1) that keeps every vertex outside every obstacle.
@@ -566,27 +649,17 @@ impl FemSimulator {
             if gradient.iter().chain(&values).any(|g| !g.is_finite()) {
                 return Err(SimError::NotFinite("forces or stiffness"));
             }
-            let d = match subspace {
-                Some(s) => {
-                    s.newton_direction(&self.pattern, &values, &gradient).ok_or(SimError::Solver("the reduced Newton system has no Cholesky factor".into()))?
-                }
+            let (d, factor) = match subspace {
+                Some(s) => (
+                    s.newton_direction(&self.pattern, &values, &gradient).ok_or(SimError::Solver("the reduced Newton system has no Cholesky factor".into()))?,
+                    None,
+                ),
                 None => self.direction(&gradient, &mut values, &mut report),
             };
-            let mut dx = vec![DVec3::ZERO; x.len()];
-            for (v, dof) in self.dof_of.iter().enumerate() {
-                if let Some(k) = dof {
-                    dx[v] = DVec3::new(d[*k], d[k + 1], d[k + 2]);
-                }
-            }
+            let dx = self.per_vertex(&d);
             let step_m = dx.iter().map(|d| d.length()).fold(0.0, f64::max);
             let slope: f64 = gradient.iter().zip(&d).map(|(g, d)| g * d).sum();
-            // Converged when no vertex would move more than the absolute tolerance, or
-            // more than 1e-5 of how far the body moves in this step (a relative velocity
-            // error of 1e-5). Both are relative to motion that is really there: an
-            // absolute threshold on energy or on a coarse length would accept the
-            // inertial prediction of a small vibration and drop its elastic forces.
-            let motion_m = if t.inertia_weight > 0.0 { x.iter().zip(&t.start).map(|(a, b)| (a - b).length()).fold(0.0, f64::max) } else { 0.0 };
-            let tolerance_m = absolute_tolerance_m.max(1e-5 * motion_m);
+            let tolerance_m = self.tolerance_m(&x, t, absolute_tolerance_m);
             if step_m <= tolerance_m {
                 if !elastic.is_empty() {
                     self.stiffness_at = Some((x.clone(), elastic));
@@ -623,11 +696,23 @@ impl FemSimulator {
             // not always give Newton's quadratic rate, and a quadratic prediction stopped
             // early, 5.8x farther from a tight solve on the sim_step beam). When that is a
             // tenth of the tolerance, the next iteration would only assemble and factorise
-            // to find a step below the tolerance and return this x: return it now.
+            // to find a step below the tolerance and return this x: return it now. When it
+            // is near the tolerance, chord steps with this iteration's factor finish the
+            // job for a gradient and a solve each instead of a new Hessian and factorisation.
             if alpha == 1.0 {
-                if let Some(previous) = previous_full_step_m {
-                    if step_m <= 0.25 * previous && step_m * step_m <= 0.1 * tolerance_m * previous {
+                if let Some(previous) = previous_full_step_m.filter(|&p| step_m <= 0.25 * p) {
+                    let predicted_m = step_m * step_m / previous;
+                    if predicted_m <= 0.1 * tolerance_m {
                         return Ok((x, report));
+                    }
+                    if let Some(factor) = factor.as_ref().filter(|_| predicted_m <= CHORD_FROM * tolerance_m) {
+                        let taken = report.chord_steps;
+                        if self.chord_steps(&mut x, t, factor, absolute_tolerance_m, &mut report) {
+                            return Ok((x, report));
+                        }
+                        if report.chord_steps > taken {
+                            energy = self.objective(&x, t);
+                        }
                     }
                 }
                 previous_full_step_m = Some(step_m);
@@ -638,6 +723,13 @@ impl FemSimulator {
         Err(SimError::NoConvergence { iterations: max_iterations, step_m: last_step, tolerance_m: absolute_tolerance_m })
     }
 }
+
+/// Chord steps start where the last two Newton steps predict the next one within this
+/// many tolerances, and each is taken only when it moves no vertex more than this many
+/// tolerances (farther, a new Newton iteration with its line search follows).
+const CHORD_FROM: f64 = 10.0;
+/// At most this many chord steps after a Newton iteration.
+const CHORD_STEPS: usize = 3;
 
 impl Simulator for FemSimulator {
     fn vertex_count(&self) -> usize {
@@ -739,7 +831,7 @@ impl Simulator for FemSimulator {
 
     /// True when some vertex is within the barrier's activation distance of an obstacle.
     fn in_contact(&self) -> bool {
-        self.x.iter().any(|x| self.config.obstacles.iter().any(|o| o.distance(x).0 < self.barrier.d_hat_m))
+        self.touches(&self.x)
     }
 
     /// K: the elastic and barrier Hessians at the current positions; C = αI + β K_elastic
@@ -856,6 +948,7 @@ impl FemSimulator {
                         line_search_halvings: first.line_search_halvings + second.line_search_halvings,
                         regularised_factorizations: first.regularised_factorizations + second.regularised_factorizations,
                         gradient_fallbacks: first.gradient_fallbacks + second.gradient_fallbacks,
+                        chord_steps: first.chord_steps + second.chord_steps,
                     })
                 });
                 self.config.dt_s = dt;
@@ -874,7 +967,8 @@ impl FemSimulator {
         // Start Newton from a prediction when it is outside every obstacle: right after
         // a step of this size, x + h v' with v' = 2v − v_before, the velocity extrapolated
         // linearly (3.4-3.5 Newton iterations a step on the sim_step beams, against 4.5
-        // from the inertial x + h v, which follows a hit, a new state or a new dt).
+        // from the inertial x + h v, before chord steps; the inertial start follows a hit,
+        // a new state or a new dt).
         let predicted: Vec<DVec3> = match &self.last_step {
             Some((dt, before, after)) if *dt == h && *after == self.v => {
                 self.x.iter().zip(&self.v).zip(before).map(|((x, v), b)| x + (v * 2.0 - b) * h).collect()
@@ -916,9 +1010,14 @@ mod tests {
         sim
     }
 
+    /// Kept where a step converged on assembling at its end: a body at rest (or in
+    /// contact, where chord steps do not end steps) does that every step.
     #[test]
     fn stiffness_damping_kept_from_the_last_newton_iteration_is_the_matrix_assembled_anew() {
         let mut sim = kicked_beam();
+        sim.config.gravity_m_s2 = DVec3::ZERO;
+        let rest = sim.rest_positions().to_vec();
+        sim.set_state(&rest, &vec![DVec3::ZERO; rest.len()]).unwrap();
         let mut kept = 0;
         for _ in 0..10 {
             sim.step().unwrap();
@@ -929,7 +1028,27 @@ mod tests {
                 assert_eq!(bits(&sim.elastic_hessian(1.0)), bits(&fresh));
             }
         }
-        assert!(kept > 0, "the last iteration's Hessian was never kept (10 steps)");
+        assert!(kept >= 9, "the last iteration's Hessian was kept for {kept} of 10 steps");
+    }
+
+    #[test]
+    fn every_step_ends_where_a_further_newton_step_would_move_no_vertex_beyond_the_tolerance() {
+        let mut sim = kicked_beam();
+        let mut chord_steps = 0;
+        for _ in 0..12 {
+            let before = sim.clone();
+            let report = sim.step().unwrap();
+            chord_steps += report.chord_steps;
+            // The step's own objective, from the state it started in.
+            let terms = before.step_terms();
+            let mut check = before.clone();
+            let (gradient, mut values, _) = check.assemble(&sim.x, &terms);
+            let (d, _) = check.direction(&gradient, &mut values, &mut StepReport::default());
+            let tolerance_m = check.tolerance_m(&sim.x, &terms, check.tolerance_m);
+            let next_m = check.largest_vertex_step(&d);
+            assert!(next_m <= tolerance_m, "after {report:?}: a Newton step would move {next_m:e} m, tolerance {tolerance_m:e} m");
+        }
+        assert!(chord_steps > 0, "no step ended with chord steps");
     }
 
     #[test]

@@ -38,6 +38,8 @@ pub struct StepReport {
     pub regularised_factorizations: usize,
     /// Newton directions replaced by a gradient step because no factorisation succeeded.
     pub gradient_fallbacks: usize,
+    /// Steps with the last iteration's factor near the solution (no new factorisation).
+    pub chord_steps: usize,
 }
 
 /// Why a step failed; the simulator's state is left as it was before the step.
