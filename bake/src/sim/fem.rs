@@ -228,7 +228,7 @@ impl FemSimulator {
 
     /// Stiffness of the system linearised at the current state (pattern values, lower
     /// triangle, free DOFs), its Cholesky factor, and the lumped mass per free DOF.
-    fn linearized(&mut self) -> Result<(Vec<f64>, super::sparse::Factor, Vec<f64>), SimError> {
+    fn linearized(&mut self) -> Result<(Vec<f64>, Factor, Vec<f64>), SimError> {
         let (_, values, _) = self.assemble(&self.x.clone(), &self.still_terms());
         let factor = self.pattern.factorize(&values).map_err(SimError::Solver)?;
         let mut mass = vec![0.0; self.pattern.dofs];
@@ -657,7 +657,7 @@ impl FemSimulator {
                 None => self.direction(&gradient, &mut values, &mut report),
             };
             let dx = self.per_vertex(&d);
-            let step_m = dx.iter().map(|d| d.length()).fold(0.0, f64::max);
+            let step_m = self.largest_vertex_step(&d);
             let slope: f64 = gradient.iter().zip(&d).map(|(g, d)| g * d).sum();
             let tolerance_m = self.tolerance_m(&x, t, absolute_tolerance_m);
             if step_m <= tolerance_m {
