@@ -140,23 +140,46 @@ struct Job<'a, 'b> {
     stride: usize,
 }
 
-/// The block loop around two kernels per basis encoding: `$f32` and `$f16` take
+/// The block loop around three kernels per basis encoding: `$f32` and `$f16` take
 /// (u, q, start lanes) and return lanes, for blocks the range covers in part; `$full32`
 /// and `$full16` take (u, q, the block's 8 rest points, its 8 output points) as xyz
-/// triples, for whole blocks, so a vector kernel can transpose them in registers.
+/// triples, for whole blocks, so a vector kernel can transpose them in registers;
+/// `$pair32` and `$pair16` take two whole blocks side by side (u of both, q, their rest
+/// and output points), so a kernel can run both blocks' sums at once and hide the
+/// latency of each lane's chain of adds without changing its order.
 macro_rules! block_loop {
-    ($job:expr, $out:expr, $f32:expr, $f16:expr, $full32:expr, $full16:expr) => {{
+    ($job:expr, $out:expr, $f32:expr, $f16:expr, $full32:expr, $full16:expr, $pair32:expr, $pair16:expr) => {{
         let job: &Job<'_, '_> = $job;
         let out: &mut [f32] = $out;
         let r = job.r;
         let block_len = r * 3 * BLOCK;
         let (first, n) = (job.first, job.n);
         let (first_block, end_block) = (first / BLOCK, (first + n).div_ceil(BLOCK));
+        // The second block of a pair, done with the first.
+        let mut paired = None;
         for b in first_block..end_block {
+            if paired == Some(b) {
+                continue;
+            }
             // The lanes of this block inside the range, and where they go.
             let lane_lo = first.max(b * BLOCK) - b * BLOCK;
             let lane_hi = (first + n).min((b + 1) * BLOCK) - b * BLOCK;
             let base = 3 * (b * BLOCK + lane_lo - first);
+            if lane_lo == 0 && (b + 2) * BLOCK <= first + n {
+                let (r0, r1) = halves(job.rest.get(base..base + 6 * BLOCK).ok_or(Status::QV_ERROR_MALFORMED)?)?;
+                let range = b * block_len..(b + 2) * block_len;
+                for (k, q) in job.states.iter().enumerate() {
+                    let q = q.get(..r).ok_or(Status::QV_ERROR_OUT_OF_RANGE)?;
+                    let at = k * job.stride + base;
+                    let (o0, o1) = halves_mut(out.get_mut(at..at + 6 * BLOCK).ok_or(Status::QV_ERROR_MALFORMED)?)?;
+                    match job.blocks {
+                        Blocks::F32(v) => $pair32(v.get(range.clone()).ok_or(Status::QV_ERROR_MALFORMED)?, q, [r0, r1], [o0, o1]),
+                        Blocks::F16(v) => $pair16(v.get(range.clone()).ok_or(Status::QV_ERROR_MALFORMED)?, q, [r0, r1], [o0, o1]),
+                    }
+                }
+                paired = Some(b + 1);
+                continue;
+            }
             let here = job.rest.get(base..base + 3 * (lane_hi - lane_lo)).ok_or(Status::QV_ERROR_MALFORMED)?;
             let range = b * block_len..(b + 1) * block_len;
             if let Ok(whole) = <&[f32; 3 * BLOCK]>::try_from(here) {
@@ -185,6 +208,30 @@ macro_rules! block_loop {
         }
         Ok(())
     }};
+}
+
+/// Two whole blocks' xyz points: the first 8 and the next 8 of exactly 16.
+type Points = [f32; 3 * BLOCK];
+
+#[inline(always)]
+fn halves(xyz: &[f32]) -> QvResult<(&Points, &Points)> {
+    let (a, b) = xyz.split_first_chunk::<{ 3 * BLOCK }>().ok_or(Status::QV_ERROR_MALFORMED)?;
+    Ok((a, b.try_into().map_err(|_| Status::QV_ERROR_MALFORMED)?))
+}
+
+#[inline(always)]
+fn halves_mut(xyz: &mut [f32]) -> QvResult<(&mut Points, &mut Points)> {
+    let (a, b) = xyz.split_first_chunk_mut::<{ 3 * BLOCK }>().ok_or(Status::QV_ERROR_MALFORMED)?;
+    Ok((a, b.try_into().map_err(|_| Status::QV_ERROR_MALFORMED)?))
+}
+
+/// A pair kernel from a whole-block kernel: one block after the other.
+#[inline(always)]
+fn one_then_other<T>(whole: impl Fn(&[T], &[f32], &Points, &mut Points), u: &[T], q: &[f32], rest: [&Points; 2], out: [&mut Points; 2]) {
+    let (u0, u1) = u.split_at(u.len() / 2);
+    let [o0, o1] = out;
+    whole(u0, q, rest[0], o0);
+    whole(u1, q, rest[1], o1);
 }
 
 /// xyz triples of lanes [lane_lo, ..) into lanes (the others zero).
@@ -237,7 +284,21 @@ mod portable {
             |u: &[f32], q, start| block(u, q, start, |x| x),
             |u: &[u16], q, start| block(u, q, start, decode_f16),
             |u: &[f32], q, rest: &[f32; 3 * BLOCK], out: &mut [f32; 3 * BLOCK]| scatter(&block(u, q, &gather(rest, 0), |x| x), 0, out),
-            |u: &[u16], q, rest: &[f32; 3 * BLOCK], out: &mut [f32; 3 * BLOCK]| scatter(&block(u, q, &gather(rest, 0), decode_f16), 0, out)
+            |u: &[u16], q, rest: &[f32; 3 * BLOCK], out: &mut [f32; 3 * BLOCK]| scatter(&block(u, q, &gather(rest, 0), decode_f16), 0, out),
+            |u: &[f32], q, rest: [&Points; 2], out: [&mut Points; 2]| one_then_other(
+                |u, q, rest, out| scatter(&block(u, q, &gather(rest, 0), |x| x), 0, out),
+                u,
+                q,
+                rest,
+                out
+            ),
+            |u: &[u16], q, rest: [&Points; 2], out: [&mut Points; 2]| one_then_other(
+                |u, q, rest, out| scatter(&block(u, q, &gather(rest, 0), decode_f16), 0, out),
+                u,
+                q,
+                rest,
+                out
+            )
         )
     }
 
@@ -274,7 +335,10 @@ mod x86 {
         // SAFETY: as above.
         let whole16 =
             |u: &[u16], q: &[f32], rest: &Rest, out: &mut Rest| unsafe { sse2_store_points(sse2_sums_f16(u.as_ptr(), q, sse2_load_points(rest)), out) };
-        block_loop!(job, out, part32, part16, whole32, whole16)
+        // Six chains of adds already (three axes, two halves): a pair runs one by one.
+        let pair32 = |u: &[f32], q: &[f32], rest: [&Rest; 2], out: [&mut Rest; 2]| one_then_other(whole32, u, q, rest, out);
+        let pair16 = |u: &[u16], q: &[f32], rest: [&Rest; 2], out: [&mut Rest; 2]| one_then_other(whole16, u, q, rest, out);
+        block_loop!(job, out, part32, part16, whole32, whole16, pair32, pair16)
     }
 
     /// # Safety
@@ -290,7 +354,19 @@ mod x86 {
         let whole32 = |u: &[f32], q: &[f32], rest: &Rest, out: &mut Rest| unsafe { avx_store_points(avx_sums_f32(u.as_ptr(), q, avx_load_points(rest)), out) };
         // SAFETY: as above.
         let whole16 = |u: &[u16], q: &[f32], rest: &Rest, out: &mut Rest| unsafe { avx_store_points(avx_sums_f16(u.as_ptr(), q, avx_load_points(rest)), out) };
-        block_loop!(job, out, part32, part16, whole32, whole16)
+        // SAFETY: 2 × r × 3 × 8 elements of u; AVX with F16C as above.
+        let pair32 = |u: &[f32], q: &[f32], [r0, r1]: [&Rest; 2], [o0, o1]: [&mut Rest; 2]| unsafe {
+            let (a, b) = avx_pair_f32(u.as_ptr(), u.len() / 2, q, avx_load_points(r0), avx_load_points(r1));
+            avx_store_points(a, o0);
+            avx_store_points(b, o1);
+        };
+        // SAFETY: as above.
+        let pair16 = |u: &[u16], q: &[f32], [r0, r1]: [&Rest; 2], [o0, o1]: [&mut Rest; 2]| unsafe {
+            let (a, b) = avx_pair_f16(u.as_ptr(), u.len() / 2, q, avx_load_points(r0), avx_load_points(r1));
+            avx_store_points(a, o0);
+            avx_store_points(b, o1);
+        };
+        block_loop!(job, out, part32, part16, whole32, whole16, pair32, pair16)
     }
 
     /// Eight lanes per axis as two SSE vectors.
@@ -526,6 +602,52 @@ mod x86 {
                 }
             }
             acc
+        }
+    }
+
+    /// `avx_sums_f32` on two blocks at once (the second `next` floats after the first):
+    /// six independent chains of adds instead of three, each lane's in mode order.
+    ///
+    /// # Safety
+    /// `block` points at 2 × q.len() × 3 × 8 readable floats, `next` = q.len() × 3 × 8,
+    /// and the CPU supports AVX.
+    #[inline]
+    #[target_feature(enable = "avx,f16c")]
+    unsafe fn avx_pair_f32(block: *const f32, next: usize, q: &[f32], mut a: [__m256; 3], mut b: [__m256; 3]) -> ([__m256; 3], [__m256; 3]) {
+        // SAFETY: the caller guarantees the reads and AVX.
+        unsafe {
+            for (i, &qi) in q.iter().enumerate() {
+                let qv = _mm256_set1_ps(qi);
+                let mode = block.add(i * 3 * BLOCK);
+                for axis in 0..3 {
+                    a[axis] = _mm256_add_ps(a[axis], _mm256_mul_ps(_mm256_loadu_ps(mode.add(axis * BLOCK)), qv));
+                    b[axis] = _mm256_add_ps(b[axis], _mm256_mul_ps(_mm256_loadu_ps(mode.add(next + axis * BLOCK)), qv));
+                }
+            }
+            (a, b)
+        }
+    }
+
+    /// As `avx_pair_f32` over halves.
+    ///
+    /// # Safety
+    /// As `avx_pair_f32` in halves, and the CPU supports F16C.
+    #[inline]
+    #[target_feature(enable = "avx,f16c")]
+    unsafe fn avx_pair_f16(block: *const u16, next: usize, q: &[f32], mut a: [__m256; 3], mut b: [__m256; 3]) -> ([__m256; 3], [__m256; 3]) {
+        // SAFETY: the caller guarantees the reads, AVX and F16C.
+        unsafe {
+            for (i, &qi) in q.iter().enumerate() {
+                let qv = _mm256_set1_ps(qi);
+                let mode = block.add(i * 3 * BLOCK);
+                for axis in 0..3 {
+                    let u = _mm256_cvtph_ps(_mm_loadu_si128(mode.add(axis * BLOCK).cast()));
+                    let v = _mm256_cvtph_ps(_mm_loadu_si128(mode.add(next + axis * BLOCK).cast()));
+                    a[axis] = _mm256_add_ps(a[axis], _mm256_mul_ps(u, qv));
+                    b[axis] = _mm256_add_ps(b[axis], _mm256_mul_ps(v, qv));
+                }
+            }
+            (a, b)
         }
     }
 }
