@@ -155,12 +155,8 @@ macro_rules! block_loop {
         let block_len = r * 3 * BLOCK;
         let (first, n) = (job.first, job.n);
         let (first_block, end_block) = (first / BLOCK, (first + n).div_ceil(BLOCK));
-        // The second block of a pair, done with the first.
-        let mut paired = None;
-        for b in first_block..end_block {
-            if paired == Some(b) {
-                continue;
-            }
+        let mut b = first_block;
+        while b < end_block {
             // The lanes of this block inside the range, and where they go.
             let lane_lo = first.max(b * BLOCK) - b * BLOCK;
             let lane_hi = (first + n).min((b + 1) * BLOCK) - b * BLOCK;
@@ -177,9 +173,13 @@ macro_rules! block_loop {
                         Blocks::F16(v) => $pair16(v.get(range.clone()).ok_or(Status::QV_ERROR_MALFORMED)?, q, [r0, r1], [o0, o1]),
                     }
                 }
-                paired = Some(b + 1);
+                b += 2;
                 continue;
             }
+            // One block: this one, and the loop goes on at the next.
+            let this = b;
+            b += 1;
+            let b = this;
             let here = job.rest.get(base..base + 3 * (lane_hi - lane_lo)).ok_or(Status::QV_ERROR_MALFORMED)?;
             let range = b * block_len..(b + 1) * block_len;
             if let Ok(whole) = <&[f32; 3 * BLOCK]>::try_from(here) {
