@@ -362,12 +362,20 @@ mod x86 {
         };
         // SAFETY: as above.
         let pair16 = |u: &[u16], q: &[f32], [r0, r1]: [&Rest; 2], [o0, o1]: [&mut Rest; 2]| unsafe {
+            if q.len() > PAIRED_F16_MODES {
+                avx_store_points(avx_sums_f16(u.as_ptr(), q, avx_load_points(r0)), o0);
+                avx_store_points(avx_sums_f16(u.as_ptr().add(u.len() / 2), q, avx_load_points(r1)), o1);
+                return;
+            }
             let (a, b) = avx_pair_f16(u.as_ptr(), u.len() / 2, q, avx_load_points(r0), avx_load_points(r1));
             avx_store_points(a, o0);
             avx_store_points(b, o1);
         };
         block_loop!(job, out, part32, part16, whole32, whole16, pair32, pair16)
     }
+
+    /// Up to this many modes, two f16 blocks go through the AVX kernel together.
+    const PAIRED_F16_MODES: usize = 16;
 
     /// Eight lanes per axis as two SSE vectors.
     type Sse = [[__m128; 2]; 3];
@@ -708,21 +716,29 @@ mod tests {
     /// several, on ranges that start and end inside blocks.
     #[test]
     fn every_kernel_gives_the_same_bits_for_any_range_and_any_number_of_states() {
-        let (r, vertices) = (5usize, 37usize);
+        // 5 modes and 17 (above PAIRED_F16_MODES, where f16 pairs go one block at a time).
+        for r in [5usize, 17] {
+            every_kernel_gives_the_same_bits_at(r);
+        }
+    }
+
+    fn every_kernel_gives_the_same_bits_at(r: usize) {
+        const MAX_R: usize = 17;
+        let vertices = 37usize;
         let blocks = vertices.div_ceil(BLOCK);
         let mut bits = crate::test_rng::xorshift(7);
         let mut next = || (bits() as f32 / u32::MAX as f32 - 0.5) * 4.0;
-        let basis: [f32; 5 * 3 * BLOCK * 5] = core::array::from_fn(|_| next());
+        let basis: [f32; 5 * 3 * BLOCK * MAX_R] = core::array::from_fn(|_| next());
         // Finite halves of both signs (exponent field below 31).
-        let halves: [u16; 5 * 3 * BLOCK * 5] = core::array::from_fn(|k| (k as u16).wrapping_mul(40503) & 0xFBFF);
+        let halves: [u16; 5 * 3 * BLOCK * MAX_R] = core::array::from_fn(|k| (k as u16).wrapping_mul(40503) & 0xFBFF);
         let rest: [f32; 3 * 37] = core::array::from_fn(|_| next());
-        let states: [[f32; 5]; 7] = core::array::from_fn(|_| core::array::from_fn(|_| next()));
-        assert_eq!(basis.len(), blocks * r * 3 * BLOCK);
+        let states: [[f32; MAX_R]; 7] = core::array::from_fn(|_| core::array::from_fn(|_| next()));
+        let (basis, halves) = (&basis[..blocks * r * 3 * BLOCK], &halves[..blocks * r * 3 * BLOCK]);
         for (first, n) in [(0usize, vertices), (3, 30), (9, 2), (17, 1), (5, 11)] {
             for count in [1usize, 2, 3, 5, 7] {
-                let refs: [&[f32]; 7] = core::array::from_fn(|k| &states[k][..]);
+                let refs: [&[f32]; 7] = core::array::from_fn(|k| &states[k][..r]);
                 let rest = &rest[3 * first..3 * (first + n)];
-                for blocks in [Blocks::F32(&basis), Blocks::F16(&halves)] {
+                for blocks in [Blocks::F32(basis), Blocks::F16(halves)] {
                     let job = Job { blocks, r, rest, states: &refs[..count], first, n, stride: 3 * n + 1 };
                     let len = (count - 1) * job.stride + 3 * n;
                     let mut want = [0.0f32; 7 * (3 * 37 + 1)];
