@@ -1,7 +1,9 @@
 //! Simulator cost for about 800 to 50k tets: time per backward-Euler step and per
 //! Newton iteration, next to faer's numeric Cholesky of the same matrix alone (the floor
 //! of this method), with the closed-form PSD projection of the element Hessians and, in
-//! the same run, the numerical 9×9 eigen-decomposition it replaced.
+//! the same run, the numerical 9×9 eigen-decomposition it replaced. "ms / iteration" is
+//! a step's time over its Newton iterations, so it carries the step's chord steps (a
+//! gradient and a triangular solve each, counted in their own column) and its setup.
 //!
 //!     cargo bench -p quaver-bake --bench sim_step
 
@@ -14,8 +16,10 @@ use quaver_bake::sim::material::{Material, Model, Projection};
 use quaver_bake::sim::{FemSimulator, SimConfig, Simulator};
 
 fn main() {
-    println!("| projection | tets | free DOFs | nonzeros (lower) | ms / step | Newton its / step | ms / iteration | ms / factorisation | iteration / factorisation |");
-    println!("| --- | --- | --- | --- | --- | --- | --- | --- | --- |");
+    println!(
+        "| projection | tets | free DOFs | nonzeros (lower) | ms / step | Newton its / step | chord steps / step | ms / iteration | ms / factorisation | iteration / factorisation |"
+    );
+    println!("| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |");
     // QUAVER_SIM_CELLS=4 picks sizes (cells through the beam), e.g. to profile one.
     let sizes: Vec<usize> = std::env::var("QUAVER_SIM_CELLS").map_or(vec![3, 4, 7, 12], |v| v.split(',').filter_map(|s| s.trim().parse().ok()).collect());
     let only_analytic = std::env::var_os("QUAVER_SIM_ANALYTIC_ONLY").is_some();
@@ -32,19 +36,22 @@ fn main() {
         sim.apply_impulse(&kick).unwrap();
         let steps = if tets > 20_000 { 3 } else { 10 };
         let start = Instant::now();
-        let mut iterations = 0;
+        let (mut iterations, mut chords) = (0, 0);
         for _ in 0..steps {
-            iterations += sim.step().unwrap().newton_iterations;
+            let report = sim.step().unwrap();
+            iterations += report.newton_iterations;
+            chords += report.chord_steps;
         }
         let step_s = start.elapsed().as_secs_f64() / steps as f64;
         let per_iteration_s = start.elapsed().as_secs_f64() / iterations as f64;
         let factor_s = sim.time_factorization(3).unwrap();
         println!(
-            "| {projection:?} | {tets} | {} | {} | {:.1} | {:.1} | {:.1} | {:.1} | {:.2} |",
+            "| {projection:?} | {tets} | {} | {} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.2} |",
             sim.free_dofs(),
             sim.pattern_nonzeros(),
             step_s * 1e3,
             iterations as f64 / steps as f64,
+            chords as f64 / steps as f64,
             per_iteration_s * 1e3,
             factor_s * 1e3,
             per_iteration_s / factor_s

@@ -32,4 +32,9 @@ fn every_budget_is_the_bake_of_that_many_walks() {
     let sweep = variants(&scene, SCENE, setup, &plain, &[own]).unwrap();
     let rebuilt = sweep.portraits.into_iter().next().unwrap().1.unwrap();
     assert!(rebuilt == std::fs::read(&plain).unwrap(), "the 2-walk variant differs from the bake");
+    // The table's lookup parameters are the ones that portrait plays with.
+    let bytes = quaver_bake::aligned::AlignedBytes::new(&rebuilt);
+    let meta = *quaver::Portrait::open(&bytes).unwrap().meta();
+    assert_eq!((two.tau_c_s, two.lambda_per_s), (meta.tau_c_s as f64, meta.lambda_per_s as f64));
+    assert!(budget::markdown(&points).contains(&format!("| {:.1} ms, {:.1}/s |", 1e3 * two.tau_c_s, two.lambda_per_s)));
 }

@@ -25,6 +25,9 @@ pub struct BudgetPoint {
     pub bake_seconds: f64,
     pub portrait_bytes: usize,
     pub irfs: usize,
+    /// The lookup parameters its tuning chose: τ_c (s) and λ (1/s).
+    pub tau_c_s: f64,
+    pub lambda_per_s: f64,
     /// Mean relative error per regime (single, sparse, dense) and over all scripts.
     pub errors: [f64; 3],
     pub mean_error: f64,
@@ -86,7 +89,7 @@ pub fn run(
         let steps = crate::bake::budget_steps(&big, &text, &setup, &portrait, walks);
         let aligned = AlignedBytes::new(&portrait_bytes);
         let evaluation = score(&truth, &aligned)?;
-        let irfs = quaver::Portrait::open(&aligned).map(|p| p.meta().irf_count as usize).unwrap_or(0);
+        let meta = quaver::Portrait::open(&aligned).map(|p| *p.meta()).map_err(|s| Error::player(format!("the {walks}-walk portrait"), s))?;
         let dense: Vec<_> = evaluation.results.iter().filter(|r| r.regime == Regime::Dense).collect();
         let dense_over_yardstick = dense.iter().map(|r| r.relative_error).sum::<f64>() / dense.iter().map(|r| r.yardstick).sum::<f64>().max(1e-12);
         let point = BudgetPoint {
@@ -94,7 +97,9 @@ pub fn run(
             steps,
             bake_seconds: fixed_seconds + steps_per_second.map_or(0.0, |rate| steps as f64 / rate),
             portrait_bytes: portrait_bytes.len(),
-            irfs,
+            irfs: meta.irf_count as usize,
+            tau_c_s: meta.tau_c_s as f64,
+            lambda_per_s: meta.lambda_per_s as f64,
             errors: [Regime::Single, Regime::Sparse, Regime::Dense].map(|r| evaluation.regime_error(r)),
             mean_error: evaluation.mean_error(),
             dense_over_yardstick,
@@ -107,12 +112,14 @@ pub fn run(
 
 fn row(p: &BudgetPoint) -> String {
     format!(
-        "| {} | {} | {:.0} | {} | {} | {:.2}% | {:.2}% | {:.2}% | {:.2}% | {:.2}× |",
+        "| {} | {} | {:.0} | {} | {} | {:.1} ms, {:.1}/s | {:.2}% | {:.2}% | {:.2}% | {:.2}% | {:.2}× |",
         p.walks,
         p.steps,
         p.bake_seconds,
         p.irfs,
         p.portrait_bytes,
+        1e3 * p.tau_c_s,
+        p.lambda_per_s,
         100.0 * p.errors[0],
         100.0 * p.errors[1],
         100.0 * p.errors[2],
@@ -122,8 +129,8 @@ fn row(p: &BudgetPoint) -> String {
 }
 
 pub fn markdown(points: &[BudgetPoint]) -> String {
-    let mut s = String::from("| walks | steps | bake s | IRFs | portrait bytes | single | sparse | dense | mean | dense / yardstick |\n");
-    s += "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |\n";
+    let mut s = String::from("| walks | steps | bake s | IRFs | portrait bytes | tuned τ_c, λ | single | sparse | dense | mean | dense / yardstick |\n");
+    s += "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |\n";
     for p in points {
         s += &row(p);
         s.push('\n');

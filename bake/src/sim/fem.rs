@@ -8,7 +8,7 @@
 
 use glam::DVec3;
 
-use super::elements::{elastic_energy, elements, lumped_mass, Element, TermsBuffer};
+use super::elements::{elastic_energy, elements, lumped_mass, Element, ElementTerms, TermsBuffer};
 use super::material::Material;
 use super::mesh::TetMesh;
 use super::obstacle::{Barrier, Obstacle};
@@ -345,10 +345,8 @@ impl FemSimulator {
     fn elastic_values(&self, x: &[DVec3]) -> Vec<f64> {
         let mut values = vec![0.0; self.pattern.nonzeros()];
         self.terms.with(&self.elements, &self.config.material, x, true, |terms| {
-            for (t, scatter) in terms.iter().zip(&self.pattern.scatter) {
-                for &(entry, at) in scatter {
-                    values[at as usize] += t.hessian[entry as usize];
-                }
+            for (term, scatter) in terms.iter().zip(&self.pattern.scatter) {
+                add_hessian(term, scatter, &mut values);
             }
         });
         values
@@ -450,9 +448,7 @@ impl FemSimulator {
                     }
                 }
                 if with_hessian {
-                    for &(entry, at) in scatter {
-                        values[at as usize] += term.hessian[entry as usize];
-                    }
+                    add_hessian(term, scatter, &mut values);
                 }
             }
         });
@@ -721,6 +717,14 @@ impl FemSimulator {
             }
         }
         Err(SimError::NoConvergence { iterations: max_iterations, step_m: last_step, tolerance_m: absolute_tolerance_m })
+    }
+}
+
+/// One element's Hessian added into the pattern's values through its scatter table.
+#[inline]
+fn add_hessian(term: &ElementTerms, scatter: &[(u8, u32)], values: &mut [f64]) {
+    for &(entry, at) in scatter {
+        values[at as usize] += term.hessian[entry as usize];
     }
 }
 
