@@ -210,15 +210,17 @@ macro_rules! block_loop {
     }};
 }
 
-/// Two whole blocks' xyz points: the first 8 and the next 8 of exactly 16.
+/// A whole block's 8 xyz points.
 type Points = [f32; 3 * BLOCK];
 
+/// Exactly 16 xyz points as the two blocks' 8 each.
 #[inline(always)]
 fn halves(xyz: &[f32]) -> QvResult<(&Points, &Points)> {
     let (a, b) = xyz.split_first_chunk::<{ 3 * BLOCK }>().ok_or(Status::QV_ERROR_MALFORMED)?;
     Ok((a, b.try_into().map_err(|_| Status::QV_ERROR_MALFORMED)?))
 }
 
+/// `halves`, writable.
 #[inline(always)]
 fn halves_mut(xyz: &mut [f32]) -> QvResult<(&mut Points, &mut Points)> {
     let (a, b) = xyz.split_first_chunk_mut::<{ 3 * BLOCK }>().ok_or(Status::QV_ERROR_MALFORMED)?;
@@ -363,9 +365,7 @@ mod x86 {
         // SAFETY: as above.
         let pair16 = |u: &[u16], q: &[f32], [r0, r1]: [&Rest; 2], [o0, o1]: [&mut Rest; 2]| unsafe {
             if q.len() > PAIRED_F16_MODES {
-                avx_store_points(avx_sums_f16(u.as_ptr(), q, avx_load_points(r0)), o0);
-                avx_store_points(avx_sums_f16(u.as_ptr().add(u.len() / 2), q, avx_load_points(r1)), o1);
-                return;
+                return one_then_other(whole16, u, q, [r0, r1], [o0, o1]);
             }
             let (a, b) = avx_pair_f16(u.as_ptr(), u.len() / 2, q, avx_load_points(r0), avx_load_points(r1));
             avx_store_points(a, o0);
