@@ -44,9 +44,10 @@ fn main() {
         }
         let step_s = start.elapsed().as_secs_f64() / steps as f64;
         let per_iteration_s = start.elapsed().as_secs_f64() / iterations as f64;
-        // Ten factorisations (three at 50k tets, half a second each): with three, the
-        // 1,920-tet ratio read 1.5-2.8 in five runs of one binary on a shared machine.
-        let factor_s = sim.time_factorization(if tets > 20_000 { 3 } else { 10 }).unwrap();
+        // As many factorisations as steps (ten; three at 50k tets, half a second each):
+        // with three, the 1,920-tet ratio read 1.5-2.8 in five runs of one binary on a
+        // shared machine.
+        let factor_s = sim.time_factorization(steps).unwrap();
         println!(
             "| {projection:?} | {tets} | {} | {} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.2} |",
             sim.free_dofs(),
