@@ -544,6 +544,19 @@ qv_status qv_player_excite(qv_player *player, uint32_t excitation);
 qv_status qv_player_excite_scaled(qv_player *player, uint32_t excitation, float strength);
 
 /**
+ * Applies the impulse (1 − weight) Δv_a + weight Δv_b, between excitations `a` and `b`
+ * of the same force: a hit in between two baked directions (or places), played as the
+ * blend of each one's IRF nearest the current state. `weight` clamps to [0, 1] (0 plays
+ * `qv_player_excite(a)`, 1 `qv_player_excite(b)`). QV_ERROR_NOT_FINITE for NaN or
+ * infinity, QV_ERROR_OUT_OF_RANGE for a bad index or excitations under different
+ * forces; the player is then unchanged.
+ *
+ * # Safety
+ * `player` is NULL or an initialised player, used by no other thread meanwhile.
+ */
+qv_status qv_player_excite_mix(qv_player *player, uint32_t a, uint32_t b, float weight);
+
+/**
  * Advances by `dt` seconds: any finite dt ≥ 0, in bounded work however large.
  * QV_ERROR_NOT_FINITE for NaN or infinity, QV_ERROR_OUT_OF_RANGE for dt < 0.
  *

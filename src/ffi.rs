@@ -664,6 +664,21 @@ pub unsafe extern "C" fn qv_player_excite_scaled(player: *mut qv_player, excitat
     unsafe { with_player(player, |p| p.excite_scaled(excitation, strength)) }
 }
 
+/// Applies the impulse (1 − weight) Δv_a + weight Δv_b, between excitations `a` and `b`
+/// of the same force: a hit in between two baked directions (or places), played as the
+/// blend of each one's IRF nearest the current state. `weight` clamps to [0, 1] (0 plays
+/// `qv_player_excite(a)`, 1 `qv_player_excite(b)`). QV_ERROR_NOT_FINITE for NaN or
+/// infinity, QV_ERROR_OUT_OF_RANGE for a bad index or excitations under different
+/// forces; the player is then unchanged.
+///
+/// # Safety
+/// `player` is NULL or an initialised player, used by no other thread meanwhile.
+#[no_mangle]
+pub unsafe extern "C" fn qv_player_excite_mix(player: *mut qv_player, a: u32, b: u32, weight: f32) -> qv_status {
+    // SAFETY: forwarded contract.
+    unsafe { with_player(player, |p| p.excite_mix(a, b, weight)) }
+}
+
 /// Advances by `dt` seconds: any finite dt ≥ 0, in bounded work however large.
 /// QV_ERROR_NOT_FINITE for NaN or infinity, QV_ERROR_OUT_OF_RANGE for dt < 0.
 ///

@@ -212,6 +212,35 @@ impl<'p, 'b> Player<'p, 'b> {
         self.refresh()
     }
 
+    /// Applies the impulse (1 − w) Δv_a + w Δv_b, between excitations `a` and `b` of the
+    /// same force (two directions of a kick, two places of a hit): the blend of each
+    /// one's IRF nearest the current state, weighted by `weight`, as `excite_scaled`
+    /// blends two strengths. `weight` clamps to [0, 1] (0 plays `excite(a)`, 1
+    /// `excite(b)`). NaN or infinite: `NOT_FINITE`; a bad index, or `a` and `b` under
+    /// different forces: `OUT_OF_RANGE`; either way unchanged.
+    pub fn excite_mix(&mut self, a: u32, b: u32, weight: f32) -> QvResult<()> {
+        if !weight.is_finite() {
+            return Err(Status::QV_ERROR_NOT_FINITE);
+        }
+        let range = Status::QV_ERROR_OUT_OF_RANGE;
+        let (ea, eb) = (self.portrait.excitation(a).ok_or(range)?, self.portrait.excitation(b).ok_or(range)?);
+        if ea.force != eb.force {
+            return Err(range);
+        }
+        // The heavier side plays as the IRF proper, as for strengths.
+        let w = weight.clamp(0.0, 1.0);
+        let (heavy, light, w) = if w > 0.5 { (b, a, 1.0 - w) } else { (a, b, w) };
+        if w == 0.0 || heavy == light {
+            self.enter_nearest(heavy, ea.force)?;
+        } else {
+            let (ja, _) = self.nearest(heavy)?;
+            let (jb, _) = self.nearest(light)?;
+            self.enter_blend(ja, jb, w, ea.force)?;
+            self.mismatch_to_modal()?;
+        }
+        self.refresh()
+    }
+
     /// Advances time by `dt_s` seconds (any finite dt ≥ 0, also far from the bake's dt).
     pub fn advance(&mut self, dt_s: f32) -> QvResult<()> {
         if !dt_s.is_finite() {

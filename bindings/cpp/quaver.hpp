@@ -243,6 +243,9 @@ class player {
     /// `strength` times the excitation's designer impulse: blends the responses baked at
     /// the neighbouring strengths; clamps outside the baked range (portrait::strength_range).
     status excite_scaled(std::uint32_t excitation, float strength) noexcept { return qv_player_excite_scaled(handle_, excitation, strength); }
+    /// The impulse (1 - weight) x excitation a's + weight x excitation b's (same force): a
+    /// hit between two baked directions, blending their responses; weight clamps to [0, 1].
+    status excite_mix(std::uint32_t a, std::uint32_t b, float weight) noexcept { return qv_player_excite_mix(handle_, a, b, weight); }
     status advance(float dt) noexcept { return qv_player_advance(handle_, dt); }
     status reset() noexcept { return qv_player_reset(handle_); }
 

@@ -159,6 +159,7 @@ namespace Quaver
         [DllImport(Library)] public static extern Status qv_player_reset(IntPtr player);
         [DllImport(Library)] public static extern Status qv_player_excite(IntPtr player, uint excitation);
         [DllImport(Library)] public static extern Status qv_player_excite_scaled(IntPtr player, uint excitation, float strength);
+        [DllImport(Library)] public static extern Status qv_player_excite_mix(IntPtr player, uint a, uint b, float weight);
         [DllImport(Library)] public static extern Status qv_portrait_strength_range(IntPtr portrait, uint index, out float lowest, out float highest);
         [DllImport(Library)] public static extern Status qv_player_advance(IntPtr player, float dt);
         [DllImport(Library)] public static extern Status qv_player_reduced_state(IntPtr player, [Out] float[] q, UIntPtr qLen);
@@ -279,6 +280,9 @@ namespace Quaver
         /// <summary>`strength` times the excitation's designer impulse: blends the responses baked at the
         /// neighbouring strengths, clamped to the baked range (Portrait.StrengthRange).</summary>
         public Status ExciteScaled(uint excitation, float strength) { return Native.qv_player_excite_scaled(Handle, excitation, strength); }
+        /// <summary>The impulse (1 - weight) x excitation a's + weight x excitation b's (same force): a hit
+        /// between two baked directions, blending their responses; weight clamps to [0, 1].</summary>
+        public Status ExciteMix(uint a, uint b, float weight) { return Native.qv_player_excite_mix(Handle, a, b, weight); }
         public Status Advance(float dt) { return Native.qv_player_advance(Handle, dt); }
         public Status Reset() { return Native.qv_player_reset(Handle); }
 

@@ -109,6 +109,14 @@ static int run_script(const char *path, const char *script) {
             float strength = strtof(end + 1, &end);
             CHECK_STATUS(qv_player_excite_scaled(player, (uint32_t)e, strength), QV_OK);
             c = end;
+        } else if (*c == 'm') {
+            unsigned long a = strtoul(c + 1, &end, 10);
+            CHECK(*end == '/');
+            unsigned long b = strtoul(end + 1, &end, 10);
+            CHECK(*end == 'x');
+            float weight = strtof(end + 1, &end);
+            CHECK_STATUS(qv_player_excite_mix(player, (uint32_t)a, (uint32_t)b, weight), QV_OK);
+            c = end;
         } else if (*c == 'a') {
             float dt = strtof(c + 1, &end);
             CHECK_STATUS(qv_player_advance(player, dt), QV_OK);
@@ -231,6 +239,10 @@ static int run_errors(const char *path) {
     CHECK_STATUS(qv_player_excite_scaled(player, 0, -1.0f), QV_ERROR_OUT_OF_RANGE);
     CHECK_STATUS(qv_player_excite_scaled(player, info.excitation_count, 1.0f), QV_ERROR_OUT_OF_RANGE);
     CHECK_STATUS(qv_player_excite_scaled(NULL, 0, 1.0f), QV_ERROR_NULL_POINTER);
+    CHECK_STATUS(qv_player_excite_mix(player, 0, 0, nan), QV_ERROR_NOT_FINITE);
+    CHECK_STATUS(qv_player_excite_mix(player, 0, info.excitation_count, 0.5f), QV_ERROR_OUT_OF_RANGE);
+    CHECK_STATUS(qv_player_excite_mix(NULL, 0, 0, 0.5f), QV_ERROR_NULL_POINTER);
+    CHECK_STATUS(qv_player_excite_mix(player, 0, 1, 0.5f), QV_ERROR_OUT_OF_RANGE); /* two forces */
     CHECK_STATUS(qv_player_get_state(player, &after), QV_OK);
     CHECK(memcmp(&before, &after, sizeof before) == 0);
     float lowest = -7.0f, highest = -7.0f;
@@ -417,9 +429,12 @@ static int run_noalloc(const char *path) {
     CHECK_STATUS(qv_player_init(p, memory, sizeof memory, &player), QV_OK);
     uint32_t index;
     CHECK_STATUS(qv_portrait_find_excitation(p, "poke0", &index), QV_OK);
+    uint32_t other; /* under the same force as poke0 */
+    CHECK_STATUS(qv_portrait_find_excitation(p, "tap0", &other), QV_OK);
     for (int frame = 0; frame < 2000; frame++) {
         if (frame % 40 == 0) CHECK_STATUS(qv_player_excite(player, (uint32_t)(frame / 40) % info.excitation_count), QV_OK);
         if (frame % 40 == 20) CHECK_STATUS(qv_player_excite_scaled(player, index, 0.25f * (float)(frame % 13)), QV_OK);
+        if (frame % 40 == 30) CHECK_STATUS(qv_player_excite_mix(player, index, other, 0.1f * (float)(frame % 11)), QV_OK);
         CHECK_STATUS(qv_player_advance(player, frame % 7 == 0 ? 0.2f : 1.0f / 60.0f), QV_OK);
         CHECK_STATUS(qv_player_positions(player, 0, info.vertex_count, xyz, 3 * (size_t)info.vertex_count), QV_OK);
         CHECK_STATUS(qv_player_normals(player, xyz, 3 * (size_t)info.vertex_count, 0, info.vertex_count, normals, 3 * (size_t)info.vertex_count), QV_OK);

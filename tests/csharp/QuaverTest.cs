@@ -39,6 +39,13 @@ static class QuaverTest
                             Check(player.ExciteScaled(uint.Parse(parts[0]), float.Parse(parts[1], System.Globalization.CultureInfo.InvariantCulture)) == Status.Ok, "excite scaled");
                             break;
                         }
+                    case 'm':
+                        {
+                            string[] parts = arg.Split('x');
+                            string[] pair = parts[0].Split('/');
+                            Check(player.ExciteMix(uint.Parse(pair[0]), uint.Parse(pair[1]), float.Parse(parts[1], System.Globalization.CultureInfo.InvariantCulture)) == Status.Ok, "excite mix");
+                            break;
+                        }
                     case 'a': Check(player.Advance(float.Parse(arg, System.Globalization.CultureInfo.InvariantCulture)) == Status.Ok, "advance"); break;
                     case 'p': Check(player.Positions(xyz) == Status.Ok, "positions"); PrintBits(line, xyz, xyz.Length); break;
                     case 'n': Check(player.Normals(null, xyz) == Status.Ok, "normals"); PrintBits(line, xyz, xyz.Length); break;

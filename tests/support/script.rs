@@ -16,8 +16,9 @@ macro_rules! v0_1_calls {
 pub const SCRIPT_V0_1: &str = v0_1_calls!();
 
 /// `SCRIPT_V0_1`, then sEXS: excite E at strength S (`excite_scaled`; the portraits the
-/// tests play have at least 5 excitations).
-pub const SCRIPT: &str = concat!(v0_1_calls!(), " s0x1.5 a0.02 p b s4x0.7 a0.03 p n s0x9 a0.5 p");
+/// tests play have at least 5 excitations), and mA/BxW: the mix of A and B with weight
+/// W (`excite_mix`; excitations 0, 3 and 4 share a force, the strength levels of 0).
+pub const SCRIPT: &str = concat!(v0_1_calls!(), " s0x1.5 a0.02 p b s4x0.7 a0.03 p n s0x9 a0.5 p m0/3x0.3 a0.02 p m4/0x0.8 a0.1 p n m3/4x2 a0.05 p");
 
 /// Lines of output `SCRIPT` produces.
 pub fn output_lines() -> usize {
@@ -49,6 +50,11 @@ pub fn rust_output(portrait_bytes: &[u8], script: &str) -> String {
             "s" => {
                 let (e, strength) = arg.split_once('x').unwrap();
                 player.excite_scaled(e.parse().unwrap(), strength.parse().unwrap()).unwrap()
+            }
+            "m" => {
+                let (pair, weight) = arg.split_once('x').unwrap();
+                let (a, b) = pair.split_once('/').unwrap();
+                player.excite_mix(a.parse().unwrap(), b.parse().unwrap(), weight.parse().unwrap()).unwrap()
             }
             "a" => player.advance(arg.parse().unwrap()).unwrap(),
             "p" => {

@@ -1,0 +1,111 @@
+//! Hits between two excitations (`excite_mix`): on a linear system the blend of the two
+//! responses is the response to the mixed impulse, where snapping to the heavier one is
+//! off by the other's share; the weight clamps to [0, 1]; bad arguments change nothing.
+
+use quaver::{Player, Portrait, Status};
+use quaver_bake::aligned::AlignedBytes;
+use quaver_bake::pack::{self, PackOptions};
+use quaver_bake::synthetic::{synthetic, SyntheticSpec, SyntheticSystem};
+
+/// Excitations 0 and 2 switch to force 0, excitation 1 to force 1.
+const A: u32 = 0;
+const B: u32 = 2;
+const OTHER_FORCE: u32 = 1;
+
+fn portrait() -> (AlignedBytes, SyntheticSystem, SyntheticSpec) {
+    let spec = SyntheticSpec::default();
+    let (data, system) = synthetic(&spec);
+    (AlignedBytes::new(&pack::write(&data, &PackOptions::default()).unwrap()), system, spec)
+}
+
+/// q over `samples` frames after `hit` from rest.
+fn play(bytes: &AlignedBytes, samples: usize, dt: f32, hit: impl FnOnce(&mut Player<'_, '_>) -> Result<(), Status>) -> Vec<Vec<f32>> {
+    let portrait = Portrait::open(bytes).unwrap();
+    let mut buffer = vec![0.0f32; Player::buffer_len(&portrait)];
+    let mut p = Player::new(portrait, &mut buffer).unwrap();
+    hit(&mut p).unwrap();
+    (0..samples)
+        .map(|_| {
+            let q = p.reduced_state().to_vec();
+            p.advance(dt).unwrap();
+            q
+        })
+        .collect()
+}
+
+/// Largest |q − truth| for the kick (1 − w) k_A + w k_B from rest, and the largest |truth|.
+fn error_against_truth(system: &SyntheticSystem, spec: &SyntheticSpec, w: f64, played: &[Vec<f32>]) -> (f64, f64) {
+    let r = spec.reduced_dim;
+    let kick: Vec<f64> = system.kicks[A as usize].iter().zip(&system.kicks[B as usize]).map(|(a, b)| (1.0 - w) * a + w * b).collect();
+    let (mut error, mut amplitude) = (0.0f64, 0.0f64);
+    for (s, q) in played.iter().enumerate() {
+        let truth = system.oscillators.evolve(&vec![0.0; r], &kick, &system.rest[0], s as f64 * spec.sample_dt_s as f64).0;
+        for (&a, &b) in q.iter().zip(&truth) {
+            error = error.max((a as f64 - b).abs());
+            amplitude = amplitude.max(b.abs());
+        }
+    }
+    (error, amplitude)
+}
+
+#[test]
+fn a_mix_plays_the_linear_response_to_the_mixed_impulse_and_snapping_does_not() {
+    let (bytes, system, spec) = portrait();
+    let n = spec.samples - 1;
+    for w in [0.2, 0.5, 0.8] {
+        let mixed = play(&bytes, n, spec.sample_dt_s, |p| p.excite_mix(A, B, w as f32));
+        let snapped = play(&bytes, n, spec.sample_dt_s, |p| p.excite(if w > 0.5 { B } else { A }));
+        let (mix_error, amplitude) = error_against_truth(&system, &spec, w, &mixed);
+        let (snap_error, _) = error_against_truth(&system, &spec, w, &snapped);
+        // Superposition: exact up to f32 storage and time accumulation.
+        assert!(mix_error < 1e-5 * amplitude.max(1.0), "w = {w}: mix error {mix_error} of {amplitude}");
+        // The two kicks differ in every mode, so the snap misses the other's share.
+        assert!(snap_error > 0.05 * amplitude, "w = {w}: snap error {snap_error} of {amplitude}");
+    }
+}
+
+#[test]
+fn the_ends_play_each_excitation_and_the_weight_clamps() {
+    let (bytes, _, spec) = portrait();
+    let n = spec.samples + 20; // into the continuations
+    let dt = spec.sample_dt_s;
+    let entry = |e: u32| play(&bytes, n, dt, |p| p.excite(e));
+    let mix = |a: u32, b: u32, w: f32| play(&bytes, n, dt, |p| p.excite_mix(a, b, w));
+    assert_eq!(mix(A, B, 0.0), entry(A));
+    assert_eq!(mix(A, B, 1.0), entry(B));
+    assert_eq!(mix(A, B, -3.0), entry(A), "below 0: a alone");
+    assert_eq!(mix(A, B, 7.0), entry(B), "above 1: b alone");
+    assert_eq!(mix(A, A, 0.4), entry(A), "an excitation mixed with itself is itself");
+    // The order of the two is the weight's side.
+    assert_eq!(mix(A, B, 0.3), mix(B, A, 0.7));
+}
+
+#[test]
+fn bad_mixes_are_errors_that_change_nothing() {
+    let (bytes, _, spec) = portrait();
+    let portrait = Portrait::open(&bytes).unwrap();
+    let mut buffer = vec![0.0f32; Player::buffer_len(&portrait)];
+    let mut p = Player::new(portrait, &mut buffer).unwrap();
+    p.excite_mix(A, B, 0.4).unwrap();
+    assert!(p.state().partner().is_some());
+    p.advance(2.5 * spec.sample_dt_s).unwrap();
+    let (state, q) = (p.state(), p.reduced_state().to_vec());
+    let excitations = portrait.meta().excitation_count;
+    for (a, b, w, status) in [
+        (A, B, f32::NAN, Status::QV_ERROR_NOT_FINITE),
+        (A, B, f32::NEG_INFINITY, Status::QV_ERROR_NOT_FINITE),
+        (A, OTHER_FORCE, 0.5, Status::QV_ERROR_OUT_OF_RANGE),
+        (A, excitations, 0.5, Status::QV_ERROR_OUT_OF_RANGE),
+        (excitations, B, 0.5, Status::QV_ERROR_OUT_OF_RANGE),
+    ] {
+        assert_eq!(p.excite_mix(a, b, w), Err(status), "{a}/{b} at {w}");
+        assert_eq!((p.state(), p.reduced_state()), (state, &q[..]), "{a}/{b} at {w}");
+    }
+    // A mix while a mix plays, then back to rest.
+    p.excite_mix(B, A, 0.9).unwrap();
+    for _ in 0..2000 {
+        p.advance(spec.sample_dt_s).unwrap();
+        assert!(p.reduced_state().iter().all(|q| q.is_finite()));
+    }
+    assert!(p.is_at_rest());
+}
