@@ -58,6 +58,10 @@ pub fn run(out: &Path, log: &mut dyn FnMut(&str)) -> Result<()> {
             crate::error::write(&out.join("strength_curve.svg"), curve.svg())?;
         }
     }
+    if let Some(study) = eval::mixes::mix_study(&scene, &scene.build(out)?, &bytes, 1)? {
+        log(&format!("hits between two excitations of one force (excite_mix, 1 script per regime):\n{}", study.markdown().trim_end()));
+        crate::error::write(&out.join("mixes.md"), study.markdown())?;
+    }
     let triangles: Vec<[u32; 3]> = scene.build(out)?.triangles.iter().map(|t| t.map(|v| v as u32)).collect();
     if let Some(study) = eval::transfer::transfer_study(&scene, &truth, &triangles, &bytes, 10)? {
         log(&format!("ambient occlusion and bent normals against ray-cast truth (every 10th frame):\n{}", study.markdown().trim_end()));
@@ -69,7 +73,7 @@ pub fn run(out: &Path, log: &mut dyn FnMut(&str)) -> Result<()> {
     }
     log(&eval::stress::stress(&bytes, 1_000_000, scene.sampling.seed)?.line());
     log(&format!(
-        "wrote {}/report.md, results.csv, strengths.md, transfer.md, error_over_time.svg, strength_curve.svg, transfer.svg, preview.svg, preview.gif, transfer.gif",
+        "wrote {}/report.md, results.csv, strengths.md, mixes.md, transfer.md, error_over_time.svg, strength_curve.svg, transfer.svg, preview.svg, preview.gif, transfer.gif",
         out.display()
     ));
     Ok(())

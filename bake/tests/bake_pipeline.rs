@@ -365,3 +365,26 @@ fn transfer_at_rest_is_the_ray_cast_truth_and_playback_stays_close_to_it() {
     let gif = quaver_bake::eval::transfer::transfer_gif(&scene, &truth, &triangles, &bytes, 0).unwrap();
     assert!(gif.starts_with(b"GIF89a") && gif.len() > 1000, "transfer.gif: {} bytes", gif.len());
 }
+
+#[test]
+fn a_hit_between_two_excitations_blends_their_responses() {
+    // A second excitation under the same (no) force: the tip struck sideways.
+    let side = "\n[[excitations]]\nname = \"side\"\nregion = { shape = \"box\", min = [0.3, -1.0, -1.0], max = [1.0, 1.0, 1.0] }\ndelta_velocity_m_s = [0.0, 0.8, 0.0]\nduration_s = 0.4\n";
+    let text = SCENE.replace("\n[sampling]", &format!("{side}\n[sampling]"));
+    let scene = Scene::parse(&text, Path::new("mix.toml")).unwrap();
+    let out = scratch("mix.qvp");
+    bake(&scene, &text, Path::new("."), &out, BakeOptions { shard: None, quiet: true }).unwrap();
+    let bytes = AlignedBytes::new(&std::fs::read(&out).unwrap());
+    let setup = scene.build(Path::new(".")).unwrap();
+    let study = quaver_bake::eval::mixes::mix_study(&scene, &setup, &bytes, 4).unwrap().expect("tip and side share a force");
+    println!("{}", study.markdown());
+    assert_eq!(study.pairs, [("tip".to_string(), "side".to_string())]);
+    // From rest, on this near-linear beam, the blend is close to superposition where
+    // the heavier side alone misses the lighter one's share of the impulse.
+    let single = study.rows.iter().find(|r| r.regime == Regime::Single).unwrap();
+    let [blend, heavier] = single.errors;
+    assert!(blend < 0.5 * heavier, "single hits from rest: blend {blend}, heavier alone {heavier}");
+    // A scene whose excitations all switch to different forces has nothing to mix.
+    let tiny = Scene::parse(SCENE, Path::new("tiny.toml")).unwrap();
+    assert!(quaver_bake::eval::mixes::mix_study(&tiny, &tiny.build(Path::new(".")).unwrap(), &bytes, 1).unwrap().is_none());
+}

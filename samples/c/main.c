@@ -71,6 +71,11 @@ int main(int argc, char **argv) {
         if (frame % 60 == 0 &&
             (s = qv_player_excite_scaled(player, (uint32_t)(frame / 60) % info.excitation_count, strengths[(frame / 60) % 3])) != QV_OK)
             return fail("qv_player_excite_scaled", s);
+        /* Half a second later a hit from in between the first two excitations (the demo's
+         * push and flick: a diagonal kick), where they switch to the same force; otherwise
+         * the player says QV_ERROR_OUT_OF_RANGE and nothing changes. */
+        if (frame % 60 == 30 && info.excitation_count > 1 && (s = qv_player_excite_mix(player, 0, 1, 0.5f)) != QV_OK && s != QV_ERROR_OUT_OF_RANGE)
+            return fail("qv_player_excite_mix", s);
         if ((s = qv_player_advance(player, 1.0f / 60.0f)) != QV_OK) return fail("qv_player_advance", s);
         if ((s = qv_player_positions(player, 0, info.vertex_count, xyz, n)) != QV_OK) return fail("qv_player_positions", s);
         int have_normals = info.has_normals && qv_player_normals(player, xyz, n, 0, info.vertex_count, normals, n) == QV_OK;

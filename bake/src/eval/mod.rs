@@ -12,6 +12,7 @@
 pub mod baselines;
 pub mod budget;
 pub mod lookup;
+pub mod mixes;
 pub mod normals;
 pub mod playback;
 pub mod preview;
@@ -108,6 +109,11 @@ pub fn run(scene: &Scene, scene_text: &str, base_dir: &Path, portrait_path: &Pat
             crate::error::write(&out.join("strength_curve.svg"), curve.svg())?;
         }
     }
+    if let Some(study) = mixes::mix_study(scene, &scene.build(base_dir)?, &bytes, options.scripts)? {
+        let table = study.markdown();
+        log(&format!("\nhits between two excitations (excite_mix), simulated with the mixed impulse:\n{table}"));
+        crate::error::write(&out.join("mixes.md"), table)?;
+    }
     let setup = scene.build(base_dir)?;
     let triangles: Vec<[u32; 3]> = setup.triangles.iter().map(|t| t.map(|v| v as u32)).collect();
     if let Some(study) = transfer::transfer_study(scene, &truth, &triangles, &bytes, 5)? {
@@ -132,9 +138,10 @@ pub fn run(scene: &Scene, scene_text: &str, base_dir: &Path, portrait_path: &Pat
         }
     }
     log(&format!(
-        "wrote {} (report.md, results.csv, split.md, error_over_time.svg, preview.svg, preview.gif{}{}{})",
+        "wrote {} (report.md, results.csv, split.md, error_over_time.svg, preview.svg, preview.gif{}{}{}{})",
         out.display(),
         if scene.has_strength_families() { ", strengths.md, strength_curve.svg" } else { "" },
+        if script::mixable_pairs(scene).is_empty() { "" } else { ", mixes.md" },
         if portrait.transfer().is_some() { ", transfer.md, transfer.svg, transfer.gif" } else { "" },
         if options.sweep { ", sweep.md, sweep.csv, error_vs_runtime.svg" } else { "" }
     ));

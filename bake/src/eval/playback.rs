@@ -16,7 +16,9 @@ pub fn play(portrait: Portrait<'_>, script: &Script, frame_dt_s: f32, each: impl
 }
 
 /// `play`, playing hits with a strength by `blend` (`None`: ignore the strength, as an
-/// engine without `excite_scaled` would, and play strength 1), and pushing the seconds
+/// engine without `excite_scaled` would, and play strength 1) and mixes with
+/// `excite_mix` under `Blend::Linear` (the heavier side alone under any other blend,
+/// the first excitation alone under `None`), and pushing the seconds
 /// of every excite call (its lookup) onto `hits`.
 pub fn play_timing_hits(
     portrait: Portrait<'_>,
@@ -31,14 +33,18 @@ pub fn play_timing_hits(
     let mut seconds = 0.0;
     for f in 0..script.frames {
         let t = Instant::now();
-        for (e, strength) in script.hits_with_strength_at(f) {
-            let hit = Instant::now();
-            match (strength, blend) {
-                (Some(s), Some(blend)) => player.excite_at(e, s, blend),
+        for hit in script.struck_at(f) {
+            let e = hit.excitation;
+            let started = Instant::now();
+            match (hit.mix, hit.strength, blend) {
+                (Some((other, w)), _, Some(Blend::Linear)) => player.excite_mix(e, other, w),
+                // Any other blend snaps a mix to its heavier side.
+                (Some((other, w)), _, Some(_)) => player.excite(if w > 0.5 { other } else { e }),
+                (None, Some(s), Some(blend)) => player.excite_at(e, s, blend),
                 _ => player.excite(e),
             }
             .map_err(|s| Error::player(format!("frame {f}: excite {e}"), s))?;
-            hits.push((e, hit.elapsed().as_secs_f64()));
+            hits.push((e, started.elapsed().as_secs_f64()));
         }
         player.advance(frame_dt_s).map_err(|s| Error::player(format!("frame {f}: advance"), s))?;
         seconds += t.elapsed().as_secs_f64();

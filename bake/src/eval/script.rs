@@ -35,24 +35,39 @@ pub struct Script {
     /// Per hit, the multiple of its excitation's designer Δv it strikes with
     /// (`excite_scaled`); empty = palette hits (`excite`, each entry's own strength).
     pub strengths: Vec<f32>,
+    /// Per hit, the excitation mixed into it and that one's weight w: the hit strikes
+    /// with (1 − w) Δv + w Δv_mixed (`excite_mix`); empty = no mixes.
+    pub mixes: Vec<(u32, f32)>,
     pub frames: usize,
+}
+
+/// One hit of a script: its excitation, strength and mix (see `Script`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Hit {
+    pub excitation: u32,
+    pub strength: Option<f32>,
+    pub mix: Option<(u32, f32)>,
 }
 
 impl Script {
     /// The excitations that fire at `frame`, in order (several may share a frame).
     pub fn hits_at(&self, frame: usize) -> impl Iterator<Item = u32> + '_ {
-        self.hits_with_strength_at(frame).map(|(e, _)| e)
+        self.struck_at(frame).map(|hit| hit.excitation)
     }
 
-    /// `hits_at` with each hit's strength (`None` for a palette hit).
-    pub fn hits_with_strength_at(&self, frame: usize) -> impl Iterator<Item = (u32, Option<f32>)> + '_ {
-        self.hits.iter().enumerate().filter(move |(_, &(at, _))| at == frame).map(|(i, &(_, e))| (e, self.strengths.get(i).copied()))
+    /// `hits_at` with each hit's strength and mix.
+    pub fn struck_at(&self, frame: usize) -> impl Iterator<Item = Hit> + '_ {
+        self.hits.iter().enumerate().filter(move |(_, &(at, _))| at == frame).map(|(i, &(_, excitation))| Hit {
+            excitation,
+            strength: self.strengths.get(i).copied(),
+            mix: self.mixes.get(i).copied(),
+        })
     }
 
     /// Every `period` frames the next excitation of the palette, over `frames` frames.
     pub fn periodic(excitations: u32, period: usize, frames: usize) -> Self {
         let hits = (0..frames).step_by(period.max(1)).enumerate().map(|(i, f)| (f, i as u32 % excitations.max(1))).collect();
-        Script { regime: Regime::Sparse, hits, strengths: Vec::new(), frames }
+        Script { regime: Regime::Sparse, hits, strengths: Vec::new(), mixes: Vec::new(), frames }
     }
 }
 
@@ -95,6 +110,44 @@ pub fn strength_scripts(scene: &Scene, frame_dt_s: f64, per_regime: usize, seed:
     out
 }
 
+/// Pairs (a, b), a < b, of declared excitations under the same force: what `excite_mix`
+/// can blend.
+pub fn mixable_pairs(scene: &Scene) -> Vec<(u32, u32)> {
+    let declared = scene.declared();
+    let mut pairs = Vec::new();
+    for (i, &a) in declared.iter().enumerate() {
+        for &b in &declared[i + 1..] {
+            if scene.force_index(a) == scene.force_index(b) {
+                pairs.push((a as u32, b as u32));
+            }
+        }
+    }
+    pairs
+}
+
+/// `per_regime` scripts of each regime whose every hit mixes a random pair of
+/// `mixable_pairs` (in random order) with a weight drawn uniformly in [0, 1]; empty when
+/// the scene has no such pair.
+pub fn mix_scripts(scene: &Scene, frame_dt_s: f64, per_regime: usize, seed: u64) -> Vec<Script> {
+    let pairs = mixable_pairs(scene);
+    if pairs.is_empty() {
+        return Vec::new();
+    }
+    let salt = 0x4D49_0000_0000_0001;
+    let mut rng = SplitMix(seed ^ salt);
+    let mut out = Vec::new();
+    for mut script in scripts(scene, frame_dt_s, per_regime, seed ^ salt) {
+        for hit in script.hits.iter_mut() {
+            let (a, b) = pairs[(rng.next_u64() % pairs.len() as u64) as usize];
+            let (a, b) = if rng.next_u64() % 2 == 0 { (a, b) } else { (b, a) };
+            hit.1 = a;
+            script.mixes.push((b, rng.unit() as f32));
+        }
+        out.push(script);
+    }
+    out
+}
+
 /// `per_regime` held-out scripts of each regime at frame step `frame_dt_s`, striking the
 /// scene's declared excitations.
 pub fn scripts(scene: &Scene, frame_dt_s: f64, per_regime: usize, seed: u64) -> Vec<Script> {
@@ -123,7 +176,7 @@ pub fn scripts(scene: &Scene, frame_dt_s: f64, per_regime: usize, seed: u64) -> 
                 hits.push((frame, e));
                 frame += frames_of(t_max * rng.range(gap_lo, gap_hi)).max(if regime == Regime::Dense { 0 } else { 1 });
             }
-            out.push(Script { regime, hits, strengths: Vec::new(), frames: frame + frames_of(2.0 * t_max) });
+            out.push(Script { regime, hits, strengths: Vec::new(), mixes: Vec::new(), frames: frame + frames_of(2.0 * t_max) });
         }
     }
     out

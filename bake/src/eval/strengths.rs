@@ -150,7 +150,8 @@ pub fn strength_curve<S: Simulator>(scene: &Scene, setup: &Setup<S>, portrait_by
     let (from, to) = (lo / 1.3, hi * 1.3);
     let strengths: Vec<f64> = (0..points).map(|i| from * (to / from).powf(i as f64 / (points - 1).max(1) as f64)).collect();
     let frames = 1 + (2.0 * scene.excitations[e].duration_s / frame_dt_s).round() as usize;
-    let scripts = strengths.iter().map(|&s| Script { regime: Regime::Single, hits: vec![(1, e as u32)], strengths: vec![s as f32], frames }).collect();
+    let scripts =
+        strengths.iter().map(|&s| Script { regime: Regime::Single, hits: vec![(1, e as u32)], strengths: vec![s as f32], mixes: Vec::new(), frames }).collect();
     let truth = prepare_scripts(scene, setup, frame_dt_s, scripts, Simulate::Parallel)?;
     let evaluations = MODES.iter().map(|&(blend, _)| score_with(&truth, portrait_bytes, blend)).collect::<Result<Vec<_>>>()?;
     let points = strengths.iter().enumerate().map(|(i, &s)| (s, [0, 1, 2, 3].map(|m| evaluations[m].results[i].relative_error))).collect();

@@ -77,13 +77,19 @@ fn simulate<S: Simulator>(
     let mut hit_states = Vec::new();
     let flat = |v: &mut dyn Iterator<Item = DVec3>| -> Vec<f32> { v.flat_map(|d| [d.x as f32, d.y as f32, d.z as f32]).collect() };
     for f in 0..script.frames {
-        for (e, strength) in f.checked_sub(delay).map(|at| script.hits_with_strength_at(at).collect::<Vec<_>>()).unwrap_or_default() {
+        for hit in f.checked_sub(delay).map(|at| script.struck_at(at).collect::<Vec<_>>()).unwrap_or_default() {
+            let e = hit.excitation;
             let u = flat(&mut s.positions().iter().zip(s.rest_positions()).map(|(x, r)| x - r));
             hit_states.push((e, u, flat(&mut s.velocities().iter().copied())));
             let excitation = &scene.excitations[e as usize];
-            let impulse = match strength {
-                None => excitation.impulse(s.rest_positions(), s.masses()),
-                Some(strength) => excitation.impulse_at(strength as f64, s.rest_positions(), s.masses()),
+            let impulse = match (hit.mix, hit.strength) {
+                (Some((other, w)), _) => {
+                    let (a, b) =
+                        (excitation.impulse(s.rest_positions(), s.masses()), scene.excitations[other as usize].impulse(s.rest_positions(), s.masses()));
+                    a.iter().zip(&b).map(|(a, b)| *a * (1.0 - w as f64) + *b * w as f64).collect()
+                }
+                (None, None) => excitation.impulse(s.rest_positions(), s.masses()),
+                (None, Some(strength)) => excitation.impulse_at(strength as f64, s.rest_positions(), s.masses()),
             };
             s.apply_impulse(&impulse).map_err(|e| Error::simulation(format!("hit {e_index}", e_index = e), e))?;
             s.set_force(setup.excitation_force[e as usize]).map_err(|e| Error::simulation("force", e))?;

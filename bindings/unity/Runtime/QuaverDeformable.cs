@@ -46,6 +46,16 @@ namespace Quaver
         /// <summary>Applies excitation index (0 ≤ index &lt; Palette.Count) at strength (see above).</summary>
         public bool Excite(int index, float strength = 1f) { return player != null && index >= 0 && player.ExciteScaled((uint)index, strength) == Status.Ok; }
 
+        /// <summary>A hit between the excitations called a and b (same force): the impulse
+        /// (1 - weight) x a's + weight x b's, e.g. a kick from between two baked directions; weight
+        /// clamps to [0, 1]. False if either is missing, they switch to different forces, or weight
+        /// is not finite.</summary>
+        public bool ExciteBetween(string a, string b, float weight)
+        {
+            uint ia, ib;
+            return player != null && portrait.FindExcitation(a, out ia) == Status.Ok && portrait.FindExcitation(b, out ib) == Status.Ok && player.ExciteMix(ia, ib, weight) == Status.Ok;
+        }
+
         /// <summary>Back to rest.</summary>
         public void ResetToRest() { if (player != null) player.Reset(); }
 

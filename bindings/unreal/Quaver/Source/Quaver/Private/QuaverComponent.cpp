@@ -85,6 +85,14 @@ bool UQuaverComponent::ExciteIndex(int32 Index, float Strength)
     return bReady && Index >= 0 && Player.excite_scaled(uint32(Index), Strength) == QV_OK;
 }
 
+bool UQuaverComponent::ExciteBetween(const FString& A, const FString& B, float Weight)
+{
+    if (!bReady) return false;
+    auto IndexA = Portrait.find_excitation(TCHAR_TO_UTF8(*A));
+    auto IndexB = Portrait.find_excitation(TCHAR_TO_UTF8(*B));
+    return IndexA && IndexB && Player.excite_mix(*IndexA, *IndexB, Weight) == QV_OK;
+}
+
 void UQuaverComponent::TickComponent(float DeltaTime, ELevelTick TickType, FActorComponentTickFunction* ThisTickFunction)
 {
     Super::TickComponent(DeltaTime, TickType, ThisTickFunction);

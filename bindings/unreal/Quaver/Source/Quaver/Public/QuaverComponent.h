@@ -41,6 +41,11 @@ public:
     UFUNCTION(BlueprintCallable, Category = "Quaver")
     bool ExciteIndex(int32 Index, float Strength = 1.0f);
 
+    /// A hit between excitations A and B (same force): the impulse (1 - Weight) x A's +
+    /// Weight x B's, e.g. a kick from between two baked directions; Weight clamps to [0, 1].
+    UFUNCTION(BlueprintCallable, Category = "Quaver")
+    bool ExciteBetween(const FString& A, const FString& B, float Weight);
+
 protected:
     virtual void BeginPlay() override;
     virtual void TickComponent(float DeltaTime, ELevelTick TickType, FActorComponentTickFunction* ThisTickFunction) override;

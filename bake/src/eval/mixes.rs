@@ -1,0 +1,113 @@
+//! What `excite_mix` buys: held-out scripts whose every hit strikes between two
+//! excitations of one force, (1 − w) Δv_a + w Δv_b with w uniform in [0, 1] (a kick from
+//! in between two baked directions, or places), simulated with the mixed impulse and
+//! played two ways — the blend of the two responses (`excite_mix`) and the heavier
+//! excitation alone (what an engine without mixes plays) — next to the one-frame-late
+//! yardstick.
+
+use quaver::{Blend, Portrait};
+
+use super::playback::play_timing_hits;
+use super::score::{percentile, score_with};
+use super::script::{mix_scripts, mixable_pairs, Regime};
+use super::truth::{prepare_scripts, Simulate};
+use crate::error::{Error, Result};
+use crate::scene::{Scene, Setup};
+use crate::sim::Simulator;
+
+/// The ways of playing a mixed hit, in table order.
+const MODES: [(Blend, &str); 2] = [(Blend::Linear, "blend (excite_mix)"), (Blend::Nearest, "heavier alone")];
+
+/// One regime's row: mean relative error of each mode, and the yardstick.
+#[derive(Clone, Debug)]
+pub struct MixRow {
+    pub regime: Regime,
+    pub scripts: usize,
+    pub hits: usize,
+    pub errors: [f64; 2],
+    pub yardstick: f64,
+}
+
+/// The study: its rows, the pairs it mixed, and per mode the excite call's p50 (ns).
+pub struct MixStudy {
+    pub rows: Vec<MixRow>,
+    pub pairs: Vec<(String, String)>,
+    pub excite_ns: [f64; 2],
+}
+
+/// Runs the study with `per_regime` scripts per regime; `None` when no two declared
+/// excitations share a force.
+pub fn mix_study<S: Simulator>(scene: &Scene, setup: &Setup<S>, portrait_bytes: &[u8], per_regime: usize) -> Result<Option<MixStudy>> {
+    let portrait = Portrait::open(portrait_bytes).map_err(|s| Error::player("portrait", s))?;
+    let frame_dt_s = portrait.meta().sample_dt_s as f64;
+    let scripts = mix_scripts(scene, frame_dt_s, per_regime, scene.sampling.seed);
+    if scripts.is_empty() {
+        return Ok(None);
+    }
+    let truth = prepare_scripts(scene, setup, frame_dt_s, scripts, Simulate::Parallel)?;
+    let evaluations = MODES.iter().map(|&(blend, _)| score_with(&truth, portrait_bytes, Some(blend))).collect::<Result<Vec<_>>>()?;
+    let mut excite_ns = [0.0; 2];
+    for (m, &(blend, _)) in MODES.iter().enumerate() {
+        let mut hits = Vec::new();
+        for script in &truth.scripts {
+            play_timing_hits(portrait, script, frame_dt_s as f32, Some(blend), &mut hits, |_, _| Ok(()))?;
+        }
+        excite_ns[m] = 1e9 * percentile(&mut hits.iter().map(|h| h.1).collect::<Vec<_>>(), 0.5);
+    }
+    let mut rows = Vec::new();
+    for regime in Regime::ALL {
+        let of_regime: Vec<usize> = (0..truth.scripts.len()).filter(|&i| truth.scripts[i].regime == regime).collect();
+        if of_regime.is_empty() {
+            continue;
+        }
+        let mean = |value: &dyn Fn(usize) -> f64| of_regime.iter().map(|&i| value(i)).sum::<f64>() / of_regime.len() as f64;
+        rows.push(MixRow {
+            regime,
+            scripts: of_regime.len(),
+            hits: of_regime.iter().map(|&i| truth.scripts[i].hits.len()).sum(),
+            errors: [0, 1].map(|m| mean(&|i| evaluations[m].results[i].relative_error)),
+            yardstick: mean(&|i| truth.yardstick[i]),
+        });
+    }
+    let name = |e: u32| scene.excitations[e as usize].name.clone();
+    let pairs = mixable_pairs(scene).into_iter().map(|(a, b)| (name(a), name(b))).collect();
+    Ok(Some(MixStudy { rows, pairs, excite_ns }))
+}
+
+impl MixStudy {
+    /// Mean over the regimes of blend error over heavier-alone error.
+    pub fn blend_over_snap(&self) -> f64 {
+        let mean = |m: usize| self.rows.iter().map(|r| r.errors[m]).sum::<f64>() / self.rows.len().max(1) as f64;
+        mean(0) / mean(1)
+    }
+
+    /// The study as Markdown: the pairs, the table, the excite cost of each mode.
+    pub fn markdown(&self) -> String {
+        let pairs: Vec<String> = self.pairs.iter().map(|(a, b)| format!("{a} / {b}")).collect();
+        let mut s = format!(
+            "Mixed pairs: {}.\n\n| regime | scripts | hits | {} | {} | yardstick | blend / heavier |\n| --- | --- | --- | --- | --- | --- | --- |\n",
+            pairs.join(", "),
+            MODES[0].1,
+            MODES[1].1
+        );
+        for r in &self.rows {
+            s += &format!(
+                "| {} | {} | {} | {:.1}% | {:.1}% | {:.1}% | {:.2}x |\n",
+                r.regime.name(),
+                r.scripts,
+                r.hits,
+                100.0 * r.errors[0],
+                100.0 * r.errors[1],
+                100.0 * r.yardstick,
+                r.errors[0] / r.errors[1]
+            );
+        }
+        s += &format!(
+            "\nMean over the regimes: blend / heavier alone = {:.2}x. Excite call p50: blend {:.0} ns, heavier alone (`qv_player_excite`) {:.0} ns.\n",
+            self.blend_over_snap(),
+            self.excite_ns[0],
+            self.excite_ns[1]
+        );
+        s
+    }
+}
