@@ -35,7 +35,7 @@ fn portrait_with(irfs: usize, r: usize, vertices: usize, options: PackOptions) -
         lambda_per_s: 8.0,
         rest_tolerance: 1e-3,
         forces: vec![ForceData { rest_q: vec![0.0; r], transport: Vec::new() }],
-        excitations: vec![ExcitationData { name: "hit".into(), force: 0, duration_s: 0.05, strength: None }],
+        excitations: vec![ExcitationData { name: "hit".into(), force: 0, duration_s: 0.05, strength: None, mix: None }],
         irfs: list,
         triangles: grid_triangles(vertices),
         transfer: None,

@@ -36,7 +36,7 @@ fn data(r: usize, vertices: usize) -> PortraitData {
         lambda_per_s: 8.0,
         rest_tolerance: 1e-3,
         forces: vec![ForceData { rest_q: vec![0.0; r], transport: Vec::new() }],
-        excitations: vec![ExcitationData { name: "hit".into(), force: 0, duration_s: 0.05, strength: None }],
+        excitations: vec![ExcitationData { name: "hit".into(), force: 0, duration_s: 0.05, strength: None, mix: None }],
         irfs: vec![irf(Entry::Excitation(0)), irf(Entry::Continuation(0))],
         triangles: Vec::new(),
         transfer: None,

@@ -5,6 +5,7 @@
 use crate::lookup;
 use crate::reconstruct::reconstruct;
 use crate::sections::bounds::Reference;
+use crate::sections::mixes::MixBracket;
 use crate::sections::transport::{exp2, slowest_rate};
 use crate::sections::Portrait;
 use crate::status::{QvResult, Status};
@@ -213,11 +214,13 @@ impl<'p, 'b> Player<'p, 'b> {
     }
 
     /// Applies the impulse (1 − w) Δv_a + w Δv_b, between excitations `a` and `b` of the
-    /// same force (two directions of a kick, two places of a hit): the blend of each
-    /// one's IRF nearest the current state, weighted by `weight`, as `excite_scaled`
-    /// blends two strengths. `weight` clamps to [0, 1] (0 plays `excite(a)`, 1
-    /// `excite(b)`). NaN or infinite: `NOT_FINITE`; a bad index, or `a` and `b` under
-    /// different forces: `OUT_OF_RANGE`; either way unchanged.
+    /// same force (two directions of a kick, two places of a hit): the blend of the
+    /// responses at the two neighbouring weights the pair was baked at (`MIXW`; a and b
+    /// themselves are weights 0 and 1), each the IRF nearest the current state, weighted
+    /// linearly in w, as `excite_scaled` blends two strengths. `weight` clamps to [0, 1]
+    /// (0 plays `excite(a)`, 1 `excite(b)`, a baked weight that level). NaN or infinite:
+    /// `NOT_FINITE`; a bad index, or `a` and `b` under different forces: `OUT_OF_RANGE`;
+    /// either way unchanged.
     pub fn excite_mix(&mut self, a: u32, b: u32, weight: f32) -> QvResult<()> {
         if !weight.is_finite() {
             return Err(Status::QV_ERROR_NOT_FINITE);
@@ -227,9 +230,10 @@ impl<'p, 'b> Player<'p, 'b> {
         if ea.force != eb.force {
             return Err(range);
         }
+        let bracket = if a == b { MixBracket { below: a, above: a, weight: 0.0 } } else { self.portrait.mix_bracket(a, b, weight.clamp(0.0, 1.0)) };
         // The heavier side plays as the IRF proper, as for strengths.
-        let w = weight.clamp(0.0, 1.0);
-        let (heavy, light, w) = if w > 0.5 { (b, a, 1.0 - w) } else { (a, b, w) };
+        let (heavy, light, w) =
+            if bracket.weight > 0.5 { (bracket.above, bracket.below, 1.0 - bracket.weight) } else { (bracket.below, bracket.above, bracket.weight) };
         if w == 0.0 || heavy == light {
             self.enter_nearest(heavy, ea.force)?;
         } else {

@@ -24,8 +24,18 @@ fn committed_fuzz_corpus_replays_cleanly() {
 fn seeds_are_valid_portraits_that_play() {
     use quaver_bake::pack::{self, PackOptions, OPTIONAL};
     use quaver_bake::synthetic::{synthetic, SyntheticSpec};
-    // Excitation 0 also at strength 0.5 (a `STRN` family), so the `strengths` seed has one.
-    let spec = SyntheticSpec { vertices: 6, reduced_dim: 2, excitations: 2, irfs_per_excitation: 2, samples: 4, strengths: &[0.5], ..Default::default() };
+    // Excitation 0 also at strength 0.5 (a `STRN` family) and mixed with excitation 2 at
+    // weight 0.5 (a `MIXW` level), so the `strengths` and `mixes` seeds have one.
+    let spec = SyntheticSpec {
+        vertices: 6,
+        reduced_dim: 2,
+        excitations: 3,
+        irfs_per_excitation: 2,
+        samples: 4,
+        strengths: &[0.5],
+        mixes: &[0.5],
+        ..Default::default()
+    };
     let (data, _) = synthetic(&spec);
     let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/fuzz/corpus/portrait_open");
     let mut variants = vec![("none".to_string(), PackOptions::none()), ("all".to_string(), PackOptions::all())];
@@ -35,7 +45,7 @@ fn seeds_are_valid_portraits_that_play() {
     for encoding in [quaver::Encoding::F32, quaver::Encoding::F16, quaver::Encoding::Fixed16] {
         for (label, options) in &variants {
             let portrait = pack::write(&data, &options.clone().with_encoding(encoding)).unwrap();
-            let script = [0u8, 0, 1, 40, 3, 2, 0, 1, 1, 200, 2, 3, 4, 0, 10, 48, 1, 30, 10, 1, 1, 255, 5, 0];
+            let script = [0u8, 0, 1, 40, 3, 2, 0, 1, 1, 200, 2, 3, 4, 0, 10, 48, 1, 30, 10, 1, 1, 255, 12, 66, 1, 20, 12, 7, 5, 0];
             let mut case = vec![1u8, script.len() as u8];
             case.extend_from_slice(&script);
             case.extend_from_slice(&portrait);

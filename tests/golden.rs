@@ -4,7 +4,7 @@
 //! data. A format change adds a new golden (and a line below); it never re-blesses one.
 
 use quaver::format::header;
-use quaver::sections::{self, bounds, lookup_index, names, normal_basis, strengths, transfer, transport, triangles, velocities};
+use quaver::sections::{self, bounds, lookup_index, mixes, names, normal_basis, strengths, transfer, transport, triangles, velocities};
 use quaver::Portrait;
 use quaver_bake::aligned::AlignedBytes;
 use quaver_bake::pack::{self, PackOptions};
@@ -12,7 +12,7 @@ use quaver_bake::synthetic::{synthetic, SyntheticSpec};
 
 /// Every golden file: (name, length, CRC-32C of all its bytes). A golden whose bytes
 /// change fails here; a file in tests/golden/ missing from this list fails too.
-const GOLDENS: [(&str, usize, u32); 9] = [
+const GOLDENS: [(&str, usize, u32); 10] = [
     ("v1.0.qvp", 46416, 0xebbe_9028),
     ("v1.1.qvp", 52784, 0x0474_c943),
     // Written when NBAS was added under minor 1, before sections carried their own
@@ -24,6 +24,7 @@ const GOLDENS: [(&str, usize, u32); 9] = [
     ("v1.5.qvp", 61920, 0xc184_3357),
     ("v1.6.qvp", 121712, 0xdc9e_02e5),
     ("v1.7.qvp", 122432, 0x4b1c_635d),
+    ("v1.8.qvp", 184000, 0x1c77_cfa7),
 ];
 
 const DIR: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/golden");
@@ -40,6 +41,22 @@ fn small_portrait_with(options: &PackOptions, strengths: &'static [f64]) -> Vec<
 
 /// The extra strengths of the goldens from v1.6.
 const STRENGTHS: &[f64] = &[0.5, 2.0];
+
+/// The data of the goldens from v1.8: three excitations, excitation 0 also at the
+/// strengths of v1.6 (entries 3 and 4) and mixed with excitation 2 at weight 0.5 (entry 5).
+fn mixed_portrait(options: &PackOptions) -> Vec<u8> {
+    let spec = SyntheticSpec {
+        vertices: 12,
+        reduced_dim: 3,
+        excitations: 3,
+        irfs_per_excitation: 3,
+        samples: 6,
+        strengths: STRENGTHS,
+        mixes: &[0.5],
+        ..Default::default()
+    };
+    pack::write(&synthetic(&spec).0, options).expect("pack")
+}
 
 fn read(name: &str) -> Vec<u8> {
     std::fs::read(format!("{DIR}/{name}")).unwrap_or_else(|e| panic!("tests/golden/{name}: {e}"))
@@ -69,7 +86,8 @@ fn goldens_open_with_their_contents() {
     let v1_5: &[u32] = &[velocities::TAG, names::TAG, triangles::TAG, normal_basis::TAG, bounds::TAG, lookup_index::TAG, transport::TAG];
     let v1_6 = [v1_5, &[strengths::TAG]].concat();
     let v1_7 = [&v1_6[..], &[transfer::TAG]].concat();
-    let expected: [(&str, u16, &[u32], u32); 9] = [
+    let v1_8 = [&v1_7[..], &[mixes::TAG]].concat();
+    let expected: [(&str, u16, &[u32], u32); 10] = [
         ("v1.0.qvp", 0, &[velocities::TAG, names::TAG], 246),
         ("v1.1.qvp", 1, &[velocities::TAG, names::TAG, triangles::TAG, bounds::TAG], 246),
         ("v1.1-nbas.qvp", 1, &[velocities::TAG, names::TAG, triangles::TAG, normal_basis::TAG, bounds::TAG], 246),
@@ -79,6 +97,7 @@ fn goldens_open_with_their_contents() {
         ("v1.5.qvp", 5, v1_5, 246),
         ("v1.6.qvp", 6, &v1_6, 489),
         ("v1.7.qvp", 7, &v1_7, 489),
+        ("v1.8.qvp", 8, &v1_8, 735),
     ];
     for (name, want_minor, optional, irfs) in expected {
         let bytes = AlignedBytes::new(&read(name));
@@ -90,7 +109,11 @@ fn goldens_open_with_their_contents() {
             assert_eq!(p.section(info.tag).is_some(), optional.contains(&info.tag), "{name}: section {:?}", info.name());
         }
         if optional.contains(&strengths::TAG) {
-            assert_eq!((p.strength_range(0), p.find_excitation(b"poke0@2")), (Some((0.5, 2.0)), Ok(3)), "{name}");
+            let level = if optional.contains(&mixes::TAG) { 4 } else { 3 };
+            assert_eq!((p.strength_range(0), p.find_excitation(b"poke0@2")), (Some((0.5, 2.0)), Ok(level)), "{name}");
+        }
+        if optional.contains(&mixes::TAG) {
+            assert_eq!((p.mix_of(5), p.find_excitation(b"poke0+tap0@0.5")), (Some((0, 2, 0.5)), Ok(5)), "{name}");
         }
         if optional.contains(&transfer::TAG) {
             let t = p.transfer().expect("XFER");
@@ -116,9 +139,14 @@ fn the_writer_reproduces_the_newest_goldens() {
         ("v1.4.qvp", v1_3.clone().with_basis(pack::BasisLayout::Blocked)),
         ("v1.5.qvp", v1_3.clone().with_basis(pack::BasisLayout::Blocked).with(transport::TAG)),
         ("v1.6.qvp", v1_3.clone().with_basis(pack::BasisLayout::Blocked).with(transport::TAG).with(strengths::TAG)),
-        ("v1.7.qvp", v1_3.with_basis(pack::BasisLayout::Blocked).with(transport::TAG).with(strengths::TAG).with(transfer::TAG)),
+        ("v1.7.qvp", v1_3.clone().with_basis(pack::BasisLayout::Blocked).with(transport::TAG).with(strengths::TAG).with(transfer::TAG)),
+        ("v1.8.qvp", v1_3.with_basis(pack::BasisLayout::Blocked).with(transport::TAG).with(strengths::TAG).with(transfer::TAG).with(mixes::TAG)),
     ] {
-        let fresh = if name == "v1.6.qvp" || name == "v1.7.qvp" { small_portrait_with(&options, STRENGTHS) } else { small_portrait(&options) };
+        let fresh = match name {
+            "v1.6.qvp" | "v1.7.qvp" => small_portrait_with(&options, STRENGTHS),
+            "v1.8.qvp" => mixed_portrait(&options),
+            _ => small_portrait(&options),
+        };
         if std::env::var_os("QUAVER_BLESS_NEW").is_some() && !std::path::Path::new(&format!("{DIR}/{name}")).exists() {
             std::fs::write(format!("{DIR}/{name}"), &fresh).unwrap();
         }

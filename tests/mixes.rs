@@ -109,3 +109,63 @@ fn bad_mixes_are_errors_that_change_nothing() {
     }
     assert!(p.is_at_rest());
 }
+
+/// `portrait` with hits between A and B also baked at these weights (entries 3, 4, 5).
+fn with_levels() -> (AlignedBytes, SyntheticSystem, SyntheticSpec) {
+    let spec = SyntheticSpec { mixes: &[0.25, 0.5, 0.75], ..Default::default() };
+    let (data, system) = synthetic(&spec);
+    (AlignedBytes::new(&pack::write(&data, &PackOptions::default().with(quaver::sections::mixes::TAG)).unwrap()), system, spec)
+}
+
+#[test]
+fn baked_weights_play_their_level_and_between_them_the_blend_is_linear() {
+    let (bytes, system, spec) = with_levels();
+    let portrait = Portrait::open(&bytes).unwrap();
+    assert_eq!(portrait.mix_of(4), Some((A, B, 0.5)));
+    assert_eq!(portrait.mix_of(A), None);
+    let n = spec.samples + 20;
+    let dt = spec.sample_dt_s;
+    let entry = |e: u32| play(&bytes, n, dt, |p| p.excite(e));
+    let mix = |a: u32, b: u32, w: f32| play(&bytes, n, dt, |p| p.excite_mix(a, b, w));
+    assert_eq!(mix(A, B, 0.5), entry(4), "a baked weight plays its level");
+    assert_eq!(mix(B, A, 0.75), entry(3), "from the other side, 1 − w");
+    assert_eq!(mix(A, B, 0.0), entry(A));
+    assert_eq!(mix(A, B, 1.0), entry(B));
+    // Between the levels (and between an end and a level) still the linear response.
+    for w in [0.1, 0.4, 0.9] {
+        let played = play(&bytes, spec.samples - 1, dt, |p| p.excite_mix(A, B, w as f32));
+        let (error, amplitude) = error_against_truth(&system, &spec, w, &played);
+        assert!(error < 1e-5 * amplitude.max(1.0), "w = {w}: error {error} of {amplitude}");
+        let bracket = portrait.mix_bracket(A, B, w as f32);
+        let expect = [(A, 3), (3, 4), (5, B)][[0.1, 0.4, 0.9].iter().position(|&x| x == w).unwrap()];
+        assert_eq!((bracket.below, bracket.above), expect, "w = {w}");
+    }
+}
+
+#[test]
+fn malformed_mix_levels_are_refused_on_open() {
+    let spec = SyntheticSpec { mixes: &[0.25, 0.5], ..Default::default() };
+    let (data, _) = synthetic(&spec);
+    let options = PackOptions::default().with(quaver::sections::mixes::TAG);
+    let good = pack::write(&data, &options).unwrap();
+    assert!(Portrait::open(&AlignedBytes::new(&good)).is_ok());
+    let offset = quaver_bake::pack::section_table(&good).iter().find(|s| s.0 == "MIXW").map(|s| s.2 as usize).expect("MIXW written");
+    let words = |bytes: &mut Vec<u8>, at: usize, value: u32| bytes[offset + 4 * at..offset + 4 * at + 4].copy_from_slice(&value.to_le_bytes());
+    // Entry 3 is (0, 2, 0.25): break it in each way validation names.
+    for (at, value, why) in [
+        (10, 1, "b under another force"),
+        (9, 2, "a == b"),
+        (10, 99, "b out of range"),
+        (10, 4, "b is a level itself"),
+        (11, 0.0f32.to_bits(), "weight 0"),
+        (11, 1.0f32.to_bits(), "weight 1"),
+        (11, f32::NAN.to_bits(), "weight NaN"),
+        (11, 0.5f32.to_bits(), "twin of entry 4"),
+        (2, 1, "a plain entry with a weight"),
+    ] {
+        let mut bad = good.clone();
+        words(&mut bad, at, value);
+        pack::seal(&mut bad);
+        assert!(Portrait::open(&AlignedBytes::new(&bad)).is_err(), "{why}");
+    }
+}

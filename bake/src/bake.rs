@@ -555,6 +555,7 @@ fn tabulate<S: Simulator>(
                 force: scene.force_index(i) as u32,
                 duration_s: e.duration_s as f32,
                 strength: scene.has_strength_families().then_some((e.family as u32, e.scale as f32)),
+                mix: e.mix.as_ref().map(|m| (m.a as u32, m.b as u32, m.weight as f32)),
             })
             .collect(),
         irfs: projected,

@@ -52,7 +52,8 @@ pub fn describe(portrait: &Portrait<'_>) -> String {
             (true, true) => format!("  strength {strength} of [{lo}, {hi}]"),
             (false, true) => format!("  strength {strength} of excitation {family}"),
         };
-        let _ = writeln!(out, "  {x:>3} {name:<20} force {}  IRFs {}{strength}", ex.force, ex.irf_count);
+        let mix = portrait.mix_of(x).map_or(String::new(), |(a, b, w)| format!("  mix {w} of {b} into {a}"));
+        let _ = writeln!(out, "  {x:>3} {name:<20} force {}  IRFs {}{strength}{mix}", ex.force, ex.irf_count);
     }
     for k in 0..m.force_count {
         let (_, count) = portrait.continuations(k).expect("validated");

@@ -161,6 +161,18 @@ pub struct ExcitationSpec {
     /// range).
     #[serde(default)]
     pub strength_levels: Option<usize>,
+    /// Another declared excitation of the same force the game may hit in between with
+    /// (`qv_player_excite_mix`): the hits (1 − w) Δv + w Δv_other are baked as extra
+    /// palette entries at `mix_levels` weights w spread evenly over (0, 1).
+    #[serde(default)]
+    pub mix_with: Option<String>,
+    /// How many weights to bake between this one and `mix_with` (default 3: 0.25, 0.5,
+    /// 0.75).
+    #[serde(default)]
+    pub mix_levels: Option<usize>,
+    /// Filled by `Scene::parse` for a mix level: what it mixes.
+    #[serde(skip)]
+    pub mix: Option<MixLevel>,
     /// Filled by `Scene::parse`: the palette entry that heads this one's strength family
     /// (itself for a declared excitation) and the strength it is baked with.
     #[serde(skip)]
@@ -168,6 +180,20 @@ pub struct ExcitationSpec {
     #[serde(skip, default = "one")]
     pub scale: f64,
 }
+
+/// A palette entry between two declared excitations a (this entry's own region and Δv)
+/// and b: it strikes with (1 − weight) Δv_a + weight Δv_b.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MixLevel {
+    pub a: usize,
+    pub b: usize,
+    pub weight: f64,
+    /// b's region and Δv.
+    pub other: Box<(RegionSpec, [f64; 3])>,
+}
+
+/// Weights baked when `mix_with` gives no `mix_levels`.
+pub const DEFAULT_MIX_LEVELS: usize = 3;
 
 /// Strengths baked when a range gives no `strength_levels`.
 pub const DEFAULT_STRENGTH_LEVELS: usize = 4;
@@ -387,7 +413,11 @@ impl ExcitationSpec {
     pub fn impulse_at(&self, strength: f64, rest_positions: &[DVec3], masses: &[f64]) -> Vec<DVec3> {
         let region = self.region.region();
         let dv = v3(self.delta_velocity_m_s) * strength;
-        rest_positions.iter().zip(masses).map(|(p, &m)| if region.contains(p) { dv * m } else { DVec3::ZERO }).collect()
+        let own = rest_positions.iter().zip(masses).map(|(p, &m)| if region.contains(p) { dv * m } else { DVec3::ZERO });
+        let Some(mix) = &self.mix else { return own.collect() };
+        let (other, other_dv) = (mix.other.0.region(), v3(mix.other.1) * strength);
+        let w = mix.weight;
+        own.zip(rest_positions.iter().zip(masses)).map(|(a, (p, &m))| (1.0 - w) * a + w * if other.contains(p) { other_dv * m } else { DVec3::ZERO }).collect()
     }
 }
 
@@ -408,6 +438,7 @@ impl Scene {
         let mut scene: Scene = toml::from_str(text).map_err(|e| invalid(e.to_string()))?;
         scene.check().map_err(invalid)?;
         scene.expand_strengths().map_err(invalid)?;
+        scene.expand_mixes().map_err(invalid)?;
         Ok(scene)
     }
 
@@ -474,18 +505,79 @@ impl Scene {
         Ok(())
     }
 
+    /// Appends, after the strength levels, a palette entry per mix level of each
+    /// declared excitation with a `mix_with`.
+    fn expand_mixes(&mut self) -> Result<(), String> {
+        for a in self.declared() {
+            let spec = self.excitations[a].clone();
+            let Some(with) = &spec.mix_with else {
+                if spec.mix_levels.is_some() {
+                    return Err(format!("excitation '{}': mix_levels needs a mix_with = \"<excitation>\"", spec.name));
+                }
+                continue;
+            };
+            let b = self.declared().into_iter().find(|&b| &self.excitations[b].name == with);
+            let Some(b) = b.filter(|&b| b != a) else {
+                return Err(format!("excitation '{}': mix_with = \"{with}\" names no other declared excitation", spec.name));
+            };
+            if self.force_index(a) != self.force_index(b) {
+                return Err(format!("excitation '{}': mix_with = \"{with}\" switches to another force; a mix needs one force", spec.name));
+            }
+            let n = spec.mix_levels.unwrap_or(DEFAULT_MIX_LEVELS);
+            if !(1..=16).contains(&n) {
+                return Err(format!("excitation '{}': mix_levels = {n} must be 1 to 16", spec.name));
+            }
+            let other = self.excitations[b].clone();
+            let (other_region, duration_s) = ((other.region.clone(), other.delta_velocity_m_s), spec.duration_s.max(other.duration_s));
+            for k in 1..=n {
+                let weight = k as f64 / (n + 1) as f64;
+                let name = format!("{}+{}@{}", spec.name, other.name, format_strength(weight));
+                if self.excitations.iter().any(|o| o.name == name) {
+                    return Err(format!("excitation '{}': the name '{name}' of its mix level {weight} is already used", spec.name));
+                }
+                let mix = Some(MixLevel { a, b, weight, other: Box::new(other_region.clone()) });
+                let family = self.excitations.len();
+                self.excitations.push(ExcitationSpec {
+                    name,
+                    duration_s,
+                    strength: None,
+                    strength_levels: None,
+                    mix_with: None,
+                    mix_levels: None,
+                    mix,
+                    family,
+                    scale: 1.0,
+                    ..spec.clone()
+                });
+            }
+        }
+        let levels = self.excitations.iter().any(|e| e.mix.is_some());
+        if levels && self.excitations.len() > quaver::sections::mixes::MAX_ENTRIES as usize {
+            return Err(format!(
+                "{} palette entries with their mix levels; a portrait holds at most {}",
+                self.excitations.len(),
+                quaver::sections::mixes::MAX_ENTRIES
+            ));
+        }
+        Ok(())
+    }
+
     /// The declared excitations (each heads its strength family), in palette order.
     pub fn declared(&self) -> Vec<usize> {
-        (0..self.excitations.len()).filter(|&i| self.excitations[i].family == i).collect()
+        (0..self.excitations.len()).filter(|&i| self.excitations[i].family == i && self.excitations[i].mix.is_none()).collect()
     }
 
     /// A palette entry for a random hit: declared excitation `draw` modulo their count,
-    /// then, for one baked at several strengths, its level `level_draw()` modulo their
-    /// count (drawn only then, so a scene without ranges draws as it always has).
+    /// then, for one baked at several strengths or heading mix levels, one of those
+    /// entries (itself included) `level_draw()` modulo their count (drawn only then, so
+    /// a scene without ranges or mixes draws as it always has).
     pub fn draw_entry(&self, draw: u64, level_draw: impl FnOnce() -> u64) -> usize {
         let declared = self.declared();
         let head = declared[(draw % declared.len() as u64) as usize];
-        let levels: Vec<usize> = (0..self.excitations.len()).filter(|&i| self.excitations[i].family == head).collect();
+        // Its strength levels and the mix levels it heads.
+        let levels: Vec<usize> = (0..self.excitations.len())
+            .filter(|&i| self.excitations[i].family == head || self.excitations[i].mix.as_ref().is_some_and(|m| m.a == head))
+            .collect();
         if levels.len() == 1 {
             head
         } else {

@@ -19,11 +19,14 @@ pub struct SyntheticSpec {
     /// Extra strengths excitation 0 is baked at (a `STRN` family appended after the
     /// others, each with excitation 0's kick scaled); empty = none.
     pub strengths: &'static [f64],
+    /// Weights w at which hits between excitations 0 and 2 (both under force 0) are
+    /// baked, (1 − w) kick₀ + w kick₂ (`MIXW` levels appended after the strengths').
+    pub mixes: &'static [f64],
 }
 
 impl Default for SyntheticSpec {
     fn default() -> Self {
-        Self { vertices: 40, reduced_dim: 6, excitations: 3, irfs_per_excitation: 8, samples: 31, sample_dt_s: 1.0 / 60.0, seed: 1, strengths: &[] }
+        Self { vertices: 40, reduced_dim: 6, excitations: 3, irfs_per_excitation: 8, samples: 31, sample_dt_s: 1.0 / 60.0, seed: 1, strengths: &[], mixes: &[] }
     }
 }
 
@@ -122,6 +125,11 @@ pub fn synthetic(spec: &SyntheticSpec) -> (PortraitData, SyntheticSystem) {
         kicks.push(kicks[0].iter().map(|k| k * s).collect());
         excitation_force.push(excitation_force[0]);
     }
+    assert!(spec.mixes.is_empty() || spec.excitations >= 3, "mix levels mix excitations 0 and 2");
+    for &w in spec.mixes {
+        kicks.push(kicks[0].iter().zip(&kicks[2]).map(|(a, b)| (1.0 - w) * a + w * b).collect());
+        excitation_force.push(excitation_force[0]);
+    }
     let entries = kicks.len();
     let system = SyntheticSystem { oscillators, kicks, excitation_force, rest };
 
@@ -187,15 +195,17 @@ pub fn synthetic(spec: &SyntheticSpec) -> (PortraitData, SyntheticSystem) {
             .map(|e| ExcitationData {
                 name: match e.checked_sub(spec.excitations) {
                     None => format!("{}{}", names[e % names.len()], e / names.len()),
-                    Some(level) => format!("{}0@{}", names[0], spec.strengths[level]),
+                    Some(level) if level < spec.strengths.len() => format!("{}0@{}", names[0], spec.strengths[level]),
+                    Some(level) => format!("{}0+{}0@{}", names[0], names[2], spec.mixes[level - spec.strengths.len()]),
                 },
                 force: system.excitation_force[e],
                 duration_s: duration as f32,
                 strength: match e.checked_sub(spec.excitations) {
                     _ if spec.strengths.is_empty() => None,
-                    None => Some((e as u32, 1.0)),
-                    Some(level) => Some((0, spec.strengths[level] as f32)),
+                    Some(level) if level < spec.strengths.len() => Some((0, spec.strengths[level] as f32)),
+                    _ => Some((e as u32, 1.0)),
                 },
+                mix: e.checked_sub(spec.excitations + spec.strengths.len()).map(|level| (0, 2, spec.mixes[level] as f32)),
             })
             .collect(),
         irfs,
@@ -282,7 +292,9 @@ pub fn walk_library(spec: &WalkLibrarySpec) -> (PortraitData, SyntheticSystem) {
         lambda_per_s: 8.0,
         rest_tolerance: 1e-3,
         forces: vec![ForceData { rest_q: vec![0.0; r], transport: Vec::new() }],
-        excitations: (0..spec.excitations).map(|e| ExcitationData { name: format!("hit{e}"), force: 0, duration_s: duration as f32, strength: None }).collect(),
+        excitations: (0..spec.excitations)
+            .map(|e| ExcitationData { name: format!("hit{e}"), force: 0, duration_s: duration as f32, strength: None, mix: None })
+            .collect(),
         irfs,
         triangles: Vec::new(),
         transfer: None,

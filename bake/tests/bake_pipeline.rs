@@ -380,11 +380,56 @@ fn a_hit_between_two_excitations_blends_their_responses() {
     println!("{}", study.markdown());
     assert_eq!(study.pairs, [("tip".to_string(), "side".to_string())]);
     // From rest, on this near-linear beam, the blend is close to superposition where
-    // the heavier side alone misses the lighter one's share of the impulse.
+    // the heavier side alone (the nearest baked weight without levels) misses the
+    // lighter one's share of the impulse.
     let single = study.rows.iter().find(|r| r.regime == Regime::Single).unwrap();
     let [blend, heavier] = single.errors;
     assert!(blend < 0.5 * heavier, "single hits from rest: blend {blend}, heavier alone {heavier}");
+    let snap_without_levels = heavier;
     // A scene whose excitations all switch to different forces has nothing to mix.
     let tiny = Scene::parse(SCENE, Path::new("tiny.toml")).unwrap();
     assert!(quaver_bake::eval::mixes::mix_study(&tiny, &tiny.build(Path::new(".")).unwrap(), &bytes, 1).unwrap().is_none());
+
+    // The same pair with the half-way hit baked (a mix level): the player plays it at
+    // w = 0.5 and blends it with either end in between; the study improves from rest.
+    let levelled = text.replace("delta_velocity_m_s = [0.0, 0.8, 0.0]", "delta_velocity_m_s = [0.0, 0.8, 0.0]\nmix_with = \"tip\"\nmix_levels = 1");
+    let scene = Scene::parse(&levelled, Path::new("levels.toml")).unwrap();
+    let names: Vec<&str> = scene.excitations.iter().map(|e| e.name.as_str()).collect();
+    assert_eq!(names, ["tip", "side", "side+tip@0.5"]);
+    let out = scratch("levels.qvp");
+    let report = bake(&scene, &levelled, Path::new("."), &out, BakeOptions { shard: None, quiet: true }).unwrap();
+    assert!(report.from_rest.iter().any(|(e, _)| e == "side+tip@0.5"), "the level is recorded from rest: {:?}", report.from_rest);
+    let levels = AlignedBytes::new(&std::fs::read(&out).unwrap());
+    let p = Portrait::open(&levels).unwrap();
+    assert_eq!(p.mix_of(2), Some((1, 0, 0.5)));
+    let (first, count) = p.entry_irfs(2).unwrap();
+    let mut buffer = vec![0.0f32; Player::buffer_len(&p)];
+    let mut player = Player::new(p, &mut buffer).unwrap();
+    player.excite_mix(0, 1, 0.5).unwrap();
+    assert!(player.state().irf().is_some_and(|j| (first..first + count).contains(&j)) && player.state().partner().is_none(), "w = 0.5 plays the level");
+    player.excite_mix(1, 0, 0.25).unwrap();
+    assert_eq!(player.state().partner().map(|(_, w)| w), Some(0.5), "0.25 lies halfway between side (0) and the level (0.5)");
+    let with_levels = quaver_bake::eval::mixes::mix_study(&scene, &scene.build(Path::new(".")).unwrap(), &levels, 4).unwrap().unwrap();
+    println!("{}", with_levels.markdown());
+    let [single, snap] = with_levels.rows.iter().find(|r| r.regime == Regime::Single).unwrap().errors;
+    assert!(single < blend, "from rest with the level baked: {single}, without: {blend}");
+    assert!(
+        snap < snap_without_levels && single < snap,
+        "the nearest weight is nearer with the level ({snap} against {snap_without_levels}), and the blend better still"
+    );
+
+    for (bad, what) in [
+        ("mix_with = \"nothing\"", "names no other"),
+        ("mix_with = \"side\"", "names no other"),
+        ("mix_levels = 2", "mix_levels needs a mix_with"),
+        ("mix_with = \"tip\"\nmix_levels = 0", "1 to 16"),
+    ] {
+        let e = scene_error(&text.replace("delta_velocity_m_s = [0.0, 0.8, 0.0]", &format!("delta_velocity_m_s = [0.0, 0.8, 0.0]\n{bad}")), "m.toml");
+        assert!(e.contains(what) && e.contains("side"), "{bad}: {e}");
+    }
+    let e = scene_error(
+        &text.replace("delta_velocity_m_s = [0.0, 0.8, 0.0]", "delta_velocity_m_s = [0.0, 0.8, 0.0]\nmix_with = \"tip\"\nforce = \"other\""),
+        "m.toml",
+    );
+    assert!(e.contains("force"), "{e}");
 }

@@ -14,6 +14,7 @@ pub mod forces;
 pub mod irfs;
 pub mod lookup_index;
 pub mod meta;
+pub mod mixes;
 pub mod names;
 pub mod normal_basis;
 pub mod rest;
@@ -148,7 +149,7 @@ pub const fn fourcc(s: &[u8; 4]) -> u32 {
 
 /// Every section this player knows, in the order the writer lays them out and the
 /// reader validates them (a later section may rely on an earlier one).
-pub const REGISTRY: [SectionInfo; 19] = [
+pub const REGISTRY: [SectionInfo; 20] = [
     meta::INFO,
     rest::INFO,
     basis::INFO,
@@ -168,6 +169,7 @@ pub const REGISTRY: [SectionInfo; 19] = [
     transport::INFO,
     strengths::INFO,
     transfer::INFO,
+    mixes::INFO,
 ];
 
 /// Number of registered sections (slots in a `Portrait`).

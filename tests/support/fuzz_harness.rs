@@ -55,12 +55,18 @@ fn play(p: *const qv_portrait, script: &[u8]) {
         let mut q = vec![0.0f32; info.reduced_dim as usize];
         for op in script.chunks(2) {
             let (kind, arg) = (op[0], op.get(1).copied().unwrap_or(0));
-            let status = match kind % 12 {
+            let status = match kind % 13 {
                 0 => qv_player_excite(player, arg as u32 % (info.excitation_count + 1)),
                 10 => {
                     let strength = [f32::NAN, -1.0, f32::INFINITY, 0.0, 1e30][arg as usize % 5];
                     let strength = if arg >= 5 { arg as f32 / 64.0 } else { strength };
                     qv_player_excite_scaled(player, arg as u32 % (info.excitation_count + 1), strength)
+                }
+                12 => {
+                    let weight = [f32::NAN, -1.0, f32::INFINITY, 0.0, 1.0][arg as usize % 5];
+                    let weight = if arg >= 5 { arg as f32 / 128.0 - 0.5 } else { weight };
+                    let e = info.excitation_count + 1;
+                    qv_player_excite_mix(player, arg as u32 % e, (arg as u32 / 3) % e, weight)
                 }
                 1 => qv_player_advance(player, arg as f32 / 255.0 * 0.2),
                 2 => qv_player_advance(player, [f32::NAN, -1.0, f32::INFINITY, 1e30, 0.0][arg as usize % 5]),

@@ -1,9 +1,10 @@
 //! What `excite_mix` buys: held-out scripts whose every hit strikes between two
 //! excitations of one force, (1 − w) Δv_a + w Δv_b with w uniform in [0, 1] (a kick from
 //! in between two baked directions, or places), simulated with the mixed impulse and
-//! played two ways — the blend of the two responses (`excite_mix`) and the heavier
-//! excitation alone (what an engine without mixes plays) — next to the one-frame-late
-//! yardstick.
+//! played two ways — the blend of the responses at the two neighbouring baked weights
+//! (`excite_mix`; the two excitations themselves are weights 0 and 1, `MIXW` levels lie
+//! between) and the nearest baked weight alone (without levels the heavier side: what an
+//! engine without mixes plays) — next to the one-frame-late yardstick.
 
 use quaver::{Blend, Portrait};
 
@@ -16,7 +17,7 @@ use crate::scene::{Scene, Setup};
 use crate::sim::Simulator;
 
 /// The ways of playing a mixed hit, in table order.
-const MODES: [(Blend, &str); 2] = [(Blend::Linear, "blend (excite_mix)"), (Blend::Nearest, "heavier alone")];
+const MODES: [(Blend, &str); 2] = [(Blend::Linear, "blend (excite_mix)"), (Blend::Nearest, "nearest baked weight")];
 
 /// One regime's row: mean relative error of each mode, and the yardstick.
 #[derive(Clone, Debug)]
@@ -75,7 +76,7 @@ pub fn mix_study<S: Simulator>(scene: &Scene, setup: &Setup<S>, portrait_bytes: 
 }
 
 impl MixStudy {
-    /// Mean over the regimes of blend error over heavier-alone error.
+    /// Mean over the regimes of blend error over nearest-weight error.
     pub fn blend_over_snap(&self) -> f64 {
         let mean = |m: usize| self.rows.iter().map(|r| r.errors[m]).sum::<f64>() / self.rows.len().max(1) as f64;
         mean(0) / mean(1)
@@ -85,7 +86,7 @@ impl MixStudy {
     pub fn markdown(&self) -> String {
         let pairs: Vec<String> = self.pairs.iter().map(|(a, b)| format!("{a} / {b}")).collect();
         let mut s = format!(
-            "Mixed pairs: {}.\n\n| regime | scripts | hits | {} | {} | yardstick | blend / heavier |\n| --- | --- | --- | --- | --- | --- | --- |\n",
+            "Mixed pairs: {}.\n\n| regime | scripts | hits | {} | {} | yardstick | blend / nearest |\n| --- | --- | --- | --- | --- | --- | --- |\n",
             pairs.join(", "),
             MODES[0].1,
             MODES[1].1
@@ -103,7 +104,7 @@ impl MixStudy {
             );
         }
         s += &format!(
-            "\nMean over the regimes: blend / heavier alone = {:.2}x. Excite call p50: blend {:.0} ns, heavier alone (`qv_player_excite`) {:.0} ns.\n",
+            "\nMean over the regimes: blend / nearest baked weight = {:.2}x. Excite call p50: blend {:.0} ns, nearest baked weight (`qv_player_excite`) {:.0} ns.\n",
             self.blend_over_snap(),
             self.excite_ns[0],
             self.excite_ns[1]

@@ -17,8 +17,8 @@ pub fn play(portrait: Portrait<'_>, script: &Script, frame_dt_s: f32, each: impl
 
 /// `play`, playing hits with a strength by `blend` (`None`: ignore the strength, as an
 /// engine without `excite_scaled` would, and play strength 1) and mixes with
-/// `excite_mix` under `Blend::Linear` (the heavier side alone under any other blend,
-/// the first excitation alone under `None`), and pushing the seconds
+/// `excite_mix` under `Blend::Linear` (the nearest baked weight alone under any other
+/// blend, the first excitation alone under `None`), and pushing the seconds
 /// of every excite call (its lookup) onto `hits`.
 pub fn play_timing_hits(
     portrait: Portrait<'_>,
@@ -38,8 +38,11 @@ pub fn play_timing_hits(
             let started = Instant::now();
             match (hit.mix, hit.strength, blend) {
                 (Some((other, w)), _, Some(Blend::Linear)) => player.excite_mix(e, other, w),
-                // Any other blend snaps a mix to its heavier side.
-                (Some((other, w)), _, Some(_)) => player.excite(if w > 0.5 { other } else { e }),
+                // Any other blend snaps a mix to its nearest baked weight.
+                (Some((other, w)), _, Some(_)) => {
+                    let b = portrait.mix_bracket(e, other, w.clamp(0.0, 1.0));
+                    player.excite(if b.weight > 0.5 { b.above } else { b.below })
+                }
                 (None, Some(s), Some(blend)) => player.excite_at(e, s, blend),
                 _ => player.excite(e),
             }

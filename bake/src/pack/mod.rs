@@ -7,6 +7,7 @@ mod assemble;
 mod bounds;
 mod core;
 pub mod lookup_index;
+mod mixes;
 mod names;
 mod normal_basis;
 mod strengths;
@@ -25,7 +26,7 @@ pub use normal_basis::normal_basis;
 
 /// The writers of the optional sections. Every optional tag of the player's registry
 /// has exactly one (a test checks).
-pub const OPTIONAL: [Writer; 9] = [
+pub const OPTIONAL: [Writer; 10] = [
     velocities::WRITER,
     names::WRITER,
     triangles::WRITER,
@@ -35,6 +36,7 @@ pub const OPTIONAL: [Writer; 9] = [
     transport::WRITER,
     strengths::WRITER,
     transfer::WRITER,
+    mixes::WRITER,
 ];
 
 /// Which palette entry an IRF belongs to.
@@ -66,6 +68,9 @@ pub struct ExcitationData {
     /// (first entry of its strength family, strength it was baked with), for an
     /// excitation baked at several strengths; `None` = alone, strength 1.
     pub strength: Option<(u32, f32)>,
+    /// (a, b, w) for an entry baked with (1 − w) Δv_a + w Δv_b (a mix level); `None` for
+    /// any other.
+    pub mix: Option<(u32, u32, f32)>,
 }
 
 #[derive(Clone, Debug, PartialEq)]
@@ -157,6 +162,20 @@ impl PortraitData {
                     return fail(format!("excitations[{e}].strength = {strength}: must be in (0, 1e6] and unique within its family"));
                 }
             }
+        }
+        for (e, x) in self.excitations.iter().enumerate() {
+            let Some((a, b, w)) = x.mix else { continue };
+            let end = |i: u32| self.excitations.get(i as usize).filter(|o| o.mix.is_none() && o.force == x.force);
+            if a == b || end(a).is_none() || end(b).is_none() {
+                return fail(format!("excitations[{e}].mix: {a} and {b} must be two entries of its force that are not mix levels"));
+            }
+            let twin = self.excitations[..e].iter().any(|o| o.mix == Some((a, b, w)) || o.mix == Some((b, a, 1.0 - w)));
+            if !(w > 0.0 && w < 1.0) || twin {
+                return fail(format!("excitations[{e}].mix weight {w}: must be in (0, 1) and unique for its pair"));
+            }
+        }
+        if self.excitations.iter().any(|x| x.mix.is_some()) && self.excitations.len() > quaver::sections::mixes::MAX_ENTRIES as usize {
+            return fail(format!("{} excitations with mix levels; at most {}", self.excitations.len(), quaver::sections::mixes::MAX_ENTRIES));
         }
         if self.excitations.iter().any(|x| x.strength.is_some()) && self.excitations.len() > quaver::sections::strengths::MAX_ENTRIES as usize {
             return fail(format!("{} excitations with strength families; at most {}", self.excitations.len(), quaver::sections::strengths::MAX_ENTRIES));
