@@ -63,13 +63,14 @@ fn every_section() -> PackOptions {
 }
 
 /// The default synthetic portrait, its excitation 0 also baked at strengths 0.5 and 2
-/// (entries 3 and 4), so the script's scaled hits blend.
+/// (entries 3 and 4) and mixed with excitation 2 at weight 0.5 (entry 5), so the
+/// script's scaled hits and mixes blend.
 fn portrait_bytes() -> Vec<u8> {
     pack::write(&synthetic(&with_strengths()).0, &every_section()).unwrap()
 }
 
 fn with_strengths() -> SyntheticSpec {
-    SyntheticSpec { strengths: &[0.5, 2.0], ..Default::default() }
+    SyntheticSpec { strengths: &[0.5, 2.0], mixes: &[0.5], ..Default::default() }
 }
 
 fn cc() -> String {

@@ -64,7 +64,7 @@ fn package() -> &'static Package {
 
 /// Excitation 0 also baked at strengths 0.5 and 2 (entries 3 and 4), for the scaled hits.
 fn synthetic_bytes() -> Vec<u8> {
-    pack::write(&synthetic(&SyntheticSpec { strengths: &[0.5, 2.0], ..Default::default() }).0, &PackOptions::all()).unwrap()
+    pack::write(&synthetic(&SyntheticSpec { strengths: &[0.5, 2.0], mixes: &[0.5], ..Default::default() }).0, &PackOptions::all()).unwrap()
 }
 
 fn run(cmd: &mut Command) -> String {

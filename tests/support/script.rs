@@ -17,8 +17,13 @@ pub const SCRIPT_V0_1: &str = v0_1_calls!();
 
 /// `SCRIPT_V0_1`, then sEXS: excite E at strength S (`excite_scaled`; the portraits the
 /// tests play have at least 5 excitations), and mA/BxW: the mix of A and B with weight
-/// W (`excite_mix`; excitations 0, 3 and 4 share a force, the strength levels of 0).
-pub const SCRIPT: &str = concat!(v0_1_calls!(), " s0x1.5 a0.02 p b s4x0.7 a0.03 p n s0x9 a0.5 p m0/3x0.3 a0.02 p m4/0x0.8 a0.1 p n m3/4x2 a0.05 p");
+/// W (`excite_mix`; excitations 0, 2, 3 and 4 share a force, 3 and 4 being strength
+/// levels of 0; where the portrait has a `MIXW` level of 0 and 2 at 0.5, m2/0x0.3 blends
+/// 2 with it).
+pub const SCRIPT: &str = concat!(
+    v0_1_calls!(),
+    " s0x1.5 a0.02 p b s4x0.7 a0.03 p n s0x9 a0.5 p m0/3x0.3 a0.02 p m4/0x0.8 a0.1 p n m3/4x2 a0.05 p m2/0x0.3 a0.04 p b m0/2x0.5 a0.02 p"
+);
 
 /// Lines of output `SCRIPT` produces.
 pub fn output_lines() -> usize {
