@@ -1,5 +1,5 @@
 //! Run-time costs of the player: `advance`, `excite` (the nearest-start lookup) across
-//! library sizes and reduced dimensions, `excite_scaled` next to `excite`, and `positions` next to a plain copy of the same
+//! library sizes and reduced dimensions, `excite_scaled` and `excite_mix` next to `excite`, and `positions` next to a plain copy of the same
 //! number of basis bytes, in the same run.
 //!
 //!     cargo bench -p quaver --bench player
@@ -86,19 +86,35 @@ fn excite(c: &mut Criterion) {
 /// `excite_scaled` next to `excite` on one portrait (the synthetic one, r = 6, its
 /// excitation 0 also baked at 0.5 and 2): at a baked strength (one lookup, after the
 /// family scan) and between two (two lookups, then two IRFs interpolated per advance).
+/// And `excite_mix` of excitations 0 and 2 (a `MIXW` level at 0.5 between them): at
+/// the level, and between an end and the level.
 fn excite_scaled(c: &mut Criterion) {
-    let spec = SyntheticSpec { strengths: &[0.5, 2.0], ..Default::default() };
-    let bytes = AlignedBytes::new(&pack::write(&synthetic(&spec).0, &PackOptions::default().with(quaver::sections::strengths::TAG)).unwrap());
+    let spec = SyntheticSpec { strengths: &[0.5, 2.0], mixes: &[0.5], ..Default::default() };
+    let options = PackOptions::default().with(quaver::sections::strengths::TAG).with(quaver::sections::mixes::TAG);
+    let bytes = AlignedBytes::new(&pack::write(&synthetic(&spec).0, &options).unwrap());
     let p = Portrait::open(&bytes).unwrap();
     let mut buffer = vec![0.0; Player::buffer_len(&p)];
     let mut player = Player::new(p, &mut buffer).unwrap();
     let mut group = c.benchmark_group("excite_scaled_r6");
-    for (label, strength) in [("excite", None), ("at_a_baked_strength", Some(1.0f32)), ("between_two", Some(1.37f32))] {
+    enum Hit {
+        Plain,
+        Scaled(f32),
+        Mix(f32),
+    }
+    let hits = [
+        ("excite", Hit::Plain),
+        ("at_a_baked_strength", Hit::Scaled(1.0)),
+        ("between_two", Hit::Scaled(1.37)),
+        ("mix_at_a_baked_weight", Hit::Mix(0.5)),
+        ("mix_between_two", Hit::Mix(0.3)),
+    ];
+    for (label, hit) in hits {
         group.bench_function(label, |b| {
             b.iter(|| {
-                match strength {
-                    None => player.excite(black_box(0)).unwrap(),
-                    Some(s) => player.excite_scaled(black_box(0), black_box(s)).unwrap(),
+                match hit {
+                    Hit::Plain => player.excite(black_box(0)).unwrap(),
+                    Hit::Scaled(s) => player.excite_scaled(black_box(0), black_box(s)).unwrap(),
+                    Hit::Mix(w) => player.excite_mix(black_box(0), black_box(2), black_box(w)).unwrap(),
                 }
                 player.advance(0.01).unwrap();
             })
