@@ -102,10 +102,12 @@ impl Portrait<'_> {
     /// `a` (weight 0) to `b` (weight 1): the two ends alone without levels of the pair.
     pub fn mix_bracket(&self, a: u32, b: u32, weight: f32) -> MixBracket {
         let (mut below, mut above) = ((a, 0.0f32), (b, 1.0f32));
-        for x in 0..self.meta.excitation_count {
-            let w = match self.mix_of(x) {
-                Some((c, d, w)) if (c, d) == (a, b) => w,
-                Some((c, d, w)) if (c, d) == (b, a) => 1.0 - w,
+        for (x, record) in (0u32..).zip(self.mixes().unwrap_or(&[]).chunks_exact(3)) {
+            let &[c, d, w] = record else { continue };
+            let w = match (c, d) {
+                _ if c == NO_MIX => continue,
+                (c, d) if (c, d) == (a, b) => f32::from_bits(w),
+                (c, d) if (c, d) == (b, a) => 1.0 - f32::from_bits(w),
                 _ => continue,
             };
             if w <= weight && w > below.1 {
