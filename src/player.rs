@@ -477,17 +477,18 @@ impl<'p, 'b> Player<'p, 'b> {
                 }
             }
             Some(transport) => {
-                // current += V · exp(S τ) (z, ż), mode by mode, faded.
+                // current += V · exp(S τ) (z, ż), mode by mode, faded. Every mode's 2 × 2
+                // exponential first, into the interpolation scratch (4 floats a mode,
+                // zeros where nothing is left): they do not depend on one another, so
+                // the transcendental calls overlap instead of waiting on the updates.
                 let (z, zdot) = delta.split_at(r);
-                for i in 0..r {
-                    if z[i] == 0.0 && zdot[i] == 0.0 {
-                        continue;
-                    }
-                    let (s, column) = transport.mode(i).ok_or(Status::QV_ERROR_MALFORMED)?;
-                    if slowest_rate(s) * st.tau_s + decay < GONE {
-                        continue;
-                    }
-                    let e = exp2(s, st.tau_s);
+                for (i, e) in scratch.chunks_exact_mut(4).take(r).enumerate() {
+                    let (s, _) = transport.mode(i).ok_or(Status::QV_ERROR_MALFORMED)?;
+                    let idle = (z[i] == 0.0 && zdot[i] == 0.0) || slowest_rate(s) * st.tau_s + decay < GONE;
+                    e.copy_from_slice(&if idle { [0.0; 4] } else { exp2(s, st.tau_s) });
+                }
+                for (i, e) in scratch.chunks_exact(4).take(r).enumerate() {
+                    let (_, column) = transport.mode(i).ok_or(Status::QV_ERROR_MALFORMED)?;
                     let zi = clamp_mismatch((e[0] * z[i] + e[1] * zdot[i]) * fade);
                     let vi = clamp_mismatch((e[2] * z[i] + e[3] * zdot[i]) * fade);
                     if zi.abs().max(vi.abs()) < FADED {
