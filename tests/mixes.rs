@@ -7,6 +7,10 @@ use quaver_bake::aligned::AlignedBytes;
 use quaver_bake::pack::{self, PackOptions};
 use quaver_bake::synthetic::{synthetic, SyntheticSpec, SyntheticSystem};
 
+#[path = "support/response.rs"]
+mod response;
+use response::play;
+
 /// Excitations 0 and 2 switch to force 0, excitation 1 to force 1.
 const A: u32 = 0;
 const B: u32 = 2;
@@ -18,34 +22,10 @@ fn portrait() -> (AlignedBytes, SyntheticSystem, SyntheticSpec) {
     (AlignedBytes::new(&pack::write(&data, &PackOptions::default()).unwrap()), system, spec)
 }
 
-/// q over `samples` frames after `hit` from rest.
-fn play(bytes: &AlignedBytes, samples: usize, dt: f32, hit: impl FnOnce(&mut Player<'_, '_>) -> Result<(), Status>) -> Vec<Vec<f32>> {
-    let portrait = Portrait::open(bytes).unwrap();
-    let mut buffer = vec![0.0f32; Player::buffer_len(&portrait)];
-    let mut p = Player::new(portrait, &mut buffer).unwrap();
-    hit(&mut p).unwrap();
-    (0..samples)
-        .map(|_| {
-            let q = p.reduced_state().to_vec();
-            p.advance(dt).unwrap();
-            q
-        })
-        .collect()
-}
-
 /// Largest |q − truth| for the kick (1 − w) k_A + w k_B from rest, and the largest |truth|.
 fn error_against_truth(system: &SyntheticSystem, spec: &SyntheticSpec, w: f64, played: &[Vec<f32>]) -> (f64, f64) {
-    let r = spec.reduced_dim;
     let kick: Vec<f64> = system.kicks[A as usize].iter().zip(&system.kicks[B as usize]).map(|(a, b)| (1.0 - w) * a + w * b).collect();
-    let (mut error, mut amplitude) = (0.0f64, 0.0f64);
-    for (s, q) in played.iter().enumerate() {
-        let truth = system.oscillators.evolve(&vec![0.0; r], &kick, &system.rest[0], s as f64 * spec.sample_dt_s as f64).0;
-        for (&a, &b) in q.iter().zip(&truth) {
-            error = error.max((a as f64 - b).abs());
-            amplitude = amplitude.max(b.abs());
-        }
-    }
-    (error, amplitude)
+    response::error_against_truth(system, spec, &kick, played)
 }
 
 #[test]

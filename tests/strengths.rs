@@ -9,6 +9,10 @@ use quaver_bake::aligned::AlignedBytes;
 use quaver_bake::pack::{self, PackOptions};
 use quaver_bake::synthetic::{synthetic, SyntheticSpec, SyntheticSystem};
 
+#[path = "support/response.rs"]
+mod response;
+use response::play;
+
 /// Excitation 0 (force 0) baked at strengths 1, 0.5 (entry 3) and 2 (entry 4).
 const LEVELS: &[f64] = &[0.5, 2.0];
 const HALF: u32 = 3;
@@ -30,35 +34,11 @@ fn portrait_fading_at(options: &PackOptions, lambda_per_s: Option<f32>) -> (Alig
     (AlignedBytes::new(&pack::write(&data, options).unwrap()), system, spec)
 }
 
-/// q over one IRF's samples after `hit` from rest.
-fn play(bytes: &AlignedBytes, samples: usize, dt: f32, hit: impl FnOnce(&mut Player<'_, '_>) -> Result<(), Status>) -> Vec<Vec<f32>> {
-    let portrait = Portrait::open(bytes).unwrap();
-    let mut buffer = vec![0.0f32; Player::buffer_len(&portrait)];
-    let mut p = Player::new(portrait, &mut buffer).unwrap();
-    hit(&mut p).unwrap();
-    (0..samples)
-        .map(|_| {
-            let q = p.reduced_state().to_vec();
-            p.advance(dt).unwrap();
-            q
-        })
-        .collect()
-}
-
 /// Largest |q − truth| over the samples, for a hit of `strength` × excitation 0's kick
 /// from rest, and the largest |truth| (the motion's amplitude).
 fn error_against_truth(system: &SyntheticSystem, spec: &SyntheticSpec, strength: f64, played: &[Vec<f32>]) -> (f64, f64) {
-    let r = spec.reduced_dim;
     let kick: Vec<f64> = system.kicks[0].iter().map(|k| k * strength).collect();
-    let (mut error, mut amplitude) = (0.0f64, 0.0f64);
-    for (s, q) in played.iter().enumerate() {
-        let truth = system.oscillators.evolve(&vec![0.0; r], &kick, &system.rest[0], s as f64 * spec.sample_dt_s as f64).0;
-        for (&a, &b) in q.iter().zip(&truth) {
-            error = error.max((a as f64 - b).abs());
-            amplitude = amplitude.max(b.abs());
-        }
-    }
-    (error, amplitude)
+    response::error_against_truth(system, spec, &kick, played)
 }
 
 #[test]
