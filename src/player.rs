@@ -5,7 +5,6 @@
 use crate::lookup;
 use crate::reconstruct::reconstruct;
 use crate::sections::bounds::Reference;
-use crate::sections::mixes::MixBracket;
 use crate::sections::transport::{exp2, slowest_rate};
 use crate::sections::Portrait;
 use crate::status::{QvResult, Status};
@@ -189,26 +188,16 @@ impl<'p, 'b> Player<'p, 'b> {
         }
         let ex = self.portrait.excitation(index).ok_or(Status::QV_ERROR_OUT_OF_RANGE)?;
         let b = self.portrait.bracket(index, strength).ok_or(Status::QV_ERROR_MALFORMED)?;
-        let (nearest, partner, w) = match blend {
-            Blend::Nearest | Blend::Extrapolated => (if b.weight > 0.5 { b.above } else { b.below }, b.below, 0.0),
-            // The heavier side plays as the IRF proper (bounds and the state report it).
-            Blend::Linear if b.weight > 0.5 => (b.above, b.below, 1.0 - b.weight),
-            Blend::Linear => (b.below, b.above, b.weight),
-        };
+        let nearest = if b.weight > 0.5 { b.above } else { b.below };
         match blend {
+            Blend::Nearest => self.enter_nearest(nearest, ex.force)?,
             Blend::Extrapolated => {
                 let (j, _) = self.nearest(nearest)?;
                 let (_, baked) = self.portrait.strength_of(nearest).ok_or(Status::QV_ERROR_MALFORMED)?;
                 self.enter_blend(j, REST, 0.0, ex.force)?;
                 self.add_impulse(j, b.strength / baked - 1.0)?;
             }
-            _ if w == 0.0 || partner == nearest => self.enter_nearest(nearest, ex.force)?,
-            _ => {
-                let (ja, _) = self.nearest(nearest)?;
-                let (jb, _) = self.nearest(partner)?;
-                self.enter_blend(ja, jb, w, ex.force)?;
-                self.mismatch_to_modal()?;
-            }
+            Blend::Linear => self.enter_between(b.below, b.above, b.weight, ex.force)?,
         }
         self.refresh()
     }
@@ -230,18 +219,8 @@ impl<'p, 'b> Player<'p, 'b> {
         if ea.force != eb.force {
             return Err(range);
         }
-        let bracket = if a == b { MixBracket { below: a, above: a, weight: 0.0 } } else { self.portrait.mix_bracket(a, b, weight.clamp(0.0, 1.0)) };
-        // The heavier side plays as the IRF proper, as for strengths.
-        let (heavy, light, w) =
-            if bracket.weight > 0.5 { (bracket.above, bracket.below, 1.0 - bracket.weight) } else { (bracket.below, bracket.above, bracket.weight) };
-        if w == 0.0 || heavy == light {
-            self.enter_nearest(heavy, ea.force)?;
-        } else {
-            let (ja, _) = self.nearest(heavy)?;
-            let (jb, _) = self.nearest(light)?;
-            self.enter_blend(ja, jb, w, ea.force)?;
-            self.mismatch_to_modal()?;
-        }
+        let bracket = self.portrait.mix_bracket(a, b, weight.clamp(0.0, 1.0));
+        self.enter_between(bracket.below, bracket.above, bracket.weight, ea.force)?;
         self.refresh()
     }
 
@@ -328,6 +307,21 @@ impl<'p, 'b> Player<'p, 'b> {
         let (first, _) = self.portrait.entry_irfs(entry).ok_or(Status::QV_ERROR_MALFORMED)?;
         let (offset, d2, _) = lookup::nearest_in(&self.portrait, entry, self.current()).ok_or(Status::QV_ERROR_MALFORMED)?;
         Ok((first.checked_add(offset).ok_or(Status::QV_ERROR_MALFORMED)?, d2))
+    }
+
+    /// Starts the blend (1 − w) · below + w · above of two palette entries' IRFs nearest
+    /// the current state (`excite_scaled`'s strengths, `excite_mix`'s weights), the
+    /// heavier side as the IRF proper (bounds and the state report it); one entry alone
+    /// when the weight leaves nothing to the other or both are one entry.
+    fn enter_between(&mut self, below: u32, above: u32, weight: f32, force: u32) -> QvResult<()> {
+        let (heavy, light, w) = if weight > 0.5 { (above, below, 1.0 - weight) } else { (below, above, weight) };
+        if w == 0.0 || heavy == light {
+            return self.enter_nearest(heavy, force);
+        }
+        let (ja, _) = self.nearest(heavy)?;
+        let (jb, _) = self.nearest(light)?;
+        self.enter_blend(ja, jb, w, force)?;
+        self.mismatch_to_modal()
     }
 
     /// Starts IRF `j` under `force`, keeping the mismatch of the current state to its

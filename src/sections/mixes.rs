@@ -103,12 +103,14 @@ impl Portrait<'_> {
     pub fn mix_bracket(&self, a: u32, b: u32, weight: f32) -> MixBracket {
         let (mut below, mut above) = ((a, 0.0f32), (b, 1.0f32));
         for (x, record) in (0u32..).zip(self.mixes().unwrap_or(&[]).chunks_exact(3)) {
+            // Plain entries hold NO_MIX, which names no entry, so they never match.
             let &[c, d, w] = record else { continue };
-            let w = match (c, d) {
-                _ if c == NO_MIX => continue,
-                (c, d) if (c, d) == (a, b) => f32::from_bits(w),
-                (c, d) if (c, d) == (b, a) => 1.0 - f32::from_bits(w),
-                _ => continue,
+            let w = if (c, d) == (a, b) {
+                f32::from_bits(w)
+            } else if (c, d) == (b, a) {
+                1.0 - f32::from_bits(w)
+            } else {
+                continue;
             };
             if w <= weight && w > below.1 {
                 below = (x, w);
