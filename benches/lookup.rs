@@ -108,7 +108,7 @@ fn baked_library() {
     std::fs::create_dir_all(&dir).unwrap();
     let out = dir.join("library.qvp");
     let t = Instant::now();
-    let report = quaver_bake::bake::bake(&scene, text, std::path::Path::new("."), &out, quaver_bake::bake::BakeOptions { shard: None, quiet: true }).unwrap();
+    let report = quaver_bake::bake::bake(&scene, std::path::Path::new("."), &out, quaver_bake::bake::BakeOptions { shard: None, quiet: true }).unwrap();
     let index = AlignedBytes::new(&std::fs::read(&out).unwrap());
     let scan = AlignedBytes::new(&pack::without_section(&index, LKIX));
     let p = Portrait::open(&index).unwrap();

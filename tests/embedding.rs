@@ -55,7 +55,7 @@ fn package() -> &'static Package {
 
         let scene = quaver_bake::scene::Scene::parse(BEAM, Path::new("beam.toml")).unwrap();
         let baked = work.join("beam.qvp");
-        quaver_bake::bake::bake(&scene, BEAM, Path::new("."), &baked, quaver_bake::bake::BakeOptions { shard: None, quiet: true }).unwrap();
+        quaver_bake::bake::bake(&scene, Path::new("."), &baked, quaver_bake::bake::BakeOptions { shard: None, quiet: true }).unwrap();
         let synthetic_path = work.join("synthetic.qvp");
         std::fs::write(&synthetic_path, synthetic_bytes()).unwrap();
         Package { root, work, baked, synthetic: synthetic_path }

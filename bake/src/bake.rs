@@ -14,7 +14,7 @@ use crate::aligned::AlignedBytes;
 use crate::error::{Error, Result};
 use crate::pack::{self, Choice, Entry, ExcitationData, ForceData, IrfData, PackOptions, PortraitData};
 use crate::reduce::{mass_pca, with_rest, Basis, Snapshots};
-use crate::sample::{library_runs, Checkpoints, Opening, Run, Sampler};
+use crate::sample::{library_runs, runs_key, Checkpoints, Opening, Run, Sampler};
 use crate::scene::{Scene, Setup};
 use crate::sim::Simulator;
 
@@ -244,9 +244,9 @@ pub struct Sweep {
 
 /// Portraits of `variants`, from the walks a finished bake of `scene` left in
 /// `output`'s checkpoint directory (no simulation is rerun).
-pub fn variants<S: Simulator>(scene: &Scene, scene_text: &str, setup: Setup<S>, output: &Path, variants: &[Variant]) -> Result<Sweep> {
-    let checkpoints = Checkpoints::new(output, scene_text);
+pub fn variants<S: Simulator>(scene: &Scene, setup: Setup<S>, output: &Path, variants: &[Variant]) -> Result<Sweep> {
     let stage = stage(scene, setup)?;
+    let checkpoints = Checkpoints::new(output, runs_key(scene, &stage.setup.simulator));
     let missing = missing(&checkpoints, &runs(scene, &stage.setup, scene.sampling.walks));
     if !missing.is_empty() {
         return Err(Error::MissingWalks { dir: checkpoints.dir.clone(), walks: missing });
@@ -292,8 +292,8 @@ pub fn variants<S: Simulator>(scene: &Scene, scene_text: &str, setup: Setup<S>, 
 
 /// Steps simulated by the hits from rest and the first `walks` walks of the bake whose
 /// checkpoints sit beside `output` (runs without a checkpoint count 0).
-pub fn budget_steps<S>(scene: &Scene, scene_text: &str, setup: &Setup<S>, output: &Path, walks: usize) -> usize {
-    let checkpoints = Checkpoints::new(output, scene_text);
+pub fn budget_steps<S: Simulator>(scene: &Scene, setup: &Setup<S>, output: &Path, walks: usize) -> usize {
+    let checkpoints = Checkpoints::new(output, runs_key(scene, &setup.simulator));
     runs(scene, setup, walks).into_iter().filter_map(|run| checkpoints.steps(run)).sum()
 }
 
@@ -303,10 +303,10 @@ fn walk_seed(seed: u64, walk: usize) -> u64 {
 
 /// Bakes `scene` (simulated by the FEM) into `output` (or, with a shard, only its walks'
 /// checkpoints).
-pub fn bake(scene: &Scene, scene_text: &str, base_dir: &Path, output: &Path, options: BakeOptions) -> Result<BakeReport> {
+pub fn bake(scene: &Scene, base_dir: &Path, output: &Path, options: BakeOptions) -> Result<BakeReport> {
     let t0 = Instant::now();
     let setup = scene.build(base_dir)?;
-    bake_setup(scene, scene_text, setup, output, options, t0)
+    bake_setup(scene, setup, output, options, t0)
 }
 
 /// One sampling run's outcome: steps simulated (or resumed), samples in contact, its
@@ -321,7 +321,7 @@ struct Ran {
 
 /// Bakes `scene` with the simulator of `setup`: the palette, sampling, reduction and
 /// output of the scene, whatever simulates it. `t0` is when setup began.
-pub fn bake_setup<S: Simulator>(scene: &Scene, scene_text: &str, setup: Setup<S>, output: &Path, options: BakeOptions, t0: Instant) -> Result<BakeReport> {
+pub fn bake_setup<S: Simulator>(scene: &Scene, setup: Setup<S>, output: &Path, options: BakeOptions, t0: Instant) -> Result<BakeReport> {
     let mut report = BakeReport::default();
     let spin = spinner(options.quiet, "setup: the rest state of every force (static solves)");
     let stage = stage(scene, setup)?;
@@ -332,7 +332,7 @@ pub fn bake_setup<S: Simulator>(scene: &Scene, scene_text: &str, setup: Setup<S>
 
     // Sampling, resumable walk by walk.
     let t1 = Instant::now();
-    let checkpoints = Checkpoints::new(output, scene_text);
+    let checkpoints = Checkpoints::new(output, runs_key(scene, sim));
     let sampler = Sampler { scene, simulator: sim, excitation_force: &stage.setup.excitation_force, rest_states };
     let all = runs(scene, &stage.setup, scene.sampling.walks);
     let mine: Vec<Run> = all.iter().enumerate().filter(|(i, _)| options.shard.is_none_or(|(s, n)| i % n == s)).map(|(_, &run)| run).collect();

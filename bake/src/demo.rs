@@ -25,7 +25,7 @@ pub fn run(out: &Path, log: &mut dyn FnMut(&str)) -> Result<()> {
     let scene = Scene::parse(SCENE, &scene_path)?;
     let portrait_path = out.join("demo.qvp");
     log(&format!("demo: baking {} (a soft plant swaying into a ball) ...", scene_path.display()));
-    let report = bake(&scene, SCENE, out, &portrait_path, BakeOptions::default())?;
+    let report = bake(&scene, out, &portrait_path, BakeOptions::default())?;
     log(report.to_text().trim_end());
     let bytes = AlignedBytes::new(&crate::error::read(&portrait_path)?);
     let portrait = Portrait::open(&bytes).map_err(|s| Error::player(portrait_path.display().to_string(), s))?;

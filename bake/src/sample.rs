@@ -245,8 +245,27 @@ pub fn library_runs(from_rest: bool, excitations: usize, excitation_force: &[usi
 /// A checkpoint directory beside the output: one file per finished walk.
 pub struct Checkpoints {
     pub dir: PathBuf,
-    /// Hash of the scene text: checkpoints of another scene are never reused.
+    /// `runs_key` of the scene and body: checkpoints of another are never reused.
     pub scene_hash: u64,
+}
+
+/// What every run's recording depends on, hashed (FNV-1a): the scene as parsed, less what
+/// no run reads (`[reduction]`, `[output]`, `[transfer]`, the number of walks and the
+/// tuning scripts: walk n is the same walk in a bake of any length), and the body the
+/// simulator holds (its rest positions and masses, so an edited mesh file behind an
+/// unchanged path counts). Comments, layout, key order, another output choice or more
+/// walks keep the finished runs; any change to the body, material, forces, palette or
+/// sampling records them again.
+pub fn runs_key<S: Simulator>(scene: &Scene, simulator: &S) -> u64 {
+    let mut read = scene.clone();
+    read.sampling.walks = 0;
+    read.sampling.tuning_scripts = 0;
+    read.reduction = Default::default();
+    read.output = Default::default();
+    read.transfer = Default::default();
+    let body = simulator.rest_positions().iter().flat_map(|p| p.to_array()).chain(simulator.masses().iter().copied());
+    let bytes = format!("{read:?}").into_bytes().into_iter().chain(body.flat_map(f64::to_le_bytes));
+    bytes.fold(0xcbf2_9ce4_8422_2325u64, |hash, b| (hash ^ b as u64).wrapping_mul(0x100_0000_01b3))
 }
 
 /// 02: walks no longer record their first hit when the library has it from rest, so
@@ -254,14 +273,11 @@ pub struct Checkpoints {
 const WALK_MAGIC: &[u8; 8] = b"QVWALK02";
 
 impl Checkpoints {
-    pub fn new(output: &Path, scene_text: &str) -> Self {
+    /// The directory beside `output`, for runs of `key` (`runs_key`).
+    pub fn new(output: &Path, key: u64) -> Self {
         let mut dir = output.as_os_str().to_owned();
         dir.push(".bake");
-        let mut hash = 0xcbf2_9ce4_8422_2325u64;
-        for b in scene_text.bytes() {
-            hash = (hash ^ b as u64).wrapping_mul(0x100_0000_01b3);
-        }
-        Self { dir: PathBuf::from(dir), scene_hash: hash }
+        Self { dir: PathBuf::from(dir), scene_hash: key }
     }
 
     fn path(&self, run: Run) -> PathBuf {

@@ -60,9 +60,8 @@ fn variants(base: &Scene) -> Vec<(String, Scene)> {
 pub fn run(base: &Scene, work_dir: &Path) -> Vec<Row> {
     let mut rows = Vec::new();
     for (i, (name, scene)) in variants(base).into_iter().enumerate() {
-        let text = format!("{scene:?}");
         let out = work_dir.join(format!("variant-{i}.qvp"));
-        let outcome = bake(&scene, &text, work_dir, &out, BakeOptions { shard: None, quiet: true }).and_then(|report| {
+        let outcome = bake(&scene, work_dir, &out, BakeOptions { shard: None, quiet: true }).and_then(|report| {
             let bytes = AlignedBytes::new(&crate::error::read(&out)?);
             let evaluation = eval::evaluate(&scene, work_dir, &bytes, 1)?;
             let yardstick = evaluation.results.iter().map(|r| r.yardstick).sum::<f64>() / evaluation.results.len().max(1) as f64;

@@ -29,7 +29,7 @@ fn scratch(name: &str) -> PathBuf {
 
 fn run(out: &Path) -> quaver_bake::bake::BakeReport {
     let scene = Scene::parse(SCENE, Path::new("tiny.toml")).unwrap();
-    bake(&scene, SCENE, Path::new("."), out, BakeOptions { shard: None, quiet: true }).unwrap()
+    bake(&scene, Path::new("."), out, BakeOptions { shard: None, quiet: true }).unwrap()
 }
 
 #[test]
@@ -115,11 +115,57 @@ fn rerun_resumes_from_checkpoints_and_the_same_seed_gives_the_same_bytes() {
     // A shard samples only its runs (of the three, the second).
     let c = scratch("c.qvp");
     let scene = Scene::parse(SCENE, Path::new("tiny.toml")).unwrap();
-    let shard = bake(&scene, SCENE, Path::new("."), &c, BakeOptions { shard: Some((1, 2)), quiet: true }).unwrap();
+    let shard = bake(&scene, Path::new("."), &c, BakeOptions { shard: Some((1, 2)), quiet: true }).unwrap();
     assert!(shard.shard_only && shard.walks_run == 1 && !c.exists());
-    let merged = bake(&scene, SCENE, Path::new("."), &c, BakeOptions { shard: None, quiet: true }).unwrap();
+    let merged = bake(&scene, Path::new("."), &c, BakeOptions { shard: None, quiet: true }).unwrap();
     assert_eq!(merged.walks_resumed, 1);
     assert!(bytes_a == std::fs::read(&c).unwrap(), "sharded and merged bake differs");
+}
+
+/// A unit cube of 5 tets as TetGen `.node` and `.ele` text, its far top corner moved
+/// out along x by `stretch`.
+fn cube_files(stretch: f64) -> (String, String) {
+    let nodes =
+        [[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [1.0, 1.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [1.0, 0.0, 1.0], [1.0 + stretch, 1.0, 1.0], [0.0, 1.0, 1.0]];
+    let tets = [[1, 2, 4, 5], [2, 3, 4, 7], [2, 5, 6, 7], [4, 5, 7, 8], [2, 4, 5, 7]];
+    let node: String = nodes.iter().enumerate().map(|(i, p)| format!("{} {} {} {}\n", i + 1, p[0], p[1], p[2])).collect();
+    let ele: String = tets.iter().enumerate().map(|(i, t)| format!("{} {} {} {} {}\n", i + 1, t[0], t[1], t[2], t[3])).collect();
+    (format!("8 3 0 0\n{node}"), format!("5 4 0\n{ele}"))
+}
+
+/// Checkpoints follow what the runs read, not the scene's text: a comment, another
+/// output encoding, another basis cap and more walks resume every finished run (and run
+/// only the new walk); the mesh edited behind the same path records them all again.
+#[test]
+fn checkpoints_outlive_edits_no_run_reads_but_not_an_edited_mesh() {
+    let out = scratch("edits.qvp");
+    let dir = out.parent().unwrap().join("edits");
+    std::fs::create_dir_all(&dir).unwrap();
+    let write_cube = |stretch: f64| {
+        let (node, ele) = cube_files(stretch);
+        std::fs::write(dir.join("cube.node"), node).unwrap();
+        std::fs::write(dir.join("cube.ele"), ele).unwrap();
+    };
+    write_cube(0.0);
+    let tets = SCENE
+        .replace("kind = \"beam\"\nlength_m = 0.4\nwidth_m = 0.08\nheight_m = 0.08\ncells_through = 1", "kind = \"tets\"\npath = \"cube.node\"\nscale = 0.4");
+    assert_ne!(tets, SCENE);
+    let bake_text = |text: &str| {
+        let scene = Scene::parse(text, &dir.join("cube.toml")).unwrap();
+        bake(&scene, &dir, &out, BakeOptions { shard: None, quiet: true }).unwrap()
+    };
+    let first = bake_text(&tets);
+    assert_eq!((first.walks_run, first.walks_resumed), (3, 0), "two walks and the hit from rest");
+
+    let edited = format!("# the same body, hit the same way\n{}", tets.replace("walks = 2", "walks = 3").replace("max_r = 8", "max_r = 6"))
+        .replace("encoding = \"fixed16\"", "encoding = \"f32\"");
+    let again = bake_text(&edited);
+    assert_eq!((again.walks_run, again.walks_resumed), (1, 3), "edits no run reads must not resample");
+    assert_eq!(again.simulated_steps - again.steps_now, first.simulated_steps);
+
+    write_cube(0.05);
+    let remeshed = bake_text(&edited);
+    assert_eq!((remeshed.walks_run, remeshed.walks_resumed), (4, 0), "an edited mesh reused walks of the old body");
 }
 
 /// The scene error a library user matches on: the file, and the message naming the key.
@@ -162,7 +208,7 @@ fn a_strength_range_bakes_one_palette_entry_per_level_after_the_declared_ones() 
     let entries: Vec<(&str, f64, usize)> = scene.excitations.iter().map(|e| (e.name.as_str(), e.scale, e.family)).collect();
     assert_eq!(entries, [("tip", 1.0, 0), ("tip@0.5", 0.5, 0), ("tip@2", 2.0, 0)]);
     let out = scratch("ranged.qvp");
-    bake(&scene, &ranged, Path::new("."), &out, BakeOptions { shard: None, quiet: true }).unwrap();
+    bake(&scene, Path::new("."), &out, BakeOptions { shard: None, quiet: true }).unwrap();
     let bytes = AlignedBytes::new(&std::fs::read(&out).unwrap());
     let p = Portrait::open(&bytes).unwrap();
     assert!(p.section(quaver::sections::strengths::TAG).is_some());
@@ -254,7 +300,7 @@ fn sweeps_reuse_the_walks_and_the_player_survives_random_stress() {
     let report = run(&out);
     let scene = Scene::parse(SCENE, Path::new("tiny.toml")).unwrap();
     let variants = quaver_bake::bake::standard_variants(&scene, report.r);
-    let made = quaver_bake::bake::variants(&scene, SCENE, scene.build(Path::new(".")).unwrap(), &out, &variants).unwrap().portraits;
+    let made = quaver_bake::bake::variants(&scene, scene.build(Path::new(".")).unwrap(), &out, &variants).unwrap().portraits;
     assert_eq!(made.len(), variants.len());
     // The full variant is the baked portrait itself; fewer modes give a smaller file.
     let bytes = std::fs::read(&out).unwrap();
@@ -263,7 +309,6 @@ fn sweeps_reuse_the_walks_and_the_player_survives_random_stress() {
     assert!(truncated.1.as_ref().unwrap().len() < full.1.as_ref().unwrap().len());
     let f32_full = quaver_bake::bake::variants(
         &scene,
-        SCENE,
         scene.build(Path::new(".")).unwrap(),
         &out,
         &[quaver_bake::bake::Variant { encoding: quaver::Encoding::Fixed16, ..full.0.clone() }],
@@ -327,7 +372,7 @@ fn transfer_at_rest_is_the_ray_cast_truth_and_playback_stays_close_to_it() {
     );
     let scene = Scene::parse(&text, Path::new("shaded.toml")).unwrap();
     let out = scratch("shaded.qvp");
-    let report = bake(&scene, &text, Path::new("."), &out, BakeOptions { shard: None, quiet: true }).unwrap();
+    let report = bake(&scene, Path::new("."), &out, BakeOptions { shard: None, quiet: true }).unwrap();
     let fit = report.transfer.clone().expect("transfer fitted");
     println!("{}", fit.line());
     let bytes = AlignedBytes::new(&std::fs::read(&out).unwrap());
@@ -373,7 +418,7 @@ fn a_hit_between_two_excitations_blends_their_responses() {
     let text = SCENE.replace("\n[sampling]", &format!("{side}\n[sampling]"));
     let scene = Scene::parse(&text, Path::new("mix.toml")).unwrap();
     let out = scratch("mix.qvp");
-    bake(&scene, &text, Path::new("."), &out, BakeOptions { shard: None, quiet: true }).unwrap();
+    bake(&scene, Path::new("."), &out, BakeOptions { shard: None, quiet: true }).unwrap();
     let bytes = AlignedBytes::new(&std::fs::read(&out).unwrap());
     let setup = scene.build(Path::new(".")).unwrap();
     let study = quaver_bake::eval::mixes::mix_study(&scene, &setup, &bytes, 4).unwrap().expect("tip and side share a force");
@@ -397,7 +442,7 @@ fn a_hit_between_two_excitations_blends_their_responses() {
     let names: Vec<&str> = scene.excitations.iter().map(|e| e.name.as_str()).collect();
     assert_eq!(names, ["tip", "side", "side+tip@0.5"]);
     let out = scratch("levels.qvp");
-    let report = bake(&scene, &levelled, Path::new("."), &out, BakeOptions { shard: None, quiet: true }).unwrap();
+    let report = bake(&scene, Path::new("."), &out, BakeOptions { shard: None, quiet: true }).unwrap();
     assert!(report.from_rest.iter().any(|(e, _)| e == "side+tip@0.5"), "the level is recorded from rest: {:?}", report.from_rest);
     let levels = AlignedBytes::new(&std::fs::read(&out).unwrap());
     let p = Portrait::open(&levels).unwrap();

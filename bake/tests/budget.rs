@@ -17,7 +17,7 @@ fn every_budget_is_the_bake_of_that_many_walks() {
     std::fs::create_dir_all(&dir).unwrap();
     let scene = Scene::parse(SCENE, Path::new("tiny.toml")).unwrap();
     assert_eq!(scene.sampling.walks, 2);
-    let points = budget::run(&scene, SCENE, Path::new("."), &dir, &[1, 2], 1, &mut |line| println!("{line}")).unwrap();
+    let points = budget::run(&scene, Path::new("."), &dir, &[1, 2], 1, &mut |line| println!("{line}")).unwrap();
     assert_eq!(points.iter().map(|p| p.walks).collect::<Vec<_>>(), [1, 2]);
     let (one, two) = (&points[0], &points[1]);
     assert!(one.steps < two.steps && one.irfs < two.irfs && one.portrait_bytes < two.portrait_bytes, "{points:?}");
@@ -26,10 +26,10 @@ fn every_budget_is_the_bake_of_that_many_walks() {
     // A plain bake of the scene (2 walks, no tuning scripts) writes the same bytes as the
     // 2-walk budget built from its own walks.
     let plain = dir.join("plain.qvp");
-    bake(&scene, SCENE, Path::new("."), &plain, BakeOptions { shard: None, quiet: true }).unwrap();
+    bake(&scene, Path::new("."), &plain, BakeOptions { shard: None, quiet: true }).unwrap();
     let setup = scene.build(Path::new(".")).unwrap();
     let own = Variant { label: "walks=2".into(), r: None, walks: 2, encoding: scene.output.encoding(), lambda_scale: 1.0, as_baked: true };
-    let sweep = variants(&scene, SCENE, setup, &plain, &[own]).unwrap();
+    let sweep = variants(&scene, setup, &plain, &[own]).unwrap();
     let rebuilt = sweep.portraits.into_iter().next().unwrap().1.unwrap();
     assert!(rebuilt == std::fs::read(&plain).unwrap(), "the 2-walk variant differs from the bake");
     // The table's lookup parameters are the ones that portrait plays with.

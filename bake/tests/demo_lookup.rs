@@ -33,7 +33,7 @@ fn on_the_demo_every_lookup_of_the_eval_scripts_is_the_scans() {
     let text = quaver_bake::demo::SCENE.replace("[output]", "[output]\nlookup_index = true").replace("tuning_scripts = 4", "tuning_scripts = 0");
     let scene = Scene::parse(&text, Path::new("demo.toml")).unwrap();
     let out = scratch("demo.qvp");
-    bake(&scene, &text, Path::new("."), &out, BakeOptions { shard: None, quiet: true }).unwrap();
+    bake(&scene, Path::new("."), &out, BakeOptions { shard: None, quiet: true }).unwrap();
     let bytes = AlignedBytes::new(&std::fs::read(&out).unwrap());
     let p = Portrait::open(&bytes).unwrap();
     let e_count = p.meta().excitation_count;

@@ -72,7 +72,7 @@ fn every_excitation_from_every_rest_state_plays_back_as_simulated() {
     std::fs::create_dir_all(&dir).unwrap();
     let out = dir.join("soft.qvp");
     let scene = Scene::parse(SCENE, Path::new("soft_beam.toml")).unwrap();
-    let report = bake(&scene, SCENE, Path::new("."), &out, BakeOptions { shard: None, quiet: true }).unwrap();
+    let report = bake(&scene, Path::new("."), &out, BakeOptions { shard: None, quiet: true }).unwrap();
     println!("{}", report.to_text());
     // Three excitations from rest under no force and under the wind.
     assert_eq!(report.from_rest.len(), 6, "{:?}", report.from_rest);
@@ -91,6 +91,6 @@ fn every_excitation_from_every_rest_state_plays_back_as_simulated() {
     // bake refuses, naming the one it missed.
     let bare = SCENE.replace("tuning_scripts = 0", "tuning_scripts = 0\nfrom_rest = false");
     let scene = Scene::parse(&bare, Path::new("soft_beam.toml")).unwrap();
-    let refused = bake(&scene, &bare, Path::new("."), &dir.join("bare.qvp"), BakeOptions { shard: None, quiet: true }).err().map(|e| e.to_string());
+    let refused = bake(&scene, Path::new("."), &dir.join("bare.qvp"), BakeOptions { shard: None, quiet: true }).err().map(|e| e.to_string());
     assert!(refused.as_deref().is_some_and(|e| e.contains("(side) has no IRF")), "{refused:?}");
 }

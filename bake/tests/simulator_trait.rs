@@ -32,7 +32,7 @@ fn chain_setup(scene: &Scene) -> Setup<ModalChain> {
 fn a_chain_simulator_bakes_through_the_same_pipeline_and_plays_back_its_motion() {
     let scene = Scene::parse(SCENE, Path::new("chain.toml")).unwrap();
     let out = scratch("chain.qvp");
-    let report = bake_setup(&scene, SCENE, chain_setup(&scene), &out, BakeOptions { shard: None, quiet: true }, Instant::now()).unwrap();
+    let report = bake_setup(&scene, chain_setup(&scene), &out, BakeOptions { shard: None, quiet: true }, Instant::now()).unwrap();
     println!("{}", report.to_text());
     assert_eq!(report.render_vertices, 9);
     let bytes = AlignedBytes::new(&std::fs::read(&out).unwrap());
@@ -64,7 +64,7 @@ fn on_a_linear_system_transported_mismatches_make_dense_hits_as_good_as_single_o
         let text = format!("{SCENE}\n[output]\ntransport = {transport}\n");
         let scene_t = Scene::parse(&text, Path::new("chain.toml")).unwrap();
         let out = scratch(&format!("chain-transport-{transport}.qvp"));
-        bake_setup(&scene_t, &text, chain_setup(&scene_t), &out, BakeOptions { shard: None, quiet: true }, Instant::now()).unwrap();
+        bake_setup(&scene_t, chain_setup(&scene_t), &out, BakeOptions { shard: None, quiet: true }, Instant::now()).unwrap();
         let bytes = AlignedBytes::new(&std::fs::read(&out).unwrap());
         let portrait = Portrait::open(&bytes).unwrap();
         assert_eq!(portrait.section(quaver::sections::transport::TAG).is_some(), transport);

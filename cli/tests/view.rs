@@ -24,7 +24,7 @@ fn bake_beam(dir: &Path) -> PathBuf {
     std::fs::write(&scene_path, &text).unwrap();
     let scene = Scene::parse(&text, &scene_path).unwrap();
     let portrait = dir.join("beam.qvp");
-    bake(&scene, &text, dir, &portrait, BakeOptions { shard: None, quiet: true }).unwrap();
+    bake(&scene, dir, &portrait, BakeOptions { shard: None, quiet: true }).unwrap();
     portrait
 }
 

@@ -36,24 +36,14 @@ pub struct BudgetPoint {
 }
 
 /// Bakes `scene` at `max(budgets)` walks into `dir/budget.qvp` and scores every budget.
-pub fn run(
-    scene: &Scene,
-    scene_text: &str,
-    base_dir: &Path,
-    dir: &Path,
-    budgets: &[usize],
-    scripts: usize,
-    log: &mut dyn FnMut(&str),
-) -> Result<Vec<BudgetPoint>> {
+pub fn run(scene: &Scene, base_dir: &Path, dir: &Path, budgets: &[usize], scripts: usize, log: &mut dyn FnMut(&str)) -> Result<Vec<BudgetPoint>> {
     let most = budgets.iter().copied().max().filter(|&m| m > 0).ok_or_else(|| Error::Mismatch("budget: no positive walk counts".into()))?;
     let mut big = scene.clone();
     big.sampling.walks = most;
-    // Checkpoints are keyed by the scene text: the budget's own, so a rerun resumes.
-    let text = format!("{scene_text}\n# quaver budget: walks = {most}\n");
     crate::error::create_dir_all(dir)?;
     let portrait = dir.join("budget.qvp");
     log(&format!("budget: baking {most} walks into {} (rerun to resume) ...", portrait.display()));
-    let report = bake(&big, &text, base_dir, &portrait, BakeOptions::default())?;
+    let report = bake(&big, base_dir, &portrait, BakeOptions::default())?;
     // The sampling throughput of the bake that simulated the walks, kept beside them so
     // that a resumed budget still knows it.
     let rate_path = dir.join("budget_throughput.txt");
@@ -80,13 +70,13 @@ pub fn run(
     for walks in sorted {
         let variant = Variant { label: format!("walks={walks}"), r: None, walks, encoding: big.output.encoding(), lambda_scale: 1.0, as_baked: true };
         let started = Instant::now();
-        let sweep = variants(&big, &text, setup.clone(), &portrait, std::slice::from_ref(&variant))?;
+        let sweep = variants(&big, setup.clone(), &portrait, std::slice::from_ref(&variant))?;
         let fixed_seconds = started.elapsed().as_secs_f64();
         let Some((_, Ok(portrait_bytes))) = sweep.portraits.into_iter().next() else {
             log(&format!("budget: {walks} walks: skipped (the library lacks an excitation)"));
             continue;
         };
-        let steps = crate::bake::budget_steps(&big, &text, &setup, &portrait, walks);
+        let steps = crate::bake::budget_steps(&big, &setup, &portrait, walks);
         let aligned = AlignedBytes::new(&portrait_bytes);
         let evaluation = score(&truth, &aligned)?;
         let meta = quaver::Portrait::open(&aligned).map(|p| *p.meta()).map_err(|s| Error::player(format!("the {walks}-walk portrait"), s))?;

@@ -79,7 +79,7 @@ pub fn write_all(evaluation: &Evaluation, truth: &Truth, portrait_bytes: &[u8], 
 /// written into `out` (report.md, results.csv, error_over_time.svg, preview.svg,
 /// preview.gif, and with `sweep` sweep.md, sweep.csv, error_vs_runtime.svg). Progress
 /// and results go to `log`, a line at a time.
-pub fn run(scene: &Scene, scene_text: &str, base_dir: &Path, portrait_path: &Path, out: &Path, options: Options, log: &mut dyn FnMut(&str)) -> Result<()> {
+pub fn run(scene: &Scene, base_dir: &Path, portrait_path: &Path, out: &Path, options: Options, log: &mut dyn FnMut(&str)) -> Result<()> {
     let bytes = crate::error::read(portrait_path)?;
     let bytes = AlignedBytes::new(&bytes);
     let portrait = Portrait::open(&bytes).map_err(|s| Error::player(portrait_path.display().to_string(), s))?;
@@ -126,7 +126,7 @@ pub fn run(scene: &Scene, scene_text: &str, base_dir: &Path, portrait_path: &Pat
         }
     }
     if options.sweep {
-        let points = sweep::run(&truth, scene, scene_text, base_dir, portrait_path, portrait.reduced_dim(), log)?;
+        let points = sweep::run(&truth, scene, base_dir, portrait_path, portrait.reduced_dim(), log)?;
         log(&sweep::sweep_markdown(&points, truth.simulator_ms_per_frame));
         sweep::write(&points, truth.simulator_ms_per_frame, out)?;
     }

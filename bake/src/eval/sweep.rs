@@ -14,18 +14,10 @@ use crate::scene::Scene;
 /// Every variant of `bake::standard_variants` for the bake of `scene` whose checkpoints
 /// sit beside `portrait_path`, then the two baselines. A variant whose library lacks an
 /// excitation is reported through `log` and left out.
-pub fn run(
-    truth: &Truth,
-    scene: &Scene,
-    scene_text: &str,
-    base_dir: &Path,
-    portrait_path: &Path,
-    baked_r: usize,
-    log: &mut dyn FnMut(&str),
-) -> Result<Vec<SweepPoint>> {
+pub fn run(truth: &Truth, scene: &Scene, base_dir: &Path, portrait_path: &Path, baked_r: usize, log: &mut dyn FnMut(&str)) -> Result<Vec<SweepPoint>> {
     let setup = scene.build(base_dir)?;
     let variants = crate::bake::standard_variants(scene, baked_r);
-    let sweep = crate::bake::variants(scene, scene_text, setup.clone(), portrait_path, &variants)?;
+    let sweep = crate::bake::variants(scene, setup.clone(), portrait_path, &variants)?;
     let mut points = Vec::new();
     for (variant, bytes) in sweep.portraits {
         match bytes {
