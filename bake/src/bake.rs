@@ -79,7 +79,7 @@ pub struct BakeReport {
     pub shard_only: bool,
 }
 
-fn bar(quiet: bool, len: u64, message: &str) -> ProgressBar {
+pub(crate) fn bar(quiet: bool, len: u64, message: &str) -> ProgressBar {
     if quiet {
         return ProgressBar::hidden();
     }

@@ -5,6 +5,7 @@
 use std::time::Instant;
 
 use glam::DVec3;
+use indicatif::ProgressBar;
 use rayon::prelude::*;
 
 use super::script::{scripts, Regime, Script};
@@ -69,6 +70,7 @@ fn simulate<S: Simulator>(
     delay: usize,
     scene: &Scene,
     steps_per_frame: usize,
+    progress: &ProgressBar,
 ) -> Result<(Vec<Vec<DVec3>>, HitStates)> {
     let mut s = setup.simulator.clone();
     s.set_state(rest, &vec![DVec3::ZERO; rest.len()]).map_err(|e| Error::simulation("script start", e))?;
@@ -98,6 +100,7 @@ fn simulate<S: Simulator>(
             s.step().map_err(|e| Error::simulation(format!("script frame {f}"), e))?;
         }
         frames.push(setup.render_positions(s.positions()));
+        progress.inc(1);
     }
     Ok((frames, hit_states))
 }
@@ -136,17 +139,22 @@ pub fn prepare_scripts<S: Simulator>(scene: &Scene, setup: &Setup<S>, frame_dt_s
     let delay = ((1.0 / 60.0) / frame_dt_s - 1e-9).ceil().max(1.0) as usize;
     let (mut frames, mut yardstick, mut jump_sim, mut hit_states) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
     let with_late = how != Simulate::NoYardstick;
+    // Frames to simulate, on the terminal (the bake's tuning, which has its own spinner,
+    // shows none).
+    let frames_in_all = scripts.iter().map(|s| s.frames as u64).sum::<u64>() * if with_late { 2 } else { 1 };
+    let progress = crate::bake::bar(how == Simulate::NoYardstick, frames_in_all, "truth frames");
     let one = |script: &Script| -> Result<Simulated> {
         let t = Instant::now();
-        let (truth, hits) = simulate(setup, &rest0, script, 0, scene, steps_per_frame)?;
+        let (truth, hits) = simulate(setup, &rest0, script, 0, scene, steps_per_frame, &progress)?;
         let seconds = t.elapsed().as_secs_f64();
-        let late = if with_late { Some(simulate(setup, &rest0, script, delay, scene, steps_per_frame)?.0) } else { None };
+        let late = if with_late { Some(simulate(setup, &rest0, script, delay, scene, steps_per_frame, &progress)?.0) } else { None };
         Ok((truth, hits, seconds, late))
     };
     let simulated: Vec<_> = match how {
         Simulate::Timed => scripts.iter().map(one).collect::<Result<_>>()?,
         Simulate::Parallel | Simulate::NoYardstick => scripts.par_iter().map(one).collect::<Result<_>>()?,
     };
+    progress.finish_and_clear();
     let mut sim_s = 0.0;
     let mut frame_count = 0;
     for (truth, hits, seconds, late) in simulated {
