@@ -679,14 +679,19 @@ impl BakeReport {
             captured.join(", ")
         );
         let _ = writeln!(s, "lookup: tau_c {:.4} s, lambda {:.3} /s", self.tau_c_s, self.lambda_per_s);
-        if let Some(best) = self.tuning.candidates.first() {
+        if let Some(chosen) = self.tuning.chosen() {
+            let why = if chosen.resolved() {
+                format!("{:.2} points better than the rules of thumb, +/- {:.2}", -100.0 * chosen.gain, 100.0 * chosen.gain_error)
+            } else {
+                format!("the rules of thumb: no candidate better by more than {} standard errors", crate::tune::RESOLVED)
+            };
             let _ = writeln!(
                 s,
-                "lookup tuned on held-out scripts: mean relative error {:.2}% (single {:.2}%, sparse {:.2}%, dense {:.2}%); every candidate (tau_c s, lambda /s: mean error):",
-                100.0 * best.mean,
-                100.0 * best.regimes[0],
-                100.0 * best.regimes[1],
-                100.0 * best.regimes[2]
+                "lookup tuned on held-out scripts ({why}): mean relative error {:.2}% (single {:.2}%, sparse {:.2}%, dense {:.2}%); every candidate (tau_c s, lambda /s: mean error):",
+                100.0 * chosen.mean,
+                100.0 * chosen.regimes[0],
+                100.0 * chosen.regimes[1],
+                100.0 * chosen.regimes[2]
             );
             let mut grid: Vec<&crate::tune::Candidate> = self.tuning.candidates.iter().collect();
             grid.sort_by(|a, b| a.tau_c_s.total_cmp(&b.tau_c_s).then(a.lambda_per_s.total_cmp(&b.lambda_per_s)));

@@ -1,8 +1,9 @@
 //! The lookup's two parameters measured, not guessed: the bake replays held-out tuning
 //! scripts (every regime, seeded apart from both the walks and `quaver eval`'s scripts)
 //! through the player for a small grid of τ_c (the velocity weight of the nearest-state
-//! metric) and λ (the fade of mismatches), and keeps the pair with the least error.
-//! The grid is centred on the rules of thumb, τ_c = RMS q / RMS q̇ and λ = 1/(π τ_c).
+//! metric) and λ (the fade of mismatches), and keeps the pair with the least error among
+//! those that beat the rules of thumb by more than the scripts can resolve; the rules of
+//! thumb otherwise. The grid is centred on them, τ_c = RMS q / RMS q̇ and λ = 1/(π τ_c).
 //! The same scripts say how well the library covers each regime: how far the states
 //! their hits land in are from the nearest stored start.
 
@@ -26,6 +27,22 @@ pub struct Candidate {
     /// Mean relative error of each regime (single, sparse, dense), and their mean.
     pub regimes: [f64; 3],
     pub mean: f64,
+    /// `mean` minus the rules of thumb's, and the standard error of that difference over
+    /// the scripts (paired: the same scripts played both ways).
+    pub gain: f64,
+    pub gain_error: f64,
+}
+
+/// How many standard errors a candidate must beat the rules of thumb by to be chosen:
+/// on a few dense scripts, differences of tenths of a point are noise, and choosing on
+/// them made a bigger bake play worse than a smaller one.
+pub const RESOLVED: f64 = 2.0;
+
+impl Candidate {
+    /// Whether it beats the rules of thumb by more than `RESOLVED` standard errors.
+    pub fn resolved(&self) -> bool {
+        self.gain + RESOLVED * self.gain_error < 0.0
+    }
 }
 
 /// How far the states the tuning scripts' hits land in are from the nearest stored start
@@ -39,15 +56,24 @@ pub struct Coverage {
     pub max: f64,
 }
 
-/// What tuning found: every candidate, best first, and the coverage of each regime.
+/// What tuning found: every candidate, best first, the one chosen (an index into
+/// `candidates`), and the coverage of each regime.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Tuning {
     pub candidates: Vec<Candidate>,
+    pub chosen: usize,
     pub coverage: Vec<Coverage>,
 }
 
-/// Scores every candidate on `per_regime` tuning scripts per regime and sets the best
-/// into `data`. `options` are the scene's pack options (the renderer sections are left
+impl Tuning {
+    pub fn chosen(&self) -> Option<&Candidate> {
+        self.candidates.get(self.chosen)
+    }
+}
+
+/// Scores every candidate on `per_regime` tuning scripts per regime and sets the chosen
+/// one into `data`: the best of those `resolved` against the rules of thumb, else the
+/// rules of thumb. `options` are the scene's pack options (the renderer sections are left
 /// out of the trial packs: playback does not read them). Nothing (and `data` untouched)
 /// when `per_regime` is 0.
 pub fn tune_lookup<S: Simulator>(
@@ -69,7 +95,7 @@ pub fn tune_lookup<S: Simulator>(
         .into_iter()
         .fold(options.clone(), PackOptions::without);
     let (tau0, lambda0) = (data.tau_c_s, data.lambda_per_s);
-    let mut candidates = Vec::new();
+    let mut scored = Vec::new();
     for tau_scale in TAU_SCALES {
         for lambda_scale in LAMBDA_SCALES {
             let mut d = data.clone();
@@ -77,18 +103,63 @@ pub fn tune_lookup<S: Simulator>(
             d.lambda_per_s = lambda0 * lambda_scale;
             let bytes = crate::aligned::AlignedBytes::new(&pack::write(&d, &trial)?);
             let evaluation = eval::score(&truth, &bytes)?;
-            let regimes = Regime::ALL.map(|r| evaluation.regime_error(r));
-            let mean = regimes.iter().sum::<f64>() / regimes.len() as f64;
-            candidates.push(Candidate { tau_c_s: d.tau_c_s, lambda_per_s: d.lambda_per_s, regimes, mean });
+            let errors: Vec<(Regime, f64)> = evaluation.results.iter().map(|r| (r.regime, r.relative_error)).collect();
+            scored.push(((tau_scale, lambda_scale), d.tau_c_s, d.lambda_per_s, errors));
         }
     }
+    let rule = scored.iter().position(|&(scales, ..)| scales == (1.0, 1.0)).unwrap_or(0);
+    let (tau_rule, lambda_rule) = (scored[rule].1, scored[rule].2);
+    let mut candidates: Vec<Candidate> = scored
+        .iter()
+        .map(|(_, tau_c_s, lambda_per_s, errors)| {
+            let regimes = Regime::ALL.map(|r| mean_of(errors.iter().filter(|e| e.0 == r).map(|e| e.1)));
+            let (gain, gain_error) = paired_gain(errors, &scored[rule].3);
+            Candidate { tau_c_s: *tau_c_s, lambda_per_s: *lambda_per_s, regimes, mean: mean_of(regimes.into_iter()), gain, gain_error }
+        })
+        .collect();
     candidates.sort_by(|a, b| a.mean.total_cmp(&b.mean));
-    if let Some(best) = candidates.first() {
-        data.tau_c_s = best.tau_c_s;
-        data.lambda_per_s = best.lambda_per_s;
+    let chosen = candidates
+        .iter()
+        .position(Candidate::resolved)
+        .or_else(|| candidates.iter().position(|c| (c.tau_c_s, c.lambda_per_s) == (tau_rule, lambda_rule)))
+        .unwrap_or(0);
+    if let Some(c) = candidates.get(chosen) {
+        data.tau_c_s = c.tau_c_s;
+        data.lambda_per_s = c.lambda_per_s;
     }
     let coverage = coverage(scene, &truth, data, basis, mass);
-    Ok(Tuning { candidates, coverage })
+    Ok(Tuning { candidates, chosen, coverage })
+}
+
+/// The mean of `values`; 0 for none.
+fn mean_of(values: impl Iterator<Item = f64>) -> f64 {
+    let (sum, n) = values.fold((0.0, 0usize), |(s, n), v| (s + v, n + 1));
+    if n == 0 {
+        0.0
+    } else {
+        sum / n as f64
+    }
+}
+
+/// The tuning score (the mean over regimes of each regime's mean error) of `errors` minus
+/// that of `reference` (the same scripts, in the same order), and its standard error from
+/// the spread of the per-script differences within each regime (a regime of one script
+/// counts its difference as its spread).
+fn paired_gain(errors: &[(Regime, f64)], reference: &[(Regime, f64)]) -> (f64, f64) {
+    let (mut gain, mut variance) = (0.0, 0.0);
+    let regimes = Regime::ALL.iter().filter(|&&r| errors.iter().any(|e| e.0 == r)).count().max(1) as f64;
+    for regime in Regime::ALL {
+        let d: Vec<f64> = errors.iter().zip(reference).filter(|(e, _)| e.0 == regime).map(|(e, r)| e.1 - r.1).collect();
+        if d.is_empty() {
+            continue;
+        }
+        let n = d.len() as f64;
+        let mean = d.iter().sum::<f64>() / n;
+        let spread = if d.len() > 1 { d.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1.0) } else { mean * mean };
+        gain += mean / regimes;
+        variance += spread / n / (regimes * regimes);
+    }
+    (gain, variance.sqrt())
 }
 
 fn coverage(scene: &Scene, truth: &eval::Truth, data: &PortraitData, basis: &Basis, mass: &[f64]) -> Vec<Coverage> {
@@ -125,4 +196,41 @@ fn coverage(scene: &Scene, truth: &eval::Truth, data: &PortraitData, basis: &Bas
         }
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Per-script errors of a reference, two scripts a regime.
+    fn reference() -> Vec<(Regime, f64)> {
+        Regime::ALL.iter().flat_map(|&r| [(r, 0.10), (r, 0.30)]).collect()
+    }
+
+    fn candidate(errors: &[(Regime, f64)]) -> Candidate {
+        let (gain, gain_error) = paired_gain(errors, &reference());
+        Candidate { tau_c_s: 0.1, lambda_per_s: 1.0, regimes: [0.0; 3], mean: 0.0, gain, gain_error }
+    }
+
+    /// A pair that is better on every script by about the same margin is chosen over the
+    /// rules of thumb, even by a small margin; one whose mean gain is larger but comes
+    /// from one script while another got worse is not (the noise the rule is there for).
+    #[test]
+    fn a_candidate_replaces_the_rules_of_thumb_only_when_its_gain_is_resolved() {
+        let steady: Vec<_> = reference().iter().enumerate().map(|(i, &(r, e))| (r, e - 0.010 - 0.001 * (i % 2) as f64)).collect();
+        let steady = candidate(&steady);
+        assert!((steady.gain + 0.0105).abs() < 1e-12, "{}", steady.gain);
+        assert!(steady.resolved());
+
+        let mut lucky = reference();
+        lucky[4].1 -= 0.20; // one dense script much better ...
+        lucky[5].1 += 0.12; // ... another worse
+        let lucky = candidate(&lucky);
+        assert!(lucky.gain < steady.gain, "the lucky candidate has the larger mean gain");
+        assert!(!lucky.resolved());
+
+        let same = candidate(&reference());
+        assert_eq!((same.gain, same.gain_error), (0.0, 0.0));
+        assert!(!same.resolved(), "the rules of thumb never beat themselves");
+    }
 }
