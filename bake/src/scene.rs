@@ -596,9 +596,10 @@ impl Scene {
         self.excitations.iter().enumerate().any(|(i, e)| e.family != i)
     }
 
-    pub fn load(path: &Path) -> Result<(Self, String), Error> {
+    /// Reads and parses the scene file at `path`.
+    pub fn load(path: &Path) -> Result<Self, Error> {
         let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
-        Ok((Self::parse(&text, path)?, text))
+        Self::parse(&text, path)
     }
 
     fn check(&self) -> Result<(), String> {

@@ -142,7 +142,7 @@ fn parse_shard(text: &str) -> Result<(usize, usize), String> {
 }
 
 fn bake(scene_path: &Path, out: &Path, shard: Option<(usize, usize)>, quiet: bool) -> Result<(), Error> {
-    let (scene, _) = Scene::load(scene_path)?;
+    let scene = Scene::load(scene_path)?;
     let base = scene_path.parent().unwrap_or(Path::new("."));
     let report = quaver_bake::bake::bake(&scene, base, out, BakeOptions { shard, quiet })?;
     print!("{}", report.to_text());
@@ -153,13 +153,13 @@ fn bake(scene_path: &Path, out: &Path, shard: Option<(usize, usize)>, quiet: boo
 }
 
 fn eval(scene_path: &Path, portrait_path: &Path, out: &Path, scripts: usize, sweep: bool, stress: u64) -> Result<(), Error> {
-    let (scene, _) = Scene::load(scene_path)?;
+    let scene = Scene::load(scene_path)?;
     let base = scene_path.parent().unwrap_or(Path::new("."));
     eval::run(&scene, base, portrait_path, out, eval::Options { scripts, sweep, stress }, &mut |line| println!("{line}"))
 }
 
 fn budget(scene_path: &Path, out: &Path, budgets: &[usize], scripts: usize) -> Result<(), Error> {
-    let (scene, _) = Scene::load(scene_path)?;
+    let scene = Scene::load(scene_path)?;
     let base = scene_path.parent().unwrap_or(Path::new("."));
     let points = eval::budget::run(&scene, base, out, budgets, scripts, &mut |line| println!("{line}"))?;
     let table = eval::budget::markdown(&points);

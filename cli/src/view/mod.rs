@@ -69,10 +69,10 @@ impl Server {
         let bytes = AlignedBytes::new(&error::read(portrait)?);
         let opened = Portrait::open(&bytes).map_err(|s| Error::player(portrait.display().to_string(), s))?;
         let scene = match (scene, portrait.with_extension("toml")) {
-            (Some(named), _) => Some(Scene::load(named)?.0),
+            (Some(named), _) => Some(Scene::load(named)?),
             // The scene beside the portrait only adds obstacles and the up axis: one that
             // does not load is a warning, not a reason to refuse the portrait.
-            (None, beside) if beside.is_file() => Scene::load(&beside).map(|(s, _)| s).map_err(|e| eprintln!("warning: no obstacles: {e}")).ok(),
+            (None, beside) if beside.is_file() => Scene::load(&beside).map_err(|e| eprintln!("warning: no obstacles: {e}")).ok(),
             (None, _) => None,
         };
         let (meta_json, mesh_bin) = mesh::describe(&opened, scene.as_ref(), &options);
