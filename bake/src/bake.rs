@@ -14,7 +14,7 @@ use crate::aligned::AlignedBytes;
 use crate::error::{Error, Result};
 use crate::pack::{self, Choice, Entry, ExcitationData, ForceData, IrfData, PackOptions, PortraitData};
 use crate::reduce::{mass_pca, with_rest, Basis, Snapshots};
-use crate::sample::{library_runs, runs_key, Checkpoints, Opening, Run, Sampler};
+use crate::sample::{library_runs, runs_key, Checkpoints, Effort, Opening, Run, Sampler};
 use crate::scene::{Scene, Setup};
 use crate::sim::Simulator;
 
@@ -40,6 +40,8 @@ pub struct BakeReport {
     /// times: over `seconds_sampling`, the speed-up the parallel runs achieved.
     pub steps_now: usize,
     pub run_seconds: f64,
+    /// The Newton work of the steps simulated by this bake.
+    pub effort_now: Effort,
     /// Runs (walks and hits from rest) simulated in this bake, and resumed from
     /// checkpoints.
     pub walks_run: usize,
@@ -309,10 +311,10 @@ pub fn bake(scene: &Scene, base_dir: &Path, output: &Path, options: BakeOptions)
     bake_setup(scene, setup, output, options, t0)
 }
 
-/// One sampling run's outcome: steps simulated (or resumed), samples in contact, its
-/// time, and whether a walk took its first hit from a run from rest.
+/// One sampling run's outcome: what it simulated (only its steps when resumed), samples
+/// in contact, its time, and whether a walk took its first hit from a run from rest.
 struct Ran {
-    steps: usize,
+    effort: Effort,
     resumed: bool,
     contact: usize,
     seconds: f64,
@@ -351,29 +353,32 @@ pub fn bake_setup<S: Simulator>(scene: &Scene, setup: Setup<S>, output: &Path, o
     let one = |&run: &Run| -> Result<Ran> {
         if let Some(steps) = checkpoints.steps(run) {
             progress.inc(hits_of(&run));
-            return Ok(Ran { steps, resumed: true, contact: 0, seconds: 0.0, reused: false });
+            return Ok(Ran { effort: Effort { steps, ..Effort::default() }, resumed: true, contact: 0, seconds: 0.0, reused: false });
         }
         let started = Instant::now();
-        let (irfs, steps, reused) = match run {
-            Run::FromRest { excitation, force } => sampler.from_rest(excitation, force).inspect(|_| progress.inc(1)).map(|(irfs, steps)| (irfs, steps, false)),
+        let (irfs, effort, reused) = match run {
+            Run::FromRest { excitation, force } => {
+                sampler.from_rest(excitation, force).inspect(|_| progress.inc(1)).map(|(irfs, effort)| (irfs, effort, false))
+            }
             Run::Walk(w) => sampler
                 .walk(walk_seed(scene.sampling.seed, w), scene.sampling.is_burst(w), opening, |n| progress.inc(n as u64))
-                .map(|walk| (walk.irfs, walk.steps, walk.reused)),
+                .map(|walk| (walk.irfs, walk.effort, walk.reused)),
         }
         .map_err(|e| Error::simulation(run.to_string(), e))?;
-        checkpoints.store(run, &irfs, steps).map_err(|e| Error::io(&checkpoints.dir, e))?;
-        Ok(Ran { steps, resumed: false, contact: irfs.iter().map(|i| i.contact_samples).sum(), seconds: started.elapsed().as_secs_f64(), reused })
+        checkpoints.store(run, &irfs, effort.steps).map_err(|e| Error::io(&checkpoints.dir, e))?;
+        Ok(Ran { effort, resumed: false, contact: irfs.iter().map(|i| i.contact_samples).sum(), seconds: started.elapsed().as_secs_f64(), reused })
     };
     let (rest_runs, walks): (Vec<Run>, Vec<Run>) = mine.iter().partition(|run| matches!(run, Run::FromRest { .. }));
     let mut results: Vec<Result<Ran>> = rest_runs.par_iter().map(one).collect();
     results.par_extend(walks.par_iter().map(one));
     progress.finish_and_clear();
     for r in results {
-        let Ran { steps, resumed, contact, seconds, reused } = r?;
+        let Ran { effort, resumed, contact, seconds, reused } = r?;
         report.openings_reused += reused as usize;
-        report.simulated_steps += steps;
+        report.simulated_steps += effort.steps;
         if !resumed {
-            report.steps_now += steps;
+            report.steps_now += effort.steps;
+            report.effort_now += effort;
             report.run_seconds += seconds;
         }
         report.walks_resumed += resumed as usize;
@@ -657,6 +662,17 @@ impl BakeReport {
                 self.run_seconds,
                 self.seconds_sampling,
                 self.openings_reused
+            );
+            let e = &self.effort_now;
+            let per_step = |n: usize| n as f64 / e.steps.max(1) as f64;
+            let _ = writeln!(
+                s,
+                "solver, over those steps: {:.2} Newton iterations a step, {:.2} chord steps a step (the last factor reused near the solution); {} line-search halvings, {} factorisations regularised by a diagonal shift, {} gradient fallbacks",
+                per_step(e.newton_iterations),
+                per_step(e.chord_steps),
+                e.line_search_halvings,
+                e.regularised_factorizations,
+                e.gradient_fallbacks
             );
         }
         if self.shard_only {

@@ -14,7 +14,7 @@ use glam::DVec3;
 
 use crate::pack::Entry;
 use crate::scene::Scene;
-use crate::sim::{SimError, Simulator};
+use crate::sim::{SimError, Simulator, StepReport};
 use crate::synthetic::SplitMix;
 
 /// One recorded IRF, in displacements from the rest shape (tet vertices, metres).
@@ -35,6 +35,39 @@ pub struct RecordedIrf {
 impl RecordedIrf {
     pub fn samples(&self, vertices: usize) -> usize {
         self.u.len() / (3 * vertices)
+    }
+}
+
+/// What the simulator spent on a run: its steps and the Newton work inside them.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Effort {
+    pub steps: usize,
+    pub newton_iterations: usize,
+    pub chord_steps: usize,
+    pub line_search_halvings: usize,
+    pub regularised_factorizations: usize,
+    pub gradient_fallbacks: usize,
+}
+
+impl Effort {
+    fn step(&mut self, r: &StepReport) {
+        self.steps += 1;
+        self.newton_iterations += r.newton_iterations;
+        self.chord_steps += r.chord_steps;
+        self.line_search_halvings += r.line_search_halvings;
+        self.regularised_factorizations += r.regularised_factorizations;
+        self.gradient_fallbacks += r.gradient_fallbacks;
+    }
+}
+
+impl std::ops::AddAssign for Effort {
+    fn add_assign(&mut self, o: Self) {
+        self.steps += o.steps;
+        self.newton_iterations += o.newton_iterations;
+        self.chord_steps += o.chord_steps;
+        self.line_search_halvings += o.line_search_halvings;
+        self.regularised_factorizations += o.regularised_factorizations;
+        self.gradient_fallbacks += o.gradient_fallbacks;
     }
 }
 
@@ -67,24 +100,22 @@ impl<S: Simulator> Sampler<'_, S> {
     }
 
     /// Records `duration_s` of motion from the simulator's current state.
-    fn record(&self, sim: &mut S, entry: Entry, duration_s: f64, start_u: Vec<f32>, start_v: Vec<f32>) -> Result<(RecordedIrf, usize), SimError> {
+    fn record(&self, sim: &mut S, entry: Entry, duration_s: f64, start_u: Vec<f32>, start_v: Vec<f32>, effort: &mut Effort) -> Result<RecordedIrf, SimError> {
         let rest = sim.rest_positions().to_vec();
         let every = self.steps_per_sample();
         let intervals = ((duration_s / (sim.dt_s() * every as f64)).round() as usize).max(1);
         let mut u = flatten(sim.positions(), &rest);
         let mut v = flatten_v(sim.velocities());
-        let mut steps = 0;
         let mut contact_samples = 0;
         for _ in 0..intervals {
             for _ in 0..every {
-                sim.step()?;
-                steps += 1;
+                effort.step(&sim.step()?);
             }
             contact_samples += sim.in_contact() as usize;
             u.extend(flatten(sim.positions(), &rest));
             v.extend(flatten_v(sim.velocities()));
         }
-        Ok((RecordedIrf { entry, start_u, start_v, u, v, contact_samples }, steps))
+        Ok(RecordedIrf { entry, start_u, start_v, u, v, contact_samples })
     }
 
     fn near_rest(&self, sim: &S, force: usize) -> bool {
@@ -97,7 +128,7 @@ impl<S: Simulator> Sampler<'_, S> {
     /// (with `chain`) the continuation chain from the IRF's end until near rest (pushed
     /// onto `irfs`). Returns the excitation's IRF (not pushed: the caller may rewind into
     /// it).
-    fn hit(&self, sim: &mut S, e: usize, chain: bool, irfs: &mut Vec<RecordedIrf>, steps: &mut usize) -> Result<RecordedIrf, SimError> {
+    fn hit(&self, sim: &mut S, e: usize, chain: bool, irfs: &mut Vec<RecordedIrf>, effort: &mut Effort) -> Result<RecordedIrf, SimError> {
         let rest = sim.rest_positions().to_vec();
         let force = self.excitation_force[e];
         let start_u = flatten(sim.positions(), &rest);
@@ -105,14 +136,12 @@ impl<S: Simulator> Sampler<'_, S> {
         sim.apply_impulse(&self.scene.excitations[e].impulse(sim.rest_positions(), sim.masses()))?;
         sim.set_force(force)?;
         let duration = self.scene.excitations[e].duration_s;
-        let (irf, n) = self.record(sim, Entry::Excitation(e as u32), duration, start_u, start_v)?;
-        *steps += n;
+        let irf = self.record(sim, Entry::Excitation(e as u32), duration, start_u, start_v, effort)?;
         let mut links = 0;
         while chain && links < self.scene.sampling.max_chain && !self.near_rest(sim, force) {
             let su = flatten(sim.positions(), &rest);
             let sv = flatten_v(sim.velocities());
-            let (c, n) = self.record(sim, Entry::Continuation(force as u32), self.scene.sampling.continuation_s, su, sv)?;
-            *steps += n;
+            let c = self.record(sim, Entry::Continuation(force as u32), self.scene.sampling.continuation_s, su, sv, effort)?;
             irfs.push(c);
             links += 1;
         }
@@ -121,14 +150,14 @@ impl<S: Simulator> Sampler<'_, S> {
 
     /// Excitation `e` fired on the body at rest under force `k`, with its continuation
     /// chain: the IRF a hit on a body standing still finds.
-    pub fn from_rest(&self, e: usize, k: usize) -> Result<(Vec<RecordedIrf>, usize), SimError> {
+    pub fn from_rest(&self, e: usize, k: usize) -> Result<(Vec<RecordedIrf>, Effort), SimError> {
         let mut sim = self.simulator.clone();
         sim.set_state(&self.rest_states[k], &vec![DVec3::ZERO; sim.vertex_count()])?;
         sim.set_force(k)?;
-        let (mut irfs, mut steps) = (Vec::new(), 0);
-        let irf = self.hit(&mut sim, e, true, &mut irfs, &mut steps)?;
+        let (mut irfs, mut effort) = (Vec::new(), Effort::default());
+        let irf = self.hit(&mut sim, e, true, &mut irfs, &mut effort)?;
         irfs.insert(0, irf);
-        Ok((irfs, steps))
+        Ok((irfs, effort))
     }
 
     /// One walk: from rest under no force, `hits_per_walk` random excitations, each next
@@ -144,7 +173,7 @@ impl<S: Simulator> Sampler<'_, S> {
         sim.set_state(&self.rest_states[0], &vec![DVec3::ZERO; sim.vertex_count()])?;
         sim.set_force(0)?;
         let rest = sim.rest_positions().to_vec();
-        let (mut irfs, mut steps, mut reused) = (Vec::new(), 0, false);
+        let (mut irfs, mut effort, mut reused) = (Vec::new(), Effort::default(), false);
         let spec = &self.scene.sampling;
         for hit in 0..spec.hits_per_walk {
             // A declared excitation, then one of its strengths: each declared excitation
@@ -164,8 +193,8 @@ impl<S: Simulator> Sampler<'_, S> {
                     reused = true;
                     irf
                 }
-                Some(None) => self.hit(&mut sim, e, !burst || last, &mut Vec::new(), &mut steps)?,
-                None => self.hit(&mut sim, e, !burst || last, &mut irfs, &mut steps)?,
+                Some(None) => self.hit(&mut sim, e, !burst || last, &mut Vec::new(), &mut effort)?,
+                None => self.hit(&mut sim, e, !burst || last, &mut irfs, &mut effort)?,
             };
             // The next hit lands at a random gap into this IRF (in samples, from its
             // first): rewind to that sample.
@@ -184,7 +213,7 @@ impl<S: Simulator> Sampler<'_, S> {
             }
             progress(1);
         }
-        Ok(Walk { irfs, steps, reused })
+        Ok(Walk { irfs, effort, reused })
     }
 }
 
@@ -200,11 +229,11 @@ pub enum Opening<'f> {
     FromRest(&'f (dyn Fn(usize) -> Option<RecordedIrf> + Sync)),
 }
 
-/// What a walk recorded, the steps it simulated, and whether it took its first hit
-/// from a run from rest instead of simulating it.
+/// What a walk recorded, what the simulator spent on it, and whether it took its first
+/// hit from a run from rest instead of simulating it.
 pub struct Walk {
     pub irfs: Vec<RecordedIrf>,
-    pub steps: usize,
+    pub effort: Effort,
     pub reused: bool,
 }
 

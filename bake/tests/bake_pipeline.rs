@@ -109,6 +109,12 @@ fn rerun_resumes_from_checkpoints_and_the_same_seed_gives_the_same_bytes() {
     assert_eq!(first.walks_run, 3);
     assert_eq!(resumed.walks_resumed, 3, "second run did not resume");
     assert_eq!(resumed.simulated_steps, first.simulated_steps);
+    // The solver's work is reported for the steps this bake simulated, and only those.
+    let effort = first.effort_now;
+    assert_eq!(effort.steps, first.steps_now);
+    assert!(effort.newton_iterations >= effort.steps && effort.newton_iterations <= 20 * effort.steps, "{effort:?}");
+    assert_eq!((effort.gradient_fallbacks, effort.regularised_factorizations), (0, 0), "a soft beam needs no fallbacks: {effort:?}");
+    assert_eq!(resumed.effort_now, Default::default());
     let bytes_a = std::fs::read(&a).unwrap();
     run(&b);
     assert!(bytes_a == std::fs::read(&b).unwrap(), "same scene and seed, different portraits");
