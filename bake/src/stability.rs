@@ -8,12 +8,24 @@ use crate::aligned::AlignedBytes;
 use crate::bake::{bake, BakeOptions};
 use crate::error::Result;
 use crate::eval;
+use crate::sample::Effort;
 use crate::scene::{MeshSpec, Scene};
 
 /// One row of the matrix.
 pub struct Row {
     pub name: String,
-    pub outcome: Result<(usize, f64, f64, f64)>,
+    pub outcome: Result<Outcome>,
+}
+
+/// A variant that baked: its basis size, mean error, yardstick and largest pop ratio over
+/// the scripts, and the solver's work over the steps the bake simulated (none when every
+/// run was resumed from an earlier `quaver stability`).
+pub struct Outcome {
+    pub r: usize,
+    pub error: f64,
+    pub yardstick: f64,
+    pub pops: f64,
+    pub effort: Effort,
 }
 
 fn variants(base: &Scene) -> Vec<(String, Scene)> {
@@ -66,7 +78,7 @@ pub fn run(base: &Scene, work_dir: &Path) -> Vec<Row> {
             let evaluation = eval::evaluate(&scene, work_dir, &bytes, 1)?;
             let yardstick = evaluation.results.iter().map(|r| r.yardstick).sum::<f64>() / evaluation.results.len().max(1) as f64;
             let pops = evaluation.results.iter().map(|r| r.pop_ratio).fold(0.0, f64::max);
-            Ok((report.r, evaluation.mean_error(), yardstick, pops))
+            Ok(Outcome { r: report.r, error: evaluation.mean_error(), yardstick, pops, effort: report.effort_now })
         });
         rows.push(Row { name, outcome });
     }
@@ -74,13 +86,34 @@ pub fn run(base: &Scene, work_dir: &Path) -> Vec<Row> {
 }
 
 pub fn markdown(rows: &[Row]) -> String {
-    let mut s = String::from("| variant | result | r | mean rel. error | yardstick | pop ratio |\n| --- | --- | --- | --- | --- | --- |\n");
+    let mut s = String::from(
+        "| variant | result | r | mean rel. error | yardstick | pop ratio | Newton iterations / step | line-search halvings | regularised factorisations | gradient fallbacks |\n| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |\n",
+    );
     for row in rows {
         match &row.outcome {
-            Ok((r, error, yardstick, pops)) => {
-                s += &format!("| {} | baked and evaluated | {r} | {:.1}% | {:.1}% | {:.2} |\n", row.name, 100.0 * error, 100.0 * yardstick, pops)
+            Ok(o) => {
+                let e = &o.effort;
+                let solver = if e.steps == 0 {
+                    "resumed | | |".to_string()
+                } else {
+                    format!(
+                        "{:.2} | {} | {} | {}",
+                        e.newton_iterations as f64 / e.steps as f64,
+                        e.line_search_halvings,
+                        e.regularised_factorizations,
+                        e.gradient_fallbacks
+                    )
+                };
+                s += &format!(
+                    "| {} | baked and evaluated | {} | {:.1}% | {:.1}% | {:.2} | {solver} |\n",
+                    row.name,
+                    o.r,
+                    100.0 * o.error,
+                    100.0 * o.yardstick,
+                    o.pops
+                )
             }
-            Err(e) => s += &format!("| {} | failed: {} | | | | |\n", row.name, e.to_string().replace('|', "/")),
+            Err(e) => s += &format!("| {} | failed: {} | | | | | | | | |\n", row.name, e.to_string().replace('|', "/")),
         }
     }
     s
