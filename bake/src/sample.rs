@@ -278,6 +278,13 @@ pub struct Checkpoints {
     pub scene_hash: u64,
 }
 
+/// Where the runs of a bake writing `output` are checkpointed: `output` + `.bake`.
+pub fn checkpoint_dir(output: &Path) -> PathBuf {
+    let mut dir = output.as_os_str().to_owned();
+    dir.push(".bake");
+    PathBuf::from(dir)
+}
+
 /// What every run's recording depends on, hashed (FNV-1a): the scene as parsed, less what
 /// no run reads (`[reduction]`, `[output]`, `[transfer]`, the number of walks and the
 /// tuning scripts: walk n is the same walk in a bake of any length), and the body the
@@ -304,9 +311,7 @@ const WALK_MAGIC: &[u8; 8] = b"QVWALK02";
 impl Checkpoints {
     /// The directory beside `output`, for runs of `key` (`runs_key`).
     pub fn new(output: &Path, key: u64) -> Self {
-        let mut dir = output.as_os_str().to_owned();
-        dir.push(".bake");
-        Self { dir: PathBuf::from(dir), scene_hash: key }
+        Self { dir: checkpoint_dir(output), scene_hash: key }
     }
 
     fn path(&self, run: Run) -> PathBuf {

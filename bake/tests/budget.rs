@@ -17,7 +17,7 @@ fn every_budget_is_the_bake_of_that_many_walks() {
     std::fs::create_dir_all(&dir).unwrap();
     let scene = Scene::parse(SCENE, Path::new("tiny.toml")).unwrap();
     assert_eq!(scene.sampling.walks, 2);
-    let points = budget::run(&scene, Path::new("."), &dir, &[1, 2], 1, &mut |line| println!("{line}")).unwrap();
+    let points = budget::run(&scene, Path::new("."), &dir, &[1, 2], 1, None, &mut |line| println!("{line}")).unwrap();
     assert_eq!(points.iter().map(|p| p.walks).collect::<Vec<_>>(), [1, 2]);
     let (one, two) = (&points[0], &points[1]);
     assert!(one.steps < two.steps && one.irfs < two.irfs && one.portrait_bytes < two.portrait_bytes, "{points:?}");
@@ -37,4 +37,14 @@ fn every_budget_is_the_bake_of_that_many_walks() {
     let meta = *quaver::Portrait::open(&bytes).unwrap().meta();
     assert_eq!((two.tau_c_s, two.lambda_per_s), (meta.tau_c_s as f64, meta.lambda_per_s as f64));
     assert!(budget::markdown(&points).contains(&format!("| {:.1} ms, {:.1}/s |", 1e3 * two.tau_c_s, two.lambda_per_s)));
+
+    // A budget given that bake takes its three runs (two walks, the hit from rest) and
+    // simulates none: every point scores as before.
+    let elsewhere = dir.join("elsewhere");
+    let mut lines = Vec::new();
+    let again = budget::run(&scene, Path::new("."), &elsewhere, &[1, 2], 1, Some(&plain), &mut |line| lines.push(line.to_string())).unwrap();
+    assert!(lines.iter().any(|l| l.starts_with("budget: took 3 finished runs")), "{lines:?}");
+    assert!(lines.iter().any(|l| l.contains("every walk was resumed")), "the budget simulated runs the bake had: {lines:?}");
+    let errors = |p: &[budget::BudgetPoint]| p.iter().map(|p| (p.walks, p.steps, p.errors)).collect::<Vec<_>>();
+    assert_eq!(errors(&again), errors(&points));
 }

@@ -63,6 +63,10 @@ enum Command {
         /// Scripts per regime (single, sparse, dense).
         #[arg(long, default_value_t = 4)]
         scripts: usize,
+        /// A portrait already baked from SCENE: its finished runs (OUT.qvp.bake/) are
+        /// taken instead of simulated again.
+        #[arg(long)]
+        from: Option<PathBuf>,
     },
     /// Stability matrix: small variants of the demo scene across stiff and extreme
     /// settings, each baked and evaluated; writes a Markdown table.
@@ -108,7 +112,7 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Bake { scene, out, shard, quiet } => bake(&scene, &out, shard, quiet),
         Command::Eval { scene, portrait, out, scripts, sweep, stress } => eval(&scene, &portrait, &out, scripts, sweep, stress),
-        Command::Budget { scene, out, budgets, scripts } => budget(&scene, &out, &budgets, scripts),
+        Command::Budget { scene, out, budgets, scripts, from } => budget(&scene, &out, &budgets, scripts, from.as_deref()),
         Command::Stability { out } => stability(&out),
         Command::Inspect { portrait } => inspect(&portrait),
         Command::View { portrait, port, host, open, scene, max_connections, record, out } => {
@@ -158,10 +162,10 @@ fn eval(scene_path: &Path, portrait_path: &Path, out: &Path, scripts: usize, swe
     eval::run(&scene, base, portrait_path, out, eval::Options { scripts, sweep, stress }, &mut |line| println!("{line}"))
 }
 
-fn budget(scene_path: &Path, out: &Path, budgets: &[usize], scripts: usize) -> Result<(), Error> {
+fn budget(scene_path: &Path, out: &Path, budgets: &[usize], scripts: usize, from: Option<&Path>) -> Result<(), Error> {
     let scene = Scene::load(scene_path)?;
     let base = scene_path.parent().unwrap_or(Path::new("."));
-    let points = eval::budget::run(&scene, base, out, budgets, scripts, &mut |line| println!("{line}"))?;
+    let points = eval::budget::run(&scene, base, out, budgets, scripts, from, &mut |line| println!("{line}"))?;
     let table = eval::budget::markdown(&points);
     print!("{table}");
     error::write(&out.join("budget.md"), &table)?;

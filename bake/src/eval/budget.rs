@@ -12,6 +12,7 @@ use super::script::Regime;
 use crate::aligned::AlignedBytes;
 use crate::bake::{bake, variants, BakeOptions, Variant};
 use crate::error::{Error, Result};
+use crate::sample::checkpoint_dir;
 use crate::scene::Scene;
 
 /// One budget: what it cost and how well it plays.
@@ -35,13 +36,49 @@ pub struct BudgetPoint {
     pub dense_over_yardstick: f64,
 }
 
+/// Links (or, across file systems, copies) every run checkpoint beside the bake `from`
+/// into the checkpoint directory of `portrait`, but for those already there; how many.
+/// Runs of another scene or body come along but are never read: their key differs, and
+/// the bake simulates those runs itself. Checkpoints are only ever replaced by a rename,
+/// never written in place, so a link shares nothing a later bake changes.
+fn reuse_runs(from: &Path, portrait: &Path) -> Result<usize> {
+    let (source, target) = (checkpoint_dir(from), checkpoint_dir(portrait));
+    crate::error::create_dir_all(&target)?;
+    let mut added = 0;
+    for entry in std::fs::read_dir(&source).map_err(|e| Error::io(&source, e))? {
+        let path = entry.map_err(|e| Error::io(&source, e))?.path();
+        let (Some(name), Some("bin")) = (path.file_name(), path.extension().and_then(|e| e.to_str())) else { continue };
+        let to = target.join(name);
+        if to.exists() {
+            continue;
+        }
+        std::fs::hard_link(&path, &to).or_else(|_| std::fs::copy(&path, &to).map(|_| ())).map_err(|e| Error::io(&to, e))?;
+        added += 1;
+    }
+    Ok(added)
+}
+
 /// Bakes `scene` at `max(budgets)` walks into `dir/budget.qvp` and scores every budget.
-pub fn run(scene: &Scene, base_dir: &Path, dir: &Path, budgets: &[usize], scripts: usize, log: &mut dyn FnMut(&str)) -> Result<Vec<BudgetPoint>> {
+/// `from`: a bake of the scene already made (its output path), whose finished runs the
+/// budget's bake takes instead of simulating them again.
+pub fn run(
+    scene: &Scene,
+    base_dir: &Path,
+    dir: &Path,
+    budgets: &[usize],
+    scripts: usize,
+    from: Option<&Path>,
+    log: &mut dyn FnMut(&str),
+) -> Result<Vec<BudgetPoint>> {
     let most = budgets.iter().copied().max().filter(|&m| m > 0).ok_or_else(|| Error::Mismatch("budget: no positive walk counts".into()))?;
     let mut big = scene.clone();
     big.sampling.walks = most;
     crate::error::create_dir_all(dir)?;
     let portrait = dir.join("budget.qvp");
+    if let Some(from) = from {
+        let added = reuse_runs(from, &portrait)?;
+        log(&format!("budget: took {added} finished runs from {}", checkpoint_dir(from).display()));
+    }
     log(&format!("budget: baking {most} walks into {} (rerun to resume) ...", portrait.display()));
     let report = bake(&big, base_dir, &portrait, BakeOptions::default())?;
     // The sampling throughput of the bake that simulated the walks, kept beside them so
