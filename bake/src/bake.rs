@@ -14,7 +14,7 @@ use crate::aligned::AlignedBytes;
 use crate::error::{Error, Result};
 use crate::pack::{self, Choice, Entry, ExcitationData, ForceData, IrfData, PackOptions, PortraitData};
 use crate::reduce::{mass_pca, with_rest, Basis, Snapshots};
-use crate::sample::{library_runs, runs_key, Checkpoints, Effort, Opening, Run, Sampler};
+use crate::sample::{library_runs, Checkpoints, Effort, Opening, Run, Sampler};
 use crate::scene::{Scene, Setup};
 use crate::sim::Simulator;
 
@@ -248,7 +248,7 @@ pub struct Sweep {
 /// `output`'s checkpoint directory (no simulation is rerun).
 pub fn variants<S: Simulator>(scene: &Scene, setup: Setup<S>, output: &Path, variants: &[Variant]) -> Result<Sweep> {
     let stage = stage(scene, setup)?;
-    let checkpoints = Checkpoints::new(output, runs_key(scene, &stage.setup.simulator));
+    let checkpoints = Checkpoints::new(output, scene, &stage.setup.simulator);
     let missing = missing(&checkpoints, &runs(scene, &stage.setup, scene.sampling.walks));
     if !missing.is_empty() {
         return Err(Error::MissingWalks { dir: checkpoints.dir.clone(), walks: missing });
@@ -295,7 +295,7 @@ pub fn variants<S: Simulator>(scene: &Scene, setup: Setup<S>, output: &Path, var
 /// Steps simulated by the hits from rest and the first `walks` walks of the bake whose
 /// checkpoints sit beside `output` (runs without a checkpoint count 0).
 pub fn budget_steps<S: Simulator>(scene: &Scene, setup: &Setup<S>, output: &Path, walks: usize) -> usize {
-    let checkpoints = Checkpoints::new(output, runs_key(scene, &setup.simulator));
+    let checkpoints = Checkpoints::new(output, scene, &setup.simulator);
     runs(scene, setup, walks).into_iter().filter_map(|run| checkpoints.steps(run)).sum()
 }
 
@@ -334,7 +334,7 @@ pub fn bake_setup<S: Simulator>(scene: &Scene, setup: Setup<S>, output: &Path, o
 
     // Sampling, resumable walk by walk.
     let t1 = Instant::now();
-    let checkpoints = Checkpoints::new(output, runs_key(scene, sim));
+    let checkpoints = Checkpoints::new(output, scene, sim);
     let sampler = Sampler { scene, simulator: sim, excitation_force: &stage.setup.excitation_force, rest_states };
     let all = runs(scene, &stage.setup, scene.sampling.walks);
     let mine: Vec<Run> = all.iter().enumerate().filter(|(i, _)| options.shard.is_none_or(|(s, n)| i % n == s)).map(|(_, &run)| run).collect();
@@ -663,8 +663,8 @@ impl BakeReport {
                 self.seconds_sampling,
                 self.openings_reused
             );
-            let e = &self.effort_now;
-            let per_step = |n: usize| n as f64 / e.steps.max(1) as f64;
+            let (e, steps) = (&self.effort_now.work, self.effort_now.steps);
+            let per_step = |n: usize| n as f64 / steps.max(1) as f64;
             let _ = writeln!(
                 s,
                 "solver, over those steps: {:.2} Newton iterations a step, {:.2} chord steps a step (the last factor reused near the solution); {} line-search halvings, {} factorisations regularised by a diagonal shift, {} gradient fallbacks",

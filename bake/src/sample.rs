@@ -38,36 +38,24 @@ impl RecordedIrf {
     }
 }
 
-/// What the simulator spent on a run: its steps and the Newton work inside them.
+/// What the simulator spent on a run: its steps and the work of all of them together.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct Effort {
     pub steps: usize,
-    pub newton_iterations: usize,
-    pub chord_steps: usize,
-    pub line_search_halvings: usize,
-    pub regularised_factorizations: usize,
-    pub gradient_fallbacks: usize,
+    pub work: StepReport,
 }
 
 impl Effort {
-    fn step(&mut self, r: &StepReport) {
+    fn step(&mut self, r: StepReport) {
         self.steps += 1;
-        self.newton_iterations += r.newton_iterations;
-        self.chord_steps += r.chord_steps;
-        self.line_search_halvings += r.line_search_halvings;
-        self.regularised_factorizations += r.regularised_factorizations;
-        self.gradient_fallbacks += r.gradient_fallbacks;
+        self.work += r;
     }
 }
 
 impl std::ops::AddAssign for Effort {
     fn add_assign(&mut self, o: Self) {
         self.steps += o.steps;
-        self.newton_iterations += o.newton_iterations;
-        self.chord_steps += o.chord_steps;
-        self.line_search_halvings += o.line_search_halvings;
-        self.regularised_factorizations += o.regularised_factorizations;
-        self.gradient_fallbacks += o.gradient_fallbacks;
+        self.work += o.work;
     }
 }
 
@@ -109,7 +97,7 @@ impl<S: Simulator> Sampler<'_, S> {
         let mut contact_samples = 0;
         for _ in 0..intervals {
             for _ in 0..every {
-                effort.step(&sim.step()?);
+                effort.step(sim.step()?);
             }
             contact_samples += sim.in_contact() as usize;
             u.extend(flatten(sim.positions(), &rest));
@@ -292,7 +280,7 @@ pub fn checkpoint_dir(output: &Path) -> PathBuf {
 /// unchanged path counts). Comments, layout, key order, another output choice or more
 /// walks keep the finished runs; any change to the body, material, forces, palette or
 /// sampling records them again.
-pub fn runs_key<S: Simulator>(scene: &Scene, simulator: &S) -> u64 {
+fn runs_key<S: Simulator>(scene: &Scene, simulator: &S) -> u64 {
     let mut read = scene.clone();
     read.sampling.walks = 0;
     read.sampling.tuning_scripts = 0;
@@ -309,9 +297,9 @@ pub fn runs_key<S: Simulator>(scene: &Scene, simulator: &S) -> u64 {
 const WALK_MAGIC: &[u8; 8] = b"QVWALK02";
 
 impl Checkpoints {
-    /// The directory beside `output`, for runs of `key` (`runs_key`).
-    pub fn new(output: &Path, key: u64) -> Self {
-        Self { dir: checkpoint_dir(output), scene_hash: key }
+    /// The directory beside `output`, for the runs of `scene` on `simulator`'s body.
+    pub fn new<S: Simulator>(output: &Path, scene: &Scene, simulator: &S) -> Self {
+        Self { dir: checkpoint_dir(output), scene_hash: runs_key(scene, simulator) }
     }
 
     fn path(&self, run: Run) -> PathBuf {

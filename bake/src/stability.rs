@@ -92,13 +92,13 @@ pub fn markdown(rows: &[Row]) -> String {
     for row in rows {
         match &row.outcome {
             Ok(o) => {
-                let e = &o.effort;
-                let solver = if e.steps == 0 {
+                let (e, steps) = (&o.effort.work, o.effort.steps);
+                let solver = if steps == 0 {
                     "resumed | | |".to_string()
                 } else {
                     format!(
                         "{:.2} | {} | {} | {}",
-                        e.newton_iterations as f64 / e.steps as f64,
+                        e.newton_iterations as f64 / steps as f64,
                         e.line_search_halvings,
                         e.regularised_factorizations,
                         e.gradient_fallbacks

@@ -103,18 +103,18 @@ pub fn tune_lookup<S: Simulator>(
             d.lambda_per_s = lambda0 * lambda_scale;
             let bytes = crate::aligned::AlignedBytes::new(&pack::write(&d, &trial)?);
             let evaluation = eval::score(&truth, &bytes)?;
+            let regimes = Regime::ALL.map(|r| evaluation.regime_error(r));
             let errors: Vec<(Regime, f64)> = evaluation.results.iter().map(|r| (r.regime, r.relative_error)).collect();
-            scored.push(((tau_scale, lambda_scale), d.tau_c_s, d.lambda_per_s, errors));
+            scored.push(((tau_scale, lambda_scale), d.tau_c_s, d.lambda_per_s, regimes, errors));
         }
     }
     let rule = scored.iter().position(|&(scales, ..)| scales == (1.0, 1.0)).unwrap_or(0);
     let (tau_rule, lambda_rule) = (scored[rule].1, scored[rule].2);
     let mut candidates: Vec<Candidate> = scored
         .iter()
-        .map(|(_, tau_c_s, lambda_per_s, errors)| {
-            let regimes = Regime::ALL.map(|r| mean_of(errors.iter().filter(|e| e.0 == r).map(|e| e.1)));
-            let (gain, gain_error) = paired_gain(errors, &scored[rule].3);
-            Candidate { tau_c_s: *tau_c_s, lambda_per_s: *lambda_per_s, regimes, mean: mean_of(regimes.into_iter()), gain, gain_error }
+        .map(|&(_, tau_c_s, lambda_per_s, regimes, ref errors)| {
+            let (gain, gain_error) = paired_gain(errors, &scored[rule].4);
+            Candidate { tau_c_s, lambda_per_s, regimes, mean: regimes.iter().sum::<f64>() / regimes.len() as f64, gain, gain_error }
         })
         .collect();
     candidates.sort_by(|a, b| a.mean.total_cmp(&b.mean));
@@ -129,16 +129,6 @@ pub fn tune_lookup<S: Simulator>(
     }
     let coverage = coverage(scene, &truth, data, basis, mass);
     Ok(Tuning { candidates, chosen, coverage })
-}
-
-/// The mean of `values`; 0 for none.
-fn mean_of(values: impl Iterator<Item = f64>) -> f64 {
-    let (sum, n) = values.fold((0.0, 0usize), |(s, n), v| (s + v, n + 1));
-    if n == 0 {
-        0.0
-    } else {
-        sum / n as f64
-    }
 }
 
 /// The tuning score (the mean over regimes of each regime's mean error) of `errors` minus

@@ -110,10 +110,10 @@ fn rerun_resumes_from_checkpoints_and_the_same_seed_gives_the_same_bytes() {
     assert_eq!(resumed.walks_resumed, 3, "second run did not resume");
     assert_eq!(resumed.simulated_steps, first.simulated_steps);
     // The solver's work is reported for the steps this bake simulated, and only those.
-    let effort = first.effort_now;
-    assert_eq!(effort.steps, first.steps_now);
-    assert!(effort.newton_iterations >= effort.steps && effort.newton_iterations <= 20 * effort.steps, "{effort:?}");
-    assert_eq!((effort.gradient_fallbacks, effort.regularised_factorizations), (0, 0), "a soft beam needs no fallbacks: {effort:?}");
+    let (steps, work) = (first.effort_now.steps, first.effort_now.work);
+    assert_eq!(steps, first.steps_now);
+    assert!(work.newton_iterations >= steps && work.newton_iterations <= 20 * steps, "{work:?}");
+    assert_eq!((work.gradient_fallbacks, work.regularised_factorizations), (0, 0), "a soft beam needs no fallbacks: {work:?}");
     assert_eq!(resumed.effort_now, Default::default());
     let bytes_a = std::fs::read(&a).unwrap();
     run(&b);

@@ -945,15 +945,9 @@ impl FemSimulator {
             Err(SimError::NoConvergence { .. }) if depth < MAX_STEP_HALVINGS => {
                 let (dt, saved) = (self.config.dt_s, (self.x.clone(), self.v.clone()));
                 self.config.dt_s = 0.5 * dt;
-                let result = self.advance_substepping(subspace, depth + 1).and_then(|first| {
-                    let second = self.advance_substepping(subspace, depth + 1)?;
-                    Ok(StepReport {
-                        newton_iterations: first.newton_iterations + second.newton_iterations,
-                        line_search_halvings: first.line_search_halvings + second.line_search_halvings,
-                        regularised_factorizations: first.regularised_factorizations + second.regularised_factorizations,
-                        gradient_fallbacks: first.gradient_fallbacks + second.gradient_fallbacks,
-                        chord_steps: first.chord_steps + second.chord_steps,
-                    })
+                let result = self.advance_substepping(subspace, depth + 1).and_then(|mut first| {
+                    first += self.advance_substepping(subspace, depth + 1)?;
+                    Ok(first)
                 });
                 self.config.dt_s = dt;
                 if result.is_err() {

@@ -42,6 +42,17 @@ pub struct StepReport {
     pub chord_steps: usize,
 }
 
+/// The work of two solves, one after the other: every count added.
+impl std::ops::AddAssign for StepReport {
+    fn add_assign(&mut self, o: Self) {
+        self.newton_iterations += o.newton_iterations;
+        self.line_search_halvings += o.line_search_halvings;
+        self.regularised_factorizations += o.regularised_factorizations;
+        self.gradient_fallbacks += o.gradient_fallbacks;
+        self.chord_steps += o.chord_steps;
+    }
+}
+
 /// Why a step failed; the simulator's state is left as it was before the step.
 #[derive(Clone, Debug, PartialEq)]
 pub enum SimError {
