@@ -36,12 +36,11 @@ pub struct BakeReport {
     pub seconds_sampling: f64,
     pub seconds_reduction: f64,
     pub seconds_tabulation: f64,
-    /// Steps simulated by this bake (not resumed), and the sum of its runs' own wall
-    /// times: over `seconds_sampling`, the speed-up the parallel runs achieved.
-    pub steps_now: usize,
-    pub run_seconds: f64,
-    /// The Newton work of the steps simulated by this bake.
+    /// The steps simulated by this bake (not resumed) and their Newton work, and the sum
+    /// of its runs' own wall times: over `seconds_sampling`, the speed-up the parallel
+    /// runs achieved.
     pub effort_now: Effort,
+    pub run_seconds: f64,
     /// Runs (walks and hits from rest) simulated in this bake, and resumed from
     /// checkpoints.
     pub walks_run: usize,
@@ -377,7 +376,6 @@ pub fn bake_setup<S: Simulator>(scene: &Scene, setup: Setup<S>, output: &Path, o
         report.openings_reused += reused as usize;
         report.simulated_steps += effort.steps;
         if !resumed {
-            report.steps_now += effort.steps;
             report.effort_now += effort;
             report.run_seconds += seconds;
         }
@@ -652,11 +650,11 @@ impl BakeReport {
             self.seconds_reduction,
             self.seconds_tabulation
         );
-        if self.steps_now > 0 {
+        if self.effort_now.steps > 0 {
             let _ = writeln!(
                 s,
                 "sampling throughput: {:.0} steps/s; runs overlapped {:.2}x on {} threads (sum of run times {:.1} s over {:.1} s: an upper bound on the speed-up, runs sharing cores run slower); {} walks took their first hit from its run from rest instead of simulating it",
-                self.steps_now as f64 / self.seconds_sampling.max(1e-9),
+                self.effort_now.steps as f64 / self.seconds_sampling.max(1e-9),
                 self.run_seconds / self.seconds_sampling.max(1e-9),
                 rayon::current_num_threads(),
                 self.run_seconds,

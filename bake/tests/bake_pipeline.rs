@@ -111,7 +111,7 @@ fn rerun_resumes_from_checkpoints_and_the_same_seed_gives_the_same_bytes() {
     assert_eq!(resumed.simulated_steps, first.simulated_steps);
     // The solver's work is reported for the steps this bake simulated, and only those.
     let (steps, work) = (first.effort_now.steps, first.effort_now.work);
-    assert_eq!(steps, first.steps_now);
+    assert_eq!(steps, first.simulated_steps, "a fresh bake simulates every step it packs");
     assert!(work.newton_iterations >= steps && work.newton_iterations <= 20 * steps, "{work:?}");
     assert_eq!((work.gradient_fallbacks, work.regularised_factorizations), (0, 0), "a soft beam needs no fallbacks: {work:?}");
     assert_eq!(resumed.effort_now, Default::default());
@@ -167,7 +167,7 @@ fn checkpoints_outlive_edits_no_run_reads_but_not_an_edited_mesh() {
         .replace("encoding = \"fixed16\"", "encoding = \"f32\"");
     let again = bake_text(&edited);
     assert_eq!((again.walks_run, again.walks_resumed), (1, 3), "edits no run reads must not resample");
-    assert_eq!(again.simulated_steps - again.steps_now, first.simulated_steps);
+    assert_eq!(again.simulated_steps - again.effort_now.steps, first.simulated_steps);
 
     write_cube(0.05);
     let remeshed = bake_text(&edited);

@@ -84,8 +84,8 @@ pub fn run(
     // The sampling throughput of the bake that simulated the walks, kept beside them so
     // that a resumed budget still knows it.
     let rate_path = dir.join("budget_throughput.txt");
-    if report.steps_now > 0 && report.seconds_sampling > 0.0 {
-        crate::error::write(&rate_path, format!("{} steps in {} s\n", report.steps_now, report.seconds_sampling))?;
+    if report.effort_now.steps > 0 && report.seconds_sampling > 0.0 {
+        crate::error::write(&rate_path, format!("{} steps in {} s\n", report.effort_now.steps, report.seconds_sampling))?;
     }
     let steps_per_second = std::fs::read_to_string(&rate_path).ok().and_then(|text| {
         let words: Vec<f64> = text.split_whitespace().filter_map(|w| w.parse().ok()).collect();
