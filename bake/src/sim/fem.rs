@@ -812,8 +812,7 @@ impl Simulator for FemSimulator {
             Err(SimError::NoConvergence { .. }) => {
                 let result = self.relax().and_then(|relaxation| {
                     let mut report = self.newton_static()?;
-                    report.newton_iterations += relaxation.newton_iterations;
-                    report.line_search_halvings += relaxation.line_search_halvings;
+                    report += relaxation;
                     Ok(report)
                 });
                 if result.is_err() {
@@ -896,10 +895,7 @@ impl FemSimulator {
         let mut result = Ok(());
         for _ in 0..RELAX_STEPS {
             match self.advance(None) {
-                Ok(r) => {
-                    total.newton_iterations += r.newton_iterations;
-                    total.line_search_halvings += r.line_search_halvings;
-                }
+                Ok(r) => total += r,
                 Err(e) => {
                     result = Err(e);
                     break;

@@ -55,7 +55,7 @@ impl Material {
     /// search evaluates it at every trial).
     pub fn energy(&self, f: &Matrix3<f64>) -> f64 {
         match self.model {
-            Model::StableNeoHookean => stable_neo_hookean_energy(f, f.determinant(), self.mu_pa, self.lambda_pa + self.mu_pa),
+            Model::StableNeoHookean => stable_neo_hookean_energy(f, self.mu_pa, self.lambda_pa + self.mu_pa),
             Model::Corotational => self.density(f, false).energy,
         }
     }
@@ -78,7 +78,7 @@ impl Material {
                     Projection::Analytic => stable_neo_hookean_hessian(f, j, &cof, mu, lam),
                     Projection::Numerical => project_psd(stable_neo_hookean_exact(f, j, &cof, mu, lam)),
                 });
-                Density { energy: stable_neo_hookean_energy(f, j, mu, lam), stress: f * mu + cof * s, hessian }
+                Density { energy: stable_neo_hookean_energy(f, mu, lam), stress: f * mu + cof * s, hessian }
             }
             Model::Corotational => {
                 let svd = rotation_svd(f);
@@ -117,9 +117,21 @@ pub struct Density {
     pub hessian: Option<Matrix9>,
 }
 
-/// Stable Neo-Hookean Ψ = μ/2 (‖F‖² − 3) − μ (J − 1) + λ/2 (J − 1)², J = det F.
-fn stable_neo_hookean_energy(f: &Matrix3<f64>, j: f64, mu: f64, lam: f64) -> f64 {
-    0.5 * mu * (f.norm_squared() - 3.0) - mu * (j - 1.0) + 0.5 * lam * (j - 1.0) * (j - 1.0)
+/// Stable Neo-Hookean Ψ = μ/2 (‖F‖² − 3) − μ (J − 1) + λ/2 (J − 1)², J = det F, in the
+/// displacement gradient H = F − I: ‖F‖² − 3 = 2 tr H + ‖H‖² and J − 1 = tr H + I₂(H) +
+/// det H, so Ψ = μ/2 ‖H‖² − μ (I₂ + det H) + λ/2 (J − 1)², the terms linear in H having
+/// cancelled exactly. Near rest the textbook form cancels numbers of size μ to leave one of
+/// size μ ‖H‖², so its rounding is ε μ per unit volume whatever the strain (at E = 10¹⁰ Pa,
+/// about 10⁻¹⁰ J over a small body at rest: more than a converging Newton step lowers the
+/// energy by, so the line search halved such steps 20 times and more); this form's is
+/// relative to the strain.
+fn stable_neo_hookean_energy(f: &Matrix3<f64>, mu: f64, lam: f64) -> f64 {
+    let h = f - Matrix3::identity();
+    let trace = h.trace();
+    let i2 = 0.5 * (trace * trace - (h * h).trace());
+    let det = h.determinant();
+    let j_minus_1 = trace + i2 + det;
+    0.5 * mu * h.norm_squared() - mu * (i2 + det) + 0.5 * lam * j_minus_1 * j_minus_1
 }
 
 /// ∂²Ψ/∂F² of stable Neo-Hookean, unprojected:
@@ -297,6 +309,26 @@ mod tests {
                     let numeric = (m.energy(&(f + df)) - m.energy(&(f - df))) / 2e-6;
                     assert!((numeric - p.as_slice()[k]).abs() < 1e-3 * (1.0 + p.norm()), "{model:?} k={k}");
                 }
+            }
+        }
+    }
+
+    /// On a very stiff body barely strained (E = 10¹⁰ Pa, strain 10⁻⁷, as under gravity),
+    /// the energy still resolves a step a converging Newton iteration takes (ΔF ~ 10⁻⁹):
+    /// its central difference is P : ΔF to 10⁻⁴ (corotational: R rounds at ε, so
+    /// ‖F − R‖² at ε ‖F − R‖). Summed from ‖F‖² − 3 and J − 1 as written, stable
+    /// Neo-Hookean's Ψ rounds at ε μ ≈ 10⁻⁶ J/m³, a hundred times the difference itself.
+    #[test]
+    fn a_stiff_energy_resolves_the_steps_near_rest() {
+        let mut next = crate::sim::test_uniform(11);
+        for model in [Model::StableNeoHookean, Model::Corotational] {
+            let m = Material::new(model, 1e10, 0.4).unwrap();
+            for _ in 0..50 {
+                let f = Matrix3::identity() + Matrix3::from_fn(|_, _| 1e-7 * next());
+                let df = Matrix3::from_fn(|_, _| 1e-9 * next());
+                let difference = m.energy(&(f + df)) - m.energy(&(f - df));
+                let predicted = 2.0 * m.stress(&f).dot(&df);
+                assert!((difference - predicted).abs() <= 1e-4 * predicted.abs(), "{model:?}: {difference:e} against {predicted:e}");
             }
         }
     }
