@@ -71,8 +71,8 @@ fn vertex_major(rows: &[f32], rest: &[f32], q: &[f32], out: &mut [f32]) {
 /// Lanes of one block: eight vertices' x, y and z.
 type Lanes = [[f32; BLOCK]; 3];
 
-/// Every block that overlaps [first, first + n), each state in turn while the block's
-/// basis is in cache. The loop is compiled three times around its block kernel: portable,
+/// Every block that overlaps [first, first + n), each state in turn over a chunk of
+/// blocks while their basis is in cache. The loop is compiled three times around its block kernel: portable,
 /// SSE2 (the x86-64 baseline) and AVX with F16C (chosen at run time); every kernel adds
 /// the products lane by lane in mode order without fusing, so all give the same bits.
 #[allow(clippy::too_many_arguments)]
@@ -155,60 +155,63 @@ macro_rules! block_loop {
         let block_len = r * 3 * BLOCK;
         let (first, n) = (job.first, job.n);
         let (first_block, end_block) = (first / BLOCK, (first + n).div_ceil(BLOCK));
-        let mut b = first_block;
-        while b < end_block {
-            // The lanes of this block inside the range, and where they go.
-            let lane_lo = first.max(b * BLOCK) - b * BLOCK;
-            let lane_hi = (first + n).min((b + 1) * BLOCK) - b * BLOCK;
-            let base = 3 * (b * BLOCK + lane_lo - first);
-            if lane_lo == 0 && (b + 2) * BLOCK <= first + n {
-                let (r0, r1) = halves(job.rest.get(base..base + 6 * BLOCK).ok_or(Status::QV_ERROR_MALFORMED)?)?;
-                let range = b * block_len..(b + 2) * block_len;
-                for (k, q) in job.states.iter().enumerate() {
-                    let q = q.get(..r).ok_or(Status::QV_ERROR_OUT_OF_RANGE)?;
-                    let at = k * job.stride + base;
-                    let (o0, o1) = halves_mut(out.get_mut(at..at + 6 * BLOCK).ok_or(Status::QV_ERROR_MALFORMED)?)?;
-                    match job.blocks {
-                        Blocks::F32(v) => $pair32(v.get(range.clone()).ok_or(Status::QV_ERROR_MALFORMED)?, q, [r0, r1], [o0, o1]),
-                        Blocks::F16(v) => $pair16(v.get(range.clone()).ok_or(Status::QV_ERROR_MALFORMED)?, q, [r0, r1], [o0, o1]),
-                    }
-                }
-                b += 2;
-                continue;
-            }
-            // One block: this one, and the loop goes on at the next.
-            let this = b;
-            b += 1;
-            let b = this;
-            let here = job.rest.get(base..base + 3 * (lane_hi - lane_lo)).ok_or(Status::QV_ERROR_MALFORMED)?;
-            let range = b * block_len..(b + 1) * block_len;
-            if let Ok(whole) = <&[f32; 3 * BLOCK]>::try_from(here) {
-                for (k, q) in job.states.iter().enumerate() {
-                    let q = q.get(..r).ok_or(Status::QV_ERROR_OUT_OF_RANGE)?;
-                    let at = k * job.stride + base;
-                    let dst = out.get_mut(at..at + 3 * BLOCK).ok_or(Status::QV_ERROR_MALFORMED)?;
-                    let dst = <&mut [f32; 3 * BLOCK]>::try_from(dst).map_err(|_| Status::QV_ERROR_MALFORMED)?;
-                    match job.blocks {
-                        Blocks::F32(v) => $full32(v.get(range.clone()).ok_or(Status::QV_ERROR_MALFORMED)?, q, whole, dst),
-                        Blocks::F16(v) => $full16(v.get(range.clone()).ok_or(Status::QV_ERROR_MALFORMED)?, q, whole, dst),
-                    }
-                }
-                continue;
-            }
-            let start = gather(here, lane_lo);
+        // Blocks whose basis fits in L1 together (an even number, at least a pair), each
+        // state over all of them before the next: every state's output is written in runs
+        // of a chunk's vertices, which the hardware prefetchers follow, where one block at
+        // a time across many states scatters short writes over as many streams.
+        let chunk = (CHUNK_BYTES / (4 * block_len)).max(2) & !1;
+        let mut c = first_block;
+        while c < end_block {
+            let c_end = (c + chunk).min(end_block);
             for (k, q) in job.states.iter().enumerate() {
                 let q = q.get(..r).ok_or(Status::QV_ERROR_OUT_OF_RANGE)?;
-                let lanes = match job.blocks {
-                    Blocks::F32(v) => $f32(v.get(range.clone()).ok_or(Status::QV_ERROR_MALFORMED)?, q, &start),
-                    Blocks::F16(v) => $f16(v.get(range.clone()).ok_or(Status::QV_ERROR_MALFORMED)?, q, &start),
-                };
-                let at = k * job.stride + base;
-                scatter(&lanes, lane_lo, out.get_mut(at..at + 3 * (lane_hi - lane_lo)).ok_or(Status::QV_ERROR_MALFORMED)?);
+                let mut b = c;
+                while b < c_end {
+                    // The lanes of this block inside the range, and where they go.
+                    let lane_lo = first.max(b * BLOCK) - b * BLOCK;
+                    let lane_hi = (first + n).min((b + 1) * BLOCK) - b * BLOCK;
+                    let base = 3 * (b * BLOCK + lane_lo - first);
+                    let at = k * job.stride + base;
+                    if lane_lo == 0 && b + 2 <= c_end && (b + 2) * BLOCK <= first + n {
+                        let (r0, r1) = halves(job.rest.get(base..base + 6 * BLOCK).ok_or(Status::QV_ERROR_MALFORMED)?)?;
+                        let range = b * block_len..(b + 2) * block_len;
+                        let (o0, o1) = halves_mut(out.get_mut(at..at + 6 * BLOCK).ok_or(Status::QV_ERROR_MALFORMED)?)?;
+                        match job.blocks {
+                            Blocks::F32(v) => $pair32(v.get(range).ok_or(Status::QV_ERROR_MALFORMED)?, q, [r0, r1], [o0, o1]),
+                            Blocks::F16(v) => $pair16(v.get(range).ok_or(Status::QV_ERROR_MALFORMED)?, q, [r0, r1], [o0, o1]),
+                        }
+                        b += 2;
+                        continue;
+                    }
+                    let here = job.rest.get(base..base + 3 * (lane_hi - lane_lo)).ok_or(Status::QV_ERROR_MALFORMED)?;
+                    let range = b * block_len..(b + 1) * block_len;
+                    b += 1;
+                    if let Ok(whole) = <&[f32; 3 * BLOCK]>::try_from(here) {
+                        let dst = out.get_mut(at..at + 3 * BLOCK).ok_or(Status::QV_ERROR_MALFORMED)?;
+                        let dst = <&mut [f32; 3 * BLOCK]>::try_from(dst).map_err(|_| Status::QV_ERROR_MALFORMED)?;
+                        match job.blocks {
+                            Blocks::F32(v) => $full32(v.get(range).ok_or(Status::QV_ERROR_MALFORMED)?, q, whole, dst),
+                            Blocks::F16(v) => $full16(v.get(range).ok_or(Status::QV_ERROR_MALFORMED)?, q, whole, dst),
+                        }
+                        continue;
+                    }
+                    let start = gather(here, lane_lo);
+                    let lanes = match job.blocks {
+                        Blocks::F32(v) => $f32(v.get(range).ok_or(Status::QV_ERROR_MALFORMED)?, q, &start),
+                        Blocks::F16(v) => $f16(v.get(range).ok_or(Status::QV_ERROR_MALFORMED)?, q, &start),
+                    };
+                    scatter(&lanes, lane_lo, out.get_mut(at..at + 3 * (lane_hi - lane_lo)).ok_or(Status::QV_ERROR_MALFORMED)?);
+                }
             }
+            c = c_end;
         }
         Ok(())
     }};
 }
+
+/// Basis bytes `block_loop` keeps in cache while it runs every state over them: half of
+/// a 32 KiB L1 data cache, the rest for the output and the rest positions.
+const CHUNK_BYTES: usize = 16 * 1024;
 
 /// A whole block's 8 xyz points.
 type Points = [f32; 3 * BLOCK];

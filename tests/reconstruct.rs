@@ -94,6 +94,31 @@ fn a_batch_of_instances_gives_each_its_own_positions() {
     }
 }
 
+/// A batch over many blocks runs each state over a chunk of blocks at a time (the basis
+/// of a chunk stays in cache): ranges that start inside a block, end inside one and span
+/// several chunks still give each instance its own call's bits.
+#[test]
+fn a_batch_over_many_blocks_gives_each_its_own_positions() {
+    let d = synthetic(&SyntheticSpec { vertices: 1_003, reduced_dim: 7, ..Default::default() }).0;
+    for layout in [BasisLayout::Blocked, BasisLayout::BlockedF16] {
+        let bytes = packed(&d, layout);
+        let p = Portrait::open(&bytes).unwrap();
+        let qs = states(7, 5);
+        let views: Vec<&[f32]> = qs.iter().map(|q| q.as_slice()).collect();
+        for (first, count) in [(0u32, 1_003u32), (3, 997), (9, 700), (200, 8)] {
+            let stride = 3 * count as usize + 1;
+            let mut batch = vec![f32::NAN; stride * qs.len()];
+            reconstruct_many(&p, &views, first, count, &mut batch, stride).unwrap();
+            for (k, q) in qs.iter().enumerate() {
+                let mut alone = vec![0.0f32; 3 * count as usize];
+                reconstruct(&p, q, first, count, &mut alone).unwrap();
+                let got = &batch[k * stride..k * stride + 3 * count as usize];
+                assert!(got.iter().zip(&alone).all(|(a, b)| a.to_bits() == b.to_bits()), "{layout:?}, range {first}+{count}, instance {k}");
+            }
+        }
+    }
+}
+
 /// Element (v, i, a) of U read through the strides `qv_portrait_basis_layout` gives, as
 /// a vertex shader would read the uploaded bytes.
 fn element(layout: &qv_basis_layout, v: u32, i: u32, a: u32) -> f32 {
