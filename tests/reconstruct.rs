@@ -78,20 +78,30 @@ fn a_batch_of_instances_gives_each_its_own_positions() {
         let qs = states(7, 9);
         let views: Vec<&[f32]> = qs.iter().map(|q| q.as_slice()).collect();
         let (first, count, stride) = (5u32, 33u32, 3 * 33 + 7);
-        let mut batch = vec![f32::NAN; stride * 9];
-        reconstruct_many(&p, &views, first, count, &mut batch, stride).unwrap();
-        for (k, q) in qs.iter().enumerate() {
-            let mut alone = vec![0.0f32; 3 * count as usize];
-            reconstruct(&p, q, first, count, &mut alone).unwrap();
-            let got = &batch[k * stride..k * stride + 3 * count as usize];
-            assert!(got.iter().zip(&alone).all(|(a, b)| a.to_bits() == b.to_bits()), "{layout:?}, instance {k}");
-            // The gap between instances is left alone.
-            assert!(k == 8 || batch[k * stride + 3 * count as usize..(k + 1) * stride].iter().all(|x| x.is_nan()));
+        let mut batch = batch_against_alone(&p, &qs, first, count, stride, &format!("{layout:?}"));
+        // The gap between instances is left alone.
+        for k in 0..8 {
+            assert!(batch[k * stride + 3 * count as usize..(k + 1) * stride].iter().all(|x| x.is_nan()));
         }
         // Arguments: a stride shorter than one instance, an output too short.
         assert_eq!(reconstruct_many(&p, &views, 0, 10, &mut batch, 29), Err(Status::QV_ERROR_OUT_OF_RANGE));
         assert_eq!(reconstruct_many(&p, &views, 0, 45, &mut batch[..100], 135), Err(Status::QV_ERROR_BUFFER_TOO_SMALL));
     }
+}
+
+/// One batch of `qs` over [first, first + count) at `stride` (NaN between instances),
+/// each instance's positions asserted to be its own call's bits; the batch's output.
+fn batch_against_alone(p: &Portrait<'_>, qs: &[Vec<f32>], first: u32, count: u32, stride: usize, what: &str) -> Vec<f32> {
+    let views: Vec<&[f32]> = qs.iter().map(|q| q.as_slice()).collect();
+    let mut batch = vec![f32::NAN; stride * qs.len()];
+    reconstruct_many(p, &views, first, count, &mut batch, stride).unwrap();
+    for (k, q) in qs.iter().enumerate() {
+        let mut alone = vec![0.0f32; 3 * count as usize];
+        reconstruct(p, q, first, count, &mut alone).unwrap();
+        let got = &batch[k * stride..k * stride + 3 * count as usize];
+        assert!(got.iter().zip(&alone).all(|(a, b)| a.to_bits() == b.to_bits()), "{what}, instance {k}");
+    }
+    batch
 }
 
 /// A batch over many blocks runs each state over a chunk of blocks at a time (the basis
@@ -104,17 +114,8 @@ fn a_batch_over_many_blocks_gives_each_its_own_positions() {
         let bytes = packed(&d, layout);
         let p = Portrait::open(&bytes).unwrap();
         let qs = states(7, 5);
-        let views: Vec<&[f32]> = qs.iter().map(|q| q.as_slice()).collect();
         for (first, count) in [(0u32, 1_003u32), (3, 997), (9, 700), (200, 8)] {
-            let stride = 3 * count as usize + 1;
-            let mut batch = vec![f32::NAN; stride * qs.len()];
-            reconstruct_many(&p, &views, first, count, &mut batch, stride).unwrap();
-            for (k, q) in qs.iter().enumerate() {
-                let mut alone = vec![0.0f32; 3 * count as usize];
-                reconstruct(&p, q, first, count, &mut alone).unwrap();
-                let got = &batch[k * stride..k * stride + 3 * count as usize];
-                assert!(got.iter().zip(&alone).all(|(a, b)| a.to_bits() == b.to_bits()), "{layout:?}, range {first}+{count}, instance {k}");
-            }
+            batch_against_alone(&p, &qs, first, count, 3 * count as usize + 1, &format!("{layout:?}, range {first}+{count}"));
         }
     }
 }
