@@ -72,9 +72,10 @@ fn vertex_major(rows: &[f32], rest: &[f32], q: &[f32], out: &mut [f32]) {
 type Lanes = [[f32; BLOCK]; 3];
 
 /// Every block that overlaps [first, first + n), each state in turn over a chunk of
-/// blocks while their basis is in cache. The loop is compiled three times around its block kernel: portable,
-/// SSE2 (the x86-64 baseline) and AVX with F16C (chosen at run time); every kernel adds
-/// the products lane by lane in mode order without fusing, so all give the same bits.
+/// blocks while their basis is in cache. The loop is compiled three times around its
+/// block kernel: portable, SSE2 (the x86-64 baseline) and AVX with F16C (chosen at run
+/// time); every kernel adds the products lane by lane in mode order without fusing, so
+/// all give the same bits.
 #[allow(clippy::too_many_arguments)]
 fn blocked(blocks: Blocks<'_>, r: usize, rest: &[f32], states: &[&[f32]], first: usize, n: usize, out: &mut [f32], stride: usize) -> QvResult<()> {
     if n < BLOCK / 4 {
