@@ -694,10 +694,19 @@ impl BakeReport {
         );
         let _ = writeln!(s, "lookup: tau_c {:.4} s, lambda {:.3} /s", self.tau_c_s, self.lambda_per_s);
         if let Some(chosen) = self.tuning.chosen() {
-            let why = if chosen.resolved() {
-                format!("{:.2} points better than the rules of thumb, +/- {:.2}", -100.0 * chosen.gain, 100.0 * chosen.gain_error)
-            } else {
-                format!("the rules of thumb: no candidate better by more than {} standard errors", crate::tune::RESOLVED)
+            let best_resolved = self.tuning.candidates.iter().find(|c| c.resolved());
+            let why = match best_resolved {
+                _ if chosen.resolved() => format!("{:.2} points better than the rules of thumb, +/- {:.2}", -100.0 * chosen.gain, 100.0 * chosen.gain_error),
+                Some(best) => format!(
+                    "the rules of thumb: tau_c {:.4} s, lambda {:.3} /s scored {:.2} points better, +/- {:.2}, but {} scripts a regime are fewer than the {} that may replace them",
+                    best.tau_c_s,
+                    best.lambda_per_s,
+                    -100.0 * best.gain,
+                    100.0 * best.gain_error,
+                    self.tuning.per_regime,
+                    crate::tune::MIN_SCRIPTS_TO_CHOOSE
+                ),
+                None => format!("the rules of thumb: no candidate better by more than {} standard errors", crate::tune::RESOLVED),
             };
             let _ = writeln!(
                 s,

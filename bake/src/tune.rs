@@ -38,11 +38,30 @@ pub struct Candidate {
 /// them made a bigger bake play worse than a smaller one.
 pub const RESOLVED: f64 = 2.0;
 
+/// Tuning scripts per regime below which no candidate replaces the rules of thumb (the
+/// grid is still scored and reported). Measured on the demo (`quaver budget` at 1 to 32
+/// walks, every candidate also played on 16 other held-out scripts a regime): a pick from
+/// 2 or 4 scripts a regime, resolved by the rule above, played those scripts worse than
+/// the rules of thumb at half the budgets, by up to 0.3 points (the demo's own 4 picked
+/// λ × ½ at 32 walks: 10.18 % against the rules' 9.88 %), while from 8 scripts a regime
+/// its picks were never more than 0.01 points worse and up to 0.27 better. Few scripts
+/// miss the rare dense burst a parameter change ruins; their spread cannot show it.
+pub const MIN_SCRIPTS_TO_CHOOSE: usize = 8;
+
 impl Candidate {
     /// Whether it beats the rules of thumb by more than `RESOLVED` standard errors.
     pub fn resolved(&self) -> bool {
         self.gain + RESOLVED * self.gain_error < 0.0
     }
+}
+
+/// Index in `candidates` (best first) of the one to keep: the best `resolved` one when the
+/// scripts were enough (`per_regime` ≥ `MIN_SCRIPTS_TO_CHOOSE`), else the rules of thumb
+/// (`tau_rule`, `lambda_rule`).
+fn choose(candidates: &[Candidate], per_regime: usize, (tau_rule, lambda_rule): (f32, f32)) -> usize {
+    let rules = || candidates.iter().position(|c| (c.tau_c_s, c.lambda_per_s) == (tau_rule, lambda_rule));
+    let best = candidates.iter().position(Candidate::resolved).filter(|_| per_regime >= MIN_SCRIPTS_TO_CHOOSE);
+    best.or_else(rules).unwrap_or(0)
 }
 
 /// How far the states the tuning scripts' hits land in are from the nearest stored start
@@ -62,6 +81,8 @@ pub struct Coverage {
 pub struct Tuning {
     pub candidates: Vec<Candidate>,
     pub chosen: usize,
+    /// Tuning scripts per regime the candidates were scored on.
+    pub per_regime: usize,
     pub coverage: Vec<Coverage>,
 }
 
@@ -72,8 +93,8 @@ impl Tuning {
 }
 
 /// Scores every candidate on `per_regime` tuning scripts per regime and sets the chosen
-/// one into `data`: the best of those `resolved` against the rules of thumb, else the
-/// rules of thumb. `options` are the scene's pack options (the renderer sections are left
+/// one into `data`: the best of those `resolved` against the rules of thumb given at
+/// least `MIN_SCRIPTS_TO_CHOOSE` scripts a regime, else the rules of thumb. `options` are the scene's pack options (the renderer sections are left
 /// out of the trial packs: playback does not read them). Nothing (and `data` untouched)
 /// when `per_regime` is 0.
 pub fn tune_lookup<S: Simulator>(
@@ -118,17 +139,13 @@ pub fn tune_lookup<S: Simulator>(
         })
         .collect();
     candidates.sort_by(|a, b| a.mean.total_cmp(&b.mean));
-    let chosen = candidates
-        .iter()
-        .position(Candidate::resolved)
-        .or_else(|| candidates.iter().position(|c| (c.tau_c_s, c.lambda_per_s) == (tau_rule, lambda_rule)))
-        .unwrap_or(0);
+    let chosen = choose(&candidates, per_regime, (tau_rule, lambda_rule));
     if let Some(c) = candidates.get(chosen) {
         data.tau_c_s = c.tau_c_s;
         data.lambda_per_s = c.lambda_per_s;
     }
     let coverage = coverage(scene, &truth, data, basis, mass);
-    Ok(Tuning { candidates, chosen, coverage })
+    Ok(Tuning { candidates, chosen, per_regime, coverage })
 }
 
 /// The tuning score (the mean over regimes of each regime's mean error) of `errors` minus
@@ -222,5 +239,19 @@ mod tests {
         let same = candidate(&reference());
         assert_eq!((same.gain, same.gain_error), (0.0, 0.0));
         assert!(!same.resolved(), "the rules of thumb never beat themselves");
+    }
+
+    /// A resolved win on fewer than `MIN_SCRIPTS_TO_CHOOSE` scripts a regime is reported
+    /// but not taken: the rules of thumb stay. From that many on, the best resolved one is.
+    #[test]
+    fn few_tuning_scripts_keep_the_rules_of_thumb() {
+        let rules = Candidate { tau_c_s: 0.1, lambda_per_s: 1.0, regimes: [0.2; 3], mean: 0.2, gain: 0.0, gain_error: 0.0 };
+        let win = Candidate { tau_c_s: 0.2, lambda_per_s: 0.5, regimes: [0.1; 3], mean: 0.1, gain: -0.1, gain_error: 0.01 };
+        let unresolved = Candidate { tau_c_s: 0.05, mean: 0.05, gain: -0.15, gain_error: 0.1, ..win.clone() };
+        assert!(win.resolved() && !unresolved.resolved());
+        let best_first = [unresolved, win, rules];
+        assert_eq!(choose(&best_first, MIN_SCRIPTS_TO_CHOOSE, (0.1, 1.0)), 1, "the best resolved candidate");
+        assert_eq!(choose(&best_first, MIN_SCRIPTS_TO_CHOOSE - 1, (0.1, 1.0)), 2, "the rules of thumb");
+        assert_eq!(choose(&best_first[..2], 2, (0.1, 1.0)), 0, "no rules in the grid: the first");
     }
 }

@@ -30,8 +30,9 @@ fn agree(p: &Portrait<'_>, player: &Player<'_, '_>, entry: u32) -> bool {
 #[test]
 fn on_the_demo_every_lookup_of_the_eval_scripts_is_the_scans() {
     // Tuning τ_c and λ changes nothing this test checks: the tree answers as the scan.
-    let text = quaver_bake::demo::SCENE.replace("[output]", "[output]\nlookup_index = true").replace("tuning_scripts = 4", "tuning_scripts = 0");
+    let text = quaver_bake::demo::SCENE.replace("[output]", "[output]\nlookup_index = true").replace("tuning_scripts = 16", "tuning_scripts = 0");
     let scene = Scene::parse(&text, Path::new("demo.toml")).unwrap();
+    assert_eq!(scene.sampling.tuning_scripts, 0, "the demo's tuning line changed: this test would tune");
     let out = scratch("demo.qvp");
     bake(&scene, Path::new("."), &out, BakeOptions { shard: None, quiet: true }).unwrap();
     let bytes = AlignedBytes::new(&std::fs::read(&out).unwrap());
