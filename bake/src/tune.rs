@@ -40,12 +40,13 @@ pub const RESOLVED: f64 = 2.0;
 
 /// Tuning scripts per regime below which no candidate replaces the rules of thumb (the
 /// grid is still scored and reported). Measured on the demo (`quaver budget` at 1 to 32
-/// walks, every candidate also played on 16 other held-out scripts a regime): a pick from
-/// 2 or 4 scripts a regime, resolved by the rule above, played those scripts worse than
-/// the rules of thumb at half the budgets, by up to 0.3 points (the demo's own 4 picked
-/// λ × ½ at 32 walks: 10.18 % against the rules' 9.88 %), while from 8 scripts a regime
-/// its picks were never more than 0.01 points worse and up to 0.27 better. Few scripts
-/// miss the rare dense burst a parameter change ruins; their spread cannot show it.
+/// walks, every candidate also played on 16 other held-out scripts a regime, tuning sets
+/// drawn 200 times from 16 tuning scripts a regime): a pick from 2 scripts a regime,
+/// resolved by the rule above, played those scripts worse on average than the rules of
+/// thumb at 5 of the 6 budgets, from 4 at 3 of them, by up to 0.3 points (the demo's own
+/// 4 picked λ × ½ at 32 walks: 10.18 % against the rules' 9.88 %), while from 8 scripts a
+/// regime its picks were never more than 0.01 points worse and up to 0.27 better. Few
+/// scripts miss the rare dense burst a parameter change ruins; their spread cannot show it.
 pub const MIN_SCRIPTS_TO_CHOOSE: usize = 8;
 
 impl Candidate {
