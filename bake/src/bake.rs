@@ -698,7 +698,7 @@ impl BakeReport {
             let why = match best_resolved {
                 _ if chosen.resolved() => format!("{:.2} points better than the rules of thumb, +/- {:.2}", -100.0 * chosen.gain, 100.0 * chosen.gain_error),
                 Some(best) => format!(
-                    "the rules of thumb: tau_c {:.4} s, lambda {:.3} /s scored {:.2} points better, +/- {:.2}, but {} scripts a regime are fewer than the {} that may replace them",
+                    "the rules of thumb: tau_c {:.4} s, lambda {:.3} /s scored {:.2} points better, +/- {:.2}, but on {} scripts a regime (fewer than {}) only a gain of a quarter of the error replaces them",
                     best.tau_c_s,
                     best.lambda_per_s,
                     -100.0 * best.gain,

@@ -49,6 +49,15 @@ pub const RESOLVED: f64 = 2.0;
 /// scripts miss the rare dense burst a parameter change ruins; their spread cannot show it.
 pub const MIN_SCRIPTS_TO_CHOOSE: usize = 8;
 
+/// With fewer scripts than that, a resolved candidate still replaces the rules of thumb
+/// when it also lowers their error by at least this share of it: a gain few scripts can
+/// show for certain, as λ = 0 on a linear body with `transport` (exact there; the rules'
+/// fade costs 25 % sparse, 50 % dense on `bake/tests/simulator_trait.rs`'s chain). The
+/// demo's misleading picks gained 4–13 % of the rules' error on their 4 scripts, and of
+/// the 200 draws of 2 or 4 above, at most 6 % at any budget cleared this share, which
+/// cost at most 0.01 points on average on the 16 held-out scripts.
+pub const DECISIVE_GAIN: f64 = 0.25;
+
 impl Candidate {
     /// Whether it beats the rules of thumb by more than `RESOLVED` standard errors.
     pub fn resolved(&self) -> bool {
@@ -56,13 +65,14 @@ impl Candidate {
     }
 }
 
-/// Index in `candidates` (best first) of the one to keep: the best `resolved` one when the
-/// scripts were enough (`per_regime` ≥ `MIN_SCRIPTS_TO_CHOOSE`), else the rules of thumb
+/// Index in `candidates` (best first) of the one to keep: the best `resolved` one, given
+/// `MIN_SCRIPTS_TO_CHOOSE` scripts a regime or a `DECISIVE_GAIN`; else the rules of thumb
 /// (`tau_rule`, `lambda_rule`).
 fn choose(candidates: &[Candidate], per_regime: usize, (tau_rule, lambda_rule): (f32, f32)) -> usize {
-    let rules = || candidates.iter().position(|c| (c.tau_c_s, c.lambda_per_s) == (tau_rule, lambda_rule));
-    let best = candidates.iter().position(Candidate::resolved).filter(|_| per_regime >= MIN_SCRIPTS_TO_CHOOSE);
-    best.or_else(rules).unwrap_or(0)
+    let rules = candidates.iter().position(|c| (c.tau_c_s, c.lambda_per_s) == (tau_rule, lambda_rule));
+    let rules_mean = rules.map_or(f64::INFINITY, |i| candidates[i].mean);
+    let enough = |c: &Candidate| per_regime >= MIN_SCRIPTS_TO_CHOOSE || -c.gain >= DECISIVE_GAIN * rules_mean;
+    candidates.iter().position(|c| c.resolved() && enough(c)).or(rules).unwrap_or(0)
 }
 
 /// How far the states the tuning scripts' hits land in are from the nearest stored start
@@ -243,16 +253,20 @@ mod tests {
     }
 
     /// A resolved win on fewer than `MIN_SCRIPTS_TO_CHOOSE` scripts a regime is reported
-    /// but not taken: the rules of thumb stay. From that many on, the best resolved one is.
+    /// but not taken unless it is decisive: the rules of thumb stay. From that many on,
+    /// the best resolved one is.
     #[test]
-    fn few_tuning_scripts_keep_the_rules_of_thumb() {
+    fn few_tuning_scripts_keep_the_rules_of_thumb_unless_the_gain_is_decisive() {
         let rules = Candidate { tau_c_s: 0.1, lambda_per_s: 1.0, regimes: [0.2; 3], mean: 0.2, gain: 0.0, gain_error: 0.0 };
-        let win = Candidate { tau_c_s: 0.2, lambda_per_s: 0.5, regimes: [0.1; 3], mean: 0.1, gain: -0.1, gain_error: 0.01 };
-        let unresolved = Candidate { tau_c_s: 0.05, mean: 0.05, gain: -0.15, gain_error: 0.1, ..win.clone() };
-        assert!(win.resolved() && !unresolved.resolved());
-        let best_first = [unresolved, win, rules];
+        let modest = Candidate { tau_c_s: 0.2, lambda_per_s: 0.5, regimes: [0.18; 3], mean: 0.18, gain: -0.02, gain_error: 0.001 };
+        let unresolved = Candidate { tau_c_s: 0.05, mean: 0.05, gain: -0.15, gain_error: 0.1, ..modest.clone() };
+        assert!(modest.resolved() && !unresolved.resolved());
+        let best_first = [unresolved.clone(), modest, rules.clone()];
         assert_eq!(choose(&best_first, MIN_SCRIPTS_TO_CHOOSE, (0.1, 1.0)), 1, "the best resolved candidate");
         assert_eq!(choose(&best_first, MIN_SCRIPTS_TO_CHOOSE - 1, (0.1, 1.0)), 2, "the rules of thumb");
         assert_eq!(choose(&best_first[..2], 2, (0.1, 1.0)), 0, "no rules in the grid: the first");
+        // λ = 0 on a linear body: a quarter of the error and more, on every script.
+        let decisive = Candidate { tau_c_s: 0.1, lambda_per_s: 0.0, regimes: [0.01; 3], mean: 0.01, gain: -0.19, gain_error: 0.02 };
+        assert_eq!(choose(&[unresolved, decisive, rules], 2, (0.1, 1.0)), 1, "a decisive win on 2 scripts");
     }
 }
