@@ -698,13 +698,14 @@ impl BakeReport {
             let why = match best_resolved {
                 _ if chosen.resolved() => format!("{:.2} points better than the rules of thumb, +/- {:.2}", -100.0 * chosen.gain, 100.0 * chosen.gain_error),
                 Some(best) => format!(
-                    "the rules of thumb: tau_c {:.4} s, lambda {:.3} /s scored {:.2} points better, +/- {:.2}, but on {} scripts a regime (fewer than {}) only a gain of a quarter of the error replaces them",
+                    "the rules of thumb: tau_c {:.4} s, lambda {:.3} /s scored {:.2} points better, +/- {:.2}, but on {} scripts a regime (fewer than {}) only a gain of {:.0}% of the error replaces them",
                     best.tau_c_s,
                     best.lambda_per_s,
                     -100.0 * best.gain,
                     100.0 * best.gain_error,
                     self.tuning.per_regime,
-                    crate::tune::MIN_SCRIPTS_TO_CHOOSE
+                    crate::tune::MIN_SCRIPTS_TO_CHOOSE,
+                    100.0 * crate::tune::DECISIVE_GAIN
                 ),
                 None => format!("the rules of thumb: no candidate better by more than {} standard errors", crate::tune::RESOLVED),
             };

@@ -104,10 +104,10 @@ impl Tuning {
 }
 
 /// Scores every candidate on `per_regime` tuning scripts per regime and sets the chosen
-/// one into `data`: the best of those `resolved` against the rules of thumb given at
-/// least `MIN_SCRIPTS_TO_CHOOSE` scripts a regime, else the rules of thumb. `options` are the scene's pack options (the renderer sections are left
-/// out of the trial packs: playback does not read them). Nothing (and `data` untouched)
-/// when `per_regime` is 0.
+/// one into `data` (`choose`: the best of those `resolved` against the rules of thumb,
+/// on enough scripts or by a decisive gain, else the rules of thumb). `options` are the
+/// scene's pack options (the renderer sections are left out of the trial packs: playback
+/// does not read them). Nothing (and `data` untouched) when `per_regime` is 0.
 pub fn tune_lookup<S: Simulator>(
     scene: &Scene,
     setup: &Setup<S>,
