@@ -648,9 +648,12 @@ pub unsafe extern "C" fn qv_player_excite(player: *mut qv_player, excitation: u3
 }
 
 /// Applies excitation `excitation` at `strength` times its designer's Δv (1 is what
-/// `qv_player_excite` plays). Between two strengths the portrait was baked with, plays
-/// the blend of the two responses (each the IRF nearest the current state), weighted
-/// linearly in strength; outside the baked range the strength clamps to it, and an
+/// `qv_player_excite` plays). Plays the response baked at one of the portrait's
+/// strengths of that excitation, or the blend of two, whose start after its own impulse
+/// is nearest the current state after this one: from rest, the two strengths around the
+/// request, weighted linearly in strength; at a baked strength, that strength's response;
+/// while moving, whichever the family's responses match best, the strength each misses
+/// counted in the distance. Outside the baked range the strength clamps to it, and an
 /// excitation baked at one strength only plays that one (see
 /// `qv_portrait_strength_range`). QV_ERROR_NOT_FINITE for NaN or infinity,
 /// QV_ERROR_OUT_OF_RANGE for a negative strength or a bad index; the player is then

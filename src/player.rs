@@ -29,6 +29,18 @@ const GONE: f32 = -87.33;
 /// is two orders of magnitude slower.
 const FADED: f32 = 1.0e-18;
 
+/// Most baked strengths `Blend::Matched` weighs for one hit (those nearest the request in
+/// ratio): a bound on its work (two lookups a level, and the pairs of the candidates).
+const MATCHED_LEVELS: usize = 8;
+
+/// `Blend::Matched`'s price of blending two IRFs, per unit of w (1 − w) |g|², g the
+/// difference of their states after the impulse: a blend is an interpolation between two
+/// trajectories, wrong by the curvature between them (zero for a linear body). Chosen on
+/// the demo (`quaver eval`, 4 scripts a regime, before the missed strength was carried):
+/// 0.1 kept single and sparse hits at the linear blend's error; 0.25 and 0.5 raised
+/// single hits from rest from 1.4 to 1.9 %, and 1 never blended.
+const BLEND_CURVATURE: f32 = 0.1;
+
 /// Bookkeeping of a player, apart from its float buffers.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct PlayerState {
@@ -93,6 +105,16 @@ pub enum Blend {
     /// times that IRF's own velocity jump, as a mismatch carried like any other (needs
     /// `TVEL`; without it, as `Nearest`).
     Extrapolated,
+    /// Matched on the state after the impulse (`excite_scaled`): candidates are, at each
+    /// of the baked strengths s_k nearest the request s, the IRF whose start is nearest the
+    /// current state x and the one nearest x shifted by the impulse it would miss,
+    /// (s − s_k) J in velocity (J the velocity jump of a unit impulse). Of every candidate
+    /// alone and every pair blended with the weight that brings (1 − w)(a + s_a J) +
+    /// w (b + s_b J) nearest x + s J, the one nearest, with a pair charged for the distance
+    /// between its two (`BLEND_CURVATURE`); the mismatch is then taken after the impulses
+    /// too, so the strength the played IRFs miss rides on it. Needs `TVEL`; without it, as
+    /// `Linear`.
+    Matched,
 }
 
 /// A player over a portrait and a caller-owned float buffer.
@@ -168,13 +190,16 @@ impl<'p, 'b> Player<'p, 'b> {
         self.refresh()
     }
 
-    /// Applies excitation `index` at `strength` times the designer's Δv: the blend of the
-    /// responses baked at the two neighbouring strengths of its family (`STRN`), each the
-    /// IRF nearest the current state, weighted linearly in strength. A strength outside
-    /// the baked range clamps to it (an excitation without a family has the one strength
-    /// 1). NaN or infinite: `NOT_FINITE`; negative: `OUT_OF_RANGE`; either way unchanged.
+    /// Applies excitation `index` at `strength` times the designer's Δv, from the responses
+    /// baked at the strengths of its family (`STRN`) as `Blend::Matched` chooses: the IRF,
+    /// or the blend of two, whose start after its own impulse is nearest the current state
+    /// after this one (from rest: the two neighbouring strengths' IRFs from rest, weighted
+    /// linearly in strength; at a baked strength, that strength's own IRF). A strength
+    /// outside the baked range clamps to it (an excitation without a family has the one
+    /// strength 1). NaN or infinite: `NOT_FINITE`; negative: `OUT_OF_RANGE`; either way
+    /// unchanged.
     pub fn excite_scaled(&mut self, index: u32, strength: f32) -> QvResult<()> {
-        self.excite_at(index, strength, Blend::Linear)
+        self.excite_at(index, strength, Blend::Matched)
     }
 
     /// `excite_scaled` with a choice of how to use the baked strengths (the baker's
@@ -198,6 +223,7 @@ impl<'p, 'b> Player<'p, 'b> {
                 self.add_impulse(j, b.strength / baked - 1.0)?;
             }
             Blend::Linear => self.enter_between(b.below, b.above, b.weight, ex.force)?,
+            Blend::Matched => self.enter_matched(index, b.strength, ex.force)?,
         }
         self.refresh()
     }
@@ -321,6 +347,92 @@ impl<'p, 'b> Player<'p, 'b> {
         let (ja, _) = self.nearest(heavy)?;
         let (jb, _) = self.nearest(light)?;
         self.enter_blend(ja, jb, w, force)?;
+        self.mismatch_to_modal()
+    }
+
+    /// `Blend::Matched` (see there) over the baked strengths of `index`'s family nearest
+    /// `strength` in ratio, at most `MATCHED_LEVELS` of them. Without stored velocities
+    /// (no velocity jump to shift by) it is `Blend::Linear`.
+    fn enter_matched(&mut self, index: u32, strength: f32, force: u32) -> QvResult<()> {
+        let malformed = Status::QV_ERROR_MALFORMED;
+        let portrait = self.portrait;
+        let r = portrait.reduced_dim();
+        let levels = family_levels(&portrait, index, strength)?;
+        let Some(&(_, unit_entry, unit_strength)) = levels.first().filter(|_| cfg!(feature = "velocities") && portrait.has_velocities()) else {
+            let b = portrait.bracket(index, strength).ok_or(malformed)?;
+            return self.enter_between(b.below, b.above, b.weight, force);
+        };
+        // Scratch: J, the velocity jump of a unit impulse (r), then the shifted query (2r).
+        let (current, tail) = self.buffer.get_mut(2 * r..).ok_or(malformed)?.split_at_mut(2 * r);
+        let (jump, query) = tail.get_mut(..3 * r).ok_or(malformed)?.split_at_mut(r);
+        let (first, _) = portrait.entry_irfs(unit_entry).ok_or(malformed)?;
+        let start = portrait.start_states(first, 1).ok_or(malformed)?;
+        if !portrait.sample(first, 0, true, jump) {
+            return Err(malformed);
+        }
+        for (j, &v0) in jump.iter_mut().zip(start.get(r..).ok_or(malformed)?) {
+            *j = (*j - v0) / unit_strength;
+        }
+        // Per level, the IRF nearest the current state before the impulse and the one
+        // nearest it after (the velocity shifted by (s − s_k) J): at most two candidates.
+        let mut candidates = [(0u32, 0.0f32); 2 * MATCHED_LEVELS];
+        let mut count = 0;
+        for (n, &(_, entry, level)) in levels.iter().enumerate() {
+            let (first, _) = portrait.entry_irfs(entry).ok_or(malformed)?;
+            query.copy_from_slice(current);
+            for (v, &j) in query[r..].iter_mut().zip(jump.iter()) {
+                *v += (strength - level) * j;
+            }
+            for x in [&*query, &*current].into_iter().take(if n < 2 { 2 } else { 1 }) {
+                let (offset, _, _) = lookup::nearest_in(&portrait, entry, x).ok_or(malformed)?;
+                let irf = first.checked_add(offset).ok_or(malformed)?;
+                if !candidates[..count].iter().any(|&(c, _)| c == irf) {
+                    candidates[count] = (irf, level);
+                    count += 1;
+                }
+            }
+        }
+        // The cheapest single or pair: (cost, IRF, partner, partner's weight), from the
+        // Gram matrix of the candidates' differences e = x + s J − (a + s_a J).
+        let metric = Metric { r, tau_c2: portrait.meta().tau_c_s * portrait.meta().tau_c_s, current, jump, strength };
+        let mut own = [0.0f32; 2 * MATCHED_LEVELS];
+        let mut best = (f32::INFINITY, REST, REST, 0.0f32);
+        for (i, &(a, sa)) in candidates[..count].iter().enumerate() {
+            let start = portrait.start_states(a, 1).ok_or(malformed)?;
+            own[i] = metric.dot((start, sa), (start, sa));
+            if own[i] < best.0 {
+                best = (own[i], a, REST, 0.0);
+            }
+        }
+        for (i, &(a, sa)) in candidates[..count].iter().enumerate() {
+            let start_a = portrait.start_states(a, 1).ok_or(malformed)?;
+            for (k, &(b, sb)) in candidates[..count].iter().enumerate().skip(i + 1) {
+                let cross = metric.dot((start_a, sa), (portrait.start_states(b, 1).ok_or(malformed)?, sb));
+                // g = e_a − e_b: the weight w of b nearest brings e_a − w g nearest zero.
+                let (eg, gg) = (own[i] - cross, own[i] - 2.0 * cross + own[k]);
+                if !(gg > 0.0) {
+                    continue;
+                }
+                let w = (eg / gg).clamp(0.0, 1.0);
+                let cost = own[i] - 2.0 * w * eg + w * w * gg + BLEND_CURVATURE * w * (1.0 - w) * gg;
+                if cost < best.0 && w > 0.0 && w < 1.0 {
+                    best = if w > 0.5 { (cost, b, a, 1.0 - w) } else { (cost, a, b, w) };
+                }
+            }
+        }
+        if best.1 == REST {
+            return Err(malformed);
+        }
+        // The mismatch is taken after the impulses, as the choice was: the strength the
+        // played IRFs miss, s − ((1 − w) s_a + w s_b), rides on it as a velocity (J is
+        // still in the scratch, which `enter_blend` leaves alone).
+        let level = |j: u32| candidates[..count].iter().find(|c| c.0 == j).map_or(strength, |c| c.1);
+        let missed = strength - (1.0 - best.3) * level(best.1) - if best.2 == REST { 0.0 } else { best.3 * level(best.2) };
+        self.enter_blend(best.1, best.2, best.3, force)?;
+        let (delta, tail) = self.buffer.split_at_mut(2 * r);
+        for (d, &j) in delta.get_mut(r..).unwrap_or(&mut []).iter_mut().zip(tail.get(2 * r..3 * r).ok_or(malformed)?) {
+            *d = clamp_mismatch(*d + missed * j);
+        }
         self.mismatch_to_modal()
     }
 
@@ -568,6 +680,80 @@ fn interpolate(portrait: &Portrait<'_>, j: u32, tau_s: f32, q: &mut [f32], v: &m
         }
     }
     Ok(())
+}
+
+/// The baked strengths of `index`'s family nearest `strength` in ratio (at most
+/// `MATCHED_LEVELS`), as (ln-ratio distance, entry, strength), nearest first.
+fn family_levels(portrait: &Portrait<'_>, index: u32, strength: f32) -> QvResult<Levels> {
+    let malformed = Status::QV_ERROR_MALFORMED;
+    let (family, _) = portrait.strength_of(index).ok_or(malformed)?;
+    let mut levels = Levels::default();
+    for x in 0..portrait.meta().excitation_count {
+        let (f, s) = portrait.strength_of(x).ok_or(malformed)?;
+        if f == family {
+            levels.keep((libm::fabsf(libm::logf(s / strength)), x, s));
+        }
+    }
+    Ok(levels)
+}
+
+/// The `MATCHED_LEVELS` nearest of the levels offered, nearest first (a tie keeps the
+/// one offered first).
+#[derive(Default)]
+struct Levels {
+    items: [(f32, u32, f32); MATCHED_LEVELS],
+    len: usize,
+}
+
+impl Levels {
+    fn keep(&mut self, level: (f32, u32, f32)) {
+        let at = self.items[..self.len].iter().position(|l| l.0 > level.0).unwrap_or(self.len);
+        if at == MATCHED_LEVELS {
+            return;
+        }
+        let end = self.len.min(MATCHED_LEVELS - 1);
+        self.items.copy_within(at..end, at + 1);
+        self.items[at] = level;
+        self.len = (self.len + 1).min(MATCHED_LEVELS);
+    }
+}
+
+impl core::ops::Deref for Levels {
+    type Target = [(f32, u32, f32)];
+    fn deref(&self) -> &Self::Target {
+        &self.items[..self.len]
+    }
+}
+
+/// Distances of `Blend::Matched`, in the lookup's metric |Δq|² + τ_c² |Δq̇|², between the
+/// current state after an impulse of `strength` (x + s J) and blends of IRFs' starts after
+/// theirs (a + s_a J).
+struct Metric<'a> {
+    r: usize,
+    tau_c2: f32,
+    current: &'a [f32],
+    jump: &'a [f32],
+    strength: f32,
+}
+
+impl Metric<'_> {
+    /// ⟨e_a, e_b⟩ in the metric, e_a = x + s J − (a + s_a J) for start a baked at s_a.
+    fn dot(&self, (a, sa): (&[f32], f32), (b, sb): (&[f32], f32)) -> f32 {
+        let r = self.r;
+        let (Some((xq, xv)), Some((aq, av)), Some((bq, bv))) = (split(self.current, r), split(a, r), split(b, r)) else {
+            return f32::NAN;
+        };
+        let positions: f32 = xq.iter().zip(aq).zip(bq).map(|((&x, &a), &b)| (x - a) * (x - b)).sum();
+        let (ca, cb) = (self.strength - sa, self.strength - sb);
+        let velocities: f32 = xv.iter().zip(self.jump).zip(av.iter().zip(bv)).map(|((&x, &j), (&a, &b))| (x + ca * j - a) * (x + cb * j - b)).sum();
+        positions + self.tau_c2 * velocities
+    }
+}
+
+/// A state's (q, q̇), each r long; `None` when shorter.
+fn split(state: &[f32], r: usize) -> Option<(&[f32], &[f32])> {
+    let state = state.get(..2 * r)?;
+    Some(state.split_at(r))
 }
 
 fn dot(a: &[f32], b: &[f32]) -> f32 {

@@ -70,6 +70,41 @@ fn the_nearest_strength_plus_the_rest_of_the_impulse_is_exact_with_transport() {
 }
 
 #[test]
+fn a_hit_on_a_moving_body_carries_what_its_irfs_miss_and_is_exact_with_transport() {
+    // With LTRN and no fade (λ = 0) the mismatch is carried exactly, so a hit on a body
+    // already moving plays the linear response whichever of the family's IRFs it picks,
+    // provided the mismatch holds the strength they miss: a test of the unit impulse's
+    // velocity jump and of the strengths the choice adds up.
+    let (bytes, system, spec) = portrait_fading_at(&with_families().with(quaver::sections::transport::TAG), Some(0.0));
+    let portrait = Portrait::open(&bytes).unwrap();
+    assert!(portrait.has_velocities(), "the matched choice needs TVEL");
+    let (dt, before) = (spec.sample_dt_s, 7);
+    for (first, second) in [(0.7f32, 1.6f32), (2.0, 0.55), (1.0, 1.3), (0.5, 0.5)] {
+        let mut buffer = vec![0.0f32; Player::buffer_len(&portrait)];
+        let mut p = Player::new(portrait, &mut buffer).unwrap();
+        p.excite_scaled(0, first).unwrap();
+        for _ in 0..before {
+            p.advance(dt).unwrap();
+        }
+        p.excite_scaled(0, second).unwrap();
+        let kick = |s: f32| system.kicks[0].iter().map(|k| k * s as f64).collect::<Vec<f64>>();
+        let rest = &system.rest[0];
+        let (q1, mut v1) = system.oscillators.evolve(rest, &kick(first), rest, before as f64 * dt as f64);
+        v1.iter_mut().zip(kick(second)).for_each(|(v, k)| *v += k);
+        let (mut error, mut amplitude) = (0.0f64, 0.0f64);
+        for k in 0..spec.samples + 10 {
+            let truth = system.oscillators.evolve(&q1, &v1, rest, k as f64 * dt as f64).0;
+            for (&a, &b) in p.reduced_state().iter().zip(&truth) {
+                error = error.max((a as f64 - b).abs());
+                amplitude = amplitude.max(b.abs());
+            }
+            p.advance(dt).unwrap();
+        }
+        assert!(error < 1e-4 * amplitude.max(1.0), "{first} then {second}: error {error} of {amplitude}");
+    }
+}
+
+#[test]
 fn at_a_baked_strength_it_plays_that_entry_and_outside_the_range_it_clamps() {
     let (bytes, _, spec) = portrait(&with_families());
     let n = spec.samples + 20; // into the continuations

@@ -232,11 +232,13 @@ fn a_strength_range_bakes_one_palette_entry_per_level_after_the_declared_ones() 
     let study = quaver_bake::eval::strengths::strength_study(&scene, &setup, &bytes, 2).unwrap().expect("the scene has a range");
     println!("{}", study.markdown());
     let single = study.rows.iter().find(|r| r.draw == StrengthDraw::Inside && r.regime == Regime::Single).unwrap();
-    let [blend, nearest, _, unit] = single.errors;
+    let [blend, nearest, _, unit, _] = single.errors;
     assert!(blend < 0.5 * nearest && nearest < unit, "single hits from rest: blend {blend}, nearest {nearest}, strength 1 {unit}");
     for r in study.rows.iter().filter(|r| r.draw == StrengthDraw::Outside) {
         assert_eq!(r.clamped, r.hits, "{:?}", r.regime);
-        assert_eq!(r.errors[0], r.errors[1], "clamped, blend and snap play the same end of the range");
+        if r.regime == Regime::Single {
+            assert_eq!(r.errors[0], r.errors[1], "from rest, clamped, blend and snap play the end of the range");
+        }
     }
 
     // The demo's push: 7 levels, geometric on each side of 1.

@@ -240,8 +240,10 @@ class player {
     std::uint32_t vertex_count() const noexcept { return vertices_; }
 
     status excite(std::uint32_t excitation) noexcept { return qv_player_excite(handle_, excitation); }
-    /// `strength` times the excitation's designer impulse: blends the responses baked at
-    /// the neighbouring strengths; clamps outside the baked range (portrait::strength_range).
+    /// `strength` times the excitation's designer impulse: plays the response (or
+    /// blend of two) baked at its strengths that best matches the state after the impulse;
+    /// from rest the neighbouring strengths blended; clamps outside the baked range
+    /// (portrait::strength_range).
     status excite_scaled(std::uint32_t excitation, float strength) noexcept { return qv_player_excite_scaled(handle_, excitation, strength); }
     /// The impulse (1 - weight) x excitation a's + weight x excitation b's (same force): a
     /// hit between two baked directions, blending their responses; weight clamps to [0, 1].

@@ -277,8 +277,9 @@ namespace Quaver
         }
 
         public Status Excite(uint excitation) { return Native.qv_player_excite(Handle, excitation); }
-        /// <summary>`strength` times the excitation's designer impulse: blends the responses baked at the
-        /// neighbouring strengths, clamped to the baked range (Portrait.StrengthRange).</summary>
+        /// <summary>`strength` times the excitation's designer impulse: plays the response (or blend of two)
+        /// baked at the excitation's strengths that matches the state after the impulse best; from rest
+        /// the neighbouring strengths blended; clamped to the baked range (Portrait.StrengthRange).</summary>
         public Status ExciteScaled(uint excitation, float strength) { return Native.qv_player_excite_scaled(Handle, excitation, strength); }
         /// <summary>The impulse (1 - weight) x excitation a's + weight x excitation b's (same force): a hit
         /// between two baked directions, blending their responses; weight clamps to [0, 1].</summary>

@@ -1,8 +1,9 @@
 //! What strength families (`STRN`) buy: held-out scripts whose hits strike the scene's
 //! excitations with a strength range at random strengths, simulated at those strengths
-//! and played four ways — the linear blend of the two neighbouring baked strengths
-//! (`excite_scaled`), the nearest baked strength alone, the nearest plus the rest of the
-//! impulse carried as a mismatch, and strength 1 (`excite`, what an engine without
+//! and played five ways — `excite_scaled` (`Blend::Matched`: the IRF or pair of IRFs of
+//! the family nearest after the impulse), the linear blend of the two neighbouring baked
+//! strengths' nearest IRFs, the nearest baked strength alone, the nearest plus the rest
+//! of the impulse carried as a mismatch, and strength 1 (`excite`, what an engine without
 //! strengths plays) — next to the one-frame-late yardstick. A second
 //! set strikes outside the baked range, where the player clamps.
 
@@ -17,11 +18,12 @@ use crate::scene::{Scene, Setup};
 use crate::sim::Simulator;
 
 /// The ways of playing a hit with a strength, in table order.
-const MODES: [(Option<Blend>, &str); 4] = [
-    (Some(Blend::Linear), "blend"),
+const MODES: [(Option<Blend>, &str); 5] = [
+    (Some(Blend::Matched), "blend (excite_scaled)"),
     (Some(Blend::Nearest), "nearest strength"),
     (Some(Blend::Extrapolated), "nearest + rest of impulse"),
     (None, "strength 1"),
+    (Some(Blend::Linear), "linear blend of the two neighbours"),
 ];
 
 /// One (draw, regime) row: mean relative error of each mode, and the yardstick.
@@ -34,14 +36,14 @@ pub struct StrengthRow {
     /// Hits whose strength lay outside the baked range (the player clamped them).
     pub clamped: usize,
     /// Per mode of `MODES`.
-    pub errors: [f64; 4],
+    pub errors: [f64; MODES.len()],
     pub yardstick: f64,
 }
 
 /// The study, and per mode the excite call's p50 in nanoseconds over all its hits.
 pub struct StrengthStudy {
     pub rows: Vec<StrengthRow>,
-    pub excite_ns: [f64; 4],
+    pub excite_ns: [f64; MODES.len()],
 }
 
 /// Runs the study with `per_regime` scripts per regime inside the range (half as many
@@ -50,7 +52,7 @@ pub fn strength_study<S: Simulator>(scene: &Scene, setup: &Setup<S>, portrait_by
     let portrait = Portrait::open(portrait_bytes).map_err(|s| Error::player("portrait", s))?;
     let frame_dt_s = portrait.meta().sample_dt_s as f64;
     let mut rows = Vec::new();
-    let mut excite_s: [Vec<f64>; 4] = Default::default();
+    let mut excite_s: [Vec<f64>; MODES.len()] = Default::default();
     for (draw, count) in [(StrengthDraw::Inside, per_regime), (StrengthDraw::Outside, per_regime.div_ceil(2))] {
         let scripts = strength_scripts(scene, frame_dt_s, count, scene.sampling.seed, draw);
         if scripts.is_empty() {
@@ -79,7 +81,7 @@ pub fn strength_study<S: Simulator>(scene: &Scene, setup: &Setup<S>, portrait_by
                 scripts: of_regime.len(),
                 hits: scripts().map(|s| s.hits.len()).sum(),
                 clamped: scripts().map(|s| s.hits.iter().zip(&s.strengths).filter(|(h, &st)| outside(h.1, st)).count()).sum(),
-                errors: [0, 1, 2, 3].map(|m| mean(&mut of_regime.iter().map(|&i| evaluations[m].results[i].relative_error))),
+                errors: [0, 1, 2, 3, 4].map(|m| mean(&mut of_regime.iter().map(|&i| evaluations[m].results[i].relative_error))),
                 yardstick: mean(&mut of_regime.iter().map(|&i| truth.yardstick[i])),
             });
         }
@@ -89,27 +91,33 @@ pub fn strength_study<S: Simulator>(scene: &Scene, setup: &Setup<S>, portrait_by
 }
 
 impl StrengthStudy {
-    /// Mean over the in-range rows of blend error over nearest-strength error.
+    /// Mean over the in-range rows of blend (`excite_scaled`) error over nearest-strength
+    /// error.
     pub fn blend_over_nearest(&self) -> f64 {
+        self.mode_over_nearest(0)
+    }
+
+    /// Mean over the in-range rows of mode `m`'s error over nearest-strength error.
+    fn mode_over_nearest(&self, m: usize) -> f64 {
         let inside: Vec<&StrengthRow> = self.rows.iter().filter(|r| r.draw == StrengthDraw::Inside).collect();
         let mean = |m: usize| inside.iter().map(|r| r.errors[m]).sum::<f64>() / inside.len().max(1) as f64;
-        mean(0) / mean(1)
+        mean(m) / mean(1)
     }
 
     /// The study as Markdown: the table, then the excite cost of each mode.
     pub fn markdown(&self) -> String {
         let mut s = format!(
-            "| strengths | regime | scripts | hits | clamped | {} | {} | {} | {} | yardstick | blend / nearest |\n| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |\n",
-            MODES[0].1, MODES[1].1, MODES[2].1, MODES[3].1
+            "| strengths | regime | scripts | hits | clamped | {} | {} | {} | {} | {} | yardstick | blend / nearest |\n| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |\n",
+            MODES[0].1, MODES[4].1, MODES[1].1, MODES[2].1, MODES[3].1
         );
         for r in &self.rows {
             let draw = match r.draw {
                 StrengthDraw::Inside => "inside the range",
                 StrengthDraw::Outside => "outside (clamped)",
             };
-            let [blend, nearest, extrapolated, unit] = r.errors.map(|e| format!("{:.1}%", 100.0 * e));
+            let [blend, nearest, extrapolated, unit, linear] = r.errors.map(|e| format!("{:.1}%", 100.0 * e));
             s += &format!(
-                "| {draw} | {} | {} | {} | {} | {blend} | {nearest} | {extrapolated} | {unit} | {:.1}% | {:.2}x |\n",
+                "| {draw} | {} | {} | {} | {} | {blend} | {linear} | {nearest} | {extrapolated} | {unit} | {:.1}% | {:.2}x |\n",
                 r.regime.name(),
                 r.scripts,
                 r.hits,
@@ -119,9 +127,11 @@ impl StrengthStudy {
             );
         }
         s += &format!(
-            "\nMean over the in-range regimes: blend / nearest strength = {:.2}x. Excite call p50: blend {:.0} ns, nearest strength {:.0} ns, nearest + rest of impulse {:.0} ns, strength 1 (`qv_player_excite`) {:.0} ns.\n",
+            "\nMean over the in-range regimes: blend / nearest strength = {:.2}x (the linear blend: {:.2}x). Excite call p50: blend {:.0} ns, linear blend {:.0} ns, nearest strength {:.0} ns, nearest + rest of impulse {:.0} ns, strength 1 (`qv_player_excite`) {:.0} ns.\n",
             self.blend_over_nearest(),
+            self.mode_over_nearest(4),
             self.excite_ns[0],
+            self.excite_ns[4],
             self.excite_ns[1],
             self.excite_ns[2],
             self.excite_ns[3]
