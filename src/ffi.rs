@@ -668,10 +668,12 @@ pub unsafe extern "C" fn qv_player_excite_scaled(player: *mut qv_player, excitat
 }
 
 /// Applies the impulse (1 − weight) Δv_a + weight Δv_b, between excitations `a` and `b`
-/// of the same force: a hit in between two baked directions (or places). Plays the blend
-/// of the responses at the two neighbouring weights the pair was baked at (a and b are
-/// weights 0 and 1; a scene may bake levels in between), each the IRF nearest the
-/// current state, weighted linearly in `weight`, which clamps to [0, 1] (0 plays
+/// of the same force: a hit in between two baked directions (or places). Chooses among
+/// the responses at the weights the pair was baked at (a and b are weights 0 and 1; a
+/// scene may bake levels in between) as `qv_player_excite_scaled` chooses among
+/// strengths: from rest the two neighbouring weights blended linearly in `weight`; while
+/// moving the response, or blend of two, whose start after its own impulse is nearest the
+/// current state after this one. `weight` clamps to [0, 1] (0 plays
 /// `qv_player_excite(a)`, 1 `qv_player_excite(b)`). QV_ERROR_NOT_FINITE for NaN or
 /// infinity, QV_ERROR_OUT_OF_RANGE for a bad index or excitations under different
 /// forces; the player is then unchanged.

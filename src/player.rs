@@ -223,7 +223,14 @@ impl<'p, 'b> Player<'p, 'b> {
                 self.add_impulse(j, b.strength / baked - 1.0)?;
             }
             Blend::Linear => self.enter_between(b.below, b.above, b.weight, ex.force)?,
-            Blend::Matched => self.enter_matched(index, b.strength, ex.force)?,
+            Blend::Matched => {
+                let levels = family_levels(&self.portrait, index, b.strength)?;
+                match levels.first() {
+                    // J of a unit impulse: the nearest level's jump over its strength.
+                    Some(&(_, entry, level)) if self.write_slope(entry, None, 1.0 / level)? => self.enter_matched(&levels, b.strength, ex.force)?,
+                    _ => self.enter_between(b.below, b.above, b.weight, ex.force)?,
+                }
+            }
         }
         self.refresh()
     }
@@ -237,6 +244,12 @@ impl<'p, 'b> Player<'p, 'b> {
     /// `NOT_FINITE`; a bad index, or `a` and `b` under different forces: `OUT_OF_RANGE`;
     /// either way unchanged.
     pub fn excite_mix(&mut self, a: u32, b: u32, weight: f32) -> QvResult<()> {
+        self.excite_mix_at(a, b, weight, Blend::Matched)
+    }
+
+    /// `excite_mix` with a choice of blend: `Matched` (what `excite_mix` plays), else the
+    /// linear blend of the two neighbouring baked weights' nearest IRFs.
+    pub fn excite_mix_at(&mut self, a: u32, b: u32, weight: f32, blend: Blend) -> QvResult<()> {
         if !weight.is_finite() {
             return Err(Status::QV_ERROR_NOT_FINITE);
         }
@@ -245,9 +258,35 @@ impl<'p, 'b> Player<'p, 'b> {
         if ea.force != eb.force {
             return Err(range);
         }
-        let bracket = self.portrait.mix_bracket(a, b, weight.clamp(0.0, 1.0));
-        self.enter_between(bracket.below, bracket.above, bracket.weight, ea.force)?;
+        let weight = weight.clamp(0.0, 1.0);
+        let bracket = self.portrait.mix_bracket(a, b, weight);
+        // J(w) = J_a + w (J_b − J_a): the slope is the difference of the two ends' jumps.
+        if blend == Blend::Matched && self.write_slope(b, Some(a), 1.0)? {
+            let levels = mix_levels(&self.portrait, a, b, weight)?;
+            self.enter_matched(&levels, weight, ea.force)?;
+        } else {
+            self.enter_between(bracket.below, bracket.above, bracket.weight, ea.force)?;
+        }
         self.refresh()
+    }
+
+    /// Writes `scale` (J_plus − J_minus) into the scratch (floats 4r .. 5r), J an entry's
+    /// velocity jump (its first IRF's first q̇ sample less its start q̇); false, writing
+    /// nothing, without stored velocities.
+    fn write_slope(&mut self, plus: u32, minus: Option<u32>, scale: f32) -> QvResult<bool> {
+        let portrait = self.portrait;
+        if !(cfg!(feature = "velocities") && portrait.has_velocities()) {
+            return Ok(false);
+        }
+        let r = portrait.reduced_dim();
+        let (slope, other) = self.buffer.get_mut(4 * r..6 * r).ok_or(Status::QV_ERROR_MALFORMED)?.split_at_mut(r);
+        velocity_jump(&portrait, plus, slope)?;
+        if let Some(minus) = minus {
+            velocity_jump(&portrait, minus, other)?;
+            slope.iter_mut().zip(other.iter()).for_each(|(j, &o)| *j -= o);
+        }
+        slope.iter_mut().for_each(|j| *j *= scale);
+        Ok(true)
     }
 
     /// Advances time by `dt_s` seconds (any finite dt ≥ 0, also far from the bake's dt).
@@ -350,38 +389,26 @@ impl<'p, 'b> Player<'p, 'b> {
         self.mismatch_to_modal()
     }
 
-    /// `Blend::Matched` (see there) over the baked strengths of `index`'s family nearest
-    /// `strength` in ratio, at most `MATCHED_LEVELS` of them. Without stored velocities
-    /// (no velocity jump to shift by) it is `Blend::Linear`.
-    fn enter_matched(&mut self, index: u32, strength: f32, force: u32) -> QvResult<()> {
+    /// `Blend::Matched` (see there) over `levels`, palette entries of one force baked at
+    /// parameters p (strengths, or mix weights) around `request`, nearest first, whose
+    /// impulses' velocity jumps are affine in p with the slope J in the scratch (floats
+    /// 4r .. 5r; `write_slope`).
+    fn enter_matched(&mut self, levels: &Levels, request: f32, force: u32) -> QvResult<()> {
         let malformed = Status::QV_ERROR_MALFORMED;
         let portrait = self.portrait;
         let r = portrait.reduced_dim();
-        let levels = family_levels(&portrait, index, strength)?;
-        let Some(&(_, unit_entry, unit_strength)) = levels.first().filter(|_| cfg!(feature = "velocities") && portrait.has_velocities()) else {
-            let b = portrait.bracket(index, strength).ok_or(malformed)?;
-            return self.enter_between(b.below, b.above, b.weight, force);
-        };
-        // Scratch: J, the velocity jump of a unit impulse (r), then the shifted query (2r).
+        // Scratch: J (r), then the shifted query (2r).
         let (current, tail) = self.buffer.get_mut(2 * r..).ok_or(malformed)?.split_at_mut(2 * r);
         let (jump, query) = tail.get_mut(..3 * r).ok_or(malformed)?.split_at_mut(r);
-        let (first, _) = portrait.entry_irfs(unit_entry).ok_or(malformed)?;
-        let start = portrait.start_states(first, 1).ok_or(malformed)?;
-        if !portrait.sample(first, 0, true, jump) {
-            return Err(malformed);
-        }
-        for (j, &v0) in jump.iter_mut().zip(start.get(r..).ok_or(malformed)?) {
-            *j = (*j - v0) / unit_strength;
-        }
         // Per level, the IRF nearest the current state before the impulse and the one
-        // nearest it after (the velocity shifted by (s − s_k) J): at most two candidates.
+        // nearest it after (the velocity shifted by (p − p_k) J): at most two candidates.
         let mut candidates = [(0u32, 0.0f32); 2 * MATCHED_LEVELS];
         let mut count = 0;
         for (n, &(_, entry, level)) in levels.iter().enumerate() {
             let (first, _) = portrait.entry_irfs(entry).ok_or(malformed)?;
             query.copy_from_slice(current);
             for (v, &j) in query[r..].iter_mut().zip(jump.iter()) {
-                *v += (strength - level) * j;
+                *v += (request - level) * j;
             }
             for x in [&*query, &*current].into_iter().take(if n < 2 { 2 } else { 1 }) {
                 let (offset, _, _) = lookup::nearest_in(&portrait, entry, x).ok_or(malformed)?;
@@ -394,7 +421,7 @@ impl<'p, 'b> Player<'p, 'b> {
         }
         // The cheapest single or pair: (cost, IRF, partner, partner's weight), from the
         // Gram matrix of the candidates' differences e = x + s J − (a + s_a J).
-        let metric = Metric { r, tau_c2: portrait.meta().tau_c_s * portrait.meta().tau_c_s, current, jump, strength };
+        let metric = Metric { r, tau_c2: portrait.meta().tau_c_s * portrait.meta().tau_c_s, current, jump, request };
         let mut own = [0.0f32; 2 * MATCHED_LEVELS];
         let mut best = (f32::INFINITY, REST, REST, 0.0f32);
         for (i, &(a, sa)) in candidates[..count].iter().enumerate() {
@@ -423,11 +450,11 @@ impl<'p, 'b> Player<'p, 'b> {
         if best.1 == REST {
             return Err(malformed);
         }
-        // The mismatch is taken after the impulses, as the choice was: the strength the
+        // The mismatch is taken after the impulses, as the choice was: the request the
         // played IRFs miss, s − ((1 − w) s_a + w s_b), rides on it as a velocity (J is
         // still in the scratch, which `enter_blend` leaves alone).
-        let level = |j: u32| candidates[..count].iter().find(|c| c.0 == j).map_or(strength, |c| c.1);
-        let missed = strength - (1.0 - best.3) * level(best.1) - if best.2 == REST { 0.0 } else { best.3 * level(best.2) };
+        let level = |j: u32| candidates[..count].iter().find(|c| c.0 == j).map_or(request, |c| c.1);
+        let missed = request - (1.0 - best.3) * level(best.1) - if best.2 == REST { 0.0 } else { best.3 * level(best.2) };
         self.enter_blend(best.1, best.2, best.3, force)?;
         let (delta, tail) = self.buffer.split_at_mut(2 * r);
         for (d, &j) in delta.get_mut(r..).unwrap_or(&mut []).iter_mut().zip(tail.get(2 * r..3 * r).ok_or(malformed)?) {
@@ -725,6 +752,39 @@ impl core::ops::Deref for Levels {
     }
 }
 
+/// The baked weights of the mix pair (a, b) nearest `weight` (a at 0, b at 1, and its
+/// `MIXW` levels), as (distance, entry, weight), nearest first.
+fn mix_levels(portrait: &Portrait<'_>, a: u32, b: u32, weight: f32) -> QvResult<Levels> {
+    let mut levels = Levels::default();
+    levels.keep((weight, a, 0.0));
+    levels.keep((1.0 - weight, b, 1.0));
+    for x in 0..portrait.meta().excitation_count {
+        let w = match portrait.mix_of(x) {
+            Some((c, d, w)) if (c, d) == (a, b) => w,
+            Some((c, d, w)) if (c, d) == (b, a) => 1.0 - w,
+            _ => continue,
+        };
+        levels.keep((libm::fabsf(w - weight), x, w));
+    }
+    Ok(levels)
+}
+
+/// Entry `entry`'s velocity jump into `out` (r floats): its first IRF's first q̇ sample
+/// less that IRF's start q̇.
+fn velocity_jump(portrait: &Portrait<'_>, entry: u32, out: &mut [f32]) -> QvResult<()> {
+    let malformed = Status::QV_ERROR_MALFORMED;
+    let r = portrait.reduced_dim();
+    let (first, _) = portrait.entry_irfs(entry).ok_or(malformed)?;
+    let start = portrait.start_states(first, 1).ok_or(malformed)?;
+    if !portrait.sample(first, 0, true, out) {
+        return Err(malformed);
+    }
+    for (j, &v0) in out.iter_mut().zip(start.get(r..).ok_or(malformed)?) {
+        *j -= v0;
+    }
+    Ok(())
+}
+
 /// Distances of `Blend::Matched`, in the lookup's metric |Δq|² + τ_c² |Δq̇|², between the
 /// current state after an impulse of `strength` (x + s J) and blends of IRFs' starts after
 /// theirs (a + s_a J).
@@ -733,7 +793,7 @@ struct Metric<'a> {
     tau_c2: f32,
     current: &'a [f32],
     jump: &'a [f32],
-    strength: f32,
+    request: f32,
 }
 
 impl Metric<'_> {
@@ -744,7 +804,7 @@ impl Metric<'_> {
             return f32::NAN;
         };
         let positions: f32 = xq.iter().zip(aq).zip(bq).map(|((&x, &a), &b)| (x - a) * (x - b)).sum();
-        let (ca, cb) = (self.strength - sa, self.strength - sb);
+        let (ca, cb) = (self.request - sa, self.request - sb);
         let velocities: f32 = xv.iter().zip(self.jump).zip(av.iter().zip(bv)).map(|((&x, &j), (&a, &b))| (x + ca * j - a) * (x + cb * j - b)).sum();
         positions + self.tau_c2 * velocities
     }

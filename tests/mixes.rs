@@ -45,6 +45,42 @@ fn a_mix_plays_the_linear_response_to_the_mixed_impulse_and_snapping_does_not() 
 }
 
 #[test]
+fn a_mix_on_a_moving_body_is_exact_with_transport() {
+    // As for strengths (tests/strengths.rs): with LTRN and no fade the mismatch after the
+    // impulse, which holds the share of the mix the played IRFs miss, is carried exactly.
+    let spec = SyntheticSpec::default();
+    let (mut data, system) = synthetic(&spec);
+    data.lambda_per_s = 0.0;
+    let bytes = AlignedBytes::new(&pack::write(&data, &PackOptions::default().with(quaver::sections::transport::TAG)).unwrap());
+    let portrait = Portrait::open(&bytes).unwrap();
+    assert!(portrait.has_velocities(), "the matched choice needs TVEL");
+    let (dt, before) = (spec.sample_dt_s, 9);
+    let kick = |w: f64| system.kicks[A as usize].iter().zip(&system.kicks[B as usize]).map(|(a, b)| (1.0 - w) * a + w * b).collect::<Vec<f64>>();
+    for (first, second) in [(0.0, 0.35), (1.0, 0.8), (0.6, 0.1)] {
+        let mut buffer = vec![0.0f32; Player::buffer_len(&portrait)];
+        let mut p = Player::new(portrait, &mut buffer).unwrap();
+        p.excite_mix(A, B, first as f32).unwrap();
+        for _ in 0..before {
+            p.advance(dt).unwrap();
+        }
+        p.excite_mix(A, B, second as f32).unwrap();
+        let rest = &system.rest[0];
+        let (q1, mut v1) = system.oscillators.evolve(rest, &kick(first), rest, before as f64 * dt as f64);
+        v1.iter_mut().zip(kick(second)).for_each(|(v, k)| *v += k);
+        let (mut error, mut amplitude) = (0.0f64, 0.0f64);
+        for k in 0..spec.samples + 10 {
+            let truth = system.oscillators.evolve(&q1, &v1, rest, k as f64 * dt as f64).0;
+            for (&a, &b) in p.reduced_state().iter().zip(&truth) {
+                error = error.max((a as f64 - b).abs());
+                amplitude = amplitude.max(b.abs());
+            }
+            p.advance(dt).unwrap();
+        }
+        assert!(error < 1e-4 * amplitude.max(1.0), "w {first} then {second}: error {error} of {amplitude}");
+    }
+}
+
+#[test]
 fn the_ends_play_each_excitation_and_the_weight_clamps() {
     let (bytes, _, spec) = portrait();
     let n = spec.samples + 20; // into the continuations

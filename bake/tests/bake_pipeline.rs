@@ -436,7 +436,7 @@ fn a_hit_between_two_excitations_blends_their_responses() {
     // the heavier side alone (the nearest baked weight without levels) misses the
     // lighter one's share of the impulse.
     let single = study.rows.iter().find(|r| r.regime == Regime::Single).unwrap();
-    let [blend, heavier] = single.errors;
+    let [blend, heavier, _] = single.errors;
     assert!(blend < 0.5 * heavier, "single hits from rest: blend {blend}, heavier alone {heavier}");
     let snap_without_levels = heavier;
     // A scene whose excitations all switch to different forces has nothing to mix.
@@ -460,11 +460,12 @@ fn a_hit_between_two_excitations_blends_their_responses() {
     let mut player = Player::new(p, &mut buffer).unwrap();
     player.excite_mix(0, 1, 0.5).unwrap();
     assert!(player.state().irf().is_some_and(|j| (first..first + count).contains(&j)) && player.state().partner().is_none(), "w = 0.5 plays the level");
+    player.reset().unwrap();
     player.excite_mix(1, 0, 0.25).unwrap();
     assert_eq!(player.state().partner().map(|(_, w)| w), Some(0.5), "0.25 lies halfway between side (0) and the level (0.5)");
     let with_levels = quaver_bake::eval::mixes::mix_study(&scene, &scene.build(Path::new(".")).unwrap(), &levels, 4).unwrap().unwrap();
     println!("{}", with_levels.markdown());
-    let [single, snap] = with_levels.rows.iter().find(|r| r.regime == Regime::Single).unwrap().errors;
+    let [single, snap, _] = with_levels.rows.iter().find(|r| r.regime == Regime::Single).unwrap().errors;
     assert!(single < blend, "from rest with the level baked: {single}, without: {blend}");
     assert!(
         snap < snap_without_levels && single < snap,

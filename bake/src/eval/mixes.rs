@@ -17,7 +17,8 @@ use crate::scene::{Scene, Setup};
 use crate::sim::Simulator;
 
 /// The ways of playing a mixed hit, in table order.
-const MODES: [(Blend, &str); 2] = [(Blend::Linear, "blend (excite_mix)"), (Blend::Nearest, "nearest baked weight")];
+const MODES: [(Blend, &str); 3] =
+    [(Blend::Matched, "blend (excite_mix)"), (Blend::Nearest, "nearest baked weight"), (Blend::Linear, "linear blend of the two neighbours")];
 
 /// One regime's row: mean relative error of each mode, and the yardstick.
 #[derive(Clone, Debug)]
@@ -25,7 +26,7 @@ pub struct MixRow {
     pub regime: Regime,
     pub scripts: usize,
     pub hits: usize,
-    pub errors: [f64; 2],
+    pub errors: [f64; MODES.len()],
     pub yardstick: f64,
 }
 
@@ -33,7 +34,7 @@ pub struct MixRow {
 pub struct MixStudy {
     pub rows: Vec<MixRow>,
     pub pairs: Vec<(String, String)>,
-    pub excite_ns: [f64; 2],
+    pub excite_ns: [f64; MODES.len()],
 }
 
 /// Runs the study with `per_regime` scripts per regime; `None` when no two declared
@@ -47,7 +48,7 @@ pub fn mix_study<S: Simulator>(scene: &Scene, setup: &Setup<S>, portrait_bytes: 
     }
     let truth = prepare_scripts(scene, setup, frame_dt_s, scripts, Simulate::Parallel)?;
     let evaluations = MODES.iter().map(|&(blend, _)| score_with(&truth, portrait_bytes, Some(blend))).collect::<Result<Vec<_>>>()?;
-    let mut excite_ns = [0.0; 2];
+    let mut excite_ns = [0.0; MODES.len()];
     for (m, &(blend, _)) in MODES.iter().enumerate() {
         let mut hits = Vec::new();
         for script in &truth.scripts {
@@ -66,7 +67,7 @@ pub fn mix_study<S: Simulator>(scene: &Scene, setup: &Setup<S>, portrait_bytes: 
             regime,
             scripts: of_regime.len(),
             hits: of_regime.iter().map(|&i| truth.scripts[i].hits.len()).sum(),
-            errors: [0, 1].map(|m| mean(&|i| evaluations[m].results[i].relative_error)),
+            errors: [0, 1, 2].map(|m| mean(&|i| evaluations[m].results[i].relative_error)),
             yardstick: mean(&|i| truth.yardstick[i]),
         });
     }
@@ -78,35 +79,44 @@ pub fn mix_study<S: Simulator>(scene: &Scene, setup: &Setup<S>, portrait_bytes: 
 impl MixStudy {
     /// Mean over the regimes of blend error over nearest-weight error.
     pub fn blend_over_snap(&self) -> f64 {
+        self.mode_over_snap(0)
+    }
+
+    /// Mean over the regimes of mode `m`'s error over nearest-weight error.
+    fn mode_over_snap(&self, m: usize) -> f64 {
         let mean = |m: usize| self.rows.iter().map(|r| r.errors[m]).sum::<f64>() / self.rows.len().max(1) as f64;
-        mean(0) / mean(1)
+        mean(m) / mean(1)
     }
 
     /// The study as Markdown: the pairs, the table, the excite cost of each mode.
     pub fn markdown(&self) -> String {
         let pairs: Vec<String> = self.pairs.iter().map(|(a, b)| format!("{a} / {b}")).collect();
         let mut s = format!(
-            "Mixed pairs: {}.\n\n| regime | scripts | hits | {} | {} | yardstick | blend / nearest |\n| --- | --- | --- | --- | --- | --- | --- |\n",
+            "Mixed pairs: {}.\n\n| regime | scripts | hits | {} | {} | {} | yardstick | blend / nearest |\n| --- | --- | --- | --- | --- | --- | --- | --- |\n",
             pairs.join(", "),
             MODES[0].1,
+            MODES[2].1,
             MODES[1].1
         );
         for r in &self.rows {
             s += &format!(
-                "| {} | {} | {} | {:.1}% | {:.1}% | {:.1}% | {:.2}x |\n",
+                "| {} | {} | {} | {:.1}% | {:.1}% | {:.1}% | {:.1}% | {:.2}x |\n",
                 r.regime.name(),
                 r.scripts,
                 r.hits,
                 100.0 * r.errors[0],
+                100.0 * r.errors[2],
                 100.0 * r.errors[1],
                 100.0 * r.yardstick,
                 r.errors[0] / r.errors[1]
             );
         }
         s += &format!(
-            "\nMean over the regimes: blend / nearest baked weight = {:.2}x. Excite call p50: blend {:.0} ns, nearest baked weight (`qv_player_excite`) {:.0} ns.\n",
+            "\nMean over the regimes: blend / nearest baked weight = {:.2}x (the linear blend: {:.2}x). Excite call p50: blend {:.0} ns, linear blend {:.0} ns, nearest baked weight (`qv_player_excite`) {:.0} ns.\n",
             self.blend_over_snap(),
+            self.mode_over_snap(2),
             self.excite_ns[0],
+            self.excite_ns[2],
             self.excite_ns[1]
         );
         s

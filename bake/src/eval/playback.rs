@@ -12,13 +12,13 @@ use crate::error::{Error, Result};
 /// `each(frame, player)` after each frame's hits and advance. Returns the seconds spent
 /// in the player's excite and advance calls (not in `each`).
 pub fn play(portrait: Portrait<'_>, script: &Script, frame_dt_s: f32, each: impl FnMut(usize, &Player<'_, '_>) -> Result<()>) -> Result<f64> {
-    play_timing_hits(portrait, script, frame_dt_s, Some(Blend::Linear), &mut Vec::new(), each)
+    play_timing_hits(portrait, script, frame_dt_s, Some(Blend::Matched), &mut Vec::new(), each)
 }
 
 /// `play`, playing hits with a strength by `blend` (`None`: ignore the strength, as an
 /// engine without `excite_scaled` would, and play strength 1) and mixes with
-/// `excite_mix` under `Blend::Linear` (the nearest baked weight alone under any other
-/// blend, the first excitation alone under `None`), and pushing the seconds
+/// `excite_mix_at` under `Blend::Matched` or `Blend::Linear` (the nearest baked weight
+/// alone under any other blend, the first excitation alone under `None`), and pushing the seconds
 /// of every excite call (its lookup) onto `hits`.
 pub fn play_timing_hits(
     portrait: Portrait<'_>,
@@ -37,7 +37,7 @@ pub fn play_timing_hits(
             let e = hit.excitation;
             let started = Instant::now();
             match (hit.mix, hit.strength, blend) {
-                (Some((other, w)), _, Some(Blend::Linear)) => player.excite_mix(e, other, w),
+                (Some((other, w)), _, Some(blend @ (Blend::Matched | Blend::Linear))) => player.excite_mix_at(e, other, w, blend),
                 // Any other blend snaps a mix to its nearest baked weight.
                 (Some((other, w)), _, Some(_)) => {
                     let b = portrait.mix_bracket(e, other, w.clamp(0.0, 1.0));

@@ -73,7 +73,7 @@ fn vec3(xyz: &[f32]) -> DVec3 {
 
 /// Plays every script of `truth` through the portrait and compares, frame by frame.
 pub fn score(truth: &Truth, portrait_bytes: &[u8]) -> Result<Evaluation> {
-    score_with(truth, portrait_bytes, Some(Blend::Linear))
+    score_with(truth, portrait_bytes, Some(Blend::Matched))
 }
 
 /// `score`, playing hits with a strength by `blend` (see `play_timing_hits`).
