@@ -29,16 +29,18 @@ const GONE: f32 = -87.33;
 /// is two orders of magnitude slower.
 const FADED: f32 = 1.0e-18;
 
-/// Most baked strengths `Blend::Matched` weighs for one hit (those nearest the request in
-/// ratio): a bound on its work (two lookups a level, and the pairs of the candidates).
+/// Most baked strengths (or mix weights) `Blend::Matched` weighs for one hit, those
+/// nearest the request: a bound on its work (a lookup a level, one more at each of the
+/// nearest two, and the pairs of those candidates).
 const MATCHED_LEVELS: usize = 8;
 
 /// `Blend::Matched`'s price of blending two IRFs, per unit of w (1 − w) |g|², g the
 /// difference of their states after the impulse: a blend is an interpolation between two
-/// trajectories, wrong by the curvature between them (zero for a linear body). Chosen on
-/// the demo (`quaver eval`, 4 scripts a regime, before the missed strength was carried):
-/// 0.1 kept single and sparse hits at the linear blend's error; 0.25 and 0.5 raised
-/// single hits from rest from 1.4 to 1.9 %, and 1 never blended.
+/// trajectories, wrong by the curvature between them (zero for a linear body). Swept on
+/// the demo (`quaver eval --scripts 4`; mean error over the snap's, strengths / mixes):
+/// 0.03 → 0.55× / 0.64×, 0.1 → 0.55× / 0.61×, 0.25 → 0.63× / 0.58×, 0.5 → 0.69× / 0.57×.
+/// Strengths, whose neighbours lie close, want little; the push/flick mix, whose two
+/// ends differ entirely, more; 0.1 serves both.
 const BLEND_CURVATURE: f32 = 0.1;
 
 /// Bookkeeping of a player, apart from its float buffers.
