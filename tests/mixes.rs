@@ -9,7 +9,7 @@ use quaver_bake::synthetic::{synthetic, SyntheticSpec, SyntheticSystem};
 
 #[path = "support/response.rs"]
 mod response;
-use response::play;
+use response::{play, two_hits_against_truth};
 
 /// Excitations 0 and 2 switch to force 0, excitation 1 to force 1.
 const A: u32 = 0;
@@ -52,30 +52,11 @@ fn a_mix_on_a_moving_body_is_exact_with_transport() {
     let (mut data, system) = synthetic(&spec);
     data.lambda_per_s = 0.0;
     let bytes = AlignedBytes::new(&pack::write(&data, &PackOptions::default().with(quaver::sections::transport::TAG)).unwrap());
-    let portrait = Portrait::open(&bytes).unwrap();
-    assert!(portrait.has_velocities(), "the matched choice needs TVEL");
-    let (dt, before) = (spec.sample_dt_s, 9);
+    assert!(Portrait::open(&bytes).unwrap().has_velocities(), "the matched choice needs TVEL");
     let kick = |w: f64| system.kicks[A as usize].iter().zip(&system.kicks[B as usize]).map(|(a, b)| (1.0 - w) * a + w * b).collect::<Vec<f64>>();
     for (first, second) in [(0.0, 0.35), (1.0, 0.8), (0.6, 0.1)] {
-        let mut buffer = vec![0.0f32; Player::buffer_len(&portrait)];
-        let mut p = Player::new(portrait, &mut buffer).unwrap();
-        p.excite_mix(A, B, first as f32).unwrap();
-        for _ in 0..before {
-            p.advance(dt).unwrap();
-        }
-        p.excite_mix(A, B, second as f32).unwrap();
-        let rest = &system.rest[0];
-        let (q1, mut v1) = system.oscillators.evolve(rest, &kick(first), rest, before as f64 * dt as f64);
-        v1.iter_mut().zip(kick(second)).for_each(|(v, k)| *v += k);
-        let (mut error, mut amplitude) = (0.0f64, 0.0f64);
-        for k in 0..spec.samples + 10 {
-            let truth = system.oscillators.evolve(&q1, &v1, rest, k as f64 * dt as f64).0;
-            for (&a, &b) in p.reduced_state().iter().zip(&truth) {
-                error = error.max((a as f64 - b).abs());
-                amplitude = amplitude.max(b.abs());
-            }
-            p.advance(dt).unwrap();
-        }
+        let kicks = (&kick(first)[..], &kick(second)[..]);
+        let (error, amplitude) = two_hits_against_truth(&bytes, &system, &spec, kicks, 9, |p, n| p.excite_mix(A, B, [first, second][n] as f32));
         assert!(error < 1e-4 * amplitude.max(1.0), "w {first} then {second}: error {error} of {amplitude}");
     }
 }

@@ -11,7 +11,7 @@ use quaver_bake::synthetic::{synthetic, SyntheticSpec, SyntheticSystem};
 
 #[path = "support/response.rs"]
 mod response;
-use response::play;
+use response::{play, two_hits_against_truth};
 
 /// Excitation 0 (force 0) baked at strengths 1, 0.5 (entry 3) and 2 (entry 4).
 const LEVELS: &[f64] = &[0.5, 2.0];
@@ -76,30 +76,11 @@ fn a_hit_on_a_moving_body_carries_what_its_irfs_miss_and_is_exact_with_transport
     // provided the mismatch holds the strength they miss: a test of the unit impulse's
     // velocity jump and of the strengths the choice adds up.
     let (bytes, system, spec) = portrait_fading_at(&with_families().with(quaver::sections::transport::TAG), Some(0.0));
-    let portrait = Portrait::open(&bytes).unwrap();
-    assert!(portrait.has_velocities(), "the matched choice needs TVEL");
-    let (dt, before) = (spec.sample_dt_s, 7);
+    assert!(Portrait::open(&bytes).unwrap().has_velocities(), "the matched choice needs TVEL");
+    let kick = |s: f32| system.kicks[0].iter().map(|k| k * s as f64).collect::<Vec<f64>>();
     for (first, second) in [(0.7f32, 1.6f32), (2.0, 0.55), (1.0, 1.3), (0.5, 0.5)] {
-        let mut buffer = vec![0.0f32; Player::buffer_len(&portrait)];
-        let mut p = Player::new(portrait, &mut buffer).unwrap();
-        p.excite_scaled(0, first).unwrap();
-        for _ in 0..before {
-            p.advance(dt).unwrap();
-        }
-        p.excite_scaled(0, second).unwrap();
-        let kick = |s: f32| system.kicks[0].iter().map(|k| k * s as f64).collect::<Vec<f64>>();
-        let rest = &system.rest[0];
-        let (q1, mut v1) = system.oscillators.evolve(rest, &kick(first), rest, before as f64 * dt as f64);
-        v1.iter_mut().zip(kick(second)).for_each(|(v, k)| *v += k);
-        let (mut error, mut amplitude) = (0.0f64, 0.0f64);
-        for k in 0..spec.samples + 10 {
-            let truth = system.oscillators.evolve(&q1, &v1, rest, k as f64 * dt as f64).0;
-            for (&a, &b) in p.reduced_state().iter().zip(&truth) {
-                error = error.max((a as f64 - b).abs());
-                amplitude = amplitude.max(b.abs());
-            }
-            p.advance(dt).unwrap();
-        }
+        let kicks = (&kick(first)[..], &kick(second)[..]);
+        let (error, amplitude) = two_hits_against_truth(&bytes, &system, &spec, kicks, 7, |p, n| p.excite_scaled(0, [first, second][n]));
         assert!(error < 1e-4 * amplitude.max(1.0), "{first} then {second}: error {error} of {amplitude}");
     }
 }
