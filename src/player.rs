@@ -261,12 +261,12 @@ impl<'p, 'b> Player<'p, 'b> {
             return Err(range);
         }
         let weight = weight.clamp(0.0, 1.0);
-        let bracket = self.portrait.mix_bracket(a, b, weight);
         // J(w) = J_a + w (J_b − J_a): the slope is the difference of the two ends' jumps.
         if blend == Blend::Matched && self.write_slope(b, Some(a), 1.0)? {
             let levels = mix_levels(&self.portrait, a, b, weight)?;
             self.enter_matched(&levels, weight, ea.force)?;
         } else {
+            let bracket = self.portrait.mix_bracket(a, b, weight);
             self.enter_between(bracket.below, bracket.above, bracket.weight, ea.force)?;
         }
         self.refresh()
@@ -281,10 +281,11 @@ impl<'p, 'b> Player<'p, 'b> {
             return Ok(false);
         }
         let r = portrait.reduced_dim();
+        let first_irf = |entry: u32| portrait.entry_irfs(entry).map(|(first, _)| first).ok_or(Status::QV_ERROR_MALFORMED);
         let (slope, other) = self.buffer.get_mut(4 * r..6 * r).ok_or(Status::QV_ERROR_MALFORMED)?.split_at_mut(r);
-        velocity_jump(&portrait, plus, slope)?;
+        velocity_jump(&portrait, first_irf(plus)?, slope)?;
         if let Some(minus) = minus {
-            velocity_jump(&portrait, minus, other)?;
+            velocity_jump(&portrait, first_irf(minus)?, other)?;
             slope.iter_mut().zip(other.iter()).for_each(|(j, &o)| *j -= o);
         }
         slope.iter_mut().for_each(|j| *j *= scale);
@@ -526,13 +527,10 @@ impl<'p, 'b> Player<'p, 'b> {
         }
         let r = portrait.reduced_dim();
         let (delta, tail) = self.buffer.split_at_mut(2 * r);
-        let after = tail.get_mut(2 * r..3 * r).ok_or(Status::QV_ERROR_MALFORMED)?;
-        let start = portrait.start_states(j, 1).ok_or(Status::QV_ERROR_MALFORMED)?;
-        if !portrait.sample(j, 0, true, after) {
-            return Err(Status::QV_ERROR_MALFORMED);
-        }
-        for ((d, &a), &b) in delta[r..].iter_mut().zip(after.iter()).zip(&start[r..]) {
-            *d = clamp_mismatch(*d + scale * (a - b));
+        let jump = tail.get_mut(2 * r..3 * r).ok_or(Status::QV_ERROR_MALFORMED)?;
+        velocity_jump(&portrait, j, jump)?;
+        for (d, &j) in delta[r..].iter_mut().zip(jump.iter()) {
+            *d = clamp_mismatch(*d + scale * j);
         }
         self.mismatch_to_modal()
     }
@@ -771,14 +769,12 @@ fn mix_levels(portrait: &Portrait<'_>, a: u32, b: u32, weight: f32) -> QvResult<
     Ok(levels)
 }
 
-/// Entry `entry`'s velocity jump into `out` (r floats): its first IRF's first q̇ sample
-/// less that IRF's start q̇.
-fn velocity_jump(portrait: &Portrait<'_>, entry: u32, out: &mut [f32]) -> QvResult<()> {
+/// IRF `j`'s velocity jump into `out` (r floats): its first q̇ sample less its start q̇.
+fn velocity_jump(portrait: &Portrait<'_>, j: u32, out: &mut [f32]) -> QvResult<()> {
     let malformed = Status::QV_ERROR_MALFORMED;
     let r = portrait.reduced_dim();
-    let (first, _) = portrait.entry_irfs(entry).ok_or(malformed)?;
-    let start = portrait.start_states(first, 1).ok_or(malformed)?;
-    if !portrait.sample(first, 0, true, out) {
+    let start = portrait.start_states(j, 1).ok_or(malformed)?;
+    if !portrait.sample(j, 0, true, out) {
         return Err(malformed);
     }
     for (j, &v0) in out.iter_mut().zip(start.get(r..).ok_or(malformed)?) {
@@ -788,7 +784,7 @@ fn velocity_jump(portrait: &Portrait<'_>, entry: u32, out: &mut [f32]) -> QvResu
 }
 
 /// Distances of `Blend::Matched`, in the lookup's metric |Δq|² + τ_c² |Δq̇|², between the
-/// current state after an impulse of `strength` (x + s J) and blends of IRFs' starts after
+/// current state after an impulse of parameter `request` (x + s J) and blends of IRFs' starts after
 /// theirs (a + s_a J).
 struct Metric<'a> {
     r: usize,
