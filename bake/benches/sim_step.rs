@@ -4,6 +4,9 @@
 //! the same run, the numerical 9×9 eigen-decomposition it replaced. "ms / iteration" is
 //! a step's time over its Newton iterations, so it carries the step's chord steps (a
 //! gradient and a triangular solve each, counted in their own column) and its setup.
+//! The second table splits a step's time into its parts (the simulator's `Timings`) and
+//! gives the ratio again without the assembly: the part of an iteration that no faster
+//! element code can remove.
 //!
 //!     cargo bench -p quaver-bake --bench sim_step
 
@@ -20,6 +23,7 @@ fn main() {
         "| projection | tets | free DOFs | nonzeros (lower) | ms / step | Newton its / step | chord steps / step | ms / iteration | ms / factorisation | iteration / factorisation |"
     );
     println!("| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |");
+    let mut parts = Vec::new();
     // QUAVER_SIM_CELLS=4 picks sizes (cells through the beam), e.g. to profile one.
     let sizes: Vec<usize> = std::env::var("QUAVER_SIM_CELLS").map_or(vec![3, 4, 7, 12], |v| v.split(',').filter_map(|s| s.trim().parse().ok()).collect());
     let only_analytic = std::env::var_os("QUAVER_SIM_ANALYTIC_ONLY").is_some();
@@ -34,6 +38,8 @@ fn main() {
         let mut sim = FemSimulator::new(mesh, config).unwrap();
         let kick: Vec<DVec3> = sim.rest_positions().iter().zip(sim.masses()).map(|(p, m)| DVec3::new(0.0, 1.0, 0.0) * (m * p.x * 2.0)).collect();
         sim.apply_impulse(&kick).unwrap();
+        // The symbolic analysis, once per mesh (a bake's walks share it), before the clock.
+        sim.time_factorization(1).unwrap();
         let steps = if tets > 20_000 { 3 } else { 10 };
         let start = Instant::now();
         let (mut iterations, mut chords) = (0, 0);
@@ -43,6 +49,7 @@ fn main() {
             chords += report.chord_steps;
         }
         let step_s = start.elapsed().as_secs_f64() / steps as f64;
+        let timings = sim.take_timings();
         let per_iteration_s = start.elapsed().as_secs_f64() / iterations as f64;
         // As many factorisations as steps (ten; three at 50k tets, half a second each):
         // with three, the 1,920-tet ratio read 1.5-2.8 in five runs of one binary on a
@@ -59,5 +66,22 @@ fn main() {
             factor_s * 1e3,
             per_iteration_s / factor_s
         );
+        let per_step = |s: f64| s / steps as f64 * 1e3;
+        let outside_s = step_s - timings.assembly_s / steps as f64;
+        parts.push(format!(
+            "| {projection:?} | {tets} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} |",
+            step_s * 1e3,
+            per_step(timings.assembly_s),
+            per_step(timings.factorization_s),
+            per_step(timings.solve_s),
+            per_step(timings.line_search_s),
+            per_step(timings.chord_s),
+            outside_s * steps as f64 / iterations as f64 / factor_s
+        ));
     }
+    println!(
+        "\n| projection | tets | ms / step | assembly | factorisations | solves | line search | chord steps | iteration without the assembly / factorisation |"
+    );
+    println!("| --- | --- | --- | --- | --- | --- | --- | --- | --- |");
+    parts.iter().for_each(|row| println!("{row}"));
 }

@@ -6,6 +6,8 @@
 //! with Rayleigh damping D = αM + βK(xₙ) frozen over the step. Its minimiser satisfies
 //! M(vₙ₊₁ − vₙ)/h = f − ∇Ψ − ∇B − D vₙ₊₁, with vₙ₊₁ = (x − xₙ)/h.
 
+use std::time::Instant;
+
 use glam::DVec3;
 
 use super::elements::{elastic_energy, elements, lumped_mass, Element, ElementTerms, TermsBuffer};
@@ -106,6 +108,26 @@ pub struct FemSimulator {
     /// exactly this matrix.
     stiffness_at: Option<(Vec<DVec3>, Vec<f64>)>,
     terms: TermsBuffer,
+    timings: Timings,
+}
+
+/// Seconds this simulator's Newton solves spent in each part of their iterations, since
+/// it was made or last asked (`take_timings`): what a step costs besides the
+/// factorisation, for `benches/sim_step.rs`. Timing them costs a clock read per part.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Timings {
+    /// The gradient and Hessian: element terms, their scatter into the pattern, and the
+    /// per-vertex inertia, load and contact terms.
+    pub assembly_s: f64,
+    /// Numeric Cholesky factorisations of the full Newton system (regularised retries
+    /// included; a reduced step's small solve counts in none of these).
+    pub factorization_s: f64,
+    /// Triangular solves with those factors.
+    pub solve_s: f64,
+    /// The line search's energies at its trial points.
+    pub line_search_s: f64,
+    /// Chord steps near the solution (a gradient and a solve each).
+    pub chord_s: f64,
 }
 
 /// Objective pieces that stay fixed during one step.
@@ -175,7 +197,13 @@ impl FemSimulator {
             last_step: None,
             stiffness_at: None,
             terms: TermsBuffer::default(),
+            timings: Timings::default(),
         })
+    }
+
+    /// The time spent in each part of Newton since the last call (or since `new`).
+    pub fn take_timings(&mut self) -> Timings {
+        std::mem::take(&mut self.timings)
     }
 
     pub fn mesh(&self) -> &TetMesh {
@@ -323,7 +351,7 @@ impl FemSimulator {
         let terms = self.step_terms();
         let (_, values, _) = self.assemble(&self.x.clone(), &terms);
         self.pattern.factorize(&values).map_err(SimError::Solver)?; // symbolic, once
-        let start = std::time::Instant::now();
+        let start = Instant::now();
         for _ in 0..repeats.max(1) {
             self.pattern.factorize(&values).map_err(SimError::Solver)?;
         }
@@ -512,8 +540,13 @@ impl FemSimulator {
                 shift = next;
                 report.regularised_factorizations += 1;
             }
-            if let Ok(factor) = self.pattern.factorize(values) {
+            let start = Instant::now();
+            let factor = self.pattern.factorize(values);
+            self.timings.factorization_s += start.elapsed().as_secs_f64();
+            if let Ok(factor) = factor {
+                let start = Instant::now();
                 factor.solve_in_place(&mut rhs);
+                self.timings.solve_s += start.elapsed().as_secs_f64();
                 if rhs.iter().all(|x| x.is_finite()) {
                     return (rhs, Some(factor));
                 }
@@ -641,7 +674,9 @@ impl FemSimulator {
         let mut previous_full_step_m = None;
         for iteration in 1..=max_iterations {
             report.newton_iterations = iteration;
+            let start = Instant::now();
             let (gradient, mut values, elastic) = self.assemble(&x, t);
+            self.timings.assembly_s += start.elapsed().as_secs_f64();
             if gradient.iter().chain(&values).any(|g| !g.is_finite()) {
                 return Err(SimError::NotFinite("forces or stiffness"));
             }
@@ -664,6 +699,7 @@ impl FemSimulator {
             }
             let mut alpha = self.feasible_fraction(&x, &dx);
             let mut accepted = None;
+            let start = Instant::now();
             for _ in 0..40 {
                 let trial: Vec<DVec3> = x.iter().zip(&dx).map(|(a, b)| a + b * alpha).collect();
                 let e = self.objective(&trial, t);
@@ -674,6 +710,7 @@ impl FemSimulator {
                 alpha *= 0.5;
                 report.line_search_halvings += 1;
             }
+            self.timings.line_search_s += start.elapsed().as_secs_f64();
             let Some((trial, e)) = accepted else {
                 // No decrease possible at this precision: converged as far as f64 allows.
                 if step_m * alpha <= 1e3 * absolute_tolerance_m {
@@ -702,8 +739,10 @@ impl FemSimulator {
                         return Ok((x, report));
                     }
                     if let Some(factor) = factor.as_ref().filter(|_| predicted_m <= CHORD_FROM * tolerance_m) {
-                        let taken = report.chord_steps;
-                        if self.chord_steps(&mut x, t, factor, absolute_tolerance_m, &mut report) {
+                        let (taken, start) = (report.chord_steps, Instant::now());
+                        let converged = self.chord_steps(&mut x, t, factor, absolute_tolerance_m, &mut report);
+                        self.timings.chord_s += start.elapsed().as_secs_f64();
+                        if converged {
                             return Ok((x, report));
                         }
                         if report.chord_steps > taken {
