@@ -14,7 +14,7 @@ use glam::DVec3;
 
 use crate::pack::Entry;
 use crate::scene::Scene;
-use crate::sim::{SimError, Simulator, StepReport};
+use crate::sim::{SimError, Simulator, StepReport, Timings};
 use crate::synthetic::SplitMix;
 
 /// One recorded IRF, in displacements from the rest shape (tet vertices, metres).
@@ -38,11 +38,13 @@ impl RecordedIrf {
     }
 }
 
-/// What the simulator spent on a run: its steps and the work of all of them together.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+/// What the simulator spent on a run: its steps, the work of all of them together, and
+/// the time their solves spent in each part.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Effort {
     pub steps: usize,
     pub work: StepReport,
+    pub seconds: Timings,
 }
 
 impl Effort {
@@ -56,6 +58,7 @@ impl std::ops::AddAssign for Effort {
     fn add_assign(&mut self, o: Self) {
         self.steps += o.steps;
         self.work += o.work;
+        self.seconds += o.seconds;
     }
 }
 
@@ -140,11 +143,13 @@ impl<S: Simulator> Sampler<'_, S> {
     /// chain: the IRF a hit on a body standing still finds.
     pub fn from_rest(&self, e: usize, k: usize) -> Result<(Vec<RecordedIrf>, Effort), SimError> {
         let mut sim = self.simulator.clone();
+        sim.take_timings(); // the original's, not this run's
         sim.set_state(&self.rest_states[k], &vec![DVec3::ZERO; sim.vertex_count()])?;
         sim.set_force(k)?;
         let (mut irfs, mut effort) = (Vec::new(), Effort::default());
         let irf = self.hit(&mut sim, e, true, &mut irfs, &mut effort)?;
         irfs.insert(0, irf);
+        effort.seconds = sim.take_timings();
         Ok((irfs, effort))
     }
 
@@ -158,6 +163,7 @@ impl<S: Simulator> Sampler<'_, S> {
     pub fn walk(&self, seed: u64, burst: bool, opening: Opening<'_>, mut progress: impl FnMut(usize)) -> Result<Walk, SimError> {
         let mut rng = SplitMix(seed);
         let mut sim = self.simulator.clone();
+        sim.take_timings(); // the original's, not this walk's
         sim.set_state(&self.rest_states[0], &vec![DVec3::ZERO; sim.vertex_count()])?;
         sim.set_force(0)?;
         let rest = sim.rest_positions().to_vec();
@@ -201,6 +207,7 @@ impl<S: Simulator> Sampler<'_, S> {
             }
             progress(1);
         }
+        effort.seconds = sim.take_timings();
         Ok(Walk { irfs, effort, reused })
     }
 }

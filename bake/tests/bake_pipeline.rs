@@ -115,6 +115,11 @@ fn rerun_resumes_from_checkpoints_and_the_same_seed_gives_the_same_bytes() {
     assert!(work.newton_iterations >= steps && work.newton_iterations <= 20 * steps, "{work:?}");
     assert_eq!((work.gradient_fallbacks, work.regularised_factorizations), (0, 0), "a soft beam needs no fallbacks: {work:?}");
     assert_eq!(resumed.effort_now, Default::default());
+    // Their time, split: every part of a Newton iteration took some, and together they
+    // fit in the runs' own wall time (the rest is recording the trajectories).
+    let t = first.effort_now.seconds;
+    assert!(t.assembly_s > 0.0 && t.factorization_s > 0.0 && t.solve_s > 0.0 && t.line_search_s > 0.0, "{t:?}");
+    assert!(t.total_s() <= first.run_seconds, "{t:?} over {} s of runs", first.run_seconds);
     let bytes_a = std::fs::read(&a).unwrap();
     run(&b);
     assert!(bytes_a == std::fs::read(&b).unwrap(), "same scene and seed, different portraits");

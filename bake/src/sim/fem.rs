@@ -16,7 +16,7 @@ use super::mesh::TetMesh;
 use super::obstacle::{Barrier, Obstacle};
 use super::sparse::{Factor, Pattern};
 use super::subspace::Subspace;
-use super::{Integrator, LinearDynamics, SimError, Simulator, StepReport};
+use super::{Integrator, LinearDynamics, SimError, Simulator, StepReport, Timings};
 
 /// A region of the rest shape (for fixed vertices, impulses and force fields).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -111,25 +111,6 @@ pub struct FemSimulator {
     timings: Timings,
 }
 
-/// Seconds this simulator's Newton solves spent in each part of their iterations, since
-/// it was made or last asked (`take_timings`): what a step costs besides the
-/// factorisation, for `benches/sim_step.rs`. Timing them costs a clock read per part.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct Timings {
-    /// The gradient and Hessian: element terms, their scatter into the pattern, and the
-    /// per-vertex inertia, load and contact terms.
-    pub assembly_s: f64,
-    /// Numeric Cholesky factorisations of the full Newton system (regularised retries
-    /// included; a reduced step's small solve counts in none of these).
-    pub factorization_s: f64,
-    /// Triangular solves with those factors.
-    pub solve_s: f64,
-    /// The line search's energies at its trial points.
-    pub line_search_s: f64,
-    /// Chord steps near the solution (a gradient and a solve each).
-    pub chord_s: f64,
-}
-
 /// Objective pieces that stay fixed during one step.
 struct StepTerms {
     inertia_weight: f64,
@@ -199,11 +180,6 @@ impl FemSimulator {
             terms: TermsBuffer::default(),
             timings: Timings::default(),
         })
-    }
-
-    /// The time spent in each part of Newton since the last call (or since `new`).
-    pub fn take_timings(&mut self) -> Timings {
-        std::mem::take(&mut self.timings)
     }
 
     pub fn mesh(&self) -> &TetMesh {
@@ -845,6 +821,10 @@ impl Simulator for FemSimulator {
     /// stalls (a body so soft that it sags or buckles far under its load: the static
     /// problem is non-convex on the way), the body is first relaxed dynamically, damped
     /// near critically, and Newton finishes from where it comes to a stop.
+    fn take_timings(&mut self) -> Timings {
+        std::mem::take(&mut self.timings)
+    }
+
     fn solve_static(&mut self) -> Result<StepReport, SimError> {
         let saved = (self.x.clone(), self.v.clone());
         match self.newton_static() {

@@ -53,6 +53,42 @@ impl std::ops::AddAssign for StepReport {
     }
 }
 
+/// Seconds a simulator's Newton solves spent in each part of their iterations: what its
+/// steps cost besides the factorisation (`Simulator::take_timings`; the bake report and
+/// `benches/sim_step.rs` print them). Timing them costs a clock read per part.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Timings {
+    /// The gradient and Hessian: element terms, their scatter into the pattern, and the
+    /// per-vertex inertia, load and contact terms.
+    pub assembly_s: f64,
+    /// Numeric Cholesky factorisations of the full Newton system (regularised retries
+    /// included; a reduced step's small solve counts in none of these).
+    pub factorization_s: f64,
+    /// Triangular solves with those factors.
+    pub solve_s: f64,
+    /// The line search's energies at its trial points.
+    pub line_search_s: f64,
+    /// Chord steps near the solution (a gradient and a solve each).
+    pub chord_s: f64,
+}
+
+impl Timings {
+    /// All the parts together.
+    pub fn total_s(&self) -> f64 {
+        self.assembly_s + self.factorization_s + self.solve_s + self.line_search_s + self.chord_s
+    }
+}
+
+impl std::ops::AddAssign for Timings {
+    fn add_assign(&mut self, o: Self) {
+        self.assembly_s += o.assembly_s;
+        self.factorization_s += o.factorization_s;
+        self.solve_s += o.solve_s;
+        self.line_search_s += o.line_search_s;
+        self.chord_s += o.chord_s;
+    }
+}
+
 /// Why a step failed; the simulator's state is left as it was before the step.
 #[derive(Clone, Debug, PartialEq)]
 pub enum SimError {
@@ -123,6 +159,11 @@ pub trait Simulator: Clone + Send + Sync {
     /// Static equilibrium under the current force, from the current positions; the
     /// velocities become zero.
     fn solve_static(&mut self) -> Result<StepReport, SimError>;
+    /// The time its solves spent in each part since it was made or last asked (a clone
+    /// keeps the original's); zero for a simulator that does not time them.
+    fn take_timings(&mut self) -> Timings {
+        Timings::default()
+    }
     /// Diagonal of the rest shape's bounding box, m: the scale of rest tolerances.
     fn extent_m(&self) -> f64 {
         let (lo, hi) =
