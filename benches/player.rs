@@ -39,6 +39,8 @@ fn portrait_with(irfs: usize, r: usize, vertices: usize, options: PackOptions) -
         irfs: list,
         triangles: grid_triangles(vertices),
         transfer: None,
+        up: quaver::sections::meta::UpAxis::PosZ,
+        render: None,
     };
     AlignedBytes::new(&pack::write(&data, &options).unwrap())
 }

@@ -40,6 +40,8 @@ fn data(r: usize, vertices: usize) -> PortraitData {
         irfs: vec![irf(Entry::Excitation(0)), irf(Entry::Continuation(0))],
         triangles: Vec::new(),
         transfer: None,
+        up: quaver::sections::meta::UpAxis::PosZ,
+        render: None,
     }
 }
 

@@ -32,6 +32,9 @@ pub struct BakeReport {
     /// What simulated it (`Simulator::summary`).
     pub simulator: String,
     pub render_vertices: usize,
+    /// The render asset's primitives and what of it was kept or left out, the up axis
+    /// and gravity used, and any warning about them: one line each.
+    pub input: Vec<String>,
     pub seconds_setup: f64,
     pub seconds_sampling: f64,
     pub seconds_reduction: f64,
@@ -323,7 +326,7 @@ struct Ran {
 /// Bakes `scene` with the simulator of `setup`: the palette, sampling, reduction and
 /// output of the scene, whatever simulates it. `t0` is when setup began.
 pub fn bake_setup<S: Simulator>(scene: &Scene, setup: Setup<S>, output: &Path, options: BakeOptions, t0: Instant) -> Result<BakeReport> {
-    let mut report = BakeReport::default();
+    let mut report = BakeReport { input: input_lines(scene, &setup), ..Default::default() };
     let spin = spinner(options.quiet, "setup: the rest state of every force (static solves)");
     let stage = stage(scene, setup)?;
     spin.finish_and_clear();
@@ -564,7 +567,34 @@ fn tabulate<S: Simulator>(
         irfs: projected,
         triangles: setup.triangles.iter().map(|t| t.map(|v| v as u32)).collect(),
         transfer: None,
+        up: scene.up(),
+        render: setup.asset.as_ref().map(|a| a.render_mesh().0),
     }
+}
+
+/// What the report says of the input: each primitive of a render asset (vertices,
+/// triangles, material, attributes kept), what was left out, the up axis and gravity.
+fn input_lines<S>(scene: &Scene, setup: &Setup<S>) -> Vec<String> {
+    let mut lines = Vec::new();
+    if let Some(asset) = &setup.asset {
+        lines.push(format!("asset {}: {} primitives, {} materials", asset.path.display(), asset.primitives.len(), asset.materials.len()));
+        lines.extend(asset.describe().into_iter().map(|l| format!("  {l}")));
+        let (render, notes) = asset.render_mesh();
+        let mut kept = vec!["POSITION".to_string()];
+        kept.extend(render.normals.as_ref().map(|_| "NORMAL".to_string()));
+        kept.extend(render.tangents.as_ref().map(|_| "TANGENT".to_string()));
+        kept.extend((0..render.texcoords.len()).map(|s| format!("TEXCOORD_{s}")));
+        kept.extend(render.colors.as_ref().map(|_| "COLOR_0".to_string()));
+        lines.push(format!(
+            "  kept for the portrait (where [output] does not turn them off): {}, and the {} primitives' material ranges",
+            kept.join(" "),
+            render.primitives.len()
+        ));
+        lines.extend(asset.notes.iter().chain(&notes).map(|n| format!("  left out: {n}")));
+    }
+    lines.push(scene.up_and_gravity());
+    lines.extend(scene.up_warning());
+    lines
 }
 
 /// Per force, the simulator's dynamics linearised about its rest state (displacements
@@ -638,6 +668,9 @@ impl BakeReport {
     pub fn to_text(&self) -> String {
         use std::fmt::Write;
         let mut s = String::new();
+        for line in &self.input {
+            let _ = writeln!(s, "{line}");
+        }
         let _ = writeln!(s, "mesh: {}, {} render vertices", self.simulator, self.render_vertices);
         let _ = writeln!(
             s,

@@ -3,6 +3,7 @@
 //! measure them.
 
 pub mod aligned;
+pub mod asset;
 pub mod bake;
 pub mod demo;
 pub mod error;

@@ -6,6 +6,7 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use glam::DVec3;
+use quaver::sections::meta::UpAxis;
 use serde::Deserialize;
 
 use crate::error::Error;
@@ -103,16 +104,23 @@ fn default_model() -> ModelSpec {
 #[serde(deny_unknown_fields, default)]
 pub struct SimulationSpec {
     pub dt_s: f64,
-    pub gravity_m_s2: [f64; 3],
+    /// Absent: 9.81 m/s² against `up`.
+    pub gravity_m_s2: Option<[f64; 3]>,
+    /// Which way is up in the mesh's frame: `"+x"`, `"-x"`, `"+y"`, `"-y"`, `"+z"`,
+    /// `"-z"`. Absent: the asset's convention (glTF and OBJ: +y), else +z.
+    pub up: Option<String>,
     /// Barrier activation distance; 0 = 1e-3 of the bounding-box diagonal.
     pub contact_distance_m: f64,
 }
 
 impl Default for SimulationSpec {
     fn default() -> Self {
-        Self { dt_s: 1.0 / 60.0, gravity_m_s2: [0.0, 0.0, -9.81], contact_distance_m: 0.0 }
+        Self { dt_s: 1.0 / 60.0, gravity_m_s2: None, up: None, contact_distance_m: 0.0 }
     }
 }
+
+/// Standard gravity, m/s².
+pub const STANDARD_GRAVITY_M_S2: f64 = 9.81;
 
 #[derive(Deserialize, Debug, Clone, PartialEq)]
 #[serde(deny_unknown_fields, tag = "shape", rename_all = "kebab-case")]
@@ -358,6 +366,11 @@ impl OutputSpec {
     }
 }
 
+/// `"+y"` and the like (case-insensitive).
+fn parse_up(name: &str) -> Option<UpAxis> {
+    UpAxis::ALL.into_iter().find(|u| u.name().eq_ignore_ascii_case(name.trim()))
+}
+
 fn v3(a: [f64; 3]) -> DVec3 {
     DVec3::new(a[0], a[1], a[2])
 }
@@ -385,6 +398,9 @@ pub struct Setup<S> {
     /// Render triangles: the surface's own, or the tet mesh's boundary faces (may be
     /// empty).
     pub triangles: Vec<[usize; 3]>,
+    /// The render asset (scaled as the scene says), for a surface mesh: its attributes
+    /// and materials go into the portrait.
+    pub asset: Option<crate::asset::Asset>,
 }
 
 impl<S: Simulator> Setup<S> {
@@ -648,6 +664,16 @@ impl Scene {
         if !(self.simulation.dt_s > 0.0) {
             return Err(format!("simulation.dt_s must be positive, got {}", self.simulation.dt_s));
         }
+        if let Some(up) = &self.simulation.up {
+            if parse_up(up).is_none() {
+                return Err(format!("simulation.up = \"{up}\": expected one of \"+x\", \"-x\", \"+y\", \"-y\", \"+z\", \"-z\""));
+            }
+        }
+        if let Some(g) = self.simulation.gravity_m_s2 {
+            if g.iter().any(|x| !x.is_finite()) {
+                return Err(format!("simulation.gravity_m_s2 = {g:?}: must be finite"));
+            }
+        }
         self.check_rest_states()?;
         self.output.check()
     }
@@ -659,7 +685,7 @@ impl Scene {
         if !self.fixed.is_empty() || !self.obstacles.is_empty() {
             return Ok(());
         }
-        let g = self.simulation.gravity_m_s2;
+        let g = self.gravity_m_s2();
         let pulls = |a: [f64; 3]| a.iter().zip(g).any(|(x, y)| x + y != 0.0);
         let unheld = |load: String| {
             Err(format!("{load} pulls the body and nothing holds it (no [[fixed]] region, no [[obstacles]]), so it has no rest state to play from: clamp a region, add a floor, or set the load to zero"))
@@ -673,6 +699,65 @@ impl Scene {
             }
         }
         Ok(())
+    }
+
+    /// The up axis: `[simulation] up`, else the mesh's convention (a glTF's +Y by its
+    /// specification, an OBJ's +Y as DCC tools export it), else +Z (the generated meshes).
+    pub fn up(&self) -> UpAxis {
+        if let Some(up) = self.simulation.up.as_deref().and_then(parse_up) {
+            return up;
+        }
+        self.asset_up().map_or(UpAxis::PosZ, |(up, _)| up)
+    }
+
+    /// The mesh file's own up axis and why, for a surface asset.
+    fn asset_up(&self) -> Option<(UpAxis, &'static str)> {
+        let MeshSpec::Surface { path, .. } = &self.mesh else { return None };
+        match path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase).as_deref() {
+            Some("gltf" | "glb") => Some((UpAxis::PosY, "glTF's +Y up, by its specification")),
+            Some("obj") => Some((UpAxis::PosY, "OBJ's +Y up, as DCC tools export it")),
+            _ => None,
+        }
+    }
+
+    /// Gravity: `[simulation] gravity_m_s2`, else standard gravity against `up`.
+    pub fn gravity_m_s2(&self) -> [f64; 3] {
+        self.simulation.gravity_m_s2.unwrap_or_else(|| self.up().vector().map(|x| -STANDARD_GRAVITY_M_S2 * x as f64))
+    }
+
+    /// One line on the up axis and gravity the bake uses and where they come from.
+    pub fn up_and_gravity(&self) -> String {
+        let up = self.up();
+        let why = match (&self.simulation.up, self.asset_up()) {
+            (Some(_), _) => "[simulation] up",
+            (None, Some((_, why))) => why,
+            (None, None) => "the default for generated and tet meshes",
+        };
+        let g = self.gravity_m_s2();
+        let source = if self.simulation.gravity_m_s2.is_some() { "[simulation] gravity_m_s2" } else { "standard gravity against up" };
+        format!("up {} ({why}); gravity [{}, {}, {}] m/s² ({source})", up.name(), g[0], g[1], g[2])
+    }
+
+    /// A warning when gravity, set in the scene, does not pull against the up axis.
+    pub fn up_warning(&self) -> Option<String> {
+        let g = v3(self.simulation.gravity_m_s2?);
+        let [x, y, z] = self.up().vector();
+        let up = DVec3::new(x as f64, y as f64, z as f64);
+        if g.length() == 0.0 || g.normalize().dot(-up) > 1.0 - 1e-9 {
+            return None;
+        }
+        let why = match (&self.simulation.up, self.asset_up()) {
+            (Some(_), _) => "set by [simulation] up".to_string(),
+            (None, Some((_, why))) => why.to_string(),
+            (None, None) => "the default".to_string(),
+        };
+        Some(format!(
+            "warning: gravity_m_s2 = [{}, {}, {}] does not pull against up = {} ({why}); the viewer, the glTF export and the engine components stand the body on that up: set [simulation] up or gravity_m_s2 so they agree",
+            g.x,
+            g.y,
+            g.z,
+            self.up().name()
+        ))
     }
 
     /// The static obstacles, as the simulator and the transfer's ray casts see them.
@@ -689,19 +774,20 @@ impl Scene {
 
     /// Builds the mesh (files resolved relative to `base_dir`) and the simulator.
     pub fn build(&self, base_dir: &Path) -> Result<Setup<FemSimulator>, Error> {
+        let mut asset = None;
         let (mesh, embedding, triangles): (TetMesh, Option<Embedding>, Option<Vec<[usize; 3]>>) = match &self.mesh {
             MeshSpec::Beam { length_m, width_m, height_m, cells_through } => (generate::beam(*length_m, *width_m, *height_m, *cells_through), None, None),
             MeshSpec::Plant { height_m, branches, cell_m } => (generate::plant(*height_m, *branches, *cell_m), None, None),
             MeshSpec::Surface { path, cell_m, scale } => {
                 let file = base_dir.join(path);
-                let ext = file.extension().and_then(|e| e.to_str()).unwrap_or("").to_ascii_lowercase();
-                let mut surface = match ext.as_str() {
-                    "obj" => meshio::load_obj(&file),
-                    "gltf" | "glb" => meshio::load_gltf(&file),
-                    _ => return Err(Error::Setup(format!("mesh.path {}: expected .obj, .gltf or .glb", file.display()))),
-                }?;
-                surface.positions.iter_mut().for_each(|p| *p *= *scale);
+                if !(*scale > 0.0 && scale.is_finite()) {
+                    return Err(Error::Setup(format!("mesh.scale = {scale}: must be positive")));
+                }
+                let mut loaded = crate::asset::load(&file)?;
+                loaded.primitives.iter_mut().flat_map(|p| p.positions.iter_mut()).for_each(|p| *p *= *scale);
+                let surface = loaded.surface();
                 let (mesh, embedding) = meshio::embed_surface(&surface, *cell_m).map_err(|e| Error::Setup(format!("mesh.path {}: {e}", file.display())))?;
+                asset = Some(loaded);
                 (mesh, Some(embedding), Some(surface.triangles))
             }
             MeshSpec::Tets { path, scale } => {
@@ -723,7 +809,7 @@ impl Scene {
         };
         let material = Material::new(model, m.youngs_modulus_pa, m.poisson_ratio).map_err(|e| Error::Setup(format!("material: {e}")))?;
         let mut config = SimConfig::new(material, m.density_kg_m3, self.simulation.dt_s);
-        config.gravity_m_s2 = v3(self.simulation.gravity_m_s2);
+        config.gravity_m_s2 = v3(self.gravity_m_s2());
         config.mass_damping_per_s = m.mass_damping_per_s;
         config.stiffness_damping_s = m.stiffness_damping_s;
         config.contact_distance_m = self.simulation.contact_distance_m;
@@ -733,6 +819,6 @@ impl Scene {
         let excitation_force = (0..self.excitations.len()).map(|e| self.force_index(e)).collect();
         let triangles = triangles.unwrap_or_else(|| mesh.boundary_faces());
         let simulator = FemSimulator::new(mesh, config).map_err(Error::Setup)?;
-        Ok(Setup { simulator, embedding, excitation_force, triangles })
+        Ok(Setup { simulator, embedding, excitation_force, triangles, asset })
     }
 }

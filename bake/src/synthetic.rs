@@ -212,6 +212,8 @@ pub fn synthetic(spec: &SyntheticSpec) -> (PortraitData, SyntheticSystem) {
         // A strip along the line of vertices: flat at rest, folded by any motion.
         triangles: (0..spec.vertices.saturating_sub(2) as u32).map(|v| if v % 2 == 0 { [v, v + 1, v + 2] } else { [v + 1, v, v + 2] }).collect(),
         transfer: Some(transfer),
+        up: quaver::sections::meta::UpAxis::PosZ,
+        render: None,
     };
     (data, system)
 }
@@ -298,6 +300,8 @@ pub fn walk_library(spec: &WalkLibrarySpec) -> (PortraitData, SyntheticSystem) {
         irfs,
         triangles: Vec::new(),
         transfer: None,
+        up: quaver::sections::meta::UpAxis::PosZ,
+        render: None,
     };
     (data, system)
 }

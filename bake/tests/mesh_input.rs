@@ -4,12 +4,17 @@
 use std::path::{Path, PathBuf};
 
 use glam::DVec3;
+use quaver_bake::asset;
 use quaver_bake::sim::material::{Material, Model};
-use quaver_bake::sim::meshio::{embed_surface, load_gltf, load_msh, load_obj, load_tetgen, winding_number};
+use quaver_bake::sim::meshio::{embed_surface, load_msh, load_tetgen, winding_number, SurfaceMesh};
 use quaver_bake::sim::{FemSimulator, SimConfig, Simulator};
 
 fn teapot() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/teapot.obj")
+}
+
+fn surface(path: &Path) -> Result<SurfaceMesh, quaver_bake::sim::meshio::MeshError> {
+    asset::load(path).map(|a| a.surface())
 }
 
 fn scratch(name: &str) -> PathBuf {
@@ -20,7 +25,7 @@ fn scratch(name: &str) -> PathBuf {
 
 #[test]
 fn the_open_teapot_embeds_with_every_render_vertex_carried_by_a_tet() {
-    let surface = load_obj(&teapot()).expect("teapot.obj");
+    let surface = surface(&teapot()).expect("teapot.obj");
     assert!(surface.triangles.len() > 900);
     let (lo, hi) = surface.positions.iter().fold((DVec3::splat(f64::MAX), DVec3::splat(f64::MIN)), |(lo, hi), p| (lo.min(*p), hi.max(*p)));
     let center = (lo + hi) * 0.5;
@@ -99,13 +104,13 @@ fn bad_mesh_files_name_the_file_line_and_problem() {
     std::fs::write(scratch("bad.ele"), "1 4 0\n1 1 2 3 9\n").unwrap();
     let e = load_tetgen(&node).unwrap_err().to_string();
     assert!(e.contains("bad.ele:2") && e.contains("vertex index 9"), "{e}");
-    let e = load_obj(&scratch("missing.obj")).unwrap_err().to_string();
+    let e = surface(&scratch("missing.obj")).unwrap_err().to_string();
     assert!(e.contains("missing.obj"), "{e}");
     // A render triangle that repeats a corner is refused with its index.
     let obj = scratch("zero_area.obj");
     std::fs::write(&obj, "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\nf 1 2 2\n").unwrap();
-    let e = load_obj(&obj).unwrap_err().to_string();
-    assert!(e.contains("zero_area.obj") && e.contains("triangle 1 (vertices 0, 1, 1) repeats a corner"), "{e}");
+    let e = surface(&obj).unwrap_err().to_string();
+    assert!(e.contains("zero_area.obj:5") && e.contains("repeats a corner"), "{e}");
     // A degenerate tet is refused with its index.
     std::fs::write(&node, "4 3 0 0\n1 0 0 0\n2 1 0 0\n3 2 0 0\n4 3 0 0\n").unwrap();
     std::fs::write(scratch("bad.ele"), "1 4 0\n1 1 2 3 4\n").unwrap();
@@ -130,7 +135,7 @@ fn gltf_with_a_separate_buffer_loads_its_triangles() {
                    {"bufferView":1,"componentType":5123,"count":12,"type":"SCALAR"}]}"#;
     let path = scratch("tet.gltf");
     std::fs::write(&path, json).unwrap();
-    let surface = load_gltf(&path).unwrap();
+    let surface = surface(&path).unwrap();
     assert_eq!(surface.triangles.len(), 4);
     assert_eq!(surface.positions[1], DVec3::new(6.0, 0.0, 0.0));
     // A closed surface: winding number 1 at its centroid.

@@ -25,7 +25,13 @@ fn scratch(name: &str) -> PathBuf {
 
 fn chain_setup(scene: &Scene) -> Setup<ModalChain> {
     let chain = ModalChain::new(9, 0.1, 0.1, 1.5, 0.05, scene.simulation.dt_s, Vec::new());
-    Setup { simulator: chain, embedding: None, excitation_force: (0..scene.excitations.len()).map(|e| scene.force_index(e)).collect(), triangles: Vec::new() }
+    Setup {
+        simulator: chain,
+        embedding: None,
+        excitation_force: (0..scene.excitations.len()).map(|e| scene.force_index(e)).collect(),
+        triangles: Vec::new(),
+        asset: None,
+    }
 }
 
 #[test]

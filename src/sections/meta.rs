@@ -24,8 +24,10 @@ pub mod field {
     pub const LAMBDA_PER_S: usize = 32;
     pub const REST_TOLERANCE: usize = 36;
     pub const ENCODING: usize = 40;
-    /// Bytes [44, 64) are reserved: written as zero, ignored by readers.
-    pub const RESERVED: usize = 44;
+    /// `UpAxis` (since v1.9; zero, +Z, before).
+    pub const UP_AXIS: usize = 44;
+    /// Bytes [48, 64) are reserved: written as zero, ignored by readers.
+    pub const RESERVED: usize = 48;
 }
 
 /// Counts and scalar parameters from the `META` section.
@@ -45,6 +47,53 @@ pub struct Meta {
     /// The player stops once d(x, rest) falls below this (reduced units).
     pub rest_tolerance: f32,
     pub encoding: Encoding,
+    pub up: UpAxis,
+}
+
+/// Which way is up in the portrait's frame: what gravity pulled against in the bake, so
+/// that a viewer, an export or an engine component stands the body upright. Stored as a
+/// `u32` in `META`; 0 (+Z) is what portraits from before v1.9 hold.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[repr(u32)]
+pub enum UpAxis {
+    PosZ = 0,
+    PosY = 1,
+    PosX = 2,
+    NegX = 3,
+    NegY = 4,
+    NegZ = 5,
+}
+
+impl UpAxis {
+    pub const ALL: [UpAxis; 6] = [UpAxis::PosZ, UpAxis::PosY, UpAxis::PosX, UpAxis::NegX, UpAxis::NegY, UpAxis::NegZ];
+
+    pub fn from_u32(code: u32) -> Option<Self> {
+        Self::ALL.get(code as usize).copied()
+    }
+
+    /// The unit vector.
+    pub const fn vector(self) -> [f32; 3] {
+        match self {
+            UpAxis::PosX => [1.0, 0.0, 0.0],
+            UpAxis::NegX => [-1.0, 0.0, 0.0],
+            UpAxis::PosY => [0.0, 1.0, 0.0],
+            UpAxis::NegY => [0.0, -1.0, 0.0],
+            UpAxis::PosZ => [0.0, 0.0, 1.0],
+            UpAxis::NegZ => [0.0, 0.0, -1.0],
+        }
+    }
+
+    /// As a scene names it: `"+x"`, `"-y"`, ...
+    pub const fn name(self) -> &'static str {
+        match self {
+            UpAxis::PosX => "+x",
+            UpAxis::NegX => "-x",
+            UpAxis::PosY => "+y",
+            UpAxis::NegY => "-y",
+            UpAxis::PosZ => "+z",
+            UpAxis::NegZ => "-z",
+        }
+    }
 }
 
 /// Reads and checks every field: counts inside the format's limits, scalars finite and
@@ -72,6 +121,7 @@ pub(crate) fn read(b: &[u8]) -> QvResult<Meta> {
         lambda_per_s: f(field::LAMBDA_PER_S)?,
         rest_tolerance: f(field::REST_TOLERANCE)?,
         encoding,
+        up: UpAxis::from_u32(u(field::UP_AXIS)?).ok_or(MALFORMED)?,
     };
     let counts_ok = (1..=limits::MAX_VERTICES).contains(&m.vertex_count)
         && (1..=limits::MAX_REDUCED_DIM).contains(&m.reduced_dim)

@@ -7,12 +7,14 @@
 
 use crate::status::{QvResult, Status};
 
+pub mod attributes;
 pub mod basis;
 pub mod bounds;
 pub mod excitations;
 pub mod forces;
 pub mod irfs;
 pub mod lookup_index;
+pub mod materials;
 pub mod meta;
 pub mod mixes;
 pub mod names;
@@ -149,7 +151,7 @@ pub const fn fourcc(s: &[u8; 4]) -> u32 {
 
 /// Every section this player knows, in the order the writer lays them out and the
 /// reader validates them (a later section may rely on an earlier one).
-pub const REGISTRY: [SectionInfo; 20] = [
+pub const REGISTRY: [SectionInfo; 25] = [
     meta::INFO,
     rest::INFO,
     basis::INFO,
@@ -170,6 +172,11 @@ pub const REGISTRY: [SectionInfo; 20] = [
     strengths::INFO,
     transfer::INFO,
     mixes::INFO,
+    materials::INFO,
+    attributes::NORMALS_INFO,
+    attributes::TANGENTS_INFO,
+    attributes::TEXCOORDS_INFO,
+    attributes::COLORS_INFO,
 ];
 
 /// Number of registered sections (slots in a `Portrait`).

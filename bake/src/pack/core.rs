@@ -113,6 +113,7 @@ fn meta_section(cx: &Context<'_>) -> Vec<u8> {
     put(field::LAMBDA_PER_S, data.lambda_per_s.to_bits());
     put(field::REST_TOLERANCE, data.rest_tolerance.to_bits());
     put(field::ENCODING, cx.options.encoding as u32);
+    put(field::UP_AXIS, data.up as u32);
     b
 }
 

@@ -10,6 +10,7 @@ pub mod lookup_index;
 mod mixes;
 mod names;
 mod normal_basis;
+pub mod render;
 mod strengths;
 mod transfer;
 mod transport;
@@ -26,7 +27,7 @@ pub use normal_basis::normal_basis;
 
 /// The writers of the optional sections. Every optional tag of the player's registry
 /// has exactly one (a test checks).
-pub const OPTIONAL: [Writer; 10] = [
+pub const OPTIONAL: [Writer; 15] = [
     velocities::WRITER,
     names::WRITER,
     triangles::WRITER,
@@ -37,6 +38,11 @@ pub const OPTIONAL: [Writer; 10] = [
     strengths::WRITER,
     transfer::WRITER,
     mixes::WRITER,
+    render::MATERIALS,
+    render::NORMALS,
+    render::TANGENTS,
+    render::TEXCOORDS,
+    render::COLORS,
 ];
 
 /// Which palette entry an IRF belongs to.
@@ -101,6 +107,11 @@ pub struct PortraitData {
     pub triangles: Vec<[u32; 3]>,
     /// Radiance transfer at the render vertices, when the bake computed it.
     pub transfer: Option<crate::transfer::TransferData>,
+    /// Which way is up in the portrait's frame (`META`).
+    pub up: quaver::sections::meta::UpAxis,
+    /// The render asset's primitives, material names and rest attributes, when the
+    /// scene's mesh is one.
+    pub render: Option<render::RenderMesh>,
 }
 
 /// What is wrong with a `PortraitData`, naming the field.
@@ -218,6 +229,9 @@ impl PortraitData {
             if t.order == 2 && r > quaver::sections::transfer::MAX_QUADRATIC_DIM as usize {
                 return fail(format!("transfer: a quadratic map needs r ≤ {}, r = {r}", quaver::sections::transfer::MAX_QUADRATIC_DIM));
             }
+        }
+        if let Some(render) = &self.render {
+            render.check(v, &self.triangles)?;
         }
         let all = [&self.rest_positions, &self.basis]
             .into_iter()

@@ -1,11 +1,11 @@
 //! Mesh input: tet meshes from Gmsh `.msh` (ASCII 2.2 and 4.1) and TetGen `.node`/`.ele`;
-//! surface meshes from OBJ (tobj) and glTF (gltf), embedded in a voxel lattice chosen by
+//! surfaces (render assets, read by `crate::asset`) embedded in a voxel lattice chosen by
 //! generalised winding numbers (robust for open, non-watertight surfaces), with every
 //! render vertex carried barycentrically by a tet.
 
 use std::path::{Path, PathBuf};
 
-use glam::{DMat4, DVec3};
+use glam::DVec3;
 
 use super::mesh::{Lattice, TetMesh};
 
@@ -217,86 +217,6 @@ pub fn load_tetgen(node_path: &Path) -> Result<TetMesh, MeshError> {
         tets.push(tet);
     }
     finish(node_path, positions, tets)
-}
-
-/// OBJ surface (all objects, polygons triangulated).
-pub fn load_obj(path: &Path) -> Result<SurfaceMesh, MeshError> {
-    let options = tobj::LoadOptions { triangulate: true, single_index: true, ..Default::default() };
-    let (models, _) = tobj::load_obj(path, &options).map_err(|e| error(path, None, format!("not a readable OBJ: {e}")))?;
-    let mut surface = SurfaceMesh { positions: Vec::new(), triangles: Vec::new() };
-    for m in models {
-        let base = surface.positions.len();
-        surface.positions.extend(m.mesh.positions.chunks_exact(3).map(|p| DVec3::new(p[0] as f64, p[1] as f64, p[2] as f64)));
-        surface.triangles.extend(m.mesh.indices.chunks_exact(3).map(|t| [base + t[0] as usize, base + t[1] as usize, base + t[2] as usize]));
-    }
-    check_surface(path, surface)
-}
-
-/// glTF 2.0 (`.glb`, or `.gltf` with buffers in files beside it): every triangle
-/// primitive of the default scene, with node transforms applied. (Images are never
-/// decoded, so the gltf crate's heavy `import` feature stays out of the build.)
-pub fn load_gltf(path: &Path) -> Result<SurfaceMesh, MeshError> {
-    let gltf = gltf::Gltf::open(path).map_err(|e| error(path, None, format!("not a readable glTF: {e}")))?;
-    let mut buffers = Vec::new();
-    for buffer in gltf.document.buffers() {
-        let data = match buffer.source() {
-            gltf::buffer::Source::Bin => gltf.blob.clone().ok_or_else(|| error(path, None, "buffer refers to a missing GLB binary chunk"))?,
-            gltf::buffer::Source::Uri(uri) if uri.starts_with("data:") => {
-                return Err(error(path, None, "embedded base64 buffers are not supported; export as .glb or with a separate .bin"))
-            }
-            gltf::buffer::Source::Uri(uri) => {
-                let file = path.parent().unwrap_or(Path::new(".")).join(uri);
-                std::fs::read(&file).map_err(|e| error(&file, None, format!("cannot read buffer: {e}")))?
-            }
-        };
-        if data.len() < buffer.length() {
-            return Err(error(path, None, format!("buffer {} has {} bytes, the file says {}", buffer.index(), data.len(), buffer.length())));
-        }
-        buffers.push(data);
-    }
-    let document = gltf.document;
-    let mut surface = SurfaceMesh { positions: Vec::new(), triangles: Vec::new() };
-    let scene = document.default_scene().or_else(|| document.scenes().next()).ok_or_else(|| error(path, None, "no scene"))?;
-    let mut stack: Vec<(gltf::Node, DMat4)> = scene.nodes().map(|n| (n, DMat4::IDENTITY)).collect();
-    while let Some((node, parent)) = stack.pop() {
-        let local = DMat4::from_cols_array_2d(&node.transform().matrix().map(|column| column.map(f64::from)));
-        let world = parent * local;
-        if let Some(mesh) = node.mesh() {
-            for primitive in mesh.primitives() {
-                if primitive.mode() != gltf::mesh::Mode::Triangles {
-                    continue;
-                }
-                let reader = primitive.reader(|b| buffers.get(b.index()).map(|d| &d[..]));
-                let Some(positions) = reader.read_positions() else { continue };
-                let base = surface.positions.len();
-                surface.positions.extend(positions.map(|p| world.transform_point3(DVec3::new(p[0] as f64, p[1] as f64, p[2] as f64))));
-                let count = surface.positions.len() - base;
-                let indices: Vec<usize> = match reader.read_indices() {
-                    Some(i) => i.into_u32().map(|i| i as usize).collect(),
-                    None => (0..count).collect(),
-                };
-                if let Some(&bad) = indices.iter().find(|&&i| i >= count) {
-                    return Err(error(path, None, format!("mesh {} index {bad} is past its {count} vertices", mesh.index())));
-                }
-                surface.triangles.extend(indices.chunks_exact(3).map(|t| [base + t[0], base + t[1], base + t[2]]));
-            }
-        }
-        stack.extend(node.children().map(|c| (c, world)));
-    }
-    check_surface(path, surface)
-}
-
-fn check_surface(path: &Path, surface: SurfaceMesh) -> Result<SurfaceMesh, MeshError> {
-    if surface.triangles.is_empty() {
-        return Err(error(path, None, "no triangles"));
-    }
-    if surface.positions.iter().any(|p| !p.is_finite()) {
-        return Err(error(path, None, "a vertex position is not finite"));
-    }
-    if let Some((t, &[a, b, c])) = surface.triangles.iter().enumerate().find(|(_, &[a, b, c])| a == b || b == c || a == c) {
-        return Err(error(path, None, format!("triangle {t} (vertices {a}, {b}, {c}) repeats a corner: remove this zero-area triangle")));
-    }
-    Ok(surface)
 }
 
 /// Generalised winding number of `surface` at `p` (Jacobson et al. 2013): the sum of the

@@ -88,7 +88,7 @@ pub(crate) fn describe(p: &Portrait<'_>, scene: Option<&Scene>, options: &Option
         "extent": { "min": lo, "max": hi },
         "excitations": (0..m.excitation_count).map(|e| excitation(p, e)).collect::<Vec<_>>(),
         "obstacles": scene.map(obstacles).unwrap_or_default(),
-        "up": up(scene),
+        "up": up(p),
         "layout": blob.layout,
     });
     (meta.to_string(), blob.bytes)
@@ -149,15 +149,9 @@ fn hit_point(p: &Portrait<'_>, j: u32) -> Option<[f32; 3]> {
     (weight > 0.0).then(|| sum.map(|s| (s / weight) as f32))
 }
 
-/// Against gravity; the baker's default gravity is −z, so z is up without a scene.
-fn up(scene: Option<&Scene>) -> [f64; 3] {
-    let g = scene.map_or([0.0, 0.0, -1.0], |s| s.simulation.gravity_m_s2);
-    let norm = (g[0] * g[0] + g[1] * g[1] + g[2] * g[2]).sqrt();
-    if norm > 0.0 {
-        g.map(|x| -x / norm)
-    } else {
-        [0.0, 0.0, 1.0]
-    }
+/// The portrait's up axis (what the bake's gravity pulled against).
+fn up(p: &Portrait<'_>) -> [f32; 3] {
+    p.meta().up.vector()
 }
 
 fn obstacles(scene: &Scene) -> Vec<Value> {
