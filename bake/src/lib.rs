@@ -8,6 +8,8 @@ pub mod bake;
 pub mod demo;
 pub mod error;
 pub mod eval;
+pub mod export;
+pub mod hits;
 pub mod inspect;
 pub mod pack;
 pub mod reduce;

@@ -701,6 +701,18 @@ impl Scene {
         Ok(())
     }
 
+    /// The render asset of a surface scene (scaled as the scene says), files resolved
+    /// relative to `base_dir`; `None` for the other meshes.
+    pub fn asset(&self, base_dir: &Path) -> Result<Option<crate::asset::Asset>, Error> {
+        let MeshSpec::Surface { path, scale, .. } = &self.mesh else { return Ok(None) };
+        if !(*scale > 0.0 && scale.is_finite()) {
+            return Err(Error::Setup(format!("mesh.scale = {scale}: must be positive")));
+        }
+        let mut loaded = crate::asset::load(&base_dir.join(path))?;
+        loaded.primitives.iter_mut().flat_map(|p| p.positions.iter_mut()).for_each(|p| *p *= *scale);
+        Ok(Some(loaded))
+    }
+
     /// The up axis: `[simulation] up`, else the mesh's convention (a glTF's +Y by its
     /// specification, an OBJ's +Y as DCC tools export it), else +Z (the generated meshes).
     pub fn up(&self) -> UpAxis {
@@ -722,7 +734,7 @@ impl Scene {
 
     /// Gravity: `[simulation] gravity_m_s2`, else standard gravity against `up`.
     pub fn gravity_m_s2(&self) -> [f64; 3] {
-        self.simulation.gravity_m_s2.unwrap_or_else(|| self.up().vector().map(|x| -STANDARD_GRAVITY_M_S2 * x as f64))
+        self.simulation.gravity_m_s2.unwrap_or_else(|| self.up().vector().map(|x| 0.0 - STANDARD_GRAVITY_M_S2 * x as f64))
     }
 
     /// One line on the up axis and gravity the bake uses and where they come from.
@@ -778,14 +790,10 @@ impl Scene {
         let (mesh, embedding, triangles): (TetMesh, Option<Embedding>, Option<Vec<[usize; 3]>>) = match &self.mesh {
             MeshSpec::Beam { length_m, width_m, height_m, cells_through } => (generate::beam(*length_m, *width_m, *height_m, *cells_through), None, None),
             MeshSpec::Plant { height_m, branches, cell_m } => (generate::plant(*height_m, *branches, *cell_m), None, None),
-            MeshSpec::Surface { path, cell_m, scale } => {
-                let file = base_dir.join(path);
-                if !(*scale > 0.0 && scale.is_finite()) {
-                    return Err(Error::Setup(format!("mesh.scale = {scale}: must be positive")));
-                }
-                let mut loaded = crate::asset::load(&file)?;
-                loaded.primitives.iter_mut().flat_map(|p| p.positions.iter_mut()).for_each(|p| *p *= *scale);
+            MeshSpec::Surface { path, cell_m, .. } => {
+                let loaded = self.asset(base_dir)?.ok_or_else(|| Error::Setup("a surface scene without an asset".into()))?;
                 let surface = loaded.surface();
+                let file = base_dir.join(path);
                 let (mesh, embedding) = meshio::embed_surface(&surface, *cell_m).map_err(|e| Error::Setup(format!("mesh.path {}: {e}", file.display())))?;
                 asset = Some(loaded);
                 (mesh, Some(embedding), Some(surface.triangles))

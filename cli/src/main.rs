@@ -100,6 +100,22 @@ enum Command {
         #[arg(long, default_value = "quaver-record")]
         out: PathBuf,
     },
+    /// Write a portrait as a glTF 2.0 (.glb or .gltf) whose morph targets are its basis:
+    /// it plays in any engine that plays blend shapes, weight i = q_i × weight_scale[i].
+    Export {
+        portrait: PathBuf,
+        /// The glTF to write (.glb: one file; .gltf: with a .bin beside it).
+        #[arg(long)]
+        gltf: PathBuf,
+        /// The scene, for its asset's materials and textures (default: PORTRAIT with
+        /// .toml, when it exists).
+        #[arg(long)]
+        scene: Option<PathBuf>,
+        /// A script of hits (the format of `view --record`) played by the player into a
+        /// glTF animation of the weights.
+        #[arg(long)]
+        script: Option<PathBuf>,
+    },
     /// Build the built-in demo portrait into DIR, play it back and summarise.
     Demo {
         #[arg(long, default_value = "quaver-demo")]
@@ -124,6 +140,10 @@ fn main() -> ExitCode {
                 }),
                 None => serve(&portrait, scene.as_deref(), options, open),
             }
+        }
+        Command::Export { portrait, gltf, scene, script } => {
+            let scene = scene.or_else(|| Some(portrait.with_extension("toml")).filter(|p| p.is_file()));
+            quaver_bake::export::run(&portrait, &gltf, scene.as_deref(), script.as_deref(), &mut |line| println!("{line}")).map(drop)
         }
         Command::Demo { out } => demo(&out),
     };

@@ -53,6 +53,11 @@ impl<'a> Triangles<'a> {
         }
     }
 
+    /// Each vertex's triangles: vertex v's are `incident[offsets[v]..offsets[v + 1]]`.
+    pub fn adjacency(&self) -> (&'a [u32], &'a [u32]) {
+        (self.offsets, self.incident)
+    }
+
     /// The triangles around `vertex`.
     pub fn around(&self, vertex: usize) -> Option<&'a [u32]> {
         let (start, end) = (*self.offsets.get(vertex)? as usize, *self.offsets.get(vertex.checked_add(1)?)? as usize);

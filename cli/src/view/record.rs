@@ -1,65 +1,19 @@
 //! `quaver view --record SCRIPT --out DIR`: a scripted set of hits played through the
 //! page in a headless Chromium, one PNG per frame (for docs and bug reports).
 //!
-//! The script (TOML):
-//!
-//! ```toml
-//! fps = 30            # frames written per second of playback
-//! duration_s = 3.0
-//! width = 960         # page size in pixels
-//! height = 600
-//! [[hits]]
-//! at_s = 0.2
-//! excitation = "push" # a name, or an index as a string ("0")
-//! strength = 1.0      # optional
-//! ```
+//! The script is `quaver_bake::hits::HitScript` (its mixes are played as the first
+//! excitation).
 
 use std::path::Path;
 use std::time::Duration;
 
-use serde::Deserialize;
 use serde_json::{json, Value};
 
 use quaver_bake::error::{self, Error};
+use quaver_bake::hits::{Call, HitScript};
 
 use super::chrome::Chrome;
 use super::{Options, Server};
-
-#[derive(Deserialize)]
-#[serde(deny_unknown_fields)]
-struct Script {
-    #[serde(default = "default_fps")]
-    fps: f64,
-    duration_s: f64,
-    #[serde(default = "default_width")]
-    width: u32,
-    #[serde(default = "default_height")]
-    height: u32,
-    #[serde(default)]
-    hits: Vec<Hit>,
-}
-
-#[derive(Deserialize)]
-#[serde(deny_unknown_fields)]
-struct Hit {
-    at_s: f64,
-    excitation: String,
-    #[serde(default = "one")]
-    strength: f32,
-}
-
-fn default_fps() -> f64 {
-    30.0
-}
-fn default_width() -> u32 {
-    960
-}
-fn default_height() -> u32 {
-    600
-}
-fn one() -> f32 {
-    1.0
-}
 
 /// What a recording wrote and measured.
 pub struct Recording {
@@ -72,33 +26,30 @@ pub struct Recording {
 
 /// Records `script_path` played on `portrait` into `out/frame-NNNN.png`.
 pub fn record(portrait: &Path, scene: Option<&Path>, script_path: &Path, out: &Path, log: &mut dyn FnMut(&str)) -> Result<Recording, Error> {
-    let text = String::from_utf8_lossy(&error::read(script_path)?).into_owned();
-    let bad = |message: String| Error::Scene { path: script_path.to_path_buf(), message };
-    let script: Script = toml::from_str(&text).map_err(|e| bad(e.to_string()))?;
-    if !((0.0..=240.0).contains(&script.fps) && script.fps > 0.0 && (0.0..=600.0).contains(&script.duration_s) && script.duration_s > 0.0) {
-        return Err(bad("fps must be in (0, 240] and duration_s in (0, 600]".into()));
-    }
+    let script = HitScript::load(script_path)?;
     let server = Server::bind(portrait, scene, Options { port: 0, ..Options::default() })?;
     let addr = server.local_addr();
     let tick_hz = Options::default().tick_hz;
     std::thread::spawn(move || server.run());
     error::create_dir_all(out)?;
     let fail = |message: String| Error::Mismatch(format!("recording {}: {message}", script_path.display()));
-    let mut chrome = Chrome::launch(script.width, script.height).map_err(fail)?;
+    let mut chrome = Chrome::launch(script.width.unwrap_or(960), script.height.unwrap_or(600)).map_err(fail)?;
     chrome.navigate(&format!("http://{addr}/?record=1")).map_err(fail)?;
     chrome
         .wait_for("window.quaver && window.quaver.ready && window.quaver.frame !== null && window.quaver.frame.paused", Duration::from_secs(60))
         .map_err(fail)?;
     let excitations = chrome.eval("fetch('/portrait.json').then(r => r.json()).then(m => m.excitations.map(e => e.name))").map_err(fail)?;
     let names: Vec<String> = excitations.as_array().map(|a| a.iter().filter_map(|n| n.as_str().map(str::to_string)).collect()).unwrap_or_default();
-    let index_of = |name: &str| names.iter().position(|n| n == name).or_else(|| name.parse().ok().filter(|&i: &usize| i < names.len()));
     let mut hits: Vec<(u64, u32, f32)> = Vec::new();
-    for h in &script.hits {
-        let e = index_of(&h.excitation)
-            .ok_or_else(|| bad(format!("hit at {} s: no excitation {:?} (the portrait has {})", h.at_s, h.excitation, names.join(", "))))?;
-        hits.push(((h.at_s * tick_hz).round() as u64, e as u32, h.strength));
+    for (at_s, call) in script.calls(&names, script_path)? {
+        let (e, strength) = match call {
+            Call::Plain { excitation } => (excitation, 1.0),
+            Call::Scaled { excitation, strength } => (excitation, strength),
+            Call::Mix { a, .. } => (a, 1.0),
+        };
+        hits.push(((at_s * tick_hz).round() as u64, e, strength));
     }
-    let frames = (script.duration_s * script.fps).round() as usize;
+    let frames = script.frames();
     let canvas = chrome
         .eval("(() => { const r = document.querySelector('#view canvas').getBoundingClientRect(); return [r.x, r.y, r.width, r.height]; })()")
         .map_err(fail)?;

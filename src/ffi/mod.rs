@@ -15,6 +15,9 @@ use crate::reconstruct::{reconstruct, reconstruct_many};
 use crate::sections::basis::{Basis, Blocks, BLOCK};
 use crate::status::{qv_status, QvResult, Status};
 
+mod render;
+pub use render::*;
+
 /// Required alignment of the portrait bytes passed to `qv_portrait_open`.
 pub const QV_PORTRAIT_ALIGNMENT: usize = 16;
 /// Required alignment of the memory passed to `qv_player_init`.

@@ -1,0 +1,238 @@
+//! The C ABI of the render asset: its primitives and material names (`MATL`), its rest
+//! attributes (`VNRM`, `VTAN`, `VTEX`, `VCOL`), the portrait's up axis, and the
+//! triangle adjacency a vertex shader needs to compute normals from deformed positions.
+//! Enough for an engine to build the artist's mesh from the portrait alone.
+
+use core::ffi::c_char;
+
+use super::{out_slice, portrait, qv_portrait, status_of};
+use crate::sections::attributes::Kind;
+use crate::status::{qv_status, Status};
+
+/// `qv_portrait_attribute` kind: unit normals at rest, 3 floats a vertex.
+pub const QV_ATTRIBUTE_NORMAL: u32 = 0;
+/// `qv_portrait_attribute` kind: unit tangents at rest and the bitangent sign w = ±1 (bitangent = w · normal × tangent),
+/// 4 floats a vertex.
+pub const QV_ATTRIBUTE_TANGENT: u32 = 1;
+/// `qv_portrait_attribute` kind: UV sets (glTF's convention: origin at the image's top left; OpenGL-style engines use
+/// 1 − v), 2 floats a vertex.
+pub const QV_ATTRIBUTE_TEXCOORD: u32 = 2;
+/// `qv_portrait_attribute` kind: linear RGBA, 4 floats a vertex.
+pub const QV_ATTRIBUTE_COLOR: u32 = 3;
+
+/// `qv_primitive.material` of a primitive drawn with the engine's default material
+/// (the format's `NO_MATERIAL`).
+pub const QV_NO_MATERIAL: u32 = 0xFFFF_FFFF;
+
+/// One vertex attribute of the render asset, in the portrait's bytes.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct qv_attribute {
+    /// [vertex][component] f32. Points into the portrait's bytes.
+    pub data: *const f32,
+    /// Floats per vertex.
+    pub components: u32,
+    pub vertex_count: u32,
+}
+
+/// One primitive (sub-mesh) of the render asset: its triangles (in the order of
+/// `qv_portrait_triangles`), the vertices they use, and its material.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct qv_primitive {
+    pub first_triangle: u32,
+    pub triangle_count: u32,
+    pub first_vertex: u32,
+    pub vertex_count: u32,
+    /// Index of its material name (`qv_portrait_material_name`), or QV_NO_MATERIAL.
+    pub material: u32,
+}
+
+/// The render triangles and each vertex's triangles, in the portrait's bytes, for
+/// computing normals and tangents from deformed positions on the GPU
+/// (bindings/shaders): vertex v's triangles are `incident[offsets[v] .. offsets[v + 1]]`,
+/// triangle t's corners `corners[3t .. 3t + 3]`.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct qv_adjacency {
+    /// vertex_count + 1 entries.
+    pub offsets: *const u32,
+    /// 3 × triangle_count entries.
+    pub incident: *const u32,
+    /// 3 × triangle_count entries, counter-clockwise seen from outside.
+    pub corners: *const u32,
+    pub vertex_count: u32,
+    pub triangle_count: u32,
+}
+
+/// Where a rest attribute of the render asset lies in the portrait's bytes: `kind` is a
+/// QV_ATTRIBUTE_* value, `set` the UV set (0 for the others). QV_ERROR_MISSING_SECTION
+/// when the portrait stores none, QV_ERROR_OUT_OF_RANGE for an unknown kind or a set it
+/// does not have, QV_ERROR_UNSUPPORTED_FEATURE when the library was built without
+/// `render-mesh`. The pointer stays valid as long as the portrait's bytes do.
+///
+/// # Safety
+/// `p` is NULL or an open portrait; `out` is NULL or writable.
+#[no_mangle]
+pub unsafe extern "C" fn qv_portrait_attribute(p: *const qv_portrait, kind: u32, set: u32, out: *mut qv_attribute) -> qv_status {
+    // SAFETY: forwarded contract.
+    let result = unsafe { portrait(p) }.and_then(|p| {
+        if !cfg!(feature = "render-mesh") {
+            return Err(Status::QV_ERROR_UNSUPPORTED_FEATURE);
+        }
+        let kind = Kind::from_u32(kind).ok_or(Status::QV_ERROR_OUT_OF_RANGE)?;
+        let attribute = p.attribute(kind).ok_or(Status::QV_ERROR_MISSING_SECTION)?;
+        let values = attribute.set(set).ok_or(Status::QV_ERROR_OUT_OF_RANGE)?;
+        // SAFETY: `out` is NULL or writable per the contract.
+        unsafe { out_slice(out, 1, 1) }?[0] = qv_attribute { data: values.as_ptr(), components: attribute.components, vertex_count: p.meta().vertex_count };
+        Ok(())
+    });
+    status_of(result)
+}
+
+/// How many UV sets the portrait stores (0 without any).
+///
+/// # Safety
+/// `p` is NULL or an open portrait; `out` is NULL or writable.
+#[no_mangle]
+pub unsafe extern "C" fn qv_portrait_texcoord_sets(p: *const qv_portrait, out: *mut u32) -> qv_status {
+    // SAFETY: forwarded contract.
+    let result = unsafe { portrait(p) }.and_then(|p| {
+        let sets = p.attribute(Kind::TexCoord).map_or(0, |a| a.sets);
+        // SAFETY: `out` is NULL or writable per the contract.
+        unsafe { out_slice(out, 1, 1) }?[0] = sets;
+        Ok(())
+    });
+    status_of(result)
+}
+
+/// How many primitives the render asset has: 1 for a portrait without `MATL` (all
+/// triangles, all vertices, no material).
+///
+/// # Safety
+/// `p` is NULL or an open portrait; `out` is NULL or writable.
+#[no_mangle]
+pub unsafe extern "C" fn qv_portrait_primitive_count(p: *const qv_portrait, out: *mut u32) -> qv_status {
+    // SAFETY: forwarded contract.
+    let result = unsafe { portrait(p) }.and_then(|p| {
+        let count = p.materials().map_or(1, |m| m.primitive_count());
+        // SAFETY: `out` is NULL or writable per the contract.
+        unsafe { out_slice(out, 1, 1) }?[0] = count;
+        Ok(())
+    });
+    status_of(result)
+}
+
+/// Primitive `index` of the render asset. QV_ERROR_OUT_OF_RANGE for an index ≥
+/// `qv_portrait_primitive_count`.
+///
+/// # Safety
+/// `p` is NULL or an open portrait; `out` is NULL or writable.
+#[no_mangle]
+pub unsafe extern "C" fn qv_portrait_primitive(p: *const qv_portrait, index: u32, out: *mut qv_primitive) -> qv_status {
+    // SAFETY: forwarded contract.
+    let result = unsafe { portrait(p) }.and_then(|p| {
+        let primitive = match p.materials() {
+            Some(m) => {
+                let x = m.primitive(index).ok_or(Status::QV_ERROR_OUT_OF_RANGE)?;
+                qv_primitive {
+                    first_triangle: x.first_triangle,
+                    triangle_count: x.triangle_count,
+                    first_vertex: x.first_vertex,
+                    vertex_count: x.vertex_count,
+                    material: x.material,
+                }
+            }
+            None if index == 0 => qv_primitive {
+                first_triangle: 0,
+                triangle_count: triangle_count(&p),
+                first_vertex: 0,
+                vertex_count: p.meta().vertex_count,
+                material: QV_NO_MATERIAL,
+            },
+            None => return Err(Status::QV_ERROR_OUT_OF_RANGE),
+        };
+        // SAFETY: `out` is NULL or writable per the contract.
+        unsafe { out_slice(out, 1, 1) }?[0] = primitive;
+        Ok(())
+    });
+    status_of(result)
+}
+
+/// The stored triangle count (0 without `TRIS`), read from the section's first word
+/// whether or not this build reads the rest of it.
+fn triangle_count(p: &crate::Portrait<'_>) -> u32 {
+    p.section(crate::sections::triangles::TAG).and_then(|b| b.get(..4)).map_or(0, |w| u32::from_le_bytes([w[0], w[1], w[2], w[3]]))
+}
+
+/// Name of material `index` as the asset called it: `*name` points into the portrait's
+/// bytes at `*name_len` bytes of UTF-8, *not* NUL-terminated. QV_ERROR_MISSING_SECTION
+/// without `MATL`, QV_ERROR_OUT_OF_RANGE for an index past its materials.
+///
+/// # Safety
+/// `p` is NULL or an open portrait; `name` and `name_len` are NULL or writable.
+#[no_mangle]
+pub unsafe extern "C" fn qv_portrait_material_name(p: *const qv_portrait, index: u32, name: *mut *const c_char, name_len: *mut usize) -> qv_status {
+    if name.is_null() || name_len.is_null() {
+        return qv_status::QV_ERROR_NULL_POINTER;
+    }
+    // SAFETY: forwarded contract.
+    let result = unsafe { portrait(p) }.and_then(|p| {
+        if !cfg!(feature = "render-mesh") {
+            return Err(Status::QV_ERROR_UNSUPPORTED_FEATURE);
+        }
+        let materials = p.materials().ok_or(Status::QV_ERROR_MISSING_SECTION)?;
+        let text = materials.name(index).ok_or(Status::QV_ERROR_OUT_OF_RANGE)?;
+        // SAFETY: both pointers are non-null and writable per the contract.
+        unsafe {
+            name.write(text.as_ptr().cast());
+            name_len.write(text.len());
+        }
+        Ok(())
+    });
+    status_of(result)
+}
+
+/// The unit vector that is up in the portrait's frame (what gravity pulled against in
+/// the bake; +Z for portraits from before format 1.9), into `up[0..3]`.
+///
+/// # Safety
+/// `p` is NULL or an open portrait; `up` is NULL or writable for `up_len` floats.
+#[no_mangle]
+pub unsafe extern "C" fn qv_portrait_up_axis(p: *const qv_portrait, up: *mut f32, up_len: usize) -> qv_status {
+    // SAFETY: forwarded contract.
+    let result = unsafe { portrait(p) }.and_then(|p| {
+        // SAFETY: `up` is NULL or writable for `up_len` per the contract.
+        unsafe { out_slice(up, up_len, 3) }?.copy_from_slice(&p.meta().up.vector());
+        Ok(())
+    });
+    status_of(result)
+}
+
+/// Where the render triangles and each vertex's triangles lie in the portrait's bytes
+/// (see `qv_adjacency`). QV_ERROR_MISSING_SECTION without triangles,
+/// QV_ERROR_UNSUPPORTED_FEATURE when the library was built without `normals`.
+///
+/// # Safety
+/// `p` is NULL or an open portrait; `out` is NULL or writable.
+#[no_mangle]
+pub unsafe extern "C" fn qv_portrait_adjacency(p: *const qv_portrait, out: *mut qv_adjacency) -> qv_status {
+    // SAFETY: forwarded contract.
+    let result = unsafe { portrait(p) }.and_then(|p| {
+        if !cfg!(feature = "normals") {
+            return Err(Status::QV_ERROR_UNSUPPORTED_FEATURE);
+        }
+        let t = p.triangles().ok_or(Status::QV_ERROR_MISSING_SECTION)?;
+        let (offsets, incident) = t.adjacency();
+        // SAFETY: `out` is NULL or writable per the contract.
+        unsafe { out_slice(out, 1, 1) }?[0] = qv_adjacency {
+            offsets: offsets.as_ptr(),
+            incident: incident.as_ptr(),
+            corners: t.indices().as_ptr(),
+            vertex_count: p.meta().vertex_count,
+            triangle_count: t.count() as u32,
+        };
+        Ok(())
+    });
+    status_of(result)
+}
