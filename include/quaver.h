@@ -425,10 +425,10 @@ typedef struct {
 } qv_primitive;
 
 /**
- * The render triangles and each vertex's triangles, in the portrait's bytes, for
- * computing normals and tangents from deformed positions on the GPU
- * (bindings/shaders): vertex v's triangles are `incident[offsets[v] .. offsets[v + 1]]`,
- * triangle t's corners `corners[3t .. 3t + 3]`.
+ * Each vertex's ring in the portrait's bytes, for normals and tangents computed from
+ * deformed positions on the GPU (bindings/shaders, `quaver_ring_*`): vertex v's ring is
+ * `pairs[2 offsets[v] .. 2 offsets[v + 1]]`, for each triangle around v (UV-seam
+ * duplicates welded, hard edges kept) its other two corners counter-clockwise.
  */
 typedef struct {
   /**
@@ -436,16 +436,12 @@ typedef struct {
    */
   const uint32_t *offsets;
   /**
-   * 3 × triangle_count entries.
+   * 2 × pair_count entries.
    */
-  const uint32_t *incident;
-  /**
-   * 3 × triangle_count entries, counter-clockwise seen from outside.
-   */
-  const uint32_t *corners;
+  const uint32_t *pairs;
   uint32_t vertex_count;
-  uint32_t triangle_count;
-} qv_adjacency;
+  uint32_t pair_count;
+} qv_ring;
 
 #ifdef __cplusplus
 extern "C" {
@@ -857,14 +853,38 @@ qv_status qv_portrait_material_name(const qv_portrait *p,
 qv_status qv_portrait_up_axis(const qv_portrait *p, float *up, size_t up_len);
 
 /**
- * Where the render triangles and each vertex's triangles lie in the portrait's bytes
- * (see `qv_adjacency`). QV_ERROR_MISSING_SECTION without triangles,
- * QV_ERROR_UNSUPPORTED_FEATURE when the library was built without `normals`.
+ * Where each vertex's ring lies in the portrait's bytes (see `qv_ring`).
+ * QV_ERROR_MISSING_SECTION when the portrait stores none, QV_ERROR_UNSUPPORTED_FEATURE
+ * when the library was built without `normals`.
  *
  * # Safety
  * `p` is NULL or an open portrait; `out` is NULL or writable.
  */
-qv_status qv_portrait_adjacency(const qv_portrait *p, qv_adjacency *out);
+qv_status qv_portrait_ring(const qv_portrait *p, qv_ring *out);
+
+/**
+ * Unit normals (3 floats a vertex) and tangents (4: xyz and the rest tangent's w) of
+ * vertices [first_vertex, first_vertex + vertex_count) that hold at any rotation, from
+ * this frame's `positions` of *all* vertices (qv_player_positions): each normal from the
+ * deformed triangles of its ring, each rest tangent turned by its ring's rotation (the
+ * CPU twin of bindings/shaders' `quaver_ring_normal` and `quaver_ring_tangent`).
+ * `tangents` may be NULL for normals alone. QV_ERROR_MISSING_SECTION without `RING` (or,
+ * for tangents, without rest tangents). Concurrent calls on one player are safe.
+ *
+ * # Safety
+ * `player` is NULL or an initialised player not being mutated meanwhile; `positions` is
+ * NULL or readable for `positions_len` floats; `normals` is NULL or writable for
+ * `normals_len` floats; `tangents` is NULL or writable for `tangents_len` floats.
+ */
+qv_status qv_player_frames(const qv_player *player,
+                           const float *positions,
+                           size_t positions_len,
+                           uint32_t first_vertex,
+                           uint32_t vertex_count,
+                           float *normals,
+                           size_t normals_len,
+                           float *tangents,
+                           size_t tangents_len);
 
 #ifdef __cplusplus
 }  // extern "C"

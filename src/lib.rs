@@ -30,6 +30,8 @@ pub mod ffi;
 /// cbindgen:ignore
 pub mod format;
 /// cbindgen:ignore
+pub mod frames;
+/// cbindgen:ignore
 pub mod lookup;
 /// cbindgen:ignore
 pub mod player;

@@ -236,7 +236,7 @@ fn shaders_validate_and_bind_the_layout_qv_portrait_basis_describes() {
     let module = naga::front::wgsl::parse_str(&wgsl).unwrap_or_else(|e| panic!("quaver.wgsl: {}", e.emit_to_string(&wgsl)));
     validate(&module, "quaver.wgsl");
     let entry_points: Vec<&str> = module.entry_points.iter().map(|e| e.name.as_str()).collect();
-    assert_eq!(entry_points, ["vs_main", "vs_main_normals", "vs_main_transfer"]);
+    assert_eq!(entry_points, ["vs_main", "vs_main_normals", "vs_main_transfer", "cs_positions", "vs_main_ring"]);
     let glsl = std::fs::read_to_string(dir.join("quaver.vert.glsl")).unwrap();
     let parse_glsl = |normals: bool| {
         let mut options = naga::front::glsl::Options::from(naga::ShaderStage::Vertex);
@@ -281,9 +281,11 @@ fn shaders_validate_and_bind_the_layout_qv_portrait_basis_describes() {
     if have("glslangValidator") {
         let work = Path::new(ROOT).join("target/shipped/shaders");
         std::fs::create_dir_all(&work).unwrap();
-        for entry in ["vs_main", "vs_main_normals", "vs_main_transfer"] {
+        for (entry, stage) in
+            [("vs_main", "vert"), ("vs_main_normals", "vert"), ("vs_main_transfer", "vert"), ("cs_positions", "comp"), ("vs_main_ring", "vert")]
+        {
             run(Command::new("glslangValidator")
-                .args(["-D", "-S", "vert", "-e", entry, "-V", "-o"])
+                .args(["-D", "-S", stage, "-e", entry, "-V", "-o"])
                 .arg(work.join(format!("{entry}.spv")))
                 .arg(dir.join("quaver.hlsl")));
         }
@@ -294,10 +296,14 @@ fn shaders_validate_and_bind_the_layout_qv_portrait_basis_describes() {
         for (name, defines) in [
             ("es3", ""),
             ("es3-normals-transfer", "#define QUAVER_NORMALS 1\n#define QUAVER_TRANSFER 1\n#define QUAVER_TRANSFER_RANK 5\n#define QUAVER_VERTEX_COUNT 100\n"),
+            ("es3-ring", "#define QUAVER_RING 1\n"),
         ] {
-            let mut main = String::from("in vec3 rest;\nvoid main() {\n    vec3 p = quaver_position(gl_VertexID, rest);\n");
-            if !defines.is_empty() {
+            let mut main = String::from("in vec3 rest;\nin vec4 rest_tangent;\nvoid main() {\n    vec3 p = quaver_position(gl_VertexID, rest);\n");
+            if defines.contains("QUAVER_NORMALS") {
                 main += "    p += quaver_normal(gl_VertexID, rest) * quaver_ambient_occlusion(gl_VertexID, 0.5);\n";
+            }
+            if defines.contains("QUAVER_RING") {
+                main += "    vec3 n = quaver_ring_normal(gl_VertexID);\n    p += n + quaver_ring_tangent(gl_VertexID, n, rest_tangent).xyz;\n";
             }
             main += "    gl_Position = vec4(p, 1.0);\n}\n";
             let source = format!("#version 300 es\nprecision highp float;\nprecision highp int;\n#define QUAVER_R 7\n{defines}{es3}\n{main}");
@@ -320,6 +326,10 @@ fn shaders_validate_and_bind_the_layout_qv_portrait_basis_describes() {
         "float quaver_ambient_occlusion(uint v)",
         "register(t7)",
         "vs_main_transfer",
+        "float3 quaver_ring_normal(uint v)",
+        "float4 quaver_ring_tangent(uint v, float3 n)",
+        "cs_positions",
+        "vs_main_ring",
     ] {
         assert!(hlsl.contains(needle), "quaver.hlsl lacks {needle}");
     }

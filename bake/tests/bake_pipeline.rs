@@ -297,9 +297,16 @@ fn eval_reports_error_against_run_time_for_each_regime() {
         count += 1;
     }
     assert_eq!(count, truth.scripts[2].frames);
-    // The normal-basis study compares against the exact normals on every frame.
-    let study = quaver_bake::eval::normals::normal_basis_study(&truth, &bytes, 2).unwrap();
-    assert!(study.max_deg.is_finite() && study.mean_deg <= study.p95_deg && study.p95_deg <= study.max_deg && study.max_deg <= 180.0, "{study:?}");
+    // The normals study compares every way of shading against the triangle normals on
+    // every frame; the ring frames are those normals, to rounding.
+    let rows = quaver_bake::eval::normals::normals_study(&truth, &bytes).unwrap().expect("triangles");
+    for row in &rows {
+        let a = row.played;
+        assert!(a.max_deg.is_finite() && a.mean_deg <= a.p95_deg && a.p95_deg <= a.max_deg && a.max_deg <= 180.0, "{row:?}");
+        if row.method == quaver_bake::eval::normals::FRAMES {
+            assert!(a.max_deg < 0.1, "{row:?}");
+        }
+    }
     let dir = scratch("eval-report");
     evaluation.write(&dir).unwrap();
     for f in ["report.md", "results.csv", "error_over_time.svg"] {

@@ -127,3 +127,118 @@ QuaverOccludedOut vs_main_transfer(uint v : SV_VertexID)
     o.clip = mul(view_projection, float4(p, 1.0));
     return o;
 }
+
+// Normals and tangents that hold at any rotation, from deformed positions (see
+// quaver.wgsl: cs_positions writes p_v, vs_main_ring shades from each vertex's ring).
+RWStructuredBuffer<float> quaver_deformed_out : register(u0);
+StructuredBuffer<float> quaver_deformed : register(t8);
+StructuredBuffer<uint> quaver_ring_offsets : register(t9);
+StructuredBuffer<uint> quaver_ring_pairs : register(t10);
+StructuredBuffer<float> quaver_rest_tangents : register(t11);
+
+cbuffer QuaverRingParams : register(b2)
+{
+    uint ring_vertex_count;
+    uint ring_pad0;
+    uint ring_pad1;
+    uint ring_pad2;
+};
+
+[numthreads(64, 1, 1)]
+void cs_positions(uint3 id : SV_DispatchThreadID)
+{
+    uint v = id.x;
+    if (v >= ring_vertex_count)
+        return;
+    float3 p = quaver_position(v);
+    quaver_deformed_out[3 * v] = p.x;
+    quaver_deformed_out[3 * v + 1] = p.y;
+    quaver_deformed_out[3 * v + 2] = p.z;
+}
+
+float3 quaver_deformed_at(uint v)
+{
+    return float3(quaver_deformed[3 * v], quaver_deformed[3 * v + 1], quaver_deformed[3 * v + 2]);
+}
+
+float3 quaver_rest_at(uint v)
+{
+    return float3(quaver_rest[3 * v], quaver_rest[3 * v + 1], quaver_rest[3 * v + 2]);
+}
+
+float3 quaver_ring_normal(uint v)
+{
+    float3 x = quaver_deformed_at(v);
+    float3 n = float3(0.0, 0.0, 0.0);
+    for (uint k = quaver_ring_offsets[v]; k < quaver_ring_offsets[v + 1]; k++)
+        n += cross(quaver_deformed_at(quaver_ring_pairs[2 * k]) - x, quaver_deformed_at(quaver_ring_pairs[2 * k + 1]) - x);
+    float l = length(n);
+    return l > 0.0 ? n / l : float3(0.0, 0.0, 0.0);
+}
+
+float3 quaver_shortest_rotation(float3 a, float3 b, float3 v)
+{
+    float c = dot(a, b);
+    if (c > -1.0 + 1e-6)
+    {
+        float3 k = cross(a, b);
+        return v + cross(k, v) + cross(k, cross(k, v)) / (1.0 + c);
+    }
+    float3 u = normalize(abs(a.x) < 0.9 ? cross(a, float3(1.0, 0.0, 0.0)) : cross(a, float3(0.0, 1.0, 0.0)));
+    return 2.0 * dot(u, v) * u - v;
+}
+
+float4 quaver_ring_tangent(uint v, float3 n)
+{
+    float3 x = quaver_deformed_at(v);
+    float3 x0 = quaver_rest_at(v);
+    uint start = quaver_ring_offsets[v];
+    uint end = quaver_ring_offsets[v + 1];
+    float3 n0 = float3(0.0, 0.0, 0.0);
+    for (uint k = start; k < end; k++)
+        n0 += cross(quaver_rest_at(quaver_ring_pairs[2 * k]) - x0, quaver_rest_at(quaver_ring_pairs[2 * k + 1]) - x0);
+    float3 t = float3(quaver_rest_tangents[4 * v], quaver_rest_tangents[4 * v + 1], quaver_rest_tangents[4 * v + 2]);
+    float l0 = length(n0);
+    if (l0 > 0.0 && dot(n, n) > 0.0)
+    {
+        n0 /= l0;
+        float c = 0.0;
+        float s = 0.0;
+        for (uint j = 2 * start; j < 2 * end; j++)
+        {
+            uint corner = quaver_ring_pairs[j];
+            float3 a = quaver_shortest_rotation(n0, n, quaver_rest_at(corner) - x0);
+            float3 d = quaver_deformed_at(corner) - x;
+            a -= n * dot(a, n);
+            d -= n * dot(d, n);
+            c += dot(a, d);
+            s += dot(n, cross(a, d));
+        }
+        float h = length(float2(c, s));
+        float2 cs = h > 0.0 ? float2(c, s) / h : float2(1.0, 0.0);
+        t = quaver_shortest_rotation(n0, n, t);
+        t = t * cs.x + cross(n, t) * cs.y + n * (dot(n, t) * (1.0 - cs.x));
+        t -= n * dot(n, t);
+    }
+    float lt = length(t);
+    return float4(lt > 0.0 ? t / lt : float3(0.0, 0.0, 0.0), quaver_rest_tangents[4 * v + 3]);
+}
+
+struct QuaverFramedOut
+{
+    float4 clip : SV_Position;
+    float3 world : TEXCOORD0;
+    float3 normal : NORMAL;
+    float4 tangent : TANGENT;
+};
+
+QuaverFramedOut vs_main_ring(uint v : SV_VertexID)
+{
+    QuaverFramedOut o;
+    float3 p = quaver_deformed_at(v);
+    o.world = p;
+    o.normal = quaver_ring_normal(v);
+    o.tangent = quaver_ring_tangent(v, o.normal);
+    o.clip = mul(view_projection, float4(p, 1.0));
+    return o;
+}

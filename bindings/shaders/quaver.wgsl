@@ -142,3 +142,120 @@ fn vs_main_transfer(@builtin(vertex_index) v: u32) -> QuaverOccludedOut {
     out.occlusion = quaver_ambient_occlusion(v);
     return out;
 }
+
+// Normals and tangents that hold at any rotation, from deformed positions (the GPU twin
+// of qv_player_frames): cs_positions writes every vertex's p_v into quaver_deformed_out
+// (3 floats a vertex; dispatch ceil(vertex_count / 64) workgroups), then vs_main_ring
+// reads that buffer back as quaver_deformed and shades from each vertex's ring
+// (qv_portrait_ring: offsets [vertex_count + 1], pairs [2 pair_count]) and the rest
+// tangents (qv_portrait_attribute QV_ATTRIBUTE_TANGENT, 4 floats a vertex).
+struct QuaverRingParams {
+    vertex_count: u32,
+    pad0: u32,
+    pad1: u32,
+    pad2: u32,
+}
+
+@group(1) @binding(0) var<storage, read_write> quaver_deformed_out: array<f32>;
+@group(1) @binding(1) var<storage, read> quaver_deformed: array<f32>;
+@group(1) @binding(2) var<storage, read> quaver_ring_offsets: array<u32>;
+@group(1) @binding(3) var<storage, read> quaver_ring_pairs: array<u32>;
+@group(1) @binding(4) var<storage, read> quaver_rest_tangents: array<f32>;
+@group(1) @binding(5) var<uniform> quaver_ring_params: QuaverRingParams;
+
+@compute @workgroup_size(64)
+fn cs_positions(@builtin(global_invocation_id) id: vec3<u32>) {
+    let v = id.x;
+    if (v >= quaver_ring_params.vertex_count) {
+        return;
+    }
+    let p = quaver_position(v);
+    quaver_deformed_out[3u * v] = p.x;
+    quaver_deformed_out[3u * v + 1u] = p.y;
+    quaver_deformed_out[3u * v + 2u] = p.z;
+}
+
+fn quaver_deformed_at(v: u32) -> vec3<f32> {
+    return vec3<f32>(quaver_deformed[3u * v], quaver_deformed[3u * v + 1u], quaver_deformed[3u * v + 2u]);
+}
+
+fn quaver_rest_at(v: u32) -> vec3<f32> {
+    return vec3<f32>(quaver_rest[3u * v], quaver_rest[3u * v + 1u], quaver_rest[3u * v + 2u]);
+}
+
+// The unit normal of vertex v: the area-weighted normal of its ring's deformed triangles.
+fn quaver_ring_normal(v: u32) -> vec3<f32> {
+    let x = quaver_deformed_at(v);
+    var n = vec3<f32>(0.0);
+    for (var k = quaver_ring_offsets[v]; k < quaver_ring_offsets[v + 1u]; k = k + 1u) {
+        n = n + cross(quaver_deformed_at(quaver_ring_pairs[2u * k]) - x, quaver_deformed_at(quaver_ring_pairs[2u * k + 1u]) - x);
+    }
+    let l = length(n);
+    return select(vec3<f32>(0.0), n / l, l > 0.0);
+}
+
+// v turned by the shortest rotation taking unit a to unit b.
+fn quaver_shortest_rotation(a: vec3<f32>, b: vec3<f32>, v: vec3<f32>) -> vec3<f32> {
+    let c = dot(a, b);
+    if (c > -1.0 + 1e-6) {
+        let k = cross(a, b);
+        return v + cross(k, v) + cross(k, cross(k, v)) / (1.0 + c);
+    }
+    let u = normalize(select(cross(a, vec3<f32>(0.0, 1.0, 0.0)), cross(a, vec3<f32>(1.0, 0.0, 0.0)), abs(a.x) < 0.9));
+    return 2.0 * dot(u, v) * u - v;
+}
+
+// The rest tangent of v turned with its ring (the shortest rotation of the rest normal
+// onto n, then the twist about n that best carries the ring's rest edges onto its
+// deformed ones); w is kept.
+fn quaver_ring_tangent(v: u32, n: vec3<f32>) -> vec4<f32> {
+    let x = quaver_deformed_at(v);
+    let x0 = quaver_rest_at(v);
+    let start = quaver_ring_offsets[v];
+    let end = quaver_ring_offsets[v + 1u];
+    var n0 = vec3<f32>(0.0);
+    for (var k = start; k < end; k = k + 1u) {
+        n0 = n0 + cross(quaver_rest_at(quaver_ring_pairs[2u * k]) - x0, quaver_rest_at(quaver_ring_pairs[2u * k + 1u]) - x0);
+    }
+    var t = vec3<f32>(quaver_rest_tangents[4u * v], quaver_rest_tangents[4u * v + 1u], quaver_rest_tangents[4u * v + 2u]);
+    let l0 = length(n0);
+    if (l0 > 0.0 && dot(n, n) > 0.0) {
+        let m0 = n0 / l0;
+        var c = 0.0;
+        var s = 0.0;
+        for (var k = 2u * start; k < 2u * end; k = k + 1u) {
+            let corner = quaver_ring_pairs[k];
+            var a = quaver_shortest_rotation(m0, n, quaver_rest_at(corner) - x0);
+            var d = quaver_deformed_at(corner) - x;
+            a = a - n * dot(a, n);
+            d = d - n * dot(d, n);
+            c = c + dot(a, d);
+            s = s + dot(n, cross(a, d));
+        }
+        let h = length(vec2<f32>(c, s));
+        let cs = select(vec2<f32>(1.0, 0.0), vec2<f32>(c, s) / h, h > 0.0);
+        t = quaver_shortest_rotation(m0, n, t);
+        t = t * cs.x + cross(n, t) * cs.y + n * (dot(n, t) * (1.0 - cs.x));
+        t = t - n * dot(n, t);
+    }
+    let lt = length(t);
+    return vec4<f32>(select(vec3<f32>(0.0), t / lt, lt > 0.0), quaver_rest_tangents[4u * v + 3u]);
+}
+
+struct QuaverFramedOut {
+    @builtin(position) clip: vec4<f32>,
+    @location(0) world: vec3<f32>,
+    @location(1) normal: vec3<f32>,
+    @location(2) tangent: vec4<f32>,
+}
+
+@vertex
+fn vs_main_ring(@builtin(vertex_index) v: u32) -> QuaverFramedOut {
+    let p = quaver_deformed_at(v);
+    var out: QuaverFramedOut;
+    out.clip = quaver_params.view_projection * vec4<f32>(p, 1.0);
+    out.world = p;
+    out.normal = quaver_ring_normal(v);
+    out.tangent = quaver_ring_tangent(v, out.normal);
+    return out;
+}

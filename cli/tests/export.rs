@@ -342,3 +342,64 @@ fn blender_plays_the_export_as_the_player_does_with_the_sources_uvs_and_material
     println!("Blender against the player over {} frames: largest difference {:.2e} of the diagonal", q.len(), worst / diagonal);
     assert!(worst <= TOLERANCE * diagonal, "Blender differs from the player by {:.2e} of the diagonal", worst / diagonal);
 }
+
+fn angle_deg(a: &[f32], b: &[f32]) -> f64 {
+    let (a, b): ([f64; 3], [f64; 3]) = (std::array::from_fn(|k| a[k] as f64), std::array::from_fn(|k| b[k] as f64));
+    let cross = [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]];
+    let dot: f64 = (0..3).map(|k| a[k] * b[k]).sum();
+    cross.iter().map(|c| c * c).sum::<f64>().sqrt().atan2(dot).to_degrees()
+}
+
+/// bindings/shaders/quaver.es3.glsl's ring normals and tangents, run by WebGL2 in
+/// headless Chromium, are `qv_player_frames`' on every frame of the script: the shader
+/// engines draw through computes what the CPU path does.
+#[test]
+fn the_shaders_ring_frames_on_webgl2_are_the_players() {
+    if !have(chrome::find().is_some(), "Chromium", "apt-get install chromium") {
+        return;
+    }
+    let b = baked("gltf");
+    let script = script(&b.dir);
+    let (q, positions, diagonal) = played(&b.portrait, &script);
+    let bytes = AlignedBytes::new(&std::fs::read(&b.portrait).unwrap());
+    let p = Portrait::open(&bytes).unwrap();
+    let (v, r) = (p.meta().vertex_count as usize, p.reduced_dim());
+    let ring = p.ring().expect("RING");
+    let rest_tangents = p.attribute(quaver::sections::attributes::Kind::Tangent).unwrap().set(0).unwrap();
+    let basis: Vec<f32> = (0..v * r * 3).map(|k| p.basis_value(k / (3 * r), (k / 3) % r, k % 3).unwrap()).collect();
+    let data = serde_json::json!({
+        "vertex_count": v, "reduced_dim": r, "rest": p.rest_positions(), "basis": basis,
+        "offsets": ring.offsets, "pairs": ring.pairs, "rest_tangents": rest_tangents, "frames": q,
+    });
+    let site = b.dir.join("ring-site");
+    let _ = std::fs::remove_dir_all(&site);
+    std::fs::create_dir_all(&site).unwrap();
+    std::fs::copy(root().join("tests/js/ring_frames.html"), site.join("index.html")).unwrap();
+    std::fs::copy(root().join("bindings/shaders/quaver.es3.glsl"), site.join("quaver.es3.glsl")).unwrap();
+    std::fs::write(site.join("data.json"), data.to_string()).unwrap();
+    let addr = serve(site);
+    let mut browser = Chrome::launch(400, 300).unwrap();
+    browser.navigate(&format!("http://{addr}/index.html")).unwrap();
+    browser.wait_for("window.quaver && (window.quaver.ready || window.quaver.error !== null)", Duration::from_secs(60)).unwrap();
+    assert_eq!(browser.eval("window.quaver.error").unwrap(), Value::Null);
+    let gpu = browser.eval("window.quaver.frames()").unwrap();
+    let (mut worst_p, mut worst_n, mut worst_t, mut turned) = (0.0f64, 0.0f64, 0.0f64, 0.0f64);
+    let (mut n, mut t) = (vec![0.0f32; 3 * v], vec![0.0f32; 4 * v]);
+    let rest_normals = p.attribute(quaver::sections::attributes::Kind::Normal).unwrap().set(0).unwrap();
+    for (frame, theirs) in gpu.as_array().unwrap().iter().enumerate() {
+        let get = |key: &str| -> Vec<f32> { theirs[key].as_array().unwrap().iter().map(|x| x.as_f64().unwrap() as f32).collect() };
+        let (gp, gn, gt) = (get("positions"), get("normals"), get("tangents"));
+        quaver::frames::frames(&p, &positions[frame], 0, v as u32, &mut n, Some(&mut t)).unwrap();
+        for vertex in 0..v {
+            worst_p = worst_p.max((0..3).map(|a| (gp[4 * vertex + a] - positions[frame][3 * vertex + a]).abs() as f64).fold(0.0, f64::max));
+            worst_n = worst_n.max(angle_deg(&gn[4 * vertex..4 * vertex + 3], &n[3 * vertex..3 * vertex + 3]));
+            worst_t = worst_t.max(angle_deg(&gt[4 * vertex..4 * vertex + 3], &t[4 * vertex..4 * vertex + 3]));
+            assert_eq!(gt[4 * vertex + 3], t[4 * vertex + 3], "tangent w of vertex {vertex}");
+            let unit = |x: &[f32]| ((x[0] * x[0] + x[1] * x[1] + x[2] * x[2]).sqrt() - 1.0).abs() < 1e-5;
+            assert!(unit(&gn[4 * vertex..]) && unit(&gt[4 * vertex..]), "vertex {vertex}: the GPU's normal or tangent is not a unit vector");
+            turned = turned.max(angle_deg(&n[3 * vertex..], &rest_normals[3 * vertex..]));
+        }
+    }
+    println!("WebGL2 against the CPU over {} frames: positions {:.2e} of the diagonal, normals {worst_n:.4} deg, tangents {worst_t:.4} deg at most (normals turned up to {turned:.1} deg from rest)", q.len(), worst_p / diagonal);
+    assert!(worst_p <= TOLERANCE * diagonal && worst_n < 0.05 && worst_t < 0.05);
+}

@@ -5,7 +5,7 @@
 
 use core::ffi::c_char;
 
-use super::{out_slice, portrait, qv_portrait, status_of};
+use super::{out_slice, player_parts, portrait, qv_player, qv_portrait, status_of};
 use crate::sections::attributes::Kind;
 use crate::status::{qv_status, Status};
 
@@ -48,21 +48,19 @@ pub struct qv_primitive {
     pub material: u32,
 }
 
-/// The render triangles and each vertex's triangles, in the portrait's bytes, for
-/// computing normals and tangents from deformed positions on the GPU
-/// (bindings/shaders): vertex v's triangles are `incident[offsets[v] .. offsets[v + 1]]`,
-/// triangle t's corners `corners[3t .. 3t + 3]`.
+/// Each vertex's ring in the portrait's bytes, for normals and tangents computed from
+/// deformed positions on the GPU (bindings/shaders, `quaver_ring_*`): vertex v's ring is
+/// `pairs[2 offsets[v] .. 2 offsets[v + 1]]`, for each triangle around v (UV-seam
+/// duplicates welded, hard edges kept) its other two corners counter-clockwise.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct qv_adjacency {
+pub struct qv_ring {
     /// vertex_count + 1 entries.
     pub offsets: *const u32,
-    /// 3 × triangle_count entries.
-    pub incident: *const u32,
-    /// 3 × triangle_count entries, counter-clockwise seen from outside.
-    pub corners: *const u32,
+    /// 2 × pair_count entries.
+    pub pairs: *const u32,
     pub vertex_count: u32,
-    pub triangle_count: u32,
+    pub pair_count: u32,
 }
 
 /// Where a rest attribute of the render asset lies in the portrait's bytes: `kind` is a
@@ -209,30 +207,77 @@ pub unsafe extern "C" fn qv_portrait_up_axis(p: *const qv_portrait, up: *mut f32
     status_of(result)
 }
 
-/// Where the render triangles and each vertex's triangles lie in the portrait's bytes
-/// (see `qv_adjacency`). QV_ERROR_MISSING_SECTION without triangles,
-/// QV_ERROR_UNSUPPORTED_FEATURE when the library was built without `normals`.
+/// Where each vertex's ring lies in the portrait's bytes (see `qv_ring`).
+/// QV_ERROR_MISSING_SECTION when the portrait stores none, QV_ERROR_UNSUPPORTED_FEATURE
+/// when the library was built without `normals`.
 ///
 /// # Safety
 /// `p` is NULL or an open portrait; `out` is NULL or writable.
 #[no_mangle]
-pub unsafe extern "C" fn qv_portrait_adjacency(p: *const qv_portrait, out: *mut qv_adjacency) -> qv_status {
+pub unsafe extern "C" fn qv_portrait_ring(p: *const qv_portrait, out: *mut qv_ring) -> qv_status {
     // SAFETY: forwarded contract.
     let result = unsafe { portrait(p) }.and_then(|p| {
         if !cfg!(feature = "normals") {
             return Err(Status::QV_ERROR_UNSUPPORTED_FEATURE);
         }
-        let t = p.triangles().ok_or(Status::QV_ERROR_MISSING_SECTION)?;
-        let (offsets, incident) = t.adjacency();
+        let ring = p.ring().ok_or(Status::QV_ERROR_MISSING_SECTION)?;
         // SAFETY: `out` is NULL or writable per the contract.
-        unsafe { out_slice(out, 1, 1) }?[0] = qv_adjacency {
-            offsets: offsets.as_ptr(),
-            incident: incident.as_ptr(),
-            corners: t.indices().as_ptr(),
+        unsafe { out_slice(out, 1, 1) }?[0] = qv_ring {
+            offsets: ring.offsets.as_ptr(),
+            pairs: ring.pairs.as_ptr(),
             vertex_count: p.meta().vertex_count,
-            triangle_count: t.count() as u32,
+            pair_count: (ring.pairs.len() / 2) as u32,
         };
         Ok(())
+    });
+    status_of(result)
+}
+
+/// Unit normals (3 floats a vertex) and tangents (4: xyz and the rest tangent's w) of
+/// vertices [first_vertex, first_vertex + vertex_count) that hold at any rotation, from
+/// this frame's `positions` of *all* vertices (qv_player_positions): each normal from the
+/// deformed triangles of its ring, each rest tangent turned by its ring's rotation (the
+/// CPU twin of bindings/shaders' `quaver_ring_normal` and `quaver_ring_tangent`).
+/// `tangents` may be NULL for normals alone. QV_ERROR_MISSING_SECTION without `RING` (or,
+/// for tangents, without rest tangents). Concurrent calls on one player are safe.
+///
+/// # Safety
+/// `player` is NULL or an initialised player not being mutated meanwhile; `positions` is
+/// NULL or readable for `positions_len` floats; `normals` is NULL or writable for
+/// `normals_len` floats; `tangents` is NULL or writable for `tangents_len` floats.
+#[no_mangle]
+#[allow(clippy::too_many_arguments)]
+pub unsafe extern "C" fn qv_player_frames(
+    player: *const qv_player,
+    positions: *const f32,
+    positions_len: usize,
+    first_vertex: u32,
+    vertex_count: u32,
+    normals: *mut f32,
+    normals_len: usize,
+    tangents: *mut f32,
+    tangents_len: usize,
+) -> qv_status {
+    if positions.is_null() {
+        return qv_status::QV_ERROR_NULL_POINTER;
+    }
+    // SAFETY: forwarded contract.
+    let result = unsafe { player_parts(player) }.and_then(|(memory, _)| {
+        if (positions as usize) % core::mem::align_of::<f32>() != 0 {
+            return Err(Status::QV_ERROR_MISALIGNED);
+        }
+        // SAFETY: non-null (checked above) and readable for `positions_len` floats.
+        let all = unsafe { core::slice::from_raw_parts(positions, positions_len) };
+        let count = vertex_count as usize;
+        // SAFETY: `normals` is NULL or writable for `normals_len` floats per the contract.
+        let n = unsafe { out_slice(normals, normals_len, count.checked_mul(3).ok_or(Status::QV_ERROR_OUT_OF_RANGE)?) }?;
+        let t = if tangents.is_null() {
+            None
+        } else {
+            // SAFETY: writable for `tangents_len` floats per the contract.
+            Some(unsafe { out_slice(tangents, tangents_len, count.checked_mul(4).ok_or(Status::QV_ERROR_OUT_OF_RANGE)?) }?)
+        };
+        crate::frames::frames(&memory.portrait, all, first_vertex, vertex_count, n, t)
     });
     status_of(result)
 }

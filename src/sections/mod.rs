@@ -20,6 +20,7 @@ pub mod mixes;
 pub mod names;
 pub mod normal_basis;
 pub mod rest;
+pub mod ring;
 pub mod scales;
 pub mod starts;
 pub mod strengths;
@@ -151,7 +152,7 @@ pub const fn fourcc(s: &[u8; 4]) -> u32 {
 
 /// Every section this player knows, in the order the writer lays them out and the
 /// reader validates them (a later section may rely on an earlier one).
-pub const REGISTRY: [SectionInfo; 25] = [
+pub const REGISTRY: [SectionInfo; 26] = [
     meta::INFO,
     rest::INFO,
     basis::INFO,
@@ -177,6 +178,7 @@ pub const REGISTRY: [SectionInfo; 25] = [
     attributes::TANGENTS_INFO,
     attributes::TEXCOORDS_INFO,
     attributes::COLORS_INFO,
+    ring::INFO,
 ];
 
 /// Number of registered sections (slots in a `Portrait`).

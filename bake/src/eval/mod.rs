@@ -87,10 +87,8 @@ pub fn run(scene: &Scene, base_dir: &Path, portrait_path: &Path, out: &Path, opt
     log(&format!("simulating {} held-out scripts per regime (and each one frame late) ...", options.scripts));
     let truth = prepare(scene, &scene.build(base_dir)?, portrait.meta().sample_dt_s as f64, options.scripts)?;
     let mut evaluation = score(&truth, &bytes)?;
-    // What the stored triangles buy over a linear normal basis (for GPU shading).
-    if let (Some(dense), true) = (first_dense(&truth), portrait.triangles().is_some()) {
-        evaluation.normal_basis = Some(normals::normal_basis_study(&truth, &bytes, dense)?);
-    }
+    // How each way of shading holds up: ring frames, triangle normals, a linear basis.
+    evaluation.normals = normals::normals_study(&truth, &bytes)?;
     log(&write_all(&evaluation, &truth, &bytes, out)?);
     let table = split::markdown(&split::split(&truth, &bytes)?);
     log(&format!("\nwhere the error comes from (the basis, then what the player was doing):\n{table}"));

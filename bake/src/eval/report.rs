@@ -59,12 +59,8 @@ impl Evaluation {
             t.hot_reconstruction_ns_per_frame,
             1e6 * t.simulator_ms_per_frame / (t.hot_player_ns_per_frame + t.hot_reconstruction_ns_per_frame).max(1e-9)
         );
-        if let Some(n) = self.normal_basis {
-            let _ = writeln!(
-                s,
-                "\nnormals: the linear normal basis ([output] normal_basis, for GPU shading) is off the triangle normals by {:.1} deg mean, {:.1} deg p95, {:.1} deg max on the first dense script",
-                n.mean_deg, n.p95_deg, n.max_deg
-            );
+        if let Some(rows) = &self.normals {
+            let _ = write!(s, "\nnormals and tangents against the triangle normals (honouring the asset's hard edges and UV seams) of the played and of the simulated mesh, every script:\n{}", super::normals::markdown(rows));
         }
         s
     }

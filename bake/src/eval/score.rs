@@ -6,7 +6,7 @@ use std::time::Instant;
 use glam::DVec3;
 use quaver::{Blend, Portrait};
 
-use super::normals::NormalBasisStudy;
+use super::normals::NormalsRow;
 use super::playback::play_timing_hits;
 use super::script::Regime;
 use super::truth::Truth;
@@ -50,8 +50,8 @@ pub struct Evaluation {
     pub frame_dt_s: f64,
     pub vertices: usize,
     pub r: usize,
-    /// The normal-basis study, when the caller ran one (`normal_basis_study`).
-    pub normal_basis: Option<NormalBasisStudy>,
+    /// The normals study, when the caller ran one (`normals::normals_study`).
+    pub normals: Option<Vec<NormalsRow>>,
 }
 
 impl Evaluation {
@@ -144,7 +144,7 @@ pub fn score_with(truth: &Truth, portrait_bytes: &[u8], blend: Option<Blend>) ->
         hot_reconstruction_ns_per_frame: per_frame(hot_recon_s),
         simulator_ms_per_frame: truth.simulator_ms_per_frame,
     };
-    Ok(Evaluation { results, timings, frame_dt_s: truth.frame_dt_s, vertices: n, r: portrait.reduced_dim(), normal_basis: None })
+    Ok(Evaluation { results, timings, frame_dt_s: truth.frame_dt_s, vertices: n, r: portrait.reduced_dim(), normals: None })
 }
 
 pub(crate) fn percentile(values: &mut [f64], p: f64) -> f64 {

@@ -11,6 +11,7 @@ mod mixes;
 mod names;
 mod normal_basis;
 pub mod render;
+pub mod ring;
 mod strengths;
 mod transfer;
 mod transport;
@@ -27,7 +28,7 @@ pub use normal_basis::normal_basis;
 
 /// The writers of the optional sections. Every optional tag of the player's registry
 /// has exactly one (a test checks).
-pub const OPTIONAL: [Writer; 15] = [
+pub const OPTIONAL: [Writer; 16] = [
     velocities::WRITER,
     names::WRITER,
     triangles::WRITER,
@@ -43,6 +44,7 @@ pub const OPTIONAL: [Writer; 15] = [
     render::TANGENTS,
     render::TEXCOORDS,
     render::COLORS,
+    ring::WRITER,
 ];
 
 /// Which palette entry an IRF belongs to.

@@ -62,7 +62,9 @@ pub fn parts() -> [Part; 2] {
     let mut skin = Part::default();
     let mut grid = vec![vec![0u32; RINGS + 1]; SEGMENTS + 1];
     for (i, column) in grid.iter_mut().enumerate() {
-        let a = std::f32::consts::TAU * i as f32 / SEGMENTS as f32;
+        // The seam's second column (u = 1) is the first's position and normal, bit for
+        // bit, as a DCC tool writes a UV seam.
+        let a = std::f32::consts::TAU * (i % SEGMENTS) as f32 / SEGMENTS as f32;
         for (j, slot) in column.iter_mut().enumerate() {
             let y = HEIGHT_M * j as f32 / RINGS as f32;
             let n = [a.cos(), 0.0, a.sin()];
