@@ -11,6 +11,7 @@
 #ifndef QUAVER_HPP
 #define QUAVER_HPP
 
+#include <array>
 #include <cstddef>
 #include <cstdint>
 #include <cstdlib>
@@ -152,6 +153,15 @@ class portrait {
         status s = qv_portrait_strength_range(handle_, index, &lowest, &highest);
         if (s != QV_OK) return s;
         return std::pair<float, float>(lowest, highest);
+    }
+
+    /// The unit vector that is up in the portrait's frame (what the bake's gravity
+    /// pulled against; +Z before format 1.9): an engine stands the body on it.
+    result<std::array<float, 3>> up_axis() const noexcept {
+        std::array<float, 3> up{};
+        status s = qv_portrait_up_axis(handle_, up.data(), up.size());
+        if (s != QV_OK) return s;
+        return up;
     }
 
     /// Where U and the rest positions lie in the portrait's bytes, for a vertex-major

@@ -161,6 +161,7 @@ namespace Quaver
         [DllImport(Library)] public static extern Status qv_player_excite_scaled(IntPtr player, uint excitation, float strength);
         [DllImport(Library)] public static extern Status qv_player_excite_mix(IntPtr player, uint a, uint b, float weight);
         [DllImport(Library)] public static extern Status qv_portrait_strength_range(IntPtr portrait, uint index, out float lowest, out float highest);
+        [DllImport(Library)] public static extern Status qv_portrait_up_axis(IntPtr portrait, [Out] float[] up, UIntPtr upLen);
         [DllImport(Library)] public static extern Status qv_player_advance(IntPtr player, float dt);
         [DllImport(Library)] public static extern Status qv_player_reduced_state(IntPtr player, [Out] float[] q, UIntPtr qLen);
         [DllImport(Library)] public static extern Status qv_player_positions(IntPtr player, uint firstVertex, uint vertexCount, [Out] float[] xyz, UIntPtr xyzLen);
@@ -224,6 +225,9 @@ namespace Quaver
         public Status FindExcitation(string name, out uint index) { return Native.qv_portrait_find_excitation(Handle, name, out index); }
         /// <summary>The lowest and highest strength excitation `index` was baked with (1 and 1 without a range).</summary>
         public Status StrengthRange(uint index, out float lowest, out float highest) { return Native.qv_portrait_strength_range(Handle, index, out lowest, out highest); }
+
+        /// <summary>The unit vector that is up in the portrait's frame (what the bake's gravity pulled against; +Z before format 1.9).</summary>
+        public Status UpAxis(float[] up) { return Native.qv_portrait_up_axis(Handle, up, (UIntPtr)up.Length); }
 
         /// <summary>The radiance transfer's layout; QV_ERROR_MISSING_SECTION when the portrait has none.</summary>
         public Status Transfer(out TransferLayout layout) { return Native.qv_portrait_transfer(Handle, out layout); }

@@ -17,14 +17,13 @@ namespace Quaver
         [Tooltip("Portrait file under Assets/StreamingAssets, e.g. Quaver/plant.qvp")]
         [SerializeField] string portraitFile = "Quaver/demo.qvp";
 
-        [Tooltip("Portraits baked Z-up (the quaver default) are turned Y-up: (x, y, z) becomes (x, z, y), which also takes right-handed to Unity's left-handed axes with the same triangle order.")]
-        [SerializeField] bool zUpToYUp = true;
-
         [Tooltip("Seconds of simulated time per second of game time.")]
         [SerializeField] float timeScale = 1f;
 
         Portrait portrait;
         Player player;
+        // The portrait's up axis (what its bake's gravity pulled against).
+        readonly float[] up = { 0f, 0f, 1f };
         Mesh mesh;
         float[] positions, normals, occlusion;
         Vector3[] vertices, vertexNormals;
@@ -68,6 +67,7 @@ namespace Quaver
             {
                 portrait = Portrait.Open(File.ReadAllBytes(path));
                 player = new Player(portrait);
+                portrait.UpAxis(up);
             }
             catch (System.Exception e)
             {
@@ -131,9 +131,9 @@ namespace Quaver
             Bounds box;
             if (player.GetBounds(out box) == Status.Ok)
             {
-                var min = Axes(box.MinX, box.MinY, box.MinZ);
-                var max = Axes(box.MaxX, box.MaxY, box.MaxZ);
-                mesh.bounds = new UnityEngine.Bounds((min + max) * 0.5f, max - min);
+                var a = Axes(box.MinX, box.MinY, box.MinZ);
+                var b = Axes(box.MaxX, box.MaxY, box.MaxZ);
+                mesh.bounds = new UnityEngine.Bounds((a + b) * 0.5f, Vector3.Max(a, b) - Vector3.Min(a, b));
             }
             else
             {
@@ -141,7 +141,20 @@ namespace Quaver
             }
         }
 
-        Vector3 Axes(float x, float y, float z) { return zUpToYUp ? new Vector3(x, z, y) : new Vector3(x, y, z); }
+        // The portrait's right-handed frame with its own up to Unity's: turned so that up
+        // is +Y (as the glTF export turns it), then z mirrored into Unity's left-handed
+        // axes (a mirror keeps the triangle order's facing).
+        Vector3 Axes(float x, float y, float z)
+        {
+            Vector3 p;
+            if (up[1] > 0.5f) p = new Vector3(x, y, z);
+            else if (up[1] < -0.5f) p = new Vector3(x, -y, -z);
+            else if (up[2] > 0.5f) p = new Vector3(x, z, -y);
+            else if (up[2] < -0.5f) p = new Vector3(x, -z, y);
+            else if (up[0] > 0.5f) p = new Vector3(-y, x, z);
+            else p = new Vector3(y, -x, z);
+            return new Vector3(p.x, p.y, -p.z);
+        }
 
         void CopyVectors(float[] xyz, Vector3[] into)
         {

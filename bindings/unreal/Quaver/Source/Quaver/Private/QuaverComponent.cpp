@@ -8,11 +8,26 @@ UQuaverComponent::UQuaverComponent()
     PrimaryComponentTick.bCanEverTick = true;
 }
 
-// Portraits are right-handed (x, y, z) in metres; Unreal is left-handed Z-up in
-// centimetres: mirror y, scale, and reverse each triangle's winding (below).
+// Portraits are right-handed in metres with their own up (qv_portrait_up_axis);
+// Unreal is left-handed Z-up in centimetres: turn the portrait's up onto +Y (as the
+// glTF export does), take glTF's (x, y, z) to Unreal's (x, z, y) (a mirror), scale, and
+// reverse each triangle's winding (below).
 FVector UQuaverComponent::ToUnreal(const float* P) const
 {
-    return FVector(P[0], -P[1], P[2]) * UnitsPerMetre;
+    return ToUnrealDirection(P) * UnitsPerMetre;
+}
+
+FVector UQuaverComponent::ToUnrealDirection(const float* P) const
+{
+    const float X = P[0], Y = P[1], Z = P[2];
+    FVector YUp;
+    if (Up[1] > 0.5f) YUp = FVector(X, Y, Z);
+    else if (Up[1] < -0.5f) YUp = FVector(X, -Y, -Z);
+    else if (Up[2] > 0.5f) YUp = FVector(X, Z, -Y);
+    else if (Up[2] < -0.5f) YUp = FVector(X, -Z, Y);
+    else if (Up[0] > 0.5f) YUp = FVector(-Y, X, Z);
+    else YUp = FVector(Y, -X, Z);
+    return FVector(YUp.X, YUp.Z, YUp.Y);
 }
 
 void UQuaverComponent::BeginPlay()
@@ -33,6 +48,7 @@ void UQuaverComponent::BeginPlay()
         return;
     }
     Portrait = *Opened;
+    if (auto U = Portrait.up_axis()) Up = *U;
     auto Created = quaver::player::create(Portrait);
     if (!Created) return;
     Player = std::move(*Created);
@@ -101,7 +117,7 @@ void UQuaverComponent::TickComponent(float DeltaTime, ELevelTick TickType, FActo
     for (uint32 v = 0; v < N; v++) Vertices[v] = ToUnreal(&Positions[3 * v]);
     if (Portrait.info().has_normals && Player.normals(Normals, Positions) == QV_OK)
     {
-        for (uint32 v = 0; v < N; v++) VertexNormals[v] = FVector(Normals[3 * v], -Normals[3 * v + 1], Normals[3 * v + 2]);
+        for (uint32 v = 0; v < N; v++) VertexNormals[v] = ToUnrealDirection(&Normals[3 * v]);
     }
     if (auto B = Player.box())
     {

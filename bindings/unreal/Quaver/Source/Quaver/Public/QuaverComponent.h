@@ -6,6 +6,7 @@
 #include "CoreMinimal.h"
 #include "ProceduralMeshComponent.h"
 
+#include <array>
 #include <vector>
 
 #include "quaver.hpp"
@@ -53,6 +54,10 @@ protected:
 
 private:
     FVector ToUnreal(const float* P) const;
+    FVector ToUnrealDirection(const float* P) const;
+
+    /// The portrait's up axis (+Z for portraits from before format 1.9).
+    std::array<float, 3> Up{0.f, 0.f, 1.f};
 
     TArray<uint8, TAlignedHeapAllocator<QV_PORTRAIT_ALIGNMENT>> Bytes;
     quaver::portrait Portrait;
