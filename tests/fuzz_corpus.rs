@@ -37,15 +37,38 @@ fn seeds_are_valid_portraits_that_play() {
         ..Default::default()
     };
     let (data, _) = synthetic(&spec);
+    // The render asset's sections (v1.9) need data with a render mesh; its writers' seeds
+    // use it, with the triangles `MATL` ranges over.
+    let (render, _) = synthetic(&SyntheticSpec { render: true, ..spec });
+    let render_tags = [
+        quaver::sections::materials::TAG,
+        quaver::sections::attributes::NORMALS_TAG,
+        quaver::sections::attributes::TANGENTS_TAG,
+        quaver::sections::attributes::TEXCOORDS_TAG,
+        quaver::sections::attributes::COLORS_TAG,
+    ];
     let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/fuzz/corpus/portrait_open");
-    let mut variants = vec![("none".to_string(), PackOptions::none()), ("all".to_string(), PackOptions::all())];
-    variants.extend(OPTIONAL.iter().map(|w| (w.key.to_string(), PackOptions::none().with(w.tag))));
-    variants.push(("blocked".into(), PackOptions::all().with_basis(pack::BasisLayout::Blocked)));
-    variants.push(("blocked-f16".into(), PackOptions::all().with_basis(pack::BasisLayout::BlockedF16)));
+    let mut variants = vec![
+        ("none".to_string(), PackOptions::none(), &data),
+        ("all".to_string(), PackOptions::all(), &data),
+        ("render-all".to_string(), PackOptions::all(), &render),
+    ];
+    for w in &OPTIONAL {
+        let with = PackOptions::none().with(w.tag);
+        variants.push(match render_tags.contains(&w.tag) {
+            true => (w.key.to_string(), with.with(quaver::sections::triangles::TAG), &render),
+            false => (w.key.to_string(), with, &data),
+        });
+    }
+    variants.push(("blocked".into(), PackOptions::all().with_basis(pack::BasisLayout::Blocked), &data));
+    variants.push(("blocked-f16".into(), PackOptions::all().with_basis(pack::BasisLayout::BlockedF16), &data));
     for encoding in [quaver::Encoding::F32, quaver::Encoding::F16, quaver::Encoding::Fixed16] {
-        for (label, options) in &variants {
-            let portrait = pack::write(&data, &options.clone().with_encoding(encoding)).unwrap();
-            let script = [0u8, 0, 1, 40, 3, 2, 0, 1, 1, 200, 2, 3, 4, 0, 10, 48, 1, 30, 10, 1, 1, 255, 12, 66, 1, 20, 12, 7, 5, 0];
+        for (label, options, data) in &variants {
+            let portrait = pack::write(data, &options.clone().with_encoding(encoding)).unwrap();
+            let script = [
+                0u8, 0, 1, 40, 3, 2, 0, 1, 1, 200, 2, 3, 4, 0, 10, 48, 1, 30, 10, 1, 1, 255, 12, 66, 1, 20, 12, 7, 6, 3, 6, 7, 9, 1, 9, 7, 9, 13, 9, 2, 9, 3,
+                9, 4, 9, 5, 5, 0,
+            ];
             let mut case = vec![1u8, script.len() as u8];
             case.extend_from_slice(&script);
             case.extend_from_slice(&portrait);

@@ -4,7 +4,9 @@
 //! data. A format change adds a new golden (and a line below); it never re-blesses one.
 
 use quaver::format::header;
-use quaver::sections::{self, bounds, lookup_index, mixes, names, normal_basis, strengths, transfer, transport, triangles, velocities};
+use quaver::sections::{
+    self, attributes, bounds, lookup_index, materials, mixes, names, normal_basis, ring, strengths, transfer, transport, triangles, velocities,
+};
 use quaver::Portrait;
 use quaver_bake::aligned::AlignedBytes;
 use quaver_bake::pack::{self, PackOptions};
@@ -12,7 +14,7 @@ use quaver_bake::synthetic::{synthetic, SyntheticSpec};
 
 /// Every golden file: (name, length, CRC-32C of all its bytes). A golden whose bytes
 /// change fails here; a file in tests/golden/ missing from this list fails too.
-const GOLDENS: [(&str, usize, u32); 10] = [
+const GOLDENS: [(&str, usize, u32); 11] = [
     ("v1.0.qvp", 46416, 0xebbe_9028),
     ("v1.1.qvp", 52784, 0x0474_c943),
     // Written when NBAS was added under minor 1, before sections carried their own
@@ -25,6 +27,7 @@ const GOLDENS: [(&str, usize, u32); 10] = [
     ("v1.6.qvp", 121712, 0xdc9e_02e5),
     ("v1.7.qvp", 122432, 0x4b1c_635d),
     ("v1.8.qvp", 184000, 0x1c77_cfa7),
+    ("v1.9.qvp", 185312, 0x0348_e3a7),
 ];
 
 const DIR: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/golden");
@@ -45,6 +48,12 @@ const STRENGTHS: &[f64] = &[0.5, 2.0];
 /// The data of the goldens from v1.8: three excitations, excitation 0 also at the
 /// strengths of v1.6 (entries 3 and 4) and mixed with excitation 2 at weight 0.5 (entry 5).
 fn mixed_portrait(options: &PackOptions) -> Vec<u8> {
+    mixed_portrait_with(options, false)
+}
+
+/// `mixed_portrait`'s data, and with `render` a render asset of two primitives (the
+/// goldens from v1.9).
+fn mixed_portrait_with(options: &PackOptions, render: bool) -> Vec<u8> {
     let spec = SyntheticSpec {
         vertices: 12,
         reduced_dim: 3,
@@ -53,10 +62,14 @@ fn mixed_portrait(options: &PackOptions) -> Vec<u8> {
         samples: 6,
         strengths: STRENGTHS,
         mixes: &[0.5],
+        render,
         ..Default::default()
     };
     pack::write(&synthetic(&spec).0, options).expect("pack")
 }
+
+/// The render asset's sections of the goldens from v1.9.
+const RENDER: [u32; 6] = [materials::TAG, attributes::NORMALS_TAG, attributes::TANGENTS_TAG, attributes::TEXCOORDS_TAG, attributes::COLORS_TAG, ring::TAG];
 
 fn read(name: &str) -> Vec<u8> {
     std::fs::read(format!("{DIR}/{name}")).unwrap_or_else(|e| panic!("tests/golden/{name}: {e}"))
@@ -87,7 +100,8 @@ fn goldens_open_with_their_contents() {
     let v1_6 = [v1_5, &[strengths::TAG]].concat();
     let v1_7 = [&v1_6[..], &[transfer::TAG]].concat();
     let v1_8 = [&v1_7[..], &[mixes::TAG]].concat();
-    let expected: [(&str, u16, &[u32], u32); 10] = [
+    let v1_9 = [&v1_8[..], &RENDER].concat();
+    let expected: [(&str, u16, &[u32], u32); 11] = [
         ("v1.0.qvp", 0, &[velocities::TAG, names::TAG], 246),
         ("v1.1.qvp", 1, &[velocities::TAG, names::TAG, triangles::TAG, bounds::TAG], 246),
         ("v1.1-nbas.qvp", 1, &[velocities::TAG, names::TAG, triangles::TAG, normal_basis::TAG, bounds::TAG], 246),
@@ -98,6 +112,7 @@ fn goldens_open_with_their_contents() {
         ("v1.6.qvp", 6, &v1_6, 489),
         ("v1.7.qvp", 7, &v1_7, 489),
         ("v1.8.qvp", 8, &v1_8, 735),
+        ("v1.9.qvp", 9, &v1_9, 735),
     ];
     for (name, want_minor, optional, irfs) in expected {
         let bytes = AlignedBytes::new(&read(name));
@@ -119,8 +134,21 @@ fn goldens_open_with_their_contents() {
             let t = p.transfer().expect("XFER");
             assert_eq!((t.channels, t.rank, t.order), (4, 2, 2), "{name}");
         }
+        let render = optional.contains(&materials::TAG);
         if optional.contains(&triangles::TAG) {
-            assert_eq!(p.triangles().map(|t| t.count()), Some(10), "{name}");
+            assert_eq!(p.triangles().map(|t| t.count()), Some(if render { 8 } else { 10 }), "{name}");
+        }
+        assert_eq!(p.meta().up, if render { quaver::sections::meta::UpAxis::PosY } else { quaver::sections::meta::UpAxis::PosZ }, "{name}");
+        if render {
+            let m = p.materials().expect("MATL");
+            assert_eq!((m.primitive_count(), m.material_count(), m.name(0), m.name(1)), (2, 2, Some("skin"), Some("cap")), "{name}");
+            assert_eq!(
+                m.primitive(1).map(|x| (x.first_triangle, x.triangle_count, x.first_vertex, x.vertex_count, x.material)),
+                Some((4, 4, 6, 6, 1)),
+                "{name}"
+            );
+            assert_eq!(p.attribute(attributes::Kind::TexCoord).map(|a| a.sets), Some(2), "{name}");
+            assert!(p.attribute(attributes::Kind::Tangent).is_some() && p.ring().is_some(), "{name}");
         }
     }
 }
@@ -140,11 +168,19 @@ fn the_writer_reproduces_the_newest_goldens() {
         ("v1.5.qvp", v1_3.clone().with_basis(pack::BasisLayout::Blocked).with(transport::TAG)),
         ("v1.6.qvp", v1_3.clone().with_basis(pack::BasisLayout::Blocked).with(transport::TAG).with(strengths::TAG)),
         ("v1.7.qvp", v1_3.clone().with_basis(pack::BasisLayout::Blocked).with(transport::TAG).with(strengths::TAG).with(transfer::TAG)),
-        ("v1.8.qvp", v1_3.with_basis(pack::BasisLayout::Blocked).with(transport::TAG).with(strengths::TAG).with(transfer::TAG).with(mixes::TAG)),
+        ("v1.8.qvp", v1_3.clone().with_basis(pack::BasisLayout::Blocked).with(transport::TAG).with(strengths::TAG).with(transfer::TAG).with(mixes::TAG)),
+        (
+            "v1.9.qvp",
+            RENDER.into_iter().fold(
+                v1_3.with_basis(pack::BasisLayout::Blocked).with(transport::TAG).with(strengths::TAG).with(transfer::TAG).with(mixes::TAG),
+                PackOptions::with,
+            ),
+        ),
     ] {
         let fresh = match name {
             "v1.6.qvp" | "v1.7.qvp" => small_portrait_with(&options, STRENGTHS),
             "v1.8.qvp" => mixed_portrait(&options),
+            "v1.9.qvp" => mixed_portrait_with(&options, true),
             _ => small_portrait(&options),
         };
         if std::env::var_os("QUAVER_BLESS_NEW").is_some() && !std::path::Path::new(&format!("{DIR}/{name}")).exists() {

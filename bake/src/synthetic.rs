@@ -22,11 +22,26 @@ pub struct SyntheticSpec {
     /// Weights w at which hits between excitations 0 and 2 (both under force 0) are
     /// baked, (1 − w) kick₀ + w kick₂ (`MIXW` levels appended after the strengths').
     pub mixes: &'static [f64],
+    /// A render asset of two primitives (the vertices' halves, each its own strip of
+    /// triangles, materials "skin" and "cap"), two UV sets, normals, tangents and
+    /// colours, +Y up: the v1.9 sections.
+    pub render: bool,
 }
 
 impl Default for SyntheticSpec {
     fn default() -> Self {
-        Self { vertices: 40, reduced_dim: 6, excitations: 3, irfs_per_excitation: 8, samples: 31, sample_dt_s: 1.0 / 60.0, seed: 1, strengths: &[], mixes: &[] }
+        Self {
+            vertices: 40,
+            reduced_dim: 6,
+            excitations: 3,
+            irfs_per_excitation: 8,
+            samples: 31,
+            sample_dt_s: 1.0 / 60.0,
+            seed: 1,
+            strengths: &[],
+            mixes: &[],
+            render: false,
+        }
     }
 }
 
@@ -182,7 +197,7 @@ pub fn synthetic(spec: &SyntheticSpec) -> (PortraitData, SyntheticSystem) {
     let rest_positions: Vec<f32> = (0..spec.vertices).flat_map(|v| [v as f32 * 0.05, 0.0, 0.0]).collect();
     let names = ["poke", "push", "tap", "slap", "shove", "nudge"];
     let transfer = synthetic_transfer(&mut rng, spec.vertices, r, &system.rest[0]);
-    let data = PortraitData {
+    let mut data = PortraitData {
         reduced_dim: r,
         rest_positions,
         basis,
@@ -215,7 +230,56 @@ pub fn synthetic(spec: &SyntheticSpec) -> (PortraitData, SyntheticSystem) {
         up: quaver::sections::meta::UpAxis::PosZ,
         render: None,
     };
+    if spec.render {
+        synthetic_render(&mut data, &mut rng);
+    }
     (data, system)
+}
+
+/// Makes `data`'s render mesh two primitives, each a strip over its half of the
+/// vertices, with made-up attributes of the right kinds.
+fn synthetic_render(data: &mut PortraitData, rng: &mut SplitMix) {
+    use crate::pack::render::{PrimitiveRange, RenderMesh};
+    let v = (data.rest_positions.len() / 3) as u32;
+    let h = v / 2;
+    let strip = |from: u32, to: u32| (from..to.saturating_sub(2)).map(move |i| if (i - from) % 2 == 0 { [i, i + 1, i + 2] } else { [i + 1, i, i + 2] });
+    data.triangles = strip(0, h).chain(strip(h, v)).collect();
+    let first_half = h.saturating_sub(2);
+    let unit = |rng: &mut SplitMix| {
+        let (z, a) = (rng.range(-1.0, 1.0), rng.range(0.0, std::f64::consts::TAU));
+        let s = (1.0 - z * z).sqrt();
+        [(s * a.cos()) as f32, (s * a.sin()) as f32, z as f32]
+    };
+    let unit = |rng: &mut SplitMix| {
+        let n = unit(rng);
+        let l = n.iter().map(|x| x * x).sum::<f32>().sqrt();
+        n.map(|x| x / l)
+    };
+    data.render = Some(RenderMesh {
+        primitives: vec![
+            PrimitiveRange { first_triangle: 0, triangle_count: first_half, first_vertex: 0, vertex_count: h, material: Some(0) },
+            PrimitiveRange {
+                first_triangle: first_half,
+                triangle_count: data.triangles.len() as u32 - first_half,
+                first_vertex: h,
+                vertex_count: v - h,
+                material: Some(1),
+            },
+        ],
+        material_names: vec!["skin".into(), "cap".into()],
+        normals: Some((0..v).map(|_| unit(rng)).collect()),
+        tangents: Some(
+            (0..v)
+                .map(|i| {
+                    let t = unit(rng);
+                    [t[0], t[1], t[2], if i % 3 == 0 { -1.0 } else { 1.0 }]
+                })
+                .collect(),
+        ),
+        texcoords: (0..2).map(|set| (0..v).map(|i| [i as f32 / v as f32, 0.25 + 0.5 * set as f32]).collect()).collect(),
+        colors: Some((0..v).map(|i| [1.0, 0.5, i as f32 / v as f32, 1.0]).collect()),
+    });
+    data.up = quaver::sections::meta::UpAxis::PosY;
 }
 
 /// A made-up `XFER` (AO and bent normals, rank 2, quadratic map for r ≤ 8): arbitrary

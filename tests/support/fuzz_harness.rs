@@ -79,6 +79,17 @@ fn play(p: *const qv_portrait, script: &[u8]) {
                 }
                 4 => qv_player_reduced_state(player, q.as_mut_ptr(), q.len()),
                 5 => qv_player_reset(player),
+                6 if arg % 4 == 3 => {
+                    // The ring frames, from this frame's positions of every vertex.
+                    let first = (arg as u32 / 4) % (info.vertex_count + 1);
+                    let count = info.vertex_count - first;
+                    assert_eq!(qv_player_positions(player, 0, info.vertex_count, xyz.as_mut_ptr(), xyz.len()), qv_status::QV_OK);
+                    let mut tangents = vec![0.0f32; 4 * count as usize];
+                    let t = if arg % 8 == 3 { tangents.as_mut_ptr() } else { std::ptr::null_mut() };
+                    let s = qv_player_frames(player, xyz.as_ptr(), xyz.len(), first, count, normals.as_mut_ptr(), normals.len(), t, tangents.len());
+                    assert!(normals.iter().chain(&tangents).all(|x| x.is_finite()), "non-finite frame");
+                    s
+                }
                 6 => {
                     let first = arg as u32 % (info.vertex_count + 1);
                     let count = info.vertex_count - first;
@@ -110,10 +121,7 @@ fn play(p: *const qv_portrait, script: &[u8]) {
                     assert!(out.iter().all(|x| x.is_finite() && *x >= -1.0 && *x <= 1.0), "transfer outside [-1, 1]");
                     s
                 }
-                9 => {
-                    let mut layout = std::mem::MaybeUninit::<qv_basis_layout>::uninit();
-                    qv_portrait_basis_layout(p, layout.as_mut_ptr())
-                }
+                9 => render_call(p, &info, arg),
                 _ => {
                     let mut b = qv_bounds::default();
                     let s = qv_player_bounds(player, &mut b);
@@ -125,5 +133,67 @@ fn play(p: *const qv_portrait, script: &[u8]) {
         }
         assert_eq!(qv_player_positions(player, 0, info.vertex_count, xyz.as_mut_ptr(), xyz.len()), qv_status::QV_OK);
         assert!(xyz.iter().all(|x| x.is_finite()), "non-finite position");
+    }
+}
+
+/// The portrait's layout and render-asset calls (op 9), by `arg`: each answers a status
+/// and, on success, pointers and counts that lie inside the portrait.
+///
+/// # Safety
+/// `p` is an open portrait.
+unsafe fn render_call(p: *const qv_portrait, info: &qv_portrait_info, arg: u8) -> qv_status {
+    // SAFETY: `p` is open; every output below is a local of the right type.
+    unsafe {
+        match arg % 6 {
+            0 => {
+                let mut layout = std::mem::MaybeUninit::<qv_basis_layout>::uninit();
+                qv_portrait_basis_layout(p, layout.as_mut_ptr())
+            }
+            1 => {
+                let mut a = std::mem::MaybeUninit::<qv_attribute>::uninit();
+                let s = qv_portrait_attribute(p, (arg as u32 / 6) % 5, (arg as u32 / 30) % 3, a.as_mut_ptr());
+                if s == qv_status::QV_OK {
+                    let a = a.assume_init();
+                    let values = std::slice::from_raw_parts(a.data, (a.components * a.vertex_count) as usize);
+                    assert!(values.iter().all(|x| x.is_finite()), "non-finite attribute");
+                }
+                s
+            }
+            2 => {
+                let mut count = 0u32;
+                assert_eq!(qv_portrait_primitive_count(p, &mut count), qv_status::QV_OK);
+                let mut prim = qv_primitive::default();
+                let s = qv_portrait_primitive(p, (arg as u32 / 6) % (count + 1), &mut prim);
+                assert!(
+                    s != qv_status::QV_OK
+                        || (prim.first_vertex + prim.vertex_count <= info.vertex_count
+                            && prim.first_triangle + prim.triangle_count <= info.triangle_count.max(prim.triangle_count))
+                );
+                s
+            }
+            3 => {
+                let (mut name, mut len) = (std::ptr::null(), 0usize);
+                let s = qv_portrait_material_name(p, arg as u32 / 6, &mut name, &mut len);
+                assert!(s != qv_status::QV_OK || std::str::from_utf8(std::slice::from_raw_parts(name.cast::<u8>(), len)).is_ok(), "material name not UTF-8");
+                s
+            }
+            4 => {
+                let mut up = [0.0f32; 3];
+                let s = qv_portrait_up_axis(p, up.as_mut_ptr(), up.len());
+                assert!(s == qv_status::QV_OK && up.iter().map(|x| x * x).sum::<f32>() == 1.0, "up axis {up:?}");
+                s
+            }
+            _ => {
+                let mut ring = std::mem::MaybeUninit::<qv_ring>::uninit();
+                let s = qv_portrait_ring(p, ring.as_mut_ptr());
+                if s == qv_status::QV_OK {
+                    let ring = ring.assume_init();
+                    let offsets = std::slice::from_raw_parts(ring.offsets, ring.vertex_count as usize + 1);
+                    let pairs = std::slice::from_raw_parts(ring.pairs, 2 * ring.pair_count as usize);
+                    assert!(offsets.last() == Some(&ring.pair_count) && pairs.iter().all(|&c| c < ring.vertex_count), "ring out of range");
+                }
+                s
+            }
+        }
     }
 }

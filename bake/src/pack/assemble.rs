@@ -8,10 +8,17 @@ fn pad_to_alignment(out: &mut Vec<u8>) {
     out.resize(out.len().next_multiple_of(format::SECTION_ALIGNMENT), 0);
 }
 
-/// Header (stamped with format version 1.minor, the highest minor among `sections`),
-/// section table, sections (each 16-aligned, zero padding), checksum.
+/// The format minor that gave `META` its up axis.
+const UP_AXIS_MINOR: u16 = 9;
+
+/// Header (stamped with format version 1.minor, the highest minor among `sections`, and
+/// at least 9 when `META` holds an up axis other than +Z), section table, sections (each
+/// 16-aligned, zero padding), checksum.
 pub fn assemble(sections: &[Section]) -> Vec<u8> {
-    let minor = sections.iter().filter_map(|s| quaver::sections::info(s.tag)).map(|i| i.minor).max().unwrap_or(0);
+    use quaver::sections::meta;
+    let up_field = |s: &Section| s.bytes.get(meta::field::UP_AXIS..meta::field::UP_AXIS + 4).is_some_and(|w| w != [0; 4]);
+    let up = sections.iter().any(|s| s.tag == meta::TAG && up_field(s));
+    let minor = sections.iter().filter_map(|s| quaver::sections::info(s.tag)).map(|i| i.minor).chain(up.then_some(UP_AXIS_MINOR)).max().unwrap_or(0);
     let table_offset = format::HEADER_SIZE;
     let mut out = vec![0u8; table_offset + sections.len() * format::SECTION_ENTRY_SIZE];
     pad_to_alignment(&mut out);
