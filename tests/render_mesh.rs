@@ -160,7 +160,7 @@ fn damaged_render_sections_are_refused() {
     let malformed = Err(qv_status::QV_ERROR_MALFORMED);
     // MATL: a primitive that starts elsewhere, a vertex range that misses one, a material
     // past the table, a reserved word.
-    assert_eq!(with_word(&bytes, materials::TAG, 4 + 8 + 0, 3), malformed);
+    assert_eq!(with_word(&bytes, materials::TAG, 4 + 8, 3), malformed);
     assert_eq!(with_word(&bytes, materials::TAG, 4 + 8 + 3, 9), malformed);
     assert_eq!(with_word(&bytes, materials::TAG, 4 + 4, 2), malformed);
     assert_eq!(with_word(&bytes, materials::TAG, 4 + 5, 1), malformed);
