@@ -866,7 +866,7 @@ qv_status qv_portrait_ring(const qv_portrait *p, qv_ring *out);
  * Unit normals (3 floats a vertex) and tangents (4: xyz and the rest tangent's w) of
  * vertices [first_vertex, first_vertex + vertex_count) that hold at any rotation, from
  * this frame's `positions` of *all* vertices (qv_player_positions): each normal from the
- * deformed triangles of its ring, each rest tangent turned by its ring's rotation (the
+ * deformed triangles of its ring, each rest tangent carried by its ring's deformation (the
  * CPU twin of bindings/shaders' `quaver_ring_normal` and `quaver_ring_tangent`).
  * `tangents` may be NULL for normals alone. QV_ERROR_MISSING_SECTION without `RING` (or,
  * for tangents, without rest tangents). Concurrent calls on one player are safe.

@@ -1,10 +1,10 @@
 //! Normals and tangents that hold at large rotations, from the deformed positions of each
 //! vertex's ring (`RING`): the normal is the area-weighted sum of its ring's triangle
 //! normals (smooth across UV seams, hard where the asset has a hard edge); the tangent is
-//! the asset's rest tangent turned by the ring's rotation (the rotation taking the rest
-//! normal to the deformed one, then the twist about it that best carries the ring's rest
-//! edges onto its deformed ones) and made orthogonal to the normal. The same arithmetic
-//! as `bindings/shaders`' ring functions, which run it on the GPU.
+//! the asset's rest tangent carried by the ring's deformation (the affine map that best
+//! takes its rest edges to its deformed ones, as skinning carries a tangent by its bone
+//! matrix) and made orthogonal to the normal. The same arithmetic as
+//! `bindings/shaders`' ring functions, which run it on the GPU.
 
 use glam::Vec3;
 
@@ -30,9 +30,34 @@ pub fn shortest_rotation(from: Vec3, to: Vec3, v: Vec3) -> Vec3 {
     }
 }
 
-/// `v` turned about unit `axis` by the angle of cosine `cos` and sine `sin`.
-pub fn about(axis: Vec3, cos: f32, sin: f32, v: Vec3) -> Vec3 {
-    v * cos + axis.cross(v) * sin + axis * (axis.dot(v) * (1.0 - cos))
+/// The rest tangent `t0` carried by the ring's deformation: with t̂, b̂ the rest tangent
+/// plane's axes along `t0`, the affine map that best takes each rest edge e (in t̂, b̂
+/// coordinates α, β) to its deformed edge d, applied to t̂: Σ d (α c − β b) with
+/// a = Σ α², b = Σ αβ, c = Σ β² (the least-squares fit's first column over its
+/// determinant), made orthogonal to the deformed normal `n`. For a ring that moves
+/// rigidly it is t0 turned; under shear it follows ∂p/∂u as the UVs do. A ring whose
+/// edges span no plane gets t0 turned by the shortest rotation of `n0` onto `n`.
+/// `edge(c)` gives corner c's rest and deformed edge from the vertex.
+pub fn carried_tangent(n0: Vec3, n: Vec3, t0: Vec3, corners: &[u32], edge: impl Fn(u32) -> QvResult<(Vec3, Vec3)>) -> QvResult<Vec3> {
+    let t_hat = t0.reject_from_normalized(n0).normalize_or_zero();
+    let b_hat = n0.cross(t_hat);
+    let (mut a, mut b, mut c) = (0.0f32, 0.0f32, 0.0f32);
+    let (mut along_t, mut along_b) = (Vec3::ZERO, Vec3::ZERO);
+    for &corner in corners {
+        let (e0, d) = edge(corner)?;
+        let (alpha, beta) = (e0.dot(t_hat), e0.dot(b_hat));
+        a += alpha * alpha;
+        b += alpha * beta;
+        c += beta * beta;
+        along_t += d * alpha;
+        along_b += d * beta;
+    }
+    let carried = (along_t * c - along_b * b).reject_from_normalized(n);
+    if a * c - b * b > 1e-6 * (a + c) * (a + c) && carried != Vec3::ZERO {
+        Ok(carried)
+    } else {
+        Ok(shortest_rotation(n0, n, t0).reject_from_normalized(n))
+    }
 }
 
 /// Unit normals (3 floats a vertex) and, when `tangents` is given, tangents (4 floats:
@@ -74,18 +99,7 @@ pub fn frames(portrait: &Portrait<'_>, positions: &[f32], first: u32, count: u32
         let &[tx, ty, tz, tw] = t0 else { return Err(Status::QV_ERROR_MALFORMED) };
         let mut t = Vec3::new(tx, ty, tz);
         if n != Vec3::ZERO && n0 != Vec3::ZERO {
-            // The twist that best carries the turned rest edges onto the deformed ones,
-            // both seen in the deformed tangent plane.
-            let (mut dot, mut cross) = (0.0f32, 0.0f32);
-            for &corner in around {
-                let a = shortest_rotation(n0, n, point(rest, corner)? - x0).reject_from_normalized(n);
-                let d = (point(positions, corner)? - x).reject_from_normalized(n);
-                dot += a.dot(d);
-                cross += n.dot(a.cross(d));
-            }
-            let length = libm::hypotf(dot, cross);
-            let (cos, sin) = if length > 0.0 { (dot / length, cross / length) } else { (1.0, 0.0) };
-            t = about(n, cos, sin, shortest_rotation(n0, n, t)).reject_from_normalized(n);
+            t = carried_tangent(n0, n, t, around, |c| Ok((point(rest, c)? - x0, point(positions, c)? - x)))?;
         }
         let t = t.normalize_or_zero();
         out.get_mut(4 * k..4 * k + 4).ok_or(Status::QV_ERROR_MALFORMED)?.copy_from_slice(&[t.x, t.y, t.z, tw]);

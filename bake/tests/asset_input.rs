@@ -194,3 +194,28 @@ fn bad_assets_name_the_file_and_what_is_wrong_and_leave_nothing_behind() {
     std::fs::write(dir.join("jelly.mtl"), "newmtl skin\nmap_Kd nowhere.png\nnewmtl cap\n").unwrap();
     refused(&dir, "jelly.obj", "nowhere.png", "the texture named by map_Kd at");
 }
+
+/// On every held-out script of the soft textured asset, the ring frames (what
+/// `qv_player_frames` and the shaders compute) are within 5° p95 of the triangle normals
+/// of the played mesh, honouring its UV seam and hard rims; its tangents within 5° p95 of
+/// the played mesh's own UV tangents.
+#[test]
+fn ring_frames_hold_on_every_script_of_the_soft_asset() {
+    let dir = scratch("frames");
+    textured::write(&dir);
+    let (_, out) = bake_lines(&dir, &textured::scene("jelly.gltf"));
+    let scene = Scene::load(&dir.join("scene.toml")).unwrap();
+    let bytes = AlignedBytes::new(&std::fs::read(&out).unwrap());
+    let dt = quaver::Portrait::open(&bytes).unwrap().meta().sample_dt_s as f64;
+    let truth = quaver_bake::eval::prepare(&scene, &scene.build(&dir).unwrap(), dt, 1).unwrap();
+    let rows = quaver_bake::eval::normals::normals_study(&truth, &bytes).unwrap().expect("triangles");
+    println!("{}", quaver_bake::eval::normals::markdown(&rows));
+    use quaver_bake::eval::normals::{FRAMES, TANGENTS};
+    for method in [FRAMES, TANGENTS] {
+        let mine: Vec<_> = rows.iter().filter(|r| r.method == method).collect();
+        assert_eq!(mine.len(), 3, "{method}: a row per regime");
+        for row in mine {
+            assert!(row.played.p95_deg <= 5.0, "{row:?}");
+        }
+    }
+}

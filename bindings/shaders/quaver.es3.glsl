@@ -105,9 +105,10 @@ vec3 quaver_shortest_rotation(vec3 a, vec3 b, vec3 v) {
     return 2.0 * dot(u, v) * u - v;
 }
 
-// The rest tangent of vertex v (xyz, w) turned with its ring: the shortest rotation of
-// the rest normal onto n (quaver_ring_normal), then the twist about n that best carries
-// the ring's rest edges onto its deformed ones; w is kept.
+// The rest tangent of vertex v (xyz, w) carried by its ring's deformation: the affine
+// map that best takes the ring's rest edges to its deformed ones, applied to the rest
+// tangent, made orthogonal to n (quaver_ring_normal); w is kept. A ring whose edges span
+// no plane turns the rest tangent by the shortest rotation of its rest normal onto n.
 vec4 quaver_ring_tangent(int v, vec3 n, vec4 rest_tangent) {
     vec3 x = quaver_deformed(v);
     vec3 x0 = quaver_rest_position(v);
@@ -122,25 +123,34 @@ vec4 quaver_ring_tangent(int v, vec3 n, vec4 rest_tangent) {
     float l0 = length(n0);
     if (l0 > 0.0 && dot(n, n) > 0.0) {
         n0 /= l0;
-        float c = 0.0;
-        float s = 0.0;
+        vec3 th = t - n0 * dot(t, n0);
+        float lh = length(th);
+        th = lh > 0.0 ? th / lh : vec3(0.0);
+        vec3 bh = cross(n0, th);
+        float a = 0.0, b = 0.0, c = 0.0;
+        vec3 along_t = vec3(0.0), along_b = vec3(0.0);
         for (int k = start; k < end; k++) {
             uvec2 pair = texelFetch(quaver_ring_pairs, quaver_texel(k), 0).xy;
             for (int j = 0; j < 2; j++) {
                 int corner = int(j == 0 ? pair.x : pair.y);
-                vec3 a = quaver_shortest_rotation(n0, n, quaver_rest_position(corner) - x0);
+                vec3 e0 = quaver_rest_position(corner) - x0;
                 vec3 d = quaver_deformed(corner) - x;
-                a -= n * dot(a, n);
-                d -= n * dot(d, n);
-                c += dot(a, d);
-                s += dot(n, cross(a, d));
+                float alpha = dot(e0, th), beta = dot(e0, bh);
+                a += alpha * alpha;
+                b += alpha * beta;
+                c += beta * beta;
+                along_t += d * alpha;
+                along_b += d * beta;
             }
         }
-        float h = length(vec2(c, s));
-        vec2 cs = h > 0.0 ? vec2(c, s) / h : vec2(1.0, 0.0);
-        t = quaver_shortest_rotation(n0, n, t);
-        t = t * cs.x + cross(n, t) * cs.y + n * (dot(n, t) * (1.0 - cs.x));
-        t -= n * dot(n, t);
+        vec3 carried = along_t * c - along_b * b;
+        carried -= n * dot(carried, n);
+        if (a * c - b * b > 1e-6 * (a + c) * (a + c) && dot(carried, carried) > 0.0) {
+            t = carried;
+        } else {
+            t = quaver_shortest_rotation(n0, n, t);
+            t -= n * dot(n, t);
+        }
     }
     float lt = length(t);
     return vec4(lt > 0.0 ? t / lt : vec3(0.0), rest_tangent.w);

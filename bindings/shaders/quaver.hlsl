@@ -202,23 +202,33 @@ float4 quaver_ring_tangent(uint v, float3 n)
     if (l0 > 0.0 && dot(n, n) > 0.0)
     {
         n0 /= l0;
-        float c = 0.0;
-        float s = 0.0;
+        float3 th = t - n0 * dot(t, n0);
+        float lh = length(th);
+        th = lh > 0.0 ? th / lh : float3(0.0, 0.0, 0.0);
+        float3 bh = cross(n0, th);
+        float a = 0.0, b = 0.0, c = 0.0;
+        float3 along_t = float3(0.0, 0.0, 0.0), along_b = float3(0.0, 0.0, 0.0);
         for (uint j = 2 * start; j < 2 * end; j++)
         {
             uint corner = quaver_ring_pairs[j];
-            float3 a = quaver_shortest_rotation(n0, n, quaver_rest_at(corner) - x0);
+            float3 e0 = quaver_rest_at(corner) - x0;
             float3 d = quaver_deformed_at(corner) - x;
-            a -= n * dot(a, n);
-            d -= n * dot(d, n);
-            c += dot(a, d);
-            s += dot(n, cross(a, d));
+            float alpha = dot(e0, th), beta = dot(e0, bh);
+            a += alpha * alpha;
+            b += alpha * beta;
+            c += beta * beta;
+            along_t += d * alpha;
+            along_b += d * beta;
         }
-        float h = length(float2(c, s));
-        float2 cs = h > 0.0 ? float2(c, s) / h : float2(1.0, 0.0);
-        t = quaver_shortest_rotation(n0, n, t);
-        t = t * cs.x + cross(n, t) * cs.y + n * (dot(n, t) * (1.0 - cs.x));
-        t -= n * dot(n, t);
+        float3 carried = along_t * c - along_b * b;
+        carried -= n * dot(carried, n);
+        if (a * c - b * b > 1e-6 * (a + c) * (a + c) && dot(carried, carried) > 0.0)
+            t = carried;
+        else
+        {
+            t = quaver_shortest_rotation(n0, n, t);
+            t -= n * dot(n, t);
+        }
     }
     float lt = length(t);
     return float4(lt > 0.0 ? t / lt : float3(0.0, 0.0, 0.0), quaver_rest_tangents[4 * v + 3]);

@@ -194,7 +194,7 @@ fn quaver_ring_normal(v: u32) -> vec3<f32> {
     return select(vec3<f32>(0.0), n / l, l > 0.0);
 }
 
-// v turned by the shortest rotation taking unit a to unit b.
+// v turned by the shortest rotation taking unit a to unit b (the tangent's fallback).
 fn quaver_shortest_rotation(a: vec3<f32>, b: vec3<f32>, v: vec3<f32>) -> vec3<f32> {
     let c = dot(a, b);
     if (c > -1.0 + 1e-6) {
@@ -205,9 +205,8 @@ fn quaver_shortest_rotation(a: vec3<f32>, b: vec3<f32>, v: vec3<f32>) -> vec3<f3
     return 2.0 * dot(u, v) * u - v;
 }
 
-// The rest tangent of v turned with its ring (the shortest rotation of the rest normal
-// onto n, then the twist about n that best carries the ring's rest edges onto its
-// deformed ones); w is kept.
+// The rest tangent of v carried by its ring's deformation (the affine map that best
+// takes the ring's rest edges to its deformed ones), made orthogonal to n; w is kept.
 fn quaver_ring_tangent(v: u32, n: vec3<f32>) -> vec4<f32> {
     let x = quaver_deformed_at(v);
     let x0 = quaver_rest_at(v);
@@ -221,22 +220,35 @@ fn quaver_ring_tangent(v: u32, n: vec3<f32>) -> vec4<f32> {
     let l0 = length(n0);
     if (l0 > 0.0 && dot(n, n) > 0.0) {
         let m0 = n0 / l0;
+        var th = t - m0 * dot(t, m0);
+        let lh = length(th);
+        th = select(vec3<f32>(0.0), th / lh, lh > 0.0);
+        let bh = cross(m0, th);
+        var a = 0.0;
+        var b = 0.0;
         var c = 0.0;
-        var s = 0.0;
+        var along_t = vec3<f32>(0.0);
+        var along_b = vec3<f32>(0.0);
         for (var k = 2u * start; k < 2u * end; k = k + 1u) {
             let corner = quaver_ring_pairs[k];
-            var a = quaver_shortest_rotation(m0, n, quaver_rest_at(corner) - x0);
-            var d = quaver_deformed_at(corner) - x;
-            a = a - n * dot(a, n);
-            d = d - n * dot(d, n);
-            c = c + dot(a, d);
-            s = s + dot(n, cross(a, d));
+            let e0 = quaver_rest_at(corner) - x0;
+            let d = quaver_deformed_at(corner) - x;
+            let alpha = dot(e0, th);
+            let beta = dot(e0, bh);
+            a = a + alpha * alpha;
+            b = b + alpha * beta;
+            c = c + beta * beta;
+            along_t = along_t + d * alpha;
+            along_b = along_b + d * beta;
         }
-        let h = length(vec2<f32>(c, s));
-        let cs = select(vec2<f32>(1.0, 0.0), vec2<f32>(c, s) / h, h > 0.0);
-        t = quaver_shortest_rotation(m0, n, t);
-        t = t * cs.x + cross(n, t) * cs.y + n * (dot(n, t) * (1.0 - cs.x));
-        t = t - n * dot(n, t);
+        var carried = along_t * c - along_b * b;
+        carried = carried - n * dot(carried, n);
+        if (a * c - b * b > 1e-6 * (a + c) * (a + c) && dot(carried, carried) > 0.0) {
+            t = carried;
+        } else {
+            t = quaver_shortest_rotation(m0, n, t);
+            t = t - n * dot(n, t);
+        }
     }
     let lt = length(t);
     return vec4<f32>(select(vec3<f32>(0.0), t / lt, lt > 0.0), quaver_rest_tangents[4u * v + 3u]);

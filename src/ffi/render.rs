@@ -236,7 +236,7 @@ pub unsafe extern "C" fn qv_portrait_ring(p: *const qv_portrait, out: *mut qv_ri
 /// Unit normals (3 floats a vertex) and tangents (4: xyz and the rest tangent's w) of
 /// vertices [first_vertex, first_vertex + vertex_count) that hold at any rotation, from
 /// this frame's `positions` of *all* vertices (qv_player_positions): each normal from the
-/// deformed triangles of its ring, each rest tangent turned by its ring's rotation (the
+/// deformed triangles of its ring, each rest tangent carried by its ring's deformation (the
 /// CPU twin of bindings/shaders' `quaver_ring_normal` and `quaver_ring_tangent`).
 /// `tangents` may be NULL for normals alone. QV_ERROR_MISSING_SECTION without `RING` (or,
 /// for tangents, without rest tangents). Concurrent calls on one player are safe.
