@@ -403,3 +403,37 @@ fn the_shaders_ring_frames_on_webgl2_are_the_players() {
     println!("WebGL2 against the CPU over {} frames: positions {:.2e} of the diagonal, normals {worst_n:.4} deg, tangents {worst_t:.4} deg at most (normals turned up to {turned:.1} deg from rest)", q.len(), worst_p / diagonal);
     assert!(worst_p <= TOLERANCE * diagonal && worst_n < 0.05 && worst_t < 0.05);
 }
+
+/// An export that cannot be made says why and leaves no file behind: a scene whose asset
+/// is not the portrait's, an output that is neither .glb nor .gltf, a missing script.
+#[test]
+fn a_failed_export_names_the_problem_and_writes_nothing() {
+    let (gltf, obj) = (baked("gltf"), baked("obj"));
+    let out = gltf.dir.join("wrong.glb");
+    // A scene without an asset (the demo's plant) gives no materials: the export names
+    // the portrait's.
+    let plant = gltf.dir.join("plant.toml");
+    std::fs::write(&plant, quaver_bake::demo::SCENE).unwrap();
+    let e = quaver_bake::export::run(&obj.portrait, &out, Some(&plant), None, &mut |_| {});
+    assert!(e.is_ok(), "a scene without an asset exports with the portrait's material names: {e:?}");
+    std::fs::remove_file(&out).unwrap();
+    let other = gltf.dir.join("other-materials.gltf");
+    let mut json: Value = serde_json::from_slice(&std::fs::read(&gltf.source).unwrap()).unwrap();
+    json["materials"][1]["name"] = "lid".into();
+    std::fs::write(&other, serde_json::to_vec(&json).unwrap()).unwrap();
+    let scene = gltf.dir.join("other.toml");
+    std::fs::write(&scene, textured::scene("other-materials.gltf")).unwrap();
+    let e = quaver_bake::export::run(&gltf.portrait, &out, Some(&scene), None, &mut |_| {}).unwrap_err().to_string();
+    assert!(e.contains("other-materials.gltf") && e.contains("(skin, lid) are not the portrait's (skin, cap)"), "{e}");
+    let e = quaver_bake::export::run(&gltf.portrait, &gltf.dir.join("wrong.fbx"), None, None, &mut |_| {}).unwrap_err().to_string();
+    assert!(e.contains("wrong.fbx: the export is a .glb or a .gltf"), "{e}");
+    let e = quaver_bake::export::run(&gltf.portrait, &out, None, Some(&gltf.dir.join("no-script.toml")), &mut |_| {}).unwrap_err().to_string();
+    assert!(e.contains("no-script.toml"), "{e}");
+    let left: Vec<_> = std::fs::read_dir(&gltf.dir)
+        .unwrap()
+        .filter_map(|e| e.ok())
+        .map(|e| e.file_name().into_string().unwrap())
+        .filter(|n| n.starts_with("wrong") || n.ends_with(".partial"))
+        .collect();
+    assert!(left.is_empty(), "left behind: {left:?}");
+}
