@@ -72,8 +72,10 @@ pub fn run(out: &Path, log: &mut dyn FnMut(&str)) -> Result<()> {
         }
     }
     log(&eval::stress::stress(&bytes, 1_000_000, scene.sampling.seed)?.line());
+    // The same portrait for any engine or viewer that imports glTF.
+    crate::export::run(&portrait_path, &out.join("demo.glb"), None, None, log)?;
     log(&format!(
-        "wrote {}/report.md, results.csv, strengths.md, mixes.md, transfer.md, error_over_time.svg, strength_curve.svg, transfer.svg, preview.svg, preview.gif, transfer.gif",
+        "wrote {}/report.md, results.csv, strengths.md, mixes.md, transfer.md, error_over_time.svg, strength_curve.svg, transfer.svg, preview.svg, preview.gif, transfer.gif, demo.glb",
         out.display()
     ));
     Ok(())
