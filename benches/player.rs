@@ -41,6 +41,7 @@ fn portrait_with(irfs: usize, r: usize, vertices: usize, options: PackOptions) -
         transfer: None,
         up: quaver::sections::meta::UpAxis::PosZ,
         render: None,
+        hits: None,
     };
     AlignedBytes::new(&pack::write(&data, &options).unwrap())
 }

@@ -42,6 +42,7 @@ fn data(r: usize, vertices: usize) -> PortraitData {
         transfer: None,
         up: quaver::sections::meta::UpAxis::PosZ,
         render: None,
+        hits: None,
     }
 }
 

@@ -443,6 +443,61 @@ typedef struct {
   uint32_t pair_count;
 } qv_ring;
 
+/**
+ * What `qv_player_hit` played.
+ */
+typedef struct {
+  /**
+   * The palette entry played (the first of a mix).
+   */
+  uint32_t excitation;
+  /**
+   * The second entry of a mix, or UINT32_MAX.
+   */
+  uint32_t mix_with;
+  /**
+   * The strength played: the baked one for `qv_player_excite`, the impulse along the
+   * excitation's direction over its momentum for `qv_player_excite_scaled` (before
+   * clamping to the baked range); 1 for a mix.
+   */
+  float strength;
+  /**
+   * The mix weight of `mix_with` (0 for a single excitation).
+   */
+  float weight;
+  /**
+   * |point − center| / radius of the excitation (the nearer end of a mix).
+   */
+  float reach;
+  /**
+   * Cosine between the impulse and the impulse played.
+   */
+  float cosine;
+} qv_hit;
+
+/**
+ * Where excitation `index` lands, as `qv_player_hit` sees it (for gizmos, AI, tests).
+ */
+typedef struct {
+  /**
+   * The impulse's centroid at rest, m.
+   */
+  float center[3];
+  /**
+   * The farthest struck vertex from the center, m.
+   */
+  float radius;
+  /**
+   * The unit total impulse.
+   */
+  float direction[3];
+  /**
+   * The total impulse's size at strength 1, N·s: a hit of `momentum` along
+   * `direction` at `center` plays the excitation at strength 1.
+   */
+  float momentum;
+} qv_landing;
+
 #ifdef __cplusplus
 extern "C" {
 #endif // __cplusplus
@@ -885,6 +940,38 @@ qv_status qv_player_frames(const qv_player *player,
                            size_t normals_len,
                            float *tangents,
                            size_t tangents_len);
+
+/**
+ * Plays a game's contact: an impulse (`impulse[0..3]`, N·s) at a point (`point[0..3]`,
+ * m), both in the portrait's frame, as the excitation that reaches the point along that
+ * direction (its region within 1.25 radii, its impulse within 60°), at the strength of
+ * the impulse along its direction (`qv_player_excite` at its own strength,
+ * `qv_player_excite_scaled` at another), or as `qv_player_excite_mix` of a pair with baked
+ * mix levels when the impulse lies between their directions. Writes what it played into
+ * `out`. QV_ERROR_NOT_FOUND when no excitation reaches the point along that direction,
+ * QV_ERROR_NOT_FINITE / QV_ERROR_OUT_OF_RANGE for a non-finite or zero impulse,
+ * QV_ERROR_MISSING_SECTION for a portrait without `HITS`; the player is unchanged on any
+ * error.
+ *
+ * # Safety
+ * `player` is NULL or an initialised player no other thread uses meanwhile; `point`
+ * and `impulse` are NULL or readable for their lengths; `out` is NULL or writable.
+ */
+qv_status qv_player_hit(qv_player *player,
+                        const float *point,
+                        size_t point_len,
+                        const float *impulse,
+                        size_t impulse_len,
+                        qv_hit *out);
+
+/**
+ * Where excitation `index` lands. QV_ERROR_MISSING_SECTION without `HITS`,
+ * QV_ERROR_OUT_OF_RANGE for an index ≥ excitation_count.
+ *
+ * # Safety
+ * `p` is NULL or an open portrait; `out` is NULL or writable.
+ */
+qv_status qv_portrait_landing(const qv_portrait *p, uint32_t index, qv_landing *out);
 
 #ifdef __cplusplus
 }  // extern "C"

@@ -32,6 +32,8 @@ pub mod format;
 /// cbindgen:ignore
 pub mod frames;
 /// cbindgen:ignore
+pub mod hit;
+/// cbindgen:ignore
 pub mod lookup;
 /// cbindgen:ignore
 pub mod player;

@@ -292,6 +292,20 @@ impl<'p, 'b> Player<'p, 'b> {
         Ok(true)
     }
 
+    /// Plays a game's contact: an impulse (N·s) at a point (m), both in the portrait's
+    /// frame, as `crate::hit::choose` picks it (`excite`, `excite_scaled` or
+    /// `excite_mix`), and says what it played. Unchanged on error (`NOT_FOUND`: no
+    /// excitation reaches the point along that direction).
+    pub fn hit(&mut self, point: [f32; 3], impulse: [f32; 3]) -> QvResult<crate::hit::Chosen> {
+        let chosen = crate::hit::choose(&self.portrait, point, impulse)?;
+        match chosen.choice {
+            crate::hit::Choice::Excite { excitation, .. } => self.excite(excitation)?,
+            crate::hit::Choice::Scaled { excitation, strength } => self.excite_scaled(excitation, strength)?,
+            crate::hit::Choice::Mix { a, b, weight } => self.excite_mix(a, b, weight)?,
+        }
+        Ok(chosen)
+    }
+
     /// Advances time by `dt_s` seconds (any finite dt ≥ 0, also far from the bake's dt).
     pub fn advance(&mut self, dt_s: f32) -> QvResult<()> {
         if !dt_s.is_finite() {

@@ -135,6 +135,11 @@ fn c_playback_is_bit_identical_to_the_rust_player() {
         run(Command::new(&exe).arg("batch").arg(path));
     }
     run(Command::new(&exe).arg("batch").arg(&shipped().portrait));
+    // A contact at each excitation's landing plays what qv_player_excite plays.
+    for path in std::iter::once(&shipped().portrait).chain(&shipped().blocked) {
+        let out = run(Command::new(&exe).arg("hits").arg(path));
+        assert!(out.contains("excitations played as qv_player_excite"), "{out}");
+    }
 }
 
 #[test]

@@ -5,7 +5,7 @@
 
 use quaver::format::header;
 use quaver::sections::{
-    self, attributes, bounds, lookup_index, materials, mixes, names, normal_basis, ring, strengths, transfer, transport, triangles, velocities,
+    self, attributes, bounds, hits, lookup_index, materials, mixes, names, normal_basis, ring, strengths, transfer, transport, triangles, velocities,
 };
 use quaver::Portrait;
 use quaver_bake::aligned::AlignedBytes;
@@ -14,7 +14,7 @@ use quaver_bake::synthetic::{synthetic, SyntheticSpec};
 
 /// Every golden file: (name, length, CRC-32C of all its bytes). A golden whose bytes
 /// change fails here; a file in tests/golden/ missing from this list fails too.
-const GOLDENS: [(&str, usize, u32); 11] = [
+const GOLDENS: [(&str, usize, u32); 12] = [
     ("v1.0.qvp", 46416, 0xebbe_9028),
     ("v1.1.qvp", 52784, 0x0474_c943),
     // Written when NBAS was added under minor 1, before sections carried their own
@@ -28,6 +28,7 @@ const GOLDENS: [(&str, usize, u32); 11] = [
     ("v1.7.qvp", 122432, 0x4b1c_635d),
     ("v1.8.qvp", 184000, 0x1c77_cfa7),
     ("v1.9.qvp", 185312, 0x0348_e3a7),
+    ("v1.10.qvp", 185536, 0xf525_72fb),
 ];
 
 const DIR: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/golden");
@@ -101,7 +102,8 @@ fn goldens_open_with_their_contents() {
     let v1_7 = [&v1_6[..], &[transfer::TAG]].concat();
     let v1_8 = [&v1_7[..], &[mixes::TAG]].concat();
     let v1_9 = [&v1_8[..], &RENDER].concat();
-    let expected: [(&str, u16, &[u32], u32); 11] = [
+    let v1_10 = [&v1_9[..], &[hits::TAG]].concat();
+    let expected: [(&str, u16, &[u32], u32); 12] = [
         ("v1.0.qvp", 0, &[velocities::TAG, names::TAG], 246),
         ("v1.1.qvp", 1, &[velocities::TAG, names::TAG, triangles::TAG, bounds::TAG], 246),
         ("v1.1-nbas.qvp", 1, &[velocities::TAG, names::TAG, triangles::TAG, normal_basis::TAG, bounds::TAG], 246),
@@ -113,6 +115,7 @@ fn goldens_open_with_their_contents() {
         ("v1.7.qvp", 7, &v1_7, 489),
         ("v1.8.qvp", 8, &v1_8, 735),
         ("v1.9.qvp", 9, &v1_9, 735),
+        ("v1.10.qvp", 10, &v1_10, 735),
     ];
     for (name, want_minor, optional, irfs) in expected {
         let bytes = AlignedBytes::new(&read(name));
@@ -126,6 +129,10 @@ fn goldens_open_with_their_contents() {
         if optional.contains(&strengths::TAG) {
             let level = if optional.contains(&mixes::TAG) { 4 } else { 3 };
             assert_eq!((p.strength_range(0), p.find_excitation(b"poke0@2")), (Some((0.5, 2.0)), Ok(level)), "{name}");
+        }
+        if optional.contains(&hits::TAG) {
+            let l = p.landing(2).expect("HITS");
+            assert_eq!((l.center, l.radius_m, l.direction, l.momentum_n_s), ([0.2, 0.0, 0.0], 0.25, [0.0, 0.0, 1.0], 2.0), "{name}");
         }
         if optional.contains(&mixes::TAG) {
             assert_eq!((p.mix_of(5), p.find_excitation(b"poke0+tap0@0.5")), (Some((0, 2, 0.5)), Ok(5)), "{name}");
@@ -159,6 +166,8 @@ fn the_writer_reproduces_the_newest_goldens() {
     let renderer = PackOptions::default().with(triangles::TAG).with(bounds::TAG);
     let v1_2 = renderer.clone().with(normal_basis::TAG);
     let v1_3 = v1_2.clone().with(lookup_index::TAG);
+    let v1_8 = v1_3.clone().with_basis(pack::BasisLayout::Blocked).with(transport::TAG).with(strengths::TAG).with(transfer::TAG).with(mixes::TAG);
+    let v1_9 = RENDER.into_iter().fold(v1_8, PackOptions::with);
     for (name, options) in [
         ("v1.0.qvp", PackOptions::default()),
         ("v1.1.qvp", renderer),
@@ -169,18 +178,13 @@ fn the_writer_reproduces_the_newest_goldens() {
         ("v1.6.qvp", v1_3.clone().with_basis(pack::BasisLayout::Blocked).with(transport::TAG).with(strengths::TAG)),
         ("v1.7.qvp", v1_3.clone().with_basis(pack::BasisLayout::Blocked).with(transport::TAG).with(strengths::TAG).with(transfer::TAG)),
         ("v1.8.qvp", v1_3.clone().with_basis(pack::BasisLayout::Blocked).with(transport::TAG).with(strengths::TAG).with(transfer::TAG).with(mixes::TAG)),
-        (
-            "v1.9.qvp",
-            RENDER.into_iter().fold(
-                v1_3.with_basis(pack::BasisLayout::Blocked).with(transport::TAG).with(strengths::TAG).with(transfer::TAG).with(mixes::TAG),
-                PackOptions::with,
-            ),
-        ),
+        ("v1.9.qvp", v1_9.clone()),
+        ("v1.10.qvp", v1_9.with(hits::TAG)),
     ] {
         let fresh = match name {
             "v1.6.qvp" | "v1.7.qvp" => small_portrait_with(&options, STRENGTHS),
             "v1.8.qvp" => mixed_portrait(&options),
-            "v1.9.qvp" => mixed_portrait_with(&options, true),
+            "v1.9.qvp" | "v1.10.qvp" => mixed_portrait_with(&options, true),
             _ => small_portrait(&options),
         };
         if std::env::var_os("QUAVER_BLESS_NEW").is_some() && !std::path::Path::new(&format!("{DIR}/{name}")).exists() {

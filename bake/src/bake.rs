@@ -569,6 +569,7 @@ fn tabulate<S: Simulator>(
         transfer: None,
         up: scene.up(),
         render: setup.asset.as_ref().map(|a| a.render_mesh().0),
+        hits: Some(scene.excitations.iter().map(|e| crate::pack::hits::landing(rest, &e.impulse_at(1.0, rest, sim.masses()))).collect()),
     }
 }
 

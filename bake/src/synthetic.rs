@@ -229,11 +229,44 @@ pub fn synthetic(spec: &SyntheticSpec) -> (PortraitData, SyntheticSystem) {
         transfer: Some(transfer),
         up: quaver::sections::meta::UpAxis::PosZ,
         render: None,
+        hits: None,
     };
+    data.hits = Some(synthetic_landings(&data));
     if spec.render {
         synthetic_render(&mut data, &mut rng);
     }
     (data, system)
+}
+
+/// Made-up landings: declared excitation e strikes around (0.1 e, 0, 0) with radius 0.25
+/// along axis e mod 3 (+x, +y, +z), 2 N·s at strength 1; a strength level lands as its
+/// family's head, a mix level between its two ends.
+fn synthetic_landings(data: &PortraitData) -> Vec<quaver::sections::hits::Landing> {
+    use quaver::sections::hits::Landing;
+    let head = |e: usize| {
+        let mut direction = [0.0f32; 3];
+        direction[e % 3] = 1.0;
+        Landing { center: [0.1 * e as f32, 0.0, 0.0], radius_m: 0.25, direction, momentum_n_s: 2.0 }
+    };
+    data.excitations
+        .iter()
+        .enumerate()
+        .map(|(e, x)| match (x.mix, x.strength) {
+            (Some((a, b, w)), _) => {
+                let (la, lb) = (head(a as usize), head(b as usize));
+                let total: [f32; 3] = std::array::from_fn(|k| (1.0 - w) * la.direction[k] * la.momentum_n_s + w * lb.direction[k] * lb.momentum_n_s);
+                let momentum = total.iter().map(|t| t * t).sum::<f32>().sqrt();
+                Landing {
+                    center: std::array::from_fn(|k| (1.0 - w) * la.center[k] + w * lb.center[k]),
+                    radius_m: 0.25,
+                    direction: total.map(|t| t / momentum),
+                    momentum_n_s: momentum,
+                }
+            }
+            (None, Some((family, _))) => head(family as usize),
+            (None, None) => head(e),
+        })
+        .collect()
 }
 
 /// Makes `data`'s render mesh two primitives, each a strip over its half of the
@@ -366,6 +399,7 @@ pub fn walk_library(spec: &WalkLibrarySpec) -> (PortraitData, SyntheticSystem) {
         transfer: None,
         up: quaver::sections::meta::UpAxis::PosZ,
         render: None,
+        hits: None,
     };
     (data, system)
 }

@@ -258,6 +258,15 @@ class player {
     /// The impulse (1 - weight) x excitation a's + weight x excitation b's (same force): a
     /// hit between two baked directions, blending their responses; weight clamps to [0, 1].
     status excite_mix(std::uint32_t a, std::uint32_t b, float weight) noexcept { return qv_player_excite_mix(handle_, a, b, weight); }
+    /// A game's contact: an impulse (N·s) at a point (m), in the portrait's frame, played
+    /// as the excitation (strength, or mix) that reaches the point along that direction;
+    /// QV_ERROR_NOT_FOUND, and the player unchanged, when none does.
+    result<qv_hit> hit(const std::array<float, 3> &point, const std::array<float, 3> &impulse) noexcept {
+        qv_hit out{};
+        status s = qv_player_hit(handle_, point.data(), point.size(), impulse.data(), impulse.size(), &out);
+        if (s != QV_OK) return s;
+        return out;
+    }
     status advance(float dt) noexcept { return qv_player_advance(handle_, dt); }
     status reset() noexcept { return qv_player_reset(handle_); }
 

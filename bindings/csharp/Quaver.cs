@@ -113,6 +113,18 @@ namespace Quaver
         public float MaxX, MaxY, MaxZ;
     }
 
+    /// <summary>What a hit played (qv_hit): the entry (the first of a mix), the second of a mix or uint.MaxValue, the strength, the mix weight, the reach and the cosine of the match.</summary>
+    [StructLayout(LayoutKind.Sequential)]
+    public struct HitResult
+    {
+        public uint Excitation;
+        public uint MixWith;
+        public float Strength;
+        public float Weight;
+        public float Reach;
+        public float Cosine;
+    }
+
     /// <summary>Where the radiance transfer lies in the portrait's bytes (qv_transfer_layout).</summary>
     [StructLayout(LayoutKind.Sequential)]
     public struct TransferLayout
@@ -162,6 +174,7 @@ namespace Quaver
         [DllImport(Library)] public static extern Status qv_player_excite_mix(IntPtr player, uint a, uint b, float weight);
         [DllImport(Library)] public static extern Status qv_portrait_strength_range(IntPtr portrait, uint index, out float lowest, out float highest);
         [DllImport(Library)] public static extern Status qv_portrait_up_axis(IntPtr portrait, [Out] float[] up, UIntPtr upLen);
+        [DllImport(Library)] public static extern Status qv_player_hit(IntPtr player, [In] float[] point, UIntPtr pointLen, [In] float[] impulse, UIntPtr impulseLen, out HitResult hit);
         [DllImport(Library)] public static extern Status qv_player_advance(IntPtr player, float dt);
         [DllImport(Library)] public static extern Status qv_player_reduced_state(IntPtr player, [Out] float[] q, UIntPtr qLen);
         [DllImport(Library)] public static extern Status qv_player_positions(IntPtr player, uint firstVertex, uint vertexCount, [Out] float[] xyz, UIntPtr xyzLen);
@@ -288,6 +301,8 @@ namespace Quaver
         /// <summary>The impulse (1 - weight) x excitation a's + weight x excitation b's (same force): a hit
         /// between two baked directions, blending their responses; weight clamps to [0, 1].</summary>
         public Status ExciteMix(uint a, uint b, float weight) { return Native.qv_player_excite_mix(Handle, a, b, weight); }
+        /// <summary>A game's contact: an impulse (N·s) at a point (m), both 3 floats in the portrait's frame, played as the excitation (strength or mix) that reaches the point along that direction; Status.NotFound, and the player unchanged, when none does. The arrays are the caller's, so nothing is allocated.</summary>
+        public Status Hit(float[] point, float[] impulse, out HitResult hit) { return Native.qv_player_hit(Handle, point, (UIntPtr)point.Length, impulse, (UIntPtr)impulse.Length, out hit); }
         public Status Advance(float dt) { return Native.qv_player_advance(Handle, dt); }
         public Status Reset() { return Native.qv_player_reset(Handle); }
 

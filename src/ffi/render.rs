@@ -281,3 +281,114 @@ pub unsafe extern "C" fn qv_player_frames(
     });
     status_of(result)
 }
+
+/// What `qv_player_hit` played.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct qv_hit {
+    /// The palette entry played (the first of a mix).
+    pub excitation: u32,
+    /// The second entry of a mix, or UINT32_MAX.
+    pub mix_with: u32,
+    /// The strength played: the baked one for `qv_player_excite`, the impulse along the
+    /// excitation's direction over its momentum for `qv_player_excite_scaled` (before
+    /// clamping to the baked range); 1 for a mix.
+    pub strength: f32,
+    /// The mix weight of `mix_with` (0 for a single excitation).
+    pub weight: f32,
+    /// |point − center| / radius of the excitation (the nearer end of a mix).
+    pub reach: f32,
+    /// Cosine between the impulse and the impulse played.
+    pub cosine: f32,
+}
+
+/// Plays a game's contact: an impulse (`impulse[0..3]`, N·s) at a point (`point[0..3]`,
+/// m), both in the portrait's frame, as the excitation that reaches the point along that
+/// direction (its region within 1.25 radii, its impulse within 60°), at the strength of
+/// the impulse along its direction (`qv_player_excite` at its own strength,
+/// `qv_player_excite_scaled` at another), or as `qv_player_excite_mix` of a pair with baked
+/// mix levels when the impulse lies between their directions. Writes what it played into
+/// `out`. QV_ERROR_NOT_FOUND when no excitation reaches the point along that direction,
+/// QV_ERROR_NOT_FINITE / QV_ERROR_OUT_OF_RANGE for a non-finite or zero impulse,
+/// QV_ERROR_MISSING_SECTION for a portrait without `HITS`; the player is unchanged on any
+/// error.
+///
+/// # Safety
+/// `player` is NULL or an initialised player no other thread uses meanwhile; `point`
+/// and `impulse` are NULL or readable for their lengths; `out` is NULL or writable.
+#[no_mangle]
+pub unsafe extern "C" fn qv_player_hit(
+    player: *mut qv_player,
+    point: *const f32,
+    point_len: usize,
+    impulse: *const f32,
+    impulse_len: usize,
+    out: *mut qv_hit,
+) -> qv_status {
+    if point.is_null() || impulse.is_null() || out.is_null() {
+        return qv_status::QV_ERROR_NULL_POINTER;
+    }
+    if point_len < 3 || impulse_len < 3 {
+        return qv_status::QV_ERROR_BUFFER_TOO_SMALL;
+    }
+    if (point as usize) % core::mem::align_of::<f32>() != 0 || (impulse as usize) % core::mem::align_of::<f32>() != 0 {
+        return qv_status::QV_ERROR_MISALIGNED;
+    }
+    // SAFETY: both are non-null, aligned and readable for three floats per the contract.
+    let (p, j) = unsafe { ([*point, *point.add(1), *point.add(2)], [*impulse, *impulse.add(1), *impulse.add(2)]) };
+    let mut played = None;
+    // SAFETY: forwarded contract.
+    let status = unsafe {
+        super::with_player(player, |pl| {
+            played = Some(pl.hit(p, j)?);
+            Ok(())
+        })
+    };
+    if let (qv_status::QV_OK, Some(chosen)) = (status, played) {
+        let (excitation, mix_with, strength, weight) = match chosen.choice {
+            crate::hit::Choice::Excite { excitation, strength } | crate::hit::Choice::Scaled { excitation, strength } => (excitation, u32::MAX, strength, 0.0),
+            crate::hit::Choice::Mix { a, b, weight } => (a, b, 1.0, weight),
+        };
+        // SAFETY: `out` is non-null and writable per the contract.
+        unsafe { out.write(qv_hit { excitation, mix_with, strength, weight, reach: chosen.reach, cosine: chosen.cosine }) };
+    }
+    status
+}
+
+/// Where excitation `index` lands, as `qv_player_hit` sees it (for gizmos, AI, tests).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct qv_landing {
+    /// The impulse's centroid at rest, m.
+    pub center: [f32; 3],
+    /// The farthest struck vertex from the center, m.
+    pub radius: f32,
+    /// The unit total impulse.
+    pub direction: [f32; 3],
+    /// The total impulse's size at strength 1, N·s: a hit of `momentum` along
+    /// `direction` at `center` plays the excitation at strength 1.
+    pub momentum: f32,
+}
+
+/// Where excitation `index` lands. QV_ERROR_MISSING_SECTION without `HITS`,
+/// QV_ERROR_OUT_OF_RANGE for an index ≥ excitation_count.
+///
+/// # Safety
+/// `p` is NULL or an open portrait; `out` is NULL or writable.
+#[no_mangle]
+pub unsafe extern "C" fn qv_portrait_landing(p: *const qv_portrait, index: u32, out: *mut qv_landing) -> qv_status {
+    // SAFETY: forwarded contract.
+    let result = unsafe { portrait(p) }.and_then(|p| {
+        if !cfg!(feature = "hits") {
+            return Err(Status::QV_ERROR_UNSUPPORTED_FEATURE);
+        }
+        if index >= p.meta().excitation_count {
+            return Err(Status::QV_ERROR_OUT_OF_RANGE);
+        }
+        let l = p.landing(index).ok_or(Status::QV_ERROR_MISSING_SECTION)?;
+        // SAFETY: `out` is NULL or writable per the contract.
+        unsafe { out_slice(out, 1, 1) }?[0] = qv_landing { center: l.center, radius: l.radius_m, direction: l.direction, momentum: l.momentum_n_s };
+        Ok(())
+    });
+    status_of(result)
+}

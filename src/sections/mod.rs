@@ -12,6 +12,7 @@ pub mod basis;
 pub mod bounds;
 pub mod excitations;
 pub mod forces;
+pub mod hits;
 pub mod irfs;
 pub mod lookup_index;
 pub mod materials;
@@ -152,7 +153,7 @@ pub const fn fourcc(s: &[u8; 4]) -> u32 {
 
 /// Every section this player knows, in the order the writer lays them out and the
 /// reader validates them (a later section may rely on an earlier one).
-pub const REGISTRY: [SectionInfo; 26] = [
+pub const REGISTRY: [SectionInfo; 27] = [
     meta::INFO,
     rest::INFO,
     basis::INFO,
@@ -179,6 +180,7 @@ pub const REGISTRY: [SectionInfo; 26] = [
     attributes::TEXCOORDS_INFO,
     attributes::COLORS_INFO,
     ring::INFO,
+    hits::INFO,
 ];
 
 /// Number of registered sections (slots in a `Portrait`).

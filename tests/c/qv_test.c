@@ -8,6 +8,9 @@
  *                                               exact-sized allocation (for ASan)
  *   qv_test noalloc PORTRAIT                    with -Wl,--wrap=malloc,...: zero
  *                                               allocations from qv_portrait_open on
+ *   qv_test hits PORTRAIT                       a hit at each excitation's landing plays
+ *                                               the bits of qv_player_excite; hits out of
+ *                                               reach change nothing
  * Exits 0 on success; prints the failing check otherwise. */
 #include "quaver.h"
 
@@ -517,7 +520,88 @@ static int run_batch(const char *path) {
     return 0;
 }
 
+/* Plays `frames` steps of `dt` on both players and checks their positions agree bit for
+ * bit after every step. */
+static void same_motion(qv_player *a, qv_player *b, uint32_t n, float *pa, float *pb) {
+    for (int frame = 0; frame < 30; frame++) {
+        CHECK_STATUS(qv_player_advance(a, 1.0f / 60.0f), QV_OK);
+        CHECK_STATUS(qv_player_advance(b, 1.0f / 60.0f), QV_OK);
+        CHECK_STATUS(qv_player_positions(a, 0, n, pa, 3 * (size_t)n), QV_OK);
+        CHECK_STATUS(qv_player_positions(b, 0, n, pb, 3 * (size_t)n), QV_OK);
+        CHECK(memcmp(pa, pb, sizeof(float) * 3 * n) == 0);
+    }
+}
+
+static int run_hits(const char *path) {
+    size_t size;
+    void *data = read_file(path, &size);
+    const qv_portrait *p;
+    CHECK_STATUS(qv_portrait_open(data, size, &p), QV_OK);
+    qv_portrait_info info;
+    CHECK_STATUS(qv_portrait_get_info(p, &info), QV_OK);
+    qv_player *hit, *excited;
+    void *m1 = new_player(p, &hit), *m2 = new_player(p, &excited);
+    size_t n = 3 * (size_t)info.vertex_count;
+    float *pa = malloc(sizeof(float) * n), *pb = malloc(sizeof(float) * n);
+    float q[1024], q_after[1024];
+    CHECK(pa != NULL && pb != NULL && info.reduced_dim <= 1024);
+    int played = 0;
+    for (uint32_t e = 0; e < info.excitation_count; e++) {
+        qv_landing l;
+        CHECK_STATUS(qv_portrait_landing(p, e, &l), QV_OK);
+        float lo, hi;
+        CHECK_STATUS(qv_portrait_strength_range(p, e, &lo, &hi), QV_OK);
+        const float impulse[3] = {l.direction[0] * l.momentum, l.direction[1] * l.momentum, l.direction[2] * l.momentum};
+        qv_hit out;
+        CHECK_STATUS(qv_player_hit(hit, l.center, 3, impulse, 3, &out), QV_OK);
+        if (out.excitation != e || out.mix_with != UINT32_MAX) continue; /* a strength or mix level: its family's head plays */
+        CHECK(out.strength == 1.0f || (out.strength >= lo && out.strength <= hi));
+        CHECK_STATUS(qv_player_excite(excited, e), QV_OK);
+        same_motion(hit, excited, info.vertex_count, pa, pb);
+        played++;
+    }
+    CHECK(played > 0);
+    /* Out of reach: far from every landing, and against every direction. */
+    CHECK_STATUS(qv_player_reduced_state(hit, q, info.reduced_dim), QV_OK);
+    qv_player_state before, after;
+    CHECK_STATUS(qv_player_get_state(hit, &before), QV_OK);
+    qv_hit untouched = {7u, 7u, 7.0f, 7.0f, 7.0f, 7.0f};
+    const float far_away[3] = {1e4f, 1e4f, 1e4f}, push[3] = {1.0f, 0.0f, 0.0f};
+    CHECK_STATUS(qv_player_hit(hit, far_away, 3, push, 3, &untouched), QV_ERROR_NOT_FOUND);
+    qv_landing l0;
+    CHECK_STATUS(qv_portrait_landing(p, 0, &l0), QV_OK);
+    float against[3] = {0.0f, 0.0f, 0.0f};
+    for (uint32_t e = 0; e < info.excitation_count; e++) {
+        qv_landing l;
+        CHECK_STATUS(qv_portrait_landing(p, e, &l), QV_OK);
+        for (int k = 0; k < 3; k++) against[k] -= l.direction[k];
+    }
+    qv_status s = qv_player_hit(hit, l0.center, 3, against, 3, &untouched);
+    CHECK(s == QV_ERROR_NOT_FOUND || s == QV_OK || s == QV_ERROR_OUT_OF_RANGE);
+    if (s != QV_OK) {
+        CHECK_STATUS(qv_player_get_state(hit, &after), QV_OK);
+        CHECK(memcmp(&before, &after, sizeof before) == 0);
+        CHECK_STATUS(qv_player_reduced_state(hit, q_after, info.reduced_dim), QV_OK);
+        CHECK(memcmp(q, q_after, sizeof(float) * info.reduced_dim) == 0);
+        CHECK(untouched.excitation == 7u && untouched.strength == 7.0f);
+    }
+    const float nan3[3] = {NAN, 0.0f, 0.0f}, zero3[3] = {0.0f, 0.0f, 0.0f};
+    CHECK_STATUS(qv_player_hit(hit, nan3, 3, push, 3, &untouched), QV_ERROR_NOT_FINITE);
+    CHECK_STATUS(qv_player_hit(hit, l0.center, 3, zero3, 3, &untouched), QV_ERROR_OUT_OF_RANGE);
+    CHECK_STATUS(qv_player_hit(hit, l0.center, 2, push, 3, &untouched), QV_ERROR_BUFFER_TOO_SMALL);
+    CHECK_STATUS(qv_player_hit(hit, NULL, 3, push, 3, &untouched), QV_ERROR_NULL_POINTER);
+    CHECK_STATUS(qv_portrait_landing(p, info.excitation_count, &l0), QV_ERROR_OUT_OF_RANGE);
+    free(pa);
+    free(pb);
+    free(m1);
+    free(m2);
+    free(data);
+    printf("hits: %d excitations played as qv_player_excite\n", played);
+    return 0;
+}
+
 int main(int argc, char **argv) {
+    if (argc >= 3 && strcmp(argv[1], "hits") == 0) return run_hits(argv[2]);
     if (argc >= 4 && strcmp(argv[1], "script") == 0) return run_script(argv[2], argv[3]);
     if (argc >= 3 && strcmp(argv[1], "errors") == 0) return run_errors(argv[2]);
     if (argc >= 3 && strcmp(argv[1], "prefixes") == 0) return run_prefixes(argv[2]);
@@ -525,6 +609,6 @@ int main(int argc, char **argv) {
 #ifdef QV_WRAP_ALLOC
     if (argc >= 3 && strcmp(argv[1], "noalloc") == 0) return run_noalloc(argv[2]);
 #endif
-    fprintf(stderr, "usage: qv_test script|errors|prefixes|batch|noalloc PORTRAIT [SCRIPT]\n");
+    fprintf(stderr, "usage: qv_test script|errors|prefixes|batch|hits|noalloc PORTRAIT [SCRIPT]\n");
     return 2;
 }

@@ -10,9 +10,15 @@ namespace UnityEngine
         public string name { get; set; }
         public static void Destroy(Object o) { }
     }
+    public class Transform : Component
+    {
+        public Vector3 InverseTransformPoint(Vector3 p) { return p; }
+        public Vector3 InverseTransformDirection(Vector3 d) { return d; }
+    }
     public class Component : Object
     {
         public T GetComponent<T>() { return default(T); }
+        public Transform transform { get { return null; } }
     }
     public class Behaviour : Component { public bool enabled { get; set; } }
     public class MonoBehaviour : Behaviour { }

@@ -122,6 +122,20 @@ fn play(p: *const qv_portrait, script: &[u8]) {
                     s
                 }
                 9 => render_call(p, &info, arg),
+                7 if arg % 2 == 1 => {
+                    // A contact near an excitation's landing, at a strength from arg.
+                    let mut l = qv_landing::default();
+                    let e = (arg as u32 / 2) % info.excitation_count;
+                    if qv_portrait_landing(p, e, &mut l) == qv_status::QV_OK {
+                        let scale = (arg / 16) as f32 / 4.0;
+                        let impulse = l.direction.map(|d| d * l.momentum * scale);
+                        let point = [l.center[0] + l.radius * (arg % 3) as f32 * 0.5, l.center[1], l.center[2]];
+                        let mut out = qv_hit::default();
+                        qv_player_hit(player, point.as_ptr(), 3, impulse.as_ptr(), 3, &mut out)
+                    } else {
+                        qv_status::QV_ERROR_MISSING_SECTION
+                    }
+                }
                 _ => {
                     let mut b = qv_bounds::default();
                     let s = qv_player_bounds(player, &mut b);

@@ -6,6 +6,7 @@
 mod assemble;
 mod bounds;
 mod core;
+pub mod hits;
 pub mod lookup_index;
 mod mixes;
 mod names;
@@ -28,7 +29,7 @@ pub use normal_basis::normal_basis;
 
 /// The writers of the optional sections. Every optional tag of the player's registry
 /// has exactly one (a test checks).
-pub const OPTIONAL: [Writer; 16] = [
+pub const OPTIONAL: [Writer; 17] = [
     velocities::WRITER,
     names::WRITER,
     triangles::WRITER,
@@ -45,6 +46,7 @@ pub const OPTIONAL: [Writer; 16] = [
     render::TEXCOORDS,
     render::COLORS,
     ring::WRITER,
+    hits::WRITER,
 ];
 
 /// Which palette entry an IRF belongs to.
@@ -114,6 +116,8 @@ pub struct PortraitData {
     /// The render asset's primitives, material names and rest attributes, when the
     /// scene's mesh is one.
     pub render: Option<render::RenderMesh>,
+    /// Where each excitation lands (`HITS`), one per excitation, at strength 1.
+    pub hits: Option<Vec<quaver::sections::hits::Landing>>,
 }
 
 /// What is wrong with a `PortraitData`, naming the field.

@@ -55,6 +55,21 @@ namespace Quaver
             return player != null && portrait.FindExcitation(a, out ia) == Status.Ok && portrait.FindExcitation(b, out ib) == Status.Ok && player.ExciteMix(ia, ib, weight) == Status.Ok;
         }
 
+        readonly float[] hitPoint = new float[3], hitImpulse = new float[3];
+
+        /// <summary>A contact from the game's physics, world space (a collision's contact point
+        /// and impulse, N·s): plays the excitation that lands there along that direction, at the
+        /// strength of the impulse along it, or a mix of two (qv_player_hit). False, and nothing
+        /// changes, when no excitation reaches the point that way. Allocates nothing.</summary>
+        public bool Hit(Vector3 worldPoint, Vector3 worldImpulse)
+        {
+            if (player == null) return false;
+            ToPortrait(transform.InverseTransformPoint(worldPoint), hitPoint);
+            ToPortrait(transform.InverseTransformDirection(worldImpulse), hitImpulse);
+            HitResult played;
+            return player.Hit(hitPoint, hitImpulse, out played) == Status.Ok;
+        }
+
         /// <summary>Back to rest.</summary>
         public void ResetToRest() { if (player != null) player.Reset(); }
 
@@ -154,6 +169,18 @@ namespace Quaver
             else if (up[0] > 0.5f) p = new Vector3(-y, x, z);
             else p = new Vector3(y, -x, z);
             return new Vector3(p.x, p.y, -p.z);
+        }
+
+        // Axes undone: Unity's left-handed frame back to the portrait's.
+        void ToPortrait(Vector3 u, float[] into)
+        {
+            float x = u.x, y = u.y, z = -u.z;
+            if (up[1] > 0.5f) { into[0] = x; into[1] = y; into[2] = z; }
+            else if (up[1] < -0.5f) { into[0] = x; into[1] = -y; into[2] = -z; }
+            else if (up[2] > 0.5f) { into[0] = x; into[1] = -z; into[2] = y; }
+            else if (up[2] < -0.5f) { into[0] = x; into[1] = z; into[2] = -y; }
+            else if (up[0] > 0.5f) { into[0] = y; into[1] = -x; into[2] = z; }
+            else { into[0] = -y; into[1] = x; into[2] = z; }
         }
 
         void CopyVectors(float[] xyz, Vector3[] into)

@@ -30,6 +30,27 @@ FVector UQuaverComponent::ToUnrealDirection(const float* P) const
     return FVector(YUp.X, YUp.Z, YUp.Y);
 }
 
+std::array<float, 3> UQuaverComponent::ToPortraitDirection(const FVector& U) const
+{
+    // Unreal's (x, y, z) is glTF's (x, z, y); then the turn onto +Y undone.
+    const float X = U.X, Y = U.Z, Z = U.Y;
+    if (Up[1] > 0.5f) return {X, Y, Z};
+    if (Up[1] < -0.5f) return {X, -Y, -Z};
+    if (Up[2] > 0.5f) return {X, -Z, Y};
+    if (Up[2] < -0.5f) return {X, Z, -Y};
+    if (Up[0] > 0.5f) return {Y, -X, Z};
+    return {-Y, X, Z};
+}
+
+bool UQuaverComponent::Hit(FVector WorldPoint, FVector WorldImpulse)
+{
+    if (!bReady) return false;
+    const FTransform& T = GetComponentTransform();
+    const std::array<float, 3> Point = ToPortraitDirection(T.InverseTransformPosition(WorldPoint) / UnitsPerMetre);
+    const std::array<float, 3> Impulse = ToPortraitDirection(T.InverseTransformVector(WorldImpulse) / UnitsPerMetre);
+    return static_cast<bool>(Player.hit(Point, Impulse));
+}
+
 void UQuaverComponent::BeginPlay()
 {
     Super::BeginPlay();

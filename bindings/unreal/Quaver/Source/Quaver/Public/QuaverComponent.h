@@ -47,6 +47,13 @@ public:
     UFUNCTION(BlueprintCallable, Category = "Quaver")
     bool ExciteBetween(const FString& A, const FString& B, float Weight);
 
+    /// A contact from the game's physics, world space (a hit's impact point and impulse,
+    /// kg·cm/s as Unreal's physics gives it): plays the excitation that lands there along
+    /// that direction, at the strength of the impulse along it, or a mix of two. False, and
+    /// nothing changes, when no excitation reaches the point that way.
+    UFUNCTION(BlueprintCallable, Category = "Quaver")
+    bool Hit(FVector WorldPoint, FVector WorldImpulse);
+
 protected:
     virtual void BeginPlay() override;
     virtual void TickComponent(float DeltaTime, ELevelTick TickType, FActorComponentTickFunction* ThisTickFunction) override;
@@ -55,6 +62,8 @@ protected:
 private:
     FVector ToUnreal(const float* P) const;
     FVector ToUnrealDirection(const float* P) const;
+    /// ToUnrealDirection undone: an Unreal vector back in the portrait's frame.
+    std::array<float, 3> ToPortraitDirection(const FVector& U) const;
 
     /// The portrait's up axis (+Z for portraits from before format 1.9).
     std::array<float, 3> Up{0.f, 0.f, 1.f};
