@@ -10,7 +10,13 @@
  *   while the portrait or any player of it is in use. Any number of threads may read
  *   one portrait. A player is used by one thread at a time, except that
  *   qv_player_positions may run concurrently on disjoint vertex ranges.
- * - Same portrait + same call sequence => bit-identical outputs (same build, target). */
+ * - Same portrait + same call sequence => bit-identical outputs (same build, target).
+ *
+ * Units and axes: SI (metres, seconds, kilograms; impulses in N·s). A portrait's frame is
+ * right-handed; its up is qv_portrait_up_axis (what the bake's gravity pulled against:
+ * +Y for glTF assets, +Z for portraits from before format 1.9). Engines with other
+ * conventions turn it (bindings/unity and bindings/unreal show how).
+ * Licensed MIT OR Apache-2.0 (LICENSE-MIT, LICENSE-APACHE). */
 
 #ifndef QUAVER_H
 #define QUAVER_H
@@ -52,6 +58,23 @@
  * Most players one `qv_players_positions` call reconstructs.
  */
 #define QV_MAX_BATCH 256
+
+/**
+ * The library version this header describes (`qv_version()` is the linked library's:
+ * (QV_VERSION_MAJOR << 22) | (QV_VERSION_MINOR << 12) | QV_VERSION_PATCH).
+ */
+#define QV_VERSION_MAJOR 0
+
+#define QV_VERSION_MINOR 1
+
+#define QV_VERSION_PATCH 0
+
+/**
+ * The portrait format major this library reads, and the highest minor it knows.
+ */
+#define QV_FORMAT_MAJOR 1
+
+#define QV_FORMAT_MINOR 10
 
 /**
  * `qv_portrait_attribute` kind: unit normals at rest, 3 floats a vertex.
@@ -393,6 +416,33 @@ typedef struct {
   float min[3];
   float max[3];
 } qv_bounds;
+
+/**
+ * One entry of a portrait's section table.
+ */
+typedef struct {
+  /**
+   * Four ASCII characters (docs/FORMAT.md), not NUL-terminated.
+   */
+  uint8_t tag[4];
+  /**
+   * 1 when readers that do not know it must refuse the portrait.
+   */
+  uint32_t required;
+  /**
+   * 1 when this build of the library reads it (0: unknown to it, or left out of the
+   * build by a Cargo feature; an optional section is then skipped).
+   */
+  uint32_t read;
+  /**
+   * The format minor that introduced it (0 when unknown to this library).
+   */
+  uint32_t minor;
+  /**
+   * Its size in bytes.
+   */
+  uint64_t size;
+} qv_section_info;
 
 /**
  * One vertex attribute of the render asset, in the portrait's bytes.
@@ -843,6 +893,31 @@ qv_status qv_player_transfer_coordinates(const qv_player *player, float *out, si
  * or writable.
  */
 qv_status qv_player_bounds(const qv_player *player, qv_bounds *out);
+
+/**
+ * The format version a portrait is stamped with: 1.minor.
+ *
+ * # Safety
+ * `p` is NULL or an open portrait; `major` and `minor` are NULL or writable.
+ */
+qv_status qv_portrait_format_version(const qv_portrait *p, uint32_t *major, uint32_t *minor);
+
+/**
+ * How many sections the portrait holds.
+ *
+ * # Safety
+ * `p` is NULL or an open portrait; `out` is NULL or writable.
+ */
+qv_status qv_portrait_section_count(const qv_portrait *p, uint32_t *out);
+
+/**
+ * Section `index` of the portrait, in the order of its table (see `qv_section_info`).
+ * QV_ERROR_OUT_OF_RANGE for an index ≥ `qv_portrait_section_count`.
+ *
+ * # Safety
+ * `p` is NULL or an open portrait; `out` is NULL or writable.
+ */
+qv_status qv_portrait_section(const qv_portrait *p, uint32_t index, qv_section_info *out);
 
 /**
  * Where a rest attribute of the render asset lies in the portrait's bytes: `kind` is a

@@ -59,8 +59,7 @@ pub use status::{qv_status, QvResult, Status};
 
 /// Library version: (major << 22) | (minor << 12) | patch.
 /// cbindgen:ignore
-#[allow(clippy::identity_op)] // major 0, written out
-pub const VERSION: u32 = (0 << 22) | (1 << 12);
+pub const VERSION: u32 = (ffi::QV_VERSION_MAJOR << 22) | (ffi::QV_VERSION_MINOR << 12) | ffi::QV_VERSION_PATCH;
 
 #[cfg(not(any(test, feature = "std", panic = "unwind")))]
 #[panic_handler]

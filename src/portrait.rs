@@ -107,6 +107,29 @@ fn check_header(bytes: &[u8], depth: Depth) -> QvResult<()> {
     Ok(())
 }
 
+impl Portrait<'_> {
+    /// The format version 1.minor the portrait is stamped with.
+    pub fn format_minor(&self) -> u16 {
+        u16_at(self.bytes, header::MINOR).unwrap_or(0)
+    }
+
+    /// Entries of its section table.
+    pub fn section_count(&self) -> u32 {
+        u32_at(self.bytes, header::SECTION_COUNT).unwrap_or(0)
+    }
+
+    /// Entry `index` of its section table: (tag, flags, size in bytes); `None` past the
+    /// last (the table was checked on open).
+    pub fn section_entry(&self, index: u32) -> Option<(u32, u32, u64)> {
+        if index >= self.section_count() {
+            return None;
+        }
+        let table = usize::try_from(u64_at(self.bytes, header::SECTION_TABLE_OFFSET).ok()?).ok()?;
+        let at = table.checked_add((index as usize).checked_mul(format::SECTION_ENTRY_SIZE)?)?;
+        Some((u32_at(self.bytes, at).ok()?, u32_at(self.bytes, at + 4).ok()?, u64_at(self.bytes, at + 16).ok()?))
+    }
+}
+
 /// Each registered section's bytes by registry position. Unknown optional sections are
 /// skipped; an unknown required one, or a known one this build refuses to do without,
 /// is `UNSUPPORTED_FEATURE`.

@@ -189,3 +189,28 @@ fn a_portrait_that_is_not_z_up_says_format_1_9() {
     d.up = UpAxis::PosZ;
     assert!(u16::from_le_bytes(pack::write(&d, &PackOptions::default()).unwrap()[10..12].try_into().unwrap()) < 9);
 }
+
+#[test]
+fn a_tool_lists_the_portraits_sections_and_format_version() {
+    let bytes = packed(&data(true));
+    let p = open(&bytes).unwrap();
+    let table = section_table(&bytes);
+    // SAFETY: `p` is open; every output is a local.
+    unsafe {
+        let (mut major, mut minor) = (0u32, 0u32);
+        assert_eq!(qv_portrait_format_version(p, &mut major, &mut minor), qv_status::QV_OK);
+        assert_eq!((major, minor), (1, QV_FORMAT_MINOR));
+        let mut count = 0u32;
+        assert_eq!(qv_portrait_section_count(p, &mut count), qv_status::QV_OK);
+        assert_eq!(count as usize, table.len());
+        for (i, (name, flags, _, size)) in table.iter().enumerate() {
+            let mut s = qv_section_info::default();
+            assert_eq!(qv_portrait_section(p, i as u32, &mut s), qv_status::QV_OK);
+            assert_eq!((std::str::from_utf8(&s.tag).unwrap(), s.required, s.read, s.size), (name.as_str(), *flags, 1, *size), "section {i}");
+            assert_eq!(s.minor, quaver::sections::info(u32::from_le_bytes(s.tag)).unwrap().minor as u32);
+        }
+        let mut s = qv_section_info::default();
+        assert_eq!(qv_portrait_section(p, count, &mut s), qv_status::QV_ERROR_OUT_OF_RANGE);
+        assert_eq!(s, qv_section_info::default(), "written on failure");
+    }
+}

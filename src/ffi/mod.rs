@@ -15,7 +15,9 @@ use crate::reconstruct::{reconstruct, reconstruct_many};
 use crate::sections::basis::{Basis, Blocks, BLOCK};
 use crate::status::{qv_status, QvResult, Status};
 
+mod info;
 mod render;
+pub use info::*;
 pub use render::*;
 
 /// Required alignment of the portrait bytes passed to `qv_portrait_open`.
