@@ -5,7 +5,8 @@
 //   its whole state, since player memory is relocatable).
 // - Every call that can fail returns quaver::status or quaver::result<T>: no
 //   exceptions needed, so it works with -fno-exceptions. With exceptions enabled,
-//   result<T>::value() and quaver::check() throw quaver::error; without, they abort.
+//   result<T>::value() and quaver::throw_if_error() throw quaver::error; without, they
+//   abort. (No name here is one of Unreal's macros: check, verify, ensure, checkf, TEXT.)
 // - Buffers are quaver::span (pointer + length), built from arrays, std::vector or any
 //   contiguous container with data() and size().
 #ifndef QUAVER_HPP
@@ -39,11 +40,16 @@ using bounds = qv_bounds;
 using basis_layout = qv_basis;
 using basis_description = qv_basis_layout;
 using transfer_layout = qv_transfer_layout;
+using primitive = qv_primitive;
+using attribute = qv_attribute;
+using ring = qv_ring;
+using hit_played = qv_hit;
+using landing = qv_landing;
 
 inline const char *describe(status s) noexcept { return qv_status_str(static_cast<qv_status_value>(s)); }
 
 #if QUAVER_HPP_EXCEPTIONS
-/// Thrown by check() and result<T>::value() when exceptions are enabled.
+/// Thrown by throw_if_error() and result<T>::value() when exceptions are enabled.
 class error : public std::runtime_error {
   public:
     explicit error(status s) : std::runtime_error(std::string("quaver: ") + describe(s)), status_(s) {}
@@ -55,7 +61,7 @@ class error : public std::runtime_error {
 #endif
 
 /// Throws quaver::error (or aborts without exceptions) unless `s` is QV_OK.
-inline void check(status s) {
+inline void throw_if_error(status s) {
     if (s != QV_OK) {
 #if QUAVER_HPP_EXCEPTIONS
         throw error(s);
@@ -76,8 +82,8 @@ template <class T> class result {
     status code() const noexcept { return status_; }
 
     /// The value; throws quaver::error (aborts without exceptions) on failure.
-    T &value() & { check(status_); return value_; }
-    T &&value() && { check(status_); return std::move(value_); }
+    T &value() & { throw_if_error(status_); return value_; }
+    T &&value() && { throw_if_error(status_); return std::move(value_); }
     T *operator->() noexcept { return &value_; }
     T &operator*() & noexcept { return value_; }
 
@@ -162,6 +168,49 @@ class portrait {
         status s = qv_portrait_up_axis(handle_, up.data(), up.size());
         if (s != QV_OK) return s;
         return up;
+    }
+
+    /// The render asset's sub-meshes: 1 without one (every triangle, no material).
+    std::uint32_t primitive_count() const noexcept {
+        std::uint32_t n = 1;
+        qv_portrait_primitive_count(handle_, &n);
+        return n;
+    }
+    result<primitive> primitive_at(std::uint32_t index) const noexcept {
+        primitive out{};
+        status s = qv_portrait_primitive(handle_, index, &out);
+        if (s != QV_OK) return s;
+        return out;
+    }
+    /// Material `index`'s name, UTF-8, not NUL-terminated.
+    result<span<const char>> material_name(std::uint32_t index) const noexcept {
+        const char *name = nullptr;
+        std::size_t length = 0;
+        status s = qv_portrait_material_name(handle_, index, &name, &length);
+        if (s != QV_OK) return s;
+        return span<const char>(name, length);
+    }
+    /// A rest attribute (QV_ATTRIBUTE_NORMAL, _TANGENT, _TEXCOORD with its set, _COLOR),
+    /// in place in the portrait's bytes.
+    result<attribute> attribute_of(std::uint32_t kind, std::uint32_t set = 0) const noexcept {
+        attribute out{};
+        status s = qv_portrait_attribute(handle_, kind, set, &out);
+        if (s != QV_OK) return s;
+        return out;
+    }
+    /// Each vertex's ring, for normals and tangents on the GPU.
+    result<ring> rings() const noexcept {
+        ring out{};
+        status s = qv_portrait_ring(handle_, &out);
+        if (s != QV_OK) return s;
+        return out;
+    }
+    /// Where excitation `index` lands (what player::hit matches against).
+    result<landing> landing_of(std::uint32_t index) const noexcept {
+        landing out{};
+        status s = qv_portrait_landing(handle_, index, &out);
+        if (s != QV_OK) return s;
+        return out;
     }
 
     /// Where U and the rest positions lie in the portrait's bytes, for a vertex-major
@@ -291,6 +340,12 @@ class player {
     }
 
     /// Ambient occlusion alone, one float per vertex: about the cost of positions.
+    /// Normals (3 floats a vertex) and, when `tangents` is not empty, tangents (4) that
+    /// hold at any rotation, from this frame's positions of all vertices.
+    status frames(span<const float> all_positions, span<float> normals, span<float> tangents = {}, std::uint32_t first = 0, std::uint32_t count = UINT32_MAX) const noexcept {
+        if (count == UINT32_MAX) count = first <= vertices_ ? vertices_ - first : 0;
+        return qv_player_frames(handle_, all_positions.data(), all_positions.size(), first, count, normals.data(), normals.size(), tangents.empty() ? nullptr : tangents.data(), tangents.size());
+    }
     status ambient_occlusion(span<float> out, std::uint32_t first = 0, std::uint32_t count = UINT32_MAX) const noexcept {
         if (count == UINT32_MAX) count = first <= vertices_ ? vertices_ - first : 0;
         return qv_player_ambient_occlusion(handle_, first, count, out.data(), out.size());

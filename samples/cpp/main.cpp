@@ -43,16 +43,16 @@ void update(crowd &c, std::size_t begin, std::size_t end, int frame, std::uint32
         quaver::player &p = c.players[i];
         int period = 20 + int(i % 17);
         float strength = 0.5f + float((i + std::size_t(frame / period)) % 11) / 10.0f;
-        if (frame % period == 0) quaver::check(p.excite_scaled(std::uint32_t(i + std::size_t(frame / period)) % excitations, strength));
-        quaver::check(p.advance(1.0f / 60.0f));
+        if (frame % period == 0) quaver::throw_if_error(p.excite_scaled(std::uint32_t(i + std::size_t(frame / period)) % excitations, strength));
+        quaver::throw_if_error(p.advance(1.0f / 60.0f));
         auto box = p.box();
         if (box) c.boxes[i] = *box;
-        if (!batched) quaver::check(p.positions(quaver::span<float>(c.positions.data() + i * c.stride, c.stride)));
+        if (!batched) quaver::throw_if_error(p.positions(quaver::span<float>(c.positions.data() + i * c.stride, c.stride)));
     }
     // The batch: at most QV_MAX_BATCH players a call.
     for (std::size_t i = begin; batched && i < end; i += QV_MAX_BATCH) {
         std::size_t n = std::min<std::size_t>(QV_MAX_BATCH, end - i);
-        quaver::check(quaver::player::positions_of(quaver::span<const quaver::player *const>(c.handles.data() + i, n),
+        quaver::throw_if_error(quaver::player::positions_of(quaver::span<const quaver::player *const>(c.handles.data() + i, n),
                                                    quaver::span<float>(c.positions.data() + i * c.stride, n * c.stride), c.stride));
     }
 }

@@ -126,10 +126,32 @@ int main(int argc, char **argv) {
             CHECK(x == wrapped[3 * v + k]);
         }
 
+    // The render mesh, frames and hits through the wrapper.
+    CHECK(portrait.primitive_count() == 1);
+    auto whole = portrait.primitive_at(0).value();
+    CHECK(whole.vertex_count == portrait.vertex_count() && whole.material == QV_NO_MATERIAL);
+    CHECK(portrait.primitive_at(1).code() == QV_ERROR_OUT_OF_RANGE);
+    CHECK(portrait.attribute_of(QV_ATTRIBUTE_TEXCOORD).code() == QV_ERROR_MISSING_SECTION);
+    CHECK(portrait.rings().value().vertex_count == portrait.vertex_count());
+    {
+        auto target = quaver::player::create(portrait).value();
+        auto reference = quaver::player::create(portrait).value();
+        auto l = portrait.landing_of(push).value();
+        auto played = target.hit({l.center[0], l.center[1], l.center[2]}, {l.direction[0] * l.momentum, l.direction[1] * l.momentum, l.direction[2] * l.momentum});
+        CHECK(played.ok() && played.value().excitation == push && played.value().mix_with == UINT32_MAX);
+        CHECK(reference.excite(push) == QV_OK);
+        CHECK(target.advance(0.1f) == QV_OK && reference.advance(0.1f) == QV_OK);
+        std::vector<float> pt(n), pr(n), frame_normals(n);
+        CHECK(target.positions(pt) == QV_OK && reference.positions(pr) == QV_OK);
+        CHECK(std::memcmp(pt.data(), pr.data(), sizeof(float) * n) == 0);
+        CHECK(target.frames(pt, frame_normals) == QV_OK);
+        CHECK(target.hit({1e4f, 1e4f, 1e4f}, {1.0f, 0.0f, 0.0f}).code() == QV_ERROR_NOT_FOUND);
+    }
+
 #if QUAVER_HPP_EXCEPTIONS
     bool thrown = false;
     try {
-        quaver::check(a.advance(std::nanf("")));
+        quaver::throw_if_error(a.advance(std::nanf("")));
     } catch (const quaver::error &e) {
         thrown = e.code() == QV_ERROR_NOT_FINITE;
     }

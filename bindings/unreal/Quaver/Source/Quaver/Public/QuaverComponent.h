@@ -1,15 +1,20 @@
-// A procedural mesh driven by a quaver portrait: excite it from Blueprints or C++, and
-// every tick it advances and applies positions, normals, bounds and (when baked)
-// ambient occlusion as vertex colours.
+// A procedural mesh driven by a quaver portrait: the artist's mesh rebuilt from the
+// portrait (one section per primitive, with its UVs and a material slot per material),
+// excited from Blueprints or C++ by name or by a contact (point and impulse), and every
+// tick advanced, with positions, normals and tangents that hold at large rotations,
+// bounds and (when baked) ambient occlusion as vertex colours.
 #pragma once
 
 #include "CoreMinimal.h"
+#include "Materials/MaterialInterface.h"
 #include "ProceduralMeshComponent.h"
 
 #include <array>
 #include <vector>
 
 #include "quaver.hpp"
+
+#include "QuaverPortrait.h"
 
 #include "QuaverComponent.generated.h"
 
@@ -21,12 +26,20 @@ class QUAVER_API UQuaverComponent : public UProceduralMeshComponent
 public:
     UQuaverComponent();
 
-    /// Portrait file relative to the project's Content directory (staged as a
-    /// non-asset file: Project Settings → Packaging → Additional Non-Asset Directories).
+    /// The portrait to play (import a .qvp into the Content Browser).
     UPROPERTY(EditAnywhere, BlueprintReadOnly, Category = "Quaver")
-    FString PortraitFile = TEXT("Quaver/demo.qvp");
+    TObjectPtr<UQuaverPortrait> Portrait;
 
-    /// Portrait units per Unreal unit: 100 for portraits baked in metres.
+    /// One material per material of the portrait's asset, in its order (MaterialNames);
+    /// a section without one keeps the engine's default.
+    UPROPERTY(EditAnywhere, BlueprintReadOnly, Category = "Quaver")
+    TArray<TObjectPtr<UMaterialInterface>> Materials;
+
+    /// The portrait's material names, in order (filled on play).
+    UPROPERTY(VisibleAnywhere, BlueprintReadOnly, Category = "Quaver")
+    TArray<FString> MaterialNames;
+
+    /// Unreal units per portrait metre: 100 (centimetres).
     UPROPERTY(EditAnywhere, BlueprintReadOnly, Category = "Quaver")
     float UnitsPerMetre = 100.f;
 
@@ -60,21 +73,32 @@ protected:
     virtual FBoxSphereBounds CalcBounds(const FTransform& LocalToWorld) const override;
 
 private:
+    /// One primitive of the asset: a mesh section over its vertex range.
+    struct FSection
+    {
+        uint32 FirstVertex = 0;
+        uint32 VertexCount = 0;
+        TArray<FVector> Vertices, Normals;
+        TArray<FVector2D> UV0;
+        TArray<FLinearColor> Colors;
+        TArray<FProcMeshTangent> Tangents;
+    };
+
     FVector ToUnreal(const float* P) const;
     FVector ToUnrealDirection(const float* P) const;
     /// ToUnrealDirection undone: an Unreal vector back in the portrait's frame.
     std::array<float, 3> ToPortraitDirection(const FVector& U) const;
-
-    /// The portrait's up axis (+Z for portraits from before format 1.9).
-    std::array<float, 3> Up{0.f, 0.f, 1.f};
+    /// This frame's positions, normals, tangents and AO into every section.
+    void Fill();
 
     TArray<uint8, TAlignedHeapAllocator<QV_PORTRAIT_ALIGNMENT>> Bytes;
-    quaver::portrait Portrait;
+    quaver::portrait View;
     quaver::player Player;
-    std::vector<float> Positions, Normals, Occlusion;
-    TArray<FVector> Vertices, VertexNormals;
-    // Ambient occlusion as grey vertex colours, when the portrait stores transfer.
-    TArray<FColor> VertexColors;
-    FBox Box = FBox(ForceInit);
+    std::vector<FSection> Sections;
+    std::vector<float> Positions, Normals, Tangents, Occlusion, RestColors;
+    /// The portrait's up axis (+Z for portraits from before format 1.9).
+    std::array<float, 3> Up{0.f, 0.f, 1.f};
+    bool bRing = false;
+    FBox Box;
     bool bReady = false;
 };
