@@ -64,7 +64,8 @@ fn package() -> &'static Package {
 
 /// Excitation 0 also baked at strengths 0.5 and 2 (entries 3 and 4), for the scaled hits.
 fn synthetic_bytes() -> Vec<u8> {
-    pack::write(&synthetic(&SyntheticSpec { strengths: &[0.5, 2.0], mixes: &[0.5], ..Default::default() }).0, &PackOptions::all()).unwrap()
+    // With a render asset, so the Unity component rebuilds submeshes, UVs and tangents.
+    pack::write(&synthetic(&SyntheticSpec { strengths: &[0.5, 2.0], mixes: &[0.5], render: true, ..Default::default() }).0, &PackOptions::all()).unwrap()
 }
 
 fn run(cmd: &mut Command) -> String {
@@ -212,16 +213,67 @@ fn csharp_binding_plays_bit_identically_and_allocates_nothing_per_frame() {
     let out = mono(&[sample_exe.as_os_str(), p.baked.as_os_str(), "tip".as_ref()]);
     println!("{out}");
     assert_eq!(out.lines().filter(|l| l.contains("largest displacement")).count(), 10, "{out}");
-    // The Unity component (from the archive, its binding a real copy) compiles against
-    // stand-ins for the UnityEngine members it uses.
-    let unity = p.root.join("bindings/unity/Runtime");
-    assert!(!std::fs::symlink_metadata(unity.join("Quaver.cs")).unwrap().file_type().is_symlink(), "the archive holds a link, not the binding");
+    // The Unity package (from the archive, its binding a real copy): every asset has its
+    // .meta; runtime, editor and sample compile against stand-ins for the UnityEngine and
+    // UnityEditor members they use; the component plays under mono without allocating.
+    let unity = p.root.join("bindings/unity");
+    assert!(!std::fs::symlink_metadata(unity.join("Runtime/Quaver.cs")).unwrap().file_type().is_symlink(), "the archive holds a link, not the binding");
+    unity_metas(&unity);
+    let component = p.work.join("UnityComponentTest.exe");
+    let cs = |dir: &str| -> Vec<PathBuf> {
+        let mut files: Vec<PathBuf> =
+            std::fs::read_dir(unity.join(dir)).unwrap().map(|e| e.unwrap().path()).filter(|f| f.extension().is_some_and(|x| x == "cs")).collect();
+        files.sort();
+        files
+    };
     run(Command::new("mcs")
-        .arg("-target:library")
-        .arg(format!("-out:{}", p.work.join("QuaverUnity.dll").display()))
+        .arg(format!("-out:{}", component.display()))
         .arg(format!("{ROOT}/tests/csharp/UnityEngineStub.cs"))
-        .arg(unity.join("Quaver.cs"))
-        .arg(unity.join("QuaverDeformable.cs")));
+        .arg(format!("{ROOT}/tests/csharp/UnityComponentTest.cs"))
+        .args(cs("Runtime"))
+        .args(cs("Editor"))
+        .args(cs("Samples~/Demo")));
+    let out = mono(&[component.as_os_str(), p.synthetic.as_os_str()]);
+    assert!(out.contains("0 managed bytes allocated"), "{out}");
+    // The native library the archive put in Plugins/ comes with its import settings.
+    let library = unity.join("Plugins/Linux/x86_64/libquaver.so");
+    if cfg!(all(target_os = "linux", target_arch = "x86_64")) {
+        assert!(library.is_file(), "{} is missing", library.display());
+        let meta = std::fs::read_to_string(unity.join("Plugins/Linux/x86_64/libquaver.so.meta")).unwrap();
+        assert!(meta.contains("PluginImporter:") && meta.contains("OS: Linux") && meta.contains("Standalone: Linux64"), "{meta}");
+    }
+}
+
+/// Every file and folder of a Unity package (but those in `~` folders) has a `.meta`
+/// beside it with a GUID of 32 hex digits that no other asset has.
+fn unity_metas(package: &Path) {
+    let mut guids = std::collections::BTreeMap::new();
+    let mut stack = vec![package.to_path_buf()];
+    while let Some(dir) = stack.pop() {
+        for entry in std::fs::read_dir(&dir).unwrap() {
+            let path = entry.unwrap().path();
+            let name = path.file_name().unwrap().to_str().unwrap().to_string();
+            if name.ends_with(".meta") || name.starts_with('.') {
+                continue;
+            }
+            if path.is_dir() && name.ends_with('~') {
+                continue; // Unity ignores these folders
+            }
+            let meta = PathBuf::from(format!("{}.meta", path.display()));
+            let text = std::fs::read_to_string(&meta).unwrap_or_else(|_| panic!("{} has no .meta (copy a neighbour's and give it a new GUID)", path.display()));
+            let guid = text.lines().find_map(|l| l.strip_prefix("guid: ")).unwrap_or_else(|| panic!("{}: no guid", meta.display())).to_string();
+            assert!(guid.len() == 32 && guid.chars().all(|c| c.is_ascii_hexdigit()), "{}: guid {guid}", meta.display());
+            assert!(text.starts_with("fileFormatVersion: 2"), "{}", meta.display());
+            if let Some(other) = guids.insert(guid.clone(), path.clone()) {
+                panic!("{} and {} share the GUID {guid}", other.display(), path.display());
+            }
+            if path.is_dir() {
+                assert!(text.contains("folderAsset: yes"), "{}", meta.display());
+                stack.push(path);
+            }
+        }
+    }
+    assert!(guids.len() >= 15, "only {} assets", guids.len());
 }
 
 #[test]

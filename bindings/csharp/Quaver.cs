@@ -125,6 +125,29 @@ namespace Quaver
         public float Cosine;
     }
 
+    /// <summary>One primitive (sub-mesh) of the render asset (qv_primitive): its triangles, the vertices they use, its material (uint.MaxValue: none).</summary>
+    [StructLayout(LayoutKind.Sequential)]
+    public struct Primitive
+    {
+        public uint FirstTriangle;
+        public uint TriangleCount;
+        public uint FirstVertex;
+        public uint VertexCount;
+        public uint Material;
+    }
+
+    /// <summary>A rest attribute of the render asset in the portrait's bytes (qv_attribute).</summary>
+    [StructLayout(LayoutKind.Sequential)]
+    public struct AttributeView
+    {
+        public IntPtr Data;
+        public uint Components;
+        public uint VertexCount;
+    }
+
+    /// <summary>qv_portrait_attribute kinds.</summary>
+    public enum AttributeKind : uint { Normal = 0, Tangent = 1, TexCoord = 2, Color = 3 }
+
     /// <summary>Where the radiance transfer lies in the portrait's bytes (qv_transfer_layout).</summary>
     [StructLayout(LayoutKind.Sequential)]
     public struct TransferLayout
@@ -174,6 +197,11 @@ namespace Quaver
         [DllImport(Library)] public static extern Status qv_player_excite_mix(IntPtr player, uint a, uint b, float weight);
         [DllImport(Library)] public static extern Status qv_portrait_strength_range(IntPtr portrait, uint index, out float lowest, out float highest);
         [DllImport(Library)] public static extern Status qv_portrait_up_axis(IntPtr portrait, [Out] float[] up, UIntPtr upLen);
+        [DllImport(Library)] public static extern Status qv_portrait_primitive_count(IntPtr portrait, out uint count);
+        [DllImport(Library)] public static extern Status qv_portrait_primitive(IntPtr portrait, uint index, out Primitive primitive);
+        [DllImport(Library)] public static extern Status qv_portrait_material_name(IntPtr portrait, uint index, out IntPtr name, out UIntPtr nameLen);
+        [DllImport(Library)] public static extern Status qv_portrait_attribute(IntPtr portrait, uint kind, uint set, out AttributeView view);
+        [DllImport(Library)] public static extern Status qv_player_frames(IntPtr player, [In] float[] positions, UIntPtr positionsLen, uint firstVertex, uint vertexCount, [Out] float[] normals, UIntPtr normalsLen, [Out] float[] tangents, UIntPtr tangentsLen);
         [DllImport(Library)] public static extern Status qv_player_hit(IntPtr player, [In] float[] point, UIntPtr pointLen, [In] float[] impulse, UIntPtr impulseLen, out HitResult hit);
         [DllImport(Library)] public static extern Status qv_player_advance(IntPtr player, float dt);
         [DllImport(Library)] public static extern Status qv_player_reduced_state(IntPtr player, [Out] float[] q, UIntPtr qLen);
@@ -242,6 +270,31 @@ namespace Quaver
         /// <summary>The unit vector that is up in the portrait's frame (what the bake's gravity pulled against; +Z before format 1.9).</summary>
         public Status UpAxis(float[] up) { return Native.qv_portrait_up_axis(Handle, up, (UIntPtr)up.Length); }
 
+        /// <summary>The render asset's sub-meshes: 1 without one (every triangle, no material).</summary>
+        public uint PrimitiveCount { get { uint n; return Native.qv_portrait_primitive_count(Handle, out n) == Status.Ok ? n : 1u; } }
+        public Status GetPrimitive(uint index, out Primitive primitive) { return Native.qv_portrait_primitive(Handle, index, out primitive); }
+        /// <summary>Material index's name, or null past the last (or without materials).</summary>
+        public string MaterialName(uint index)
+        {
+            IntPtr name;
+            UIntPtr length;
+            if (Native.qv_portrait_material_name(Handle, index, out name, out length) != Status.Ok) return null;
+            var bytes = new byte[(int)length];
+            Marshal.Copy(name, bytes, 0, bytes.Length);
+            return System.Text.Encoding.UTF8.GetString(bytes);
+        }
+        /// <summary>Copies a rest attribute (kind, UV set) into `into` (components × vertices floats); Status.MissingSection when the portrait has none.</summary>
+        public Status CopyAttribute(AttributeKind kind, uint set, float[] into)
+        {
+            AttributeView view;
+            Status s = Native.qv_portrait_attribute(Handle, (uint)kind, set, out view);
+            if (s != Status.Ok) return s;
+            int count = (int)(view.Components * view.VertexCount);
+            if (into.Length < count) return Status.BufferTooSmall;
+            Marshal.Copy(view.Data, into, 0, count);
+            return Status.Ok;
+        }
+
         /// <summary>The radiance transfer's layout; QV_ERROR_MISSING_SECTION when the portrait has none.</summary>
         public Status Transfer(out TransferLayout layout) { return Native.qv_portrait_transfer(Handle, out layout); }
 
@@ -303,6 +356,11 @@ namespace Quaver
         public Status ExciteMix(uint a, uint b, float weight) { return Native.qv_player_excite_mix(Handle, a, b, weight); }
         /// <summary>A game's contact: an impulse (N·s) at a point (m), both 3 floats in the portrait's frame, played as the excitation (strength or mix) that reaches the point along that direction; Status.NotFound, and the player unchanged, when none does. The arrays are the caller's, so nothing is allocated.</summary>
         public Status Hit(float[] point, float[] impulse, out HitResult hit) { return Native.qv_player_hit(Handle, point, (UIntPtr)point.Length, impulse, (UIntPtr)impulse.Length, out hit); }
+        /// <summary>Normals (3 floats a vertex) and, when tangents is not null, tangents (4) that hold at any rotation, from this frame's positions of every vertex.</summary>
+        public Status Frames(float[] positions, float[] normals, float[] tangents)
+        {
+            return Native.qv_player_frames(Handle, positions, (UIntPtr)positions.Length, 0, VertexCount, normals, (UIntPtr)normals.Length, tangents, (UIntPtr)(tangents == null ? 0 : tangents.Length));
+        }
         public Status Advance(float dt) { return Native.qv_player_advance(Handle, dt); }
         public Status Reset() { return Native.qv_player_reset(Handle); }
 

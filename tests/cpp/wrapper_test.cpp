@@ -127,11 +127,14 @@ int main(int argc, char **argv) {
         }
 
     // The render mesh, frames and hits through the wrapper.
-    CHECK(portrait.primitive_count() == 1);
-    auto whole = portrait.primitive_at(0).value();
-    CHECK(whole.vertex_count == portrait.vertex_count() && whole.material == QV_NO_MATERIAL);
-    CHECK(portrait.primitive_at(1).code() == QV_ERROR_OUT_OF_RANGE);
-    CHECK(portrait.attribute_of(QV_ATTRIBUTE_TEXCOORD).code() == QV_ERROR_MISSING_SECTION);
+    CHECK(portrait.primitive_count() == 2);
+    auto first = portrait.primitive_at(0).value(), second = portrait.primitive_at(1).value();
+    CHECK(first.first_vertex == 0 && first.vertex_count + second.vertex_count == portrait.vertex_count() && second.material == 1);
+    CHECK(portrait.primitive_at(2).code() == QV_ERROR_OUT_OF_RANGE);
+    auto skin = portrait.material_name(0).value();
+    CHECK(skin.size() == 4 && std::memcmp(skin.data(), "skin", 4) == 0);
+    CHECK(portrait.attribute_of(QV_ATTRIBUTE_TEXCOORD, 1).value().components == 2);
+    CHECK(portrait.attribute_of(QV_ATTRIBUTE_TEXCOORD, 2).code() == QV_ERROR_OUT_OF_RANGE);
     CHECK(portrait.rings().value().vertex_count == portrait.vertex_count());
     {
         auto target = quaver::player::create(portrait).value();
@@ -144,7 +147,8 @@ int main(int argc, char **argv) {
         std::vector<float> pt(n), pr(n), frame_normals(n);
         CHECK(target.positions(pt) == QV_OK && reference.positions(pr) == QV_OK);
         CHECK(std::memcmp(pt.data(), pr.data(), sizeof(float) * n) == 0);
-        CHECK(target.frames(pt, frame_normals) == QV_OK);
+        std::vector<float> frame_tangents(4 * std::size_t(portrait.vertex_count()));
+        CHECK(target.frames(pt, frame_normals, frame_tangents) == QV_OK);
         CHECK(target.hit({1e4f, 1e4f, 1e4f}, {1.0f, 0.0f, 0.0f}).code() == QV_ERROR_NOT_FOUND);
     }
 

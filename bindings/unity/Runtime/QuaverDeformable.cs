@@ -1,37 +1,50 @@
-// Drives this GameObject's Mesh from a portrait in StreamingAssets: excite it from
-// scripts (by palette name or index), and every frame it advances, writes positions,
-// normals, bounds and (when baked) ambient occlusion as vertex colours into the mesh.
-// Allocation-free per frame after Awake.
-//
-// Mirrors the tested C# code (bindings/csharp/Quaver.cs, samples/csharp); Unity itself
-// is not compiled in quaver's tests.
+// Plays a quaver portrait on this GameObject: the artist's mesh rebuilt from the
+// portrait (a submesh per primitive, so the MeshRenderer's materials go on in the order of
+// MaterialNames; UVs, vertex colours), then every frame advanced, with positions, normals
+// and tangents that hold at large rotations and bounds written into the mesh, allocating
+// nothing. Scripts excite it by palette name or index, between two excitations, or with a
+// collision's contact point and impulse (Hit). [ExecuteAlways]: the inspector previews it.
 using System.Collections.Generic;
-using System.IO;
 using UnityEngine;
 
 namespace Quaver
 {
+    [ExecuteAlways]
     [RequireComponent(typeof(MeshFilter))]
     public sealed class QuaverDeformable : MonoBehaviour
     {
-        [Tooltip("Portrait file under Assets/StreamingAssets, e.g. Quaver/plant.qvp")]
-        [SerializeField] string portraitFile = "Quaver/demo.qvp";
+        [Tooltip("The portrait: a .qvp file imported into the project.")]
+        [SerializeField] QuaverPortraitAsset portrait;
 
         [Tooltip("Seconds of simulated time per second of game time.")]
         [SerializeField] float timeScale = 1f;
 
-        Portrait portrait;
+        Portrait view;
         Player player;
+        Mesh mesh;
+        float[] positions, normals, tangents, occlusion, restColors;
+        Vector3[] vertices, vertexNormals;
+        Vector4[] vertexTangents;
+        Color[] vertexColors;
+        bool ring;
         // The portrait's up axis (what its bake's gravity pulled against).
         readonly float[] up = { 0f, 0f, 1f };
-        Mesh mesh;
-        float[] positions, normals, occlusion;
-        Vector3[] vertices, vertexNormals;
-        Color[] vertexColors;
         readonly List<string> palette = new List<string>();
+        readonly List<string> materialNames = new List<string>();
+        readonly float[] hitPoint = new float[3], hitImpulse = new float[3];
 
-        /// <summary>Excitation names in palette order (empty if the portrait stores none).</summary>
+        /// <summary>Excitation names in palette order (indices as names when the portrait stores none).</summary>
         public IReadOnlyList<string> Palette { get { return palette; } }
+
+        /// <summary>The asset's material names, in the order of the submeshes' materials.</summary>
+        public IReadOnlyList<string> MaterialNames { get { return materialNames; } }
+
+        /// <summary>The portrait played; setting it rebuilds the mesh.</summary>
+        public QuaverPortraitAsset Portrait
+        {
+            get { return portrait; }
+            set { portrait = value; Rebuild(); }
+        }
 
         /// <summary>Applies the excitation called name at strength times its designed impulse (1: as
         /// baked; between the baked strengths the responses are blended, outside their range clamped);
@@ -39,7 +52,7 @@ namespace Quaver
         public bool Excite(string name, float strength = 1f)
         {
             uint index;
-            return player != null && portrait.FindExcitation(name, out index) == Status.Ok && player.ExciteScaled(index, strength) == Status.Ok;
+            return player != null && view.FindExcitation(name, out index) == Status.Ok && player.ExciteScaled(index, strength) == Status.Ok;
         }
 
         /// <summary>Applies excitation index (0 ≤ index &lt; Palette.Count) at strength (see above).</summary>
@@ -52,10 +65,8 @@ namespace Quaver
         public bool ExciteBetween(string a, string b, float weight)
         {
             uint ia, ib;
-            return player != null && portrait.FindExcitation(a, out ia) == Status.Ok && portrait.FindExcitation(b, out ib) == Status.Ok && player.ExciteMix(ia, ib, weight) == Status.Ok;
+            return player != null && view.FindExcitation(a, out ia) == Status.Ok && view.FindExcitation(b, out ib) == Status.Ok && player.ExciteMix(ia, ib, weight) == Status.Ok;
         }
-
-        readonly float[] hitPoint = new float[3], hitImpulse = new float[3];
 
         /// <summary>A contact from the game's physics, world space (a collision's contact point
         /// and impulse, N·s): plays the excitation that lands there along that direction, at the
@@ -71,69 +82,123 @@ namespace Quaver
         }
 
         /// <summary>Back to rest.</summary>
-        public void ResetToRest() { if (player != null) player.Reset(); }
-
-        void Awake()
+        public void ResetToRest()
         {
-            // On Android and WebGL StreamingAssets is not a folder: load with
-            // UnityWebRequest there and pass the bytes to Portrait.Open the same way.
-            string path = Path.Combine(Application.streamingAssetsPath, portraitFile);
+            if (player == null) return;
+            player.Reset();
+            Apply();
+        }
+
+        /// <summary>Advances by dt seconds and writes the frame into the mesh (Update calls it
+        /// in play mode, the inspector's preview in edit mode).</summary>
+        public void Step(float dt)
+        {
+            if (player != null && player.Advance(dt) == Status.Ok) Apply();
+        }
+
+        void OnEnable() { Rebuild(); }
+
+        void OnDisable() { Release(); }
+
+        void Update()
+        {
+            if (Application.isPlaying) Step(Time.deltaTime * timeScale);
+        }
+
+        /// <summary>Rebuilds the mesh from the portrait.</summary>
+        public void Rebuild()
+        {
+            Release();
+            if (portrait == null || portrait.Bytes == null || portrait.Bytes.Length == 0) return;
             try
             {
-                portrait = Portrait.Open(File.ReadAllBytes(path));
-                player = new Player(portrait);
-                portrait.UpAxis(up);
+                view = Quaver.Portrait.Open(portrait.Bytes);
+                player = new Player(view);
             }
             catch (System.Exception e)
             {
-                Debug.LogError("quaver: " + path + ": " + e.Message, this);
-                enabled = false;
+                Debug.LogError("quaver: " + portrait.name + ": " + e.Message, this);
+                Release();
                 return;
             }
-            uint n = portrait.VertexCount;
+            view.UpAxis(up);
+            for (uint i = 0; i < view.ExcitationCount; i++) palette.Add(view.ExcitationName(i) ?? i.ToString());
+            for (uint m = 0; view.MaterialName(m) != null; m++) materialNames.Add(view.MaterialName(m));
+            uint n = view.VertexCount;
             positions = new float[3 * n];
+            normals = new float[3 * n];
             vertices = new Vector3[n];
-            for (uint i = 0; i < portrait.ExcitationCount; i++)
-            {
-                string name = portrait.ExcitationName(i);
-                palette.Add(name ?? i.ToString());
-            }
-
-            mesh = new Mesh { name = Path.GetFileNameWithoutExtension(portraitFile) };
+            vertexNormals = new Vector3[n];
+            mesh = new Mesh { name = portrait.name };
             mesh.indexFormat = n > 65535 ? UnityEngine.Rendering.IndexFormat.UInt32 : UnityEngine.Rendering.IndexFormat.UInt16;
             mesh.MarkDynamic();
             player.Positions(positions);
             CopyVectors(positions, vertices);
             mesh.vertices = vertices;
-            if (portrait.Info.TriangleCount > 0)
+            // UVs: glTF's convention (origin at the image's top left) to Unity's (bottom left).
+            var uv = new float[2 * n];
+            if (view.CopyAttribute(AttributeKind.TexCoord, 0, uv) == Status.Ok)
             {
-                var indices = new uint[3 * portrait.Info.TriangleCount];
-                portrait.Triangles(indices);
-                var triangles = new int[indices.Length];
-                for (int i = 0; i < indices.Length; i++) triangles[i] = (int)indices[i];
-                mesh.triangles = triangles;
-                normals = new float[3 * n];
-                vertexNormals = new Vector3[n];
+                var uvs = new Vector2[n];
+                for (int i = 0; i < n; i++) uvs[i] = new Vector2(uv[2 * i], 1f - uv[2 * i + 1]);
+                mesh.uv = uvs;
             }
-            // Radiance transfer, when baked ([output] transfer): ambient occlusion that
-            // moves with the body, into the vertex colours (grey = AO) for the shader.
+            var colors = new float[4 * n];
+            if (view.CopyAttribute(AttributeKind.Color, 0, colors) == Status.Ok) restColors = colors;
             TransferLayout transfer;
-            if (portrait.Transfer(out transfer) == Status.Ok)
+            if (view.Transfer(out transfer) == Status.Ok) occlusion = new float[n];
+            if (restColors != null || occlusion != null)
             {
-                occlusion = new float[n];
                 vertexColors = new Color[n];
+                for (int i = 0; i < n; i++) vertexColors[i] = restColors != null ? new Color(restColors[4 * i], restColors[4 * i + 1], restColors[4 * i + 2], restColors[4 * i + 3]) : new Color(1f, 1f, 1f, 1f);
             }
+            // One submesh per primitive, indices as the portrait stores them: the mirror into
+            // Unity's left-handed axes turns counter-clockwise into Unity's clockwise fronts.
+            var indices = new uint[3 * view.Info.TriangleCount];
+            view.Triangles(indices);
+            mesh.subMeshCount = (int)view.PrimitiveCount;
+            for (uint k = 0; k < view.PrimitiveCount; k++)
+            {
+                Primitive primitive;
+                if (view.GetPrimitive(k, out primitive) != Status.Ok) break;
+                var triangles = new int[3 * primitive.TriangleCount];
+                for (int i = 0; i < triangles.Length; i++) triangles[i] = (int)indices[3 * primitive.FirstTriangle + i];
+                mesh.SetTriangles(triangles, (int)k);
+            }
+            var restTangents = new float[4 * n];
+            if (view.CopyAttribute(AttributeKind.Tangent, 0, restTangents) == Status.Ok)
+            {
+                tangents = new float[4 * n];
+                vertexTangents = new Vector4[n];
+            }
+            // Ring frames when the portrait stores its rings, else its triangle normals.
+            ring = player.Frames(positions, normals, tangents) == Status.Ok;
             GetComponent<MeshFilter>().sharedMesh = mesh;
+            Apply();
         }
 
-        void Update()
+        void Apply()
         {
-            if (player.Advance(Time.deltaTime * timeScale) != Status.Ok) return;
             player.Positions(positions);
             CopyVectors(positions, vertices);
             // Bounds come from the player below (recalculating them would scan every vertex).
             mesh.SetVertices(vertices, 0, vertices.Length, UnityEngine.Rendering.MeshUpdateFlags.DontRecalculateBounds);
-            if (normals != null && player.Normals(positions, normals) == Status.Ok)
+            if (ring && player.Frames(positions, normals, tangents) == Status.Ok)
+            {
+                CopyVectors(normals, vertexNormals);
+                mesh.SetNormals(vertexNormals);
+                if (tangents != null)
+                {
+                    for (int i = 0; i < vertexTangents.Length; i++)
+                    {
+                        Vector3 t = Axes(tangents[4 * i], tangents[4 * i + 1], tangents[4 * i + 2]);
+                        // The mirror into Unity's axes flips the bitangent's handedness.
+                        vertexTangents[i] = new Vector4(t.x, t.y, t.z, -tangents[4 * i + 3]);
+                    }
+                    mesh.SetTangents(vertexTangents);
+                }
+            }
+            else if (player.Normals(positions, normals) == Status.Ok)
             {
                 CopyVectors(normals, vertexNormals);
                 mesh.SetNormals(vertexNormals);
@@ -141,8 +206,8 @@ namespace Quaver
             if (occlusion != null && player.AmbientOcclusion(occlusion) == Status.Ok)
             {
                 for (int i = 0; i < occlusion.Length; i++) vertexColors[i] = new Color(occlusion[i], occlusion[i], occlusion[i], 1f);
-                mesh.SetColors(vertexColors);
             }
+            if (vertexColors != null) mesh.SetColors(vertexColors);
             Bounds box;
             if (player.GetBounds(out box) == Status.Ok)
             {
@@ -154,6 +219,25 @@ namespace Quaver
             {
                 mesh.RecalculateBounds();
             }
+        }
+
+        void Release()
+        {
+            if (player != null) player.Dispose();
+            if (view != null) view.Dispose();
+            if (mesh != null)
+            {
+                if (Application.isPlaying) Destroy(mesh);
+                else DestroyImmediate(mesh);
+            }
+            player = null;
+            view = null;
+            mesh = null;
+            restColors = occlusion = tangents = null;
+            vertexColors = null;
+            vertexTangents = null;
+            palette.Clear();
+            materialNames.Clear();
         }
 
         // The portrait's right-handed frame with its own up to Unity's: turned so that up
@@ -186,13 +270,6 @@ namespace Quaver
         void CopyVectors(float[] xyz, Vector3[] into)
         {
             for (int i = 0; i < into.Length; i++) into[i] = Axes(xyz[3 * i], xyz[3 * i + 1], xyz[3 * i + 2]);
-        }
-
-        void OnDestroy()
-        {
-            if (player != null) player.Dispose();
-            if (portrait != null) portrait.Dispose();
-            if (mesh != null) Destroy(mesh);
         }
     }
 }
