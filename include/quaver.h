@@ -1048,6 +1048,17 @@ qv_status qv_player_hit(qv_player *player,
  */
 qv_status qv_portrait_landing(const qv_portrait *p, uint32_t index, qv_landing *out);
 
+/**
+ * The morph-target weight scales of `quaver export`'s glTF into `scales[0..r]`: an
+ * engine that plays the export's blend shapes sets weight i to q_i × scales[i] each
+ * frame, q from `qv_player_reduced_state` (powers of two: exact; within ±1 over the
+ * library's states).
+ *
+ * # Safety
+ * `p` is NULL or an open portrait; `scales` is NULL or writable for `scales_len` floats.
+ */
+qv_status qv_portrait_morph_weight_scales(const qv_portrait *p, float *scales, size_t scales_len);
+
 #ifdef __cplusplus
 }  // extern "C"
 #endif  // __cplusplus

@@ -36,6 +36,8 @@ pub mod hit;
 /// cbindgen:ignore
 pub mod lookup;
 /// cbindgen:ignore
+pub mod morph;
+/// cbindgen:ignore
 pub mod player;
 /// cbindgen:ignore
 pub mod portrait;

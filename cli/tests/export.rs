@@ -191,6 +191,16 @@ fn the_export_keeps_the_sources_vertex_order_uvs_and_materials() {
             assert_eq!(a.normals, s.normals, "{form} {}", s.label);
             assert_eq!(a.material, s.material, "{form} {}", s.label);
         }
+        // The weight scales in the extras are the player's, which engines read through
+        // qv_portrait_morph_weight_scales.
+        let glb = std::fs::read(&out).unwrap();
+        let json: Value = serde_json::from_slice(&gltf::Glb::from_slice(&glb).unwrap().json).unwrap();
+        let bytes = AlignedBytes::new(&std::fs::read(&b.portrait).unwrap());
+        let p = Portrait::open(&bytes).unwrap();
+        let mut scales = vec![0.0f32; p.reduced_dim()];
+        quaver::morph::weight_scales(&p, &mut scales).unwrap();
+        let extras: Vec<f32> = json["meshes"][0]["extras"]["quaver"]["weight_scale"].as_array().unwrap().iter().map(|x| x.as_f64().unwrap() as f32).collect();
+        assert_eq!(extras, scales, "{form}: weight scales");
         // The texture comes back byte for byte.
         let image = |a: &asset::Asset| match &a.gltf {
             Some(t) => t.images.first().map(|i| i.0.clone()),

@@ -392,3 +392,21 @@ pub unsafe extern "C" fn qv_portrait_landing(p: *const qv_portrait, index: u32, 
     });
     status_of(result)
 }
+
+/// The morph-target weight scales of `quaver export`'s glTF into `scales[0..r]`: an
+/// engine that plays the export's blend shapes sets weight i to q_i × scales[i] each
+/// frame, q from `qv_player_reduced_state` (powers of two: exact; within ±1 over the
+/// library's states).
+///
+/// # Safety
+/// `p` is NULL or an open portrait; `scales` is NULL or writable for `scales_len` floats.
+#[no_mangle]
+pub unsafe extern "C" fn qv_portrait_morph_weight_scales(p: *const qv_portrait, scales: *mut f32, scales_len: usize) -> qv_status {
+    // SAFETY: forwarded contract.
+    let result = unsafe { portrait(p) }.and_then(|p| {
+        let r = p.reduced_dim();
+        // SAFETY: `scales` is NULL or writable for `scales_len` floats per the contract.
+        crate::morph::weight_scales(&p, unsafe { out_slice(scales, scales_len, r) }?)
+    });
+    status_of(result)
+}

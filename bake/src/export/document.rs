@@ -87,27 +87,13 @@ impl Buffer {
     }
 }
 
-/// Per mode, the power of two s with every stored |q_i| (IRF starts and samples, rest
-/// states) at most s: weight i = q_i / s is then within [−1, 1] over the library.
+/// Per mode, the power of two s with every stored |q_i| at most s (the player's
+/// `morph::weight_scales` is 1 / s): weight i = q_i / s lies within [−1, 1] over the
+/// library, and target i's deltas are U_i · s.
 pub fn weight_scales(portrait: &Portrait<'_>) -> Vec<f32> {
-    let r = portrait.reduced_dim();
-    let mut largest = vec![0.0f32; r];
-    let mut take = |q: &[f32]| q.iter().zip(largest.iter_mut()).for_each(|(x, m)| *m = m.max(x.abs()));
-    let m = portrait.meta();
-    for k in 0..m.force_count {
-        take(portrait.force_rest(k).unwrap_or(&[]));
-    }
-    let mut q = vec![0.0f32; r];
-    for j in 0..m.irf_count {
-        take(portrait.start_states(j, 1).map_or(&[][..], |s| &s[..r]));
-        let samples = portrait.irf(j).map_or(0, |irf| irf.sample_count);
-        for s in 0..samples {
-            if portrait.sample(j, s, false, &mut q) {
-                take(&q);
-            }
-        }
-    }
-    largest.iter().map(|&x| if x > 0.0 && x.is_finite() { 2.0f32.powi(x.log2().ceil() as i32) } else { 1.0 }).collect()
+    let mut inverse = vec![1.0f32; portrait.reduced_dim()];
+    let _ = quaver::morph::weight_scales(portrait, &mut inverse);
+    inverse.iter().map(|w| 1.0 / w).collect()
 }
 
 /// The rotation (a unit quaternion x, y, z, w) that stands a portrait of `up` on glTF's
