@@ -126,8 +126,20 @@ pub const STANDARD_GRAVITY_M_S2: f64 = 9.81;
 #[serde(deny_unknown_fields, tag = "shape", rename_all = "kebab-case")]
 pub enum RegionSpec {
     All,
-    Box { min: [f64; 3], max: [f64; 3] },
-    Sphere { center: [f64; 3], radius: f64 },
+    Box {
+        min: [f64; 3],
+        max: [f64; 3],
+    },
+    Sphere {
+        center: [f64; 3],
+        radius: f64,
+    },
+    /// The simulation vertices within `radius` of any of `points` (a painted vertex
+    /// group, as the Blender add-on writes it).
+    Points {
+        points: Vec<[f64; 3]>,
+        radius: f64,
+    },
 }
 
 #[derive(Deserialize, Debug, Clone, PartialEq)]
@@ -376,11 +388,25 @@ fn v3(a: [f64; 3]) -> DVec3 {
 }
 
 impl RegionSpec {
+    /// Sizes positive, coordinates finite, a points region not empty.
+    fn check(&self) -> Result<(), String> {
+        let finite = |v: &[f64]| v.iter().all(|x| x.is_finite());
+        match self {
+            RegionSpec::All => Ok(()),
+            RegionSpec::Box { min, max } if finite(min) && finite(max) => Ok(()),
+            RegionSpec::Sphere { center, radius } if finite(center) && *radius > 0.0 && radius.is_finite() => Ok(()),
+            RegionSpec::Points { points, radius } if !points.is_empty() && points.iter().all(|p| finite(p)) && *radius > 0.0 && radius.is_finite() => Ok(()),
+            RegionSpec::Points { points, .. } if points.is_empty() => Err("a points region needs at least one point".into()),
+            _ => Err("its coordinates must be finite and its radius positive".into()),
+        }
+    }
+
     pub fn region(&self) -> Region {
         match self {
             RegionSpec::All => Region::All,
             RegionSpec::Box { min, max } => Region::Box { min: v3(*min), max: v3(*max) },
             RegionSpec::Sphere { center, radius } => Region::Sphere { center: v3(*center), radius: *radius },
+            RegionSpec::Points { points, radius } => Region::Points { points: points.iter().copied().map(v3).collect(), radius: *radius },
         }
     }
 }
@@ -673,6 +699,11 @@ impl Scene {
             if g.iter().any(|x| !x.is_finite()) {
                 return Err(format!("simulation.gravity_m_s2 = {g:?}: must be finite"));
             }
+        }
+        let regions = self.fixed.iter().enumerate().map(|(i, r)| (format!("fixed[{i}]"), r));
+        let regions = regions.chain(self.forces.iter().map(|f| (format!("forces '{}'.region", f.name), &f.region)));
+        for (name, region) in regions.chain(self.excitations.iter().map(|e| (format!("excitation '{}'.region", e.name), &e.region))) {
+            region.check().map_err(|m| format!("{name}: {m}"))?;
         }
         self.check_rest_states()?;
         self.output.check()

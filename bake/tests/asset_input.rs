@@ -219,3 +219,34 @@ fn ring_frames_hold_on_every_script_of_the_soft_asset() {
         }
     }
 }
+
+/// A points region (a painted vertex group) selects the simulation vertices near its
+/// points; a bad one is refused naming its key.
+#[test]
+fn a_points_region_holds_the_vertices_near_its_points() {
+    let dir = scratch("points");
+    textured::write(&dir);
+    let text = textured::scene("jelly.gltf").replace(
+        "[[fixed]]\nshape = \"box\"\nmin = [-1.0, -1.0, -1.0]\nmax = [1.0, 0.015, 1.0]\n",
+        "[[fixed]]\nshape = \"points\"\npoints = [[0.0, 0.0, 0.0], [0.05, 0.0, 0.0], [-0.05, 0.0, 0.0], [0.0, 0.0, 0.05], [0.0, 0.0, -0.05]]\nradius = 0.04\n",
+    );
+    assert!(text.contains("shape = \"points\""));
+    let scene = Scene::parse(&text, &dir.join("scene.toml")).unwrap();
+    let region = scene.fixed[0].region();
+    let setup = scene.build(&dir).unwrap();
+    use quaver_bake::sim::Simulator;
+    let held: Vec<_> = setup.simulator.rest_positions().iter().filter(|p| region.contains(p)).collect();
+    assert!(!held.is_empty() && held.iter().all(|p| p.y < 0.05), "{} vertices held, all near the base", held.len());
+    for bad in ["points = []", "radius = 0.0"] {
+        let broken = text.replace(
+            if bad.starts_with("points") {
+                "points = [[0.0, 0.0, 0.0], [0.05, 0.0, 0.0], [-0.05, 0.0, 0.0], [0.0, 0.0, 0.05], [0.0, 0.0, -0.05]]"
+            } else {
+                "radius = 0.04"
+            },
+            bad,
+        );
+        let e = Scene::parse(&broken, &dir.join("scene.toml")).unwrap_err().to_string();
+        assert!(e.contains("fixed[0]"), "{bad}: {e}");
+    }
+}

@@ -19,11 +19,22 @@ use super::subspace::Subspace;
 use super::{Integrator, LinearDynamics, SimError, Simulator, StepReport, Timings};
 
 /// A region of the rest shape (for fixed vertices, impulses and force fields).
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq)]
 pub enum Region {
     All,
-    Box { min: DVec3, max: DVec3 },
-    Sphere { center: DVec3, radius: f64 },
+    Box {
+        min: DVec3,
+        max: DVec3,
+    },
+    Sphere {
+        center: DVec3,
+        radius: f64,
+    },
+    /// Within `radius` of any of the points (a painted vertex group, say).
+    Points {
+        points: Vec<DVec3>,
+        radius: f64,
+    },
 }
 
 impl Region {
@@ -32,12 +43,13 @@ impl Region {
             Region::All => true,
             Region::Box { min, max } => (0..3).all(|a| p[a] >= min[a] && p[a] <= max[a]),
             Region::Sphere { center, radius } => (p - center).length() <= *radius,
+            Region::Points { points, radius } => points.iter().any(|q| (p - q).length_squared() <= radius * radius),
         }
     }
 }
 
 /// A persistent force field: an acceleration (N/kg) on the vertices of a region.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct ForceField {
     pub region: Region,
     pub acceleration_m_s2: DVec3,
