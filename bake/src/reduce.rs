@@ -4,7 +4,7 @@
 
 use faer::{Mat, Side};
 
-use crate::synthetic::SplitMix;
+use crate::rng::SplitMix;
 
 /// The reduced basis and what it captures.
 pub struct Basis {

@@ -13,9 +13,9 @@ use std::path::{Path, PathBuf};
 use glam::DVec3;
 
 use crate::pack::Entry;
+use crate::rng::SplitMix;
 use crate::scene::Scene;
 use crate::sim::{SimError, Simulator, StepReport, Timings};
-use crate::synthetic::SplitMix;
 
 /// One recorded IRF, in displacements from the rest shape (tet vertices, metres).
 #[derive(Clone, Debug, PartialEq)]

@@ -3,6 +3,8 @@
 //! few velocity-kick excitations, with continuation chains until near rest.
 
 use crate::pack::{Entry, ExcitationData, ForceData, IrfData, PortraitData};
+pub use crate::rng::SplitMix;
+pub use crate::sim::oscillators::Oscillators;
 
 /// Shape of a synthetic portrait.
 #[derive(Clone, Copy, Debug)]
@@ -45,72 +47,16 @@ impl Default for SyntheticSpec {
     }
 }
 
-/// SplitMix64: tiny, deterministic on every platform.
-pub struct SplitMix(pub u64);
-
-impl SplitMix {
-    pub fn next_u64(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
+/// The oscillators' exact dynamics as `LTRN` stores them (q is already modal: V = I).
+pub fn transport_of(oscillators: &Oscillators) -> Vec<f32> {
+    let r = oscillators.omega.len();
+    let mut out = Vec::with_capacity(r * (4 + r));
+    for (i, w) in oscillators.omega.iter().enumerate() {
+        let s = crate::transport::generator(w * w, 2.0 * oscillators.zeta * w, crate::sim::Integrator::Exact);
+        out.extend([s[(0, 0)], s[(0, 1)], s[(1, 0)], s[(1, 1)]].map(|x| x as f32));
+        out.extend((0..r).map(|a| if a == i { 1.0 } else { 0.0 }));
     }
-
-    /// Uniform in [0, 1).
-    pub fn unit(&mut self) -> f64 {
-        (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64
-    }
-
-    /// Uniform in [lo, hi).
-    pub fn range(&mut self, lo: f64, hi: f64) -> f64 {
-        lo + (hi - lo) * self.unit()
-    }
-}
-
-/// The oscillators: q̈_i = −ω_i²(q_i − c_i) − 2ζω_i q̇_i, with c the force's rest state.
-#[derive(Clone, Debug)]
-pub struct Oscillators {
-    pub omega: Vec<f64>,
-    pub zeta: f64,
-}
-
-impl Oscillators {
-    /// Exact state after `t` seconds from (q, v), relative to rest `c`.
-    pub fn evolve(&self, q: &[f64], v: &[f64], c: &[f64], t: f64) -> (Vec<f64>, Vec<f64>) {
-        let mut qo = Vec::with_capacity(q.len());
-        let mut vo = Vec::with_capacity(q.len());
-        for i in 0..q.len() {
-            let w = self.omega[i];
-            let z = self.zeta;
-            let wd = w * (1.0 - z * z).sqrt();
-            let x0 = q[i] - c[i];
-            let v0 = v[i];
-            let decay = (-z * w * t).exp();
-            let (s, co) = (wd * t).sin_cos();
-            let a = x0;
-            let b = (v0 + z * w * x0) / wd;
-            let x = decay * (a * co + b * s);
-            let xv = decay * ((-z * w) * (a * co + b * s) + (-a * wd * s + b * wd * co));
-            qo.push(x + c[i]);
-            vo.push(xv);
-        }
-        (qo, vo)
-    }
-}
-
-impl Oscillators {
-    /// Their exact dynamics as `LTRN` stores them (q is already modal: V = I).
-    pub fn transport(&self) -> Vec<f32> {
-        let r = self.omega.len();
-        let mut out = Vec::with_capacity(r * (4 + r));
-        for (i, w) in self.omega.iter().enumerate() {
-            let s = crate::transport::generator(w * w, 2.0 * self.zeta * w, crate::sim::Integrator::Exact);
-            out.extend([s[(0, 0)], s[(0, 1)], s[(1, 0)], s[(1, 1)]].map(|x| x as f32));
-            out.extend((0..r).map(|a| if a == i { 1.0 } else { 0.0 }));
-        }
-        out
-    }
+    out
 }
 
 /// The synthetic system behind a portrait, so tests can compare playback to the truth.
@@ -205,7 +151,7 @@ pub fn synthetic(spec: &SyntheticSpec) -> (PortraitData, SyntheticSystem) {
         tau_c_s: 0.1,
         lambda_per_s: 8.0,
         rest_tolerance: 1e-3,
-        forces: system.rest.iter().map(|c| ForceData { rest_q: f32s(c), transport: system.oscillators.transport() }).collect(),
+        forces: system.rest.iter().map(|c| ForceData { rest_q: f32s(c), transport: transport_of(&system.oscillators) }).collect(),
         excitations: (0..entries)
             .map(|e| ExcitationData {
                 name: match e.checked_sub(spec.excitations) {

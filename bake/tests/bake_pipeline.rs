@@ -280,10 +280,20 @@ fn eval_reports_error_against_run_time_for_each_regime() {
     // fixed16 quantisation, a few per cent at most.
     let single: Vec<f64> = evaluation.results.iter().filter(|r| r.regime == quaver_bake::eval::Regime::Single).map(|r| r.relative_error).collect();
     assert!(single.iter().all(|&e| e < 0.05), "single-hit errors {single:?}");
-    // The preview strip draws every vertex of the simulation and of the playback per panel.
+    // The preview strip: the shaded mesh of the simulation (top row) and of the playback
+    // (bottom row) at 4 moments, each covering its square with faces lit in several shades of its colour.
     let truth = quaver_bake::eval::prepare(&scene, &scene.build(Path::new(".")).unwrap(), evaluation.frame_dt_s, 1).unwrap();
     let svg = quaver_bake::eval::preview::preview_svg(&truth, &bytes, 2, 4).unwrap();
-    assert_eq!(svg.matches("<circle").count(), 4 * 2 * 24);
+    let (pixels, width) = embedded_png(&svg);
+    for (row, ramp) in [quaver_bake::raster::SIMULATION, quaver_bake::raster::PLAYBACK].into_iter().enumerate() {
+        for panel in 0..4 {
+            let square = (0..180).flat_map(|y| (0..180).map(move |x| (180 * row + y) * width + 180 * panel + x));
+            let shades: Vec<(usize, usize)> = square.filter_map(|i| quaver_bake::raster::ramp_of(pixels[i])).collect();
+            let distinct: std::collections::BTreeSet<usize> = shades.iter().map(|s| s.1).collect();
+            assert!(shades.iter().all(|s| s.0 == ramp), "row {row} panel {panel}: another colour drawn");
+            assert!(shades.len() > 180 * 180 / 20 && distinct.len() >= 3, "row {row} panel {panel}: {} pixels in {} shades", shades.len(), distinct.len());
+        }
+    }
     // The animation: one GIF frame per simulated frame, simulation and playback drawn.
     let gif = quaver_bake::eval::preview::preview_gif(&truth, &bytes, 2).unwrap();
     let mut decoder = gif::DecodeOptions::new();
@@ -291,9 +301,8 @@ fn eval_reports_error_against_run_time_for_each_regime() {
     let mut decoder = decoder.read_info(&gif[..]).unwrap();
     let mut count = 0;
     while let Some(frame) = decoder.read_next_frame().unwrap() {
-        for color in [2u8, 3] {
-            assert!(frame.buffer.contains(&color), "frame {count} lacks palette colour {color}");
-        }
+        let ramps: std::collections::BTreeSet<usize> = frame.buffer.iter().filter_map(|&i| quaver_bake::raster::ramp_of(i)).map(|s| s.0).collect();
+        assert!(ramps.contains(&quaver_bake::raster::SIMULATION) && ramps.contains(&quaver_bake::raster::PLAYBACK), "frame {count} lacks a mesh");
         count += 1;
     }
     assert_eq!(count, truth.scripts[2].frames);
@@ -427,8 +436,28 @@ fn transfer_at_rest_is_the_ray_cast_truth_and_playback_stays_close_to_it() {
     for row in &study.rows {
         assert!(row.ao_mean < 0.05, "{:?}: AO error {}", row.regime, row.ao_mean);
     }
+    // The figure: the mesh shaded by AO, darker where the floor occludes it.
+    let (pixels, _) = embedded_png(&study.svg);
+    let greys: std::collections::BTreeSet<usize> =
+        pixels.iter().filter_map(|&i| quaver_bake::raster::ramp_of(i)).filter(|s| s.0 == quaver_bake::raster::GREY).map(|s| s.1).collect();
+    assert!(greys.len() >= 8, "AO figure in {} grey levels", greys.len());
     let gif = quaver_bake::eval::transfer::transfer_gif(&scene, &truth, &triangles, &bytes, 0).unwrap();
     assert!(gif.starts_with(b"GIF89a") && gif.len() > 1000, "transfer.gif: {} bytes", gif.len());
+}
+
+/// The palette indices and width of the PNG an SVG of `raster::labelled_svg` embeds.
+fn embedded_png(svg: &str) -> (Vec<u8>, usize) {
+    use base64::Engine;
+    let start = svg.find("base64,").expect("an embedded PNG") + 7;
+    let end = start + svg[start..].find('\'').unwrap();
+    let png = base64::engine::general_purpose::STANDARD.decode(&svg[start..end]).unwrap();
+    let mut decoder = png::Decoder::new(std::io::Cursor::new(png));
+    decoder.set_transformations(png::Transformations::IDENTITY);
+    let mut reader = decoder.read_info().unwrap();
+    let mut pixels = vec![0; reader.output_buffer_size().unwrap()];
+    let info = reader.next_frame(&mut pixels).unwrap();
+    assert_eq!(info.color_type, png::ColorType::Indexed);
+    (pixels, info.width as usize)
 }
 
 #[test]

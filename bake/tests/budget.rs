@@ -5,8 +5,8 @@
 use std::path::Path;
 
 use quaver_bake::bake::{bake, variants, BakeOptions, Variant};
-use quaver_bake::eval::budget;
 use quaver_bake::scene::Scene;
+use quaver_bake::studies::budget;
 
 const SCENE: &str = include_str!("scenes/tiny_beam.toml");
 

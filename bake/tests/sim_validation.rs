@@ -225,7 +225,7 @@ fn small_vibrations_follow_the_linearised_modes() {
     // script, so the exact modal solution (6 modes) must stay within 10 % relative RMS of
     // the simulation.
     let (scene, single) = tap_truth();
-    let modal = quaver_bake::eval::baselines::linear_modal_baseline(&single, &scene, &scene.build(std::path::Path::new(".")).unwrap(), 6).unwrap();
+    let modal = quaver_bake::studies::baselines::linear_modal_baseline(&single, &scene, &scene.build(std::path::Path::new(".")).unwrap(), 6).unwrap();
     println!("linear modal baseline on a linear tap: {:.2}%", 100.0 * modal.mean_error);
     assert!(modal.mean_error < 0.10, "modal baseline {:.1}% off a linear simulation", 100.0 * modal.mean_error);
 }
@@ -248,14 +248,14 @@ fn the_reduced_simulation_is_the_full_one_in_a_complete_basis_and_modal_in_a_mod
             c
         })
         .collect();
-    let full = quaver_bake::eval::baselines::reduced_simulation_baseline(&single, &scene, &scene.build(here).unwrap(), &complete).unwrap();
+    let full = quaver_bake::studies::baselines::reduced_simulation_baseline(&single, &scene, &scene.build(here).unwrap(), &complete).unwrap();
     println!("reduced simulation, complete basis ({} columns): {:.3e}", complete.len(), full.mean_error);
     assert!(full.mean_error < 1e-3, "complete-basis reduced simulation is {:.2e} off the full one", full.mean_error);
     // In the 6 lowest linear modes a linear problem is the modal model (up to time
     // stepping), so it must be as close to the simulation as the modal baseline is.
     sim.solve_static().unwrap();
     let (_, modes) = sim.linear_modes(6, 40).unwrap();
-    let reduced = quaver_bake::eval::baselines::reduced_simulation_baseline(&single, &scene, &scene.build(here).unwrap(), &modes).unwrap();
+    let reduced = quaver_bake::studies::baselines::reduced_simulation_baseline(&single, &scene, &scene.build(here).unwrap(), &modes).unwrap();
     println!("reduced simulation, 6 linear modes: {:.2}%", 100.0 * reduced.mean_error);
     assert!(reduced.mean_error < 0.10, "6-mode reduced simulation {:.1}% off a linear simulation", 100.0 * reduced.mean_error);
 }

@@ -8,8 +8,8 @@ use quaver::Portrait;
 use quaver_bake::aligned::AlignedBytes;
 use quaver_bake::bake::BakeOptions;
 use quaver_bake::error::{self, Error};
-use quaver_bake::eval;
 use quaver_bake::scene::Scene;
+use quaver_bake::studies;
 use quaver_cli::view;
 
 #[derive(Parser)]
@@ -116,6 +116,15 @@ enum Command {
         #[arg(long)]
         script: Option<PathBuf>,
     },
+    /// Measure the project's figures: the demo and its evaluation, written to one file
+    /// (docs/RESULTS.md) with the machine and the date.
+    Results {
+        #[arg(long, default_value = "docs/RESULTS.md")]
+        out: PathBuf,
+        /// Where the demo is baked and evaluated.
+        #[arg(long, default_value = "quaver-results")]
+        work: PathBuf,
+    },
     /// Build the built-in demo portrait into DIR, play it back and summarise.
     Demo {
         #[arg(long, default_value = "quaver-demo")]
@@ -145,6 +154,7 @@ fn main() -> ExitCode {
             let scene = scene.or_else(|| Some(portrait.with_extension("toml")).filter(|p| p.is_file()));
             quaver_bake::export::run(&portrait, &gltf, scene.as_deref(), script.as_deref(), &mut |line| println!("{line}")).map(drop)
         }
+        Command::Results { out, work } => quaver_bake::results::run(&out, &work, &mut |line| println!("{line}")),
         Command::Demo { out } => demo(&out),
     };
     match result {
@@ -179,17 +189,17 @@ fn bake(scene_path: &Path, out: &Path, shard: Option<(usize, usize)>, quiet: boo
 fn eval(scene_path: &Path, portrait_path: &Path, out: &Path, scripts: usize, sweep: bool, stress: u64) -> Result<(), Error> {
     let scene = Scene::load(scene_path)?;
     let base = scene_path.parent().unwrap_or(Path::new("."));
-    eval::run(&scene, base, portrait_path, out, eval::Options { scripts, sweep, stress }, &mut |line| println!("{line}"))
+    studies::run(&scene, base, portrait_path, out, studies::Options { scripts, sweep, stress }, &mut |line| println!("{line}"))
 }
 
 fn budget(scene_path: &Path, out: &Path, budgets: &[usize], scripts: usize, from: Option<&Path>) -> Result<(), Error> {
     let scene = Scene::load(scene_path)?;
     let base = scene_path.parent().unwrap_or(Path::new("."));
-    let points = eval::budget::run(&scene, base, out, budgets, scripts, from, &mut |line| println!("{line}"))?;
-    let table = eval::budget::markdown(&points);
+    let points = studies::budget::run(&scene, base, out, budgets, scripts, from, &mut |line| println!("{line}"))?;
+    let table = studies::budget::markdown(&points);
     print!("{table}");
     error::write(&out.join("budget.md"), &table)?;
-    error::write(&out.join("budget.svg"), eval::budget::svg(&points))?;
+    error::write(&out.join("budget.svg"), studies::budget::svg(&points))?;
     println!("wrote {}/budget.md, budget.svg", out.display());
     Ok(())
 }

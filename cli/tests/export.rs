@@ -305,6 +305,53 @@ fn three_js_plays_the_export_as_the_player_does() {
     let shot = b.dir.join("threejs_mid_swing.png");
     std::fs::write(&shot, png).unwrap();
     println!("three.js screenshot of frame {swing}: {}", shot.display());
+    // QUAVER_EXPORT_GIF=PATH: every frame of the script drawn by three.js, as a GIF (the
+    // README's picture).
+    if let Some(path) = std::env::var_os("QUAVER_EXPORT_GIF") {
+        let (mut frames, mut previous): (Vec<gif::Frame>, Vec<u8>) = (Vec::new(), Vec::new());
+        for q in &q {
+            browser.eval(&format!("window.quaver.setQ({}), window.quaver.draw()", serde_json::to_string(q).unwrap())).unwrap();
+            let mut reader = png::Decoder::new(std::io::Cursor::new(browser.screenshot().unwrap())).read_info().unwrap();
+            let mut pixels = vec![0; reader.output_buffer_size().unwrap()];
+            let info = reader.next_frame(&mut pixels).unwrap();
+            let (w, h, channels) = (info.width as usize, info.height as usize, info.color_type.samples());
+            // Half size, the mean of each 2 × 2 block.
+            let mut rgba = Vec::with_capacity(w * h);
+            for y in 0..h / 2 {
+                for x in 0..w / 2 {
+                    for c in 0..3 {
+                        let at = |dx: usize, dy: usize| pixels[((2 * y + dy) * w + 2 * x + dx) * channels + c] as u32;
+                        rgba.push(((at(0, 0) + at(1, 0) + at(0, 1) + at(1, 1)) / 4) as u8);
+                    }
+                    rgba.push(255);
+                }
+            }
+            // Pixels that did not change stay transparent: the GIF stores what moved.
+            let mut delta = rgba.clone();
+            if previous.len() == rgba.len() {
+                for (pixel, before) in delta.chunks_exact_mut(4).zip(previous.chunks_exact(4)) {
+                    if pixel[..3] == before[..3] {
+                        pixel[3] = 0;
+                    }
+                }
+            }
+            previous = rgba;
+            let mut frame = gif::Frame::from_rgba_speed((w / 2) as u16, (h / 2) as u16, &mut delta, 10);
+            frame.delay = 3;
+            frame.dispose = gif::DisposalMethod::Keep;
+            frames.push(frame);
+        }
+        let mut out = Vec::new();
+        {
+            let mut encoder = gif::Encoder::new(&mut out, frames[0].width, frames[0].height, &[]).unwrap();
+            encoder.set_repeat(gif::Repeat::Infinite).unwrap();
+            for f in &frames {
+                encoder.write_frame(f).unwrap();
+            }
+        }
+        std::fs::write(&path, out).unwrap();
+        println!("wrote {} ({} frames)", Path::new(&path).display(), frames.len());
+    }
 }
 
 #[test]

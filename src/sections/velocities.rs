@@ -1,8 +1,8 @@
 //! `TVEL`: trajectory samples of q̇, shaped and encoded like `TRAJ` (optional). With it
 //! the player interpolates cubic Hermite; without it, linear.
 
-use crate::portrait::Portrait;
 use crate::sections::trajectory::check_samples;
+use crate::sections::Portrait;
 use crate::sections::{fourcc, SectionInfo, Unbuilt};
 use crate::status::QvResult;
 

@@ -1,8 +1,8 @@
 //! Held-out interaction scripts: which excitation fires at which frame, by regime
 //! (single hits from rest, sparse hits, dense hits), seeded apart from the bake's walks.
 
+use crate::rng::SplitMix;
 use crate::scene::Scene;
-use crate::synthetic::SplitMix;
 
 /// How hits are spaced in a script.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

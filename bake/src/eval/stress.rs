@@ -5,7 +5,7 @@ use std::time::Instant;
 use quaver::{Player, Portrait};
 
 use crate::error::{Error, Result};
-use crate::synthetic::SplitMix;
+use crate::rng::SplitMix;
 
 /// What `stress` saw.
 #[derive(Clone, Copy, Debug)]

@@ -11,9 +11,11 @@ use quaver::Portrait;
 use rayon::prelude::*;
 
 use super::playback::play;
+use super::preview::{time_bar, Look};
 use super::script::Regime;
 use super::truth::Truth;
 use crate::error::{Error, Result};
+use crate::raster::{self, Canvas, View};
 use crate::scene::Scene;
 use crate::transfer::{transfer_at, Rays};
 
@@ -151,7 +153,11 @@ pub fn transfer_study(scene: &Scene, truth: &Truth, triangles: &[[u32; 3]], port
         let change = |s: &Scored| s.truth.iter().step_by(ch).zip(rest.iter().step_by(ch)).map(|(x, y)| (x - y).abs()).sum::<f32>();
         change(a).total_cmp(&change(b))
     });
-    let svg = worst.map(|s| shaded_svg(&truth.frames[s.script][s.frame], &s.truth, &s.played, ch, s.frame as f64 * truth.frame_dt_s)).unwrap_or_default();
+    let look = Look::of(portrait_bytes)?;
+    let svg = match worst {
+        Some(s) => shaded_svg(&look, &truth.frames[s.script][s.frame], &s.truth, &s.played, ch, s.frame as f64 * truth.frame_dt_s)?,
+        None => String::new(),
+    };
     Ok(Some(TransferStudy {
         rows,
         rays: rays.count,
@@ -165,52 +171,36 @@ pub fn transfer_study(scene: &Scene, truth: &Truth, triangles: &[[u32; 3]], port
     }))
 }
 
-/// Three front views (x right, z up) of the simulated mesh, each vertex a dot: shaded by
-/// AO (black 0, white 1) ray-cast on the left, the player's AO in the middle, and their
-/// difference on the right (white 0, red 0.05 or more).
-fn shaded_svg(positions: &[DVec3], truth: &[f32], played: &[f32], ch: usize, t_s: f64) -> String {
-    let (mut lo, mut hi) = (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY));
-    positions.iter().for_each(|p| {
-        lo = lo.min(*p);
-        hi = hi.max(*p);
-    });
-    let extent = (hi.x - lo.x).max(hi.z - lo.z).max(1e-9);
-    let size = 260.0;
-    let mut svg = format!(
-        "<svg xmlns='http://www.w3.org/2000/svg' width='{}' height='{}' font-family='sans-serif' font-size='12'>\n<rect width='100%' height='100%' fill='#7fa7c9'/>\n",
-        3.0 * size + 30.0,
-        size + 40.0
-    );
-    let difference: Vec<f32> = truth.iter().zip(played).map(|(a, b)| (a - b).abs()).collect();
-    // Back to front along y, so nearer dots cover farther ones.
-    let mut order: Vec<usize> = (0..positions.len()).collect();
-    order.sort_by(|&a, &b| positions[b].y.total_cmp(&positions[a].y));
-    let panels = [(truth, "ray-cast truth (AO)"), (played, "playback (XFER)"), (&difference[..], "|difference|, red = 0.05")];
-    for (panel, (values, label)) in panels.into_iter().enumerate() {
-        let ox = 10.0 + panel as f64 * (size + 10.0);
-        for &v in &order {
-            let p = positions[v];
-            let (x, y) = (ox + 10.0 + (size - 20.0) * (p.x - lo.x) / extent, 10.0 + (size - 20.0) * (1.0 - (p.z - lo.z) / extent));
-            let fill = if panel < 2 {
-                let g = (255.0 * values[v * ch].clamp(0.0, 1.0)).round() as u8;
-                format!("rgb({g},{g},{g})")
-            } else {
-                let e = (255.0 * (1.0 - values[v * ch] / 0.05).clamp(0.0, 1.0)).round() as u8;
-                format!("rgb(255,{e},{e})")
-            };
-            svg += &format!("<circle cx='{x:.1}' cy='{y:.1}' r='3' fill='{fill}'/>");
-        }
-        svg += &format!("\n<text x='{}' y='{}' text-anchor='middle'>{label}, t = {t_s:.2} s</text>\n", ox + size / 2.0, size + 28.0);
+/// Three views of the simulated mesh, shaded by AO (black 0, white 1) over a little
+/// light: ray-cast on the left, the player's AO in the middle, and their difference on
+/// the right (white 0, red 0.05 or more).
+fn shaded_svg(look: &Look, positions: &[DVec3], truth: &[f32], played: &[f32], ch: usize, t_s: f64) -> Result<String> {
+    const SIZE: usize = 260;
+    let view = View::fit(positions, look.up, SIZE as f64);
+    let pick = |values: &[f32]| values.iter().step_by(ch).copied().collect::<Vec<f32>>();
+    let (truth, played) = (pick(truth), pick(played));
+    let difference: Vec<f32> = truth.iter().zip(&played).map(|(a, b)| (a - b).abs() / 0.05).collect();
+    let (w, h) = (3 * SIZE, SIZE + 24);
+    let mut canvas = Canvas::new(w, h);
+    let panels = [
+        (&truth, raster::GREY, 0.3, "ray-cast truth (AO)"),
+        (&played, raster::GREY, 0.3, "playback (XFER)"),
+        (&difference, raster::ERROR, 0.0, "|difference|, red = 0.05"),
+    ];
+    let mut labels = Vec::new();
+    for (k, (values, ramp, lit, label)) in panels.into_iter().enumerate() {
+        look.draw(&mut canvas, &view, k * SIZE, 0, SIZE, (positions, ramp, Some(values), lit));
+        labels.push(((k * SIZE + SIZE / 2) as f64, (SIZE + 16) as f64, format!("{label}, t = {t_s:.2} s")));
     }
-    svg + "</svg>\n"
+    let png = canvas.png(&raster::palette([127, 167, 201])).map_err(|e| Error::Mismatch(format!("transfer.svg: {e}")))?;
+    Ok(raster::labelled_svg(&png, w, h, &labels))
 }
 
-/// An animated GIF of script `script` (every other frame, in real time), front view
-/// (x right, z up) of the simulated mesh, each vertex a 3-pixel dot shaded by AO: rays
-/// cast on the simulated mesh on the left, the player's AO on the right.
+/// An animated GIF of script `script` (every other frame, in real time): the simulated
+/// mesh shaded by AO, rays cast on it on the left, the player's AO on the right.
 pub fn transfer_gif(scene: &Scene, truth: &Truth, triangles: &[[u32; 3]], portrait_bytes: &[u8], script: usize) -> Result<Vec<u8>> {
     const SIZE: usize = 220;
-    const LEVELS: usize = 32;
+    let look = Look::of(portrait_bytes)?;
     let portrait = Portrait::open(portrait_bytes).map_err(|s| Error::player("portrait", s))?;
     let n = portrait.meta().vertex_count;
     let mut played: Vec<(usize, Vec<f32>)> = Vec::new();
@@ -229,44 +219,22 @@ pub fn transfer_gif(scene: &Scene, truth: &Truth, triangles: &[[u32; 3]], portra
         .par_iter()
         .map(|(f, _)| transfer_at(&frames[*f].iter().flat_map(|v| [v.x as f32, v.y as f32, v.z as f32]).collect::<Vec<_>>(), triangles, &obstacles, rays))
         .collect();
-    let (mut lo, mut hi) = (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY));
-    frames.iter().flatten().for_each(|p| {
-        lo = lo.min(*p);
-        hi = hi.max(*p);
-    });
-    let extent = (hi.x - lo.x).max(hi.z - lo.z).max(1e-9);
-    // Palette: LEVELS greys (index = level), then the background.
-    let background = LEVELS as u8;
-    let mut palette: Vec<u8> = (0..LEVELS).flat_map(|g| [(255 * g / (LEVELS - 1)) as u8; 3]).collect();
-    palette.extend([127, 167, 201]);
-    let (w, h) = (2 * SIZE + 30, SIZE + 10);
+    let hits: Vec<usize> = truth.scripts[script].hits.iter().map(|&(f, _)| f).collect();
+    let view = View::fit(frames.iter().flatten(), look.up, SIZE as f64);
+    let (w, h) = (2 * SIZE + 10, SIZE + 20);
+    let palette = raster::palette([127, 167, 201]);
     let mut out = Vec::new();
     {
         let fail = |e: gif::EncodingError| Error::Mismatch(format!("transfer.gif: {e}"));
         let mut encoder = gif::Encoder::new(&mut out, w as u16, h as u16, &palette).map_err(fail)?;
         encoder.set_repeat(gif::Repeat::Infinite).map_err(fail)?;
         let delay = ((2.0 * truth.frame_dt_s * 100.0).round() as u16).max(2);
-        let mut order: Vec<usize> = (0..n as usize).collect();
         for ((f, ao), truth_ao) in played.iter().zip(&cast) {
-            let mut pixels = vec![background; w * h];
-            order.sort_by(|&a, &b| frames[*f][b].y.total_cmp(&frames[*f][a].y));
-            for (ox, values) in [(10usize, truth_ao), (SIZE + 20, ao)] {
-                for &v in &order {
-                    let p = frames[*f][v];
-                    let px = ox as f64 + 5.0 + (SIZE as f64 - 10.0) * (p.x - lo.x) / extent;
-                    let py = 5.0 + (SIZE as f64 - 10.0) * (1.0 - (p.z - lo.z) / extent);
-                    let level = (values[v].clamp(0.0, 1.0) * (LEVELS - 1) as f32).round() as u8;
-                    for dy in -1i64..=1 {
-                        for dx in -1i64..=1 {
-                            let (x, y) = (px.round() as i64 + dx, py.round() as i64 + dy);
-                            if (0..w as i64).contains(&x) && (0..h as i64).contains(&y) {
-                                pixels[y as usize * w + x as usize] = level;
-                            }
-                        }
-                    }
-                }
-            }
-            let mut frame = gif::Frame::from_indexed_pixels(w as u16, h as u16, pixels, None);
+            let mut canvas = Canvas::new(w, h);
+            look.draw(&mut canvas, &view, 0, 0, SIZE, (&frames[*f], raster::GREY, Some(truth_ao), 0.3));
+            look.draw(&mut canvas, &view, SIZE + 10, 0, SIZE, (&frames[*f], raster::GREY, Some(ao), 0.3));
+            time_bar(&mut canvas, *f, frames.len(), &hits);
+            let mut frame = gif::Frame::from_indexed_pixels(w as u16, h as u16, canvas.pixels, None);
             frame.delay = delay;
             encoder.write_frame(&frame).map_err(fail)?;
         }

@@ -142,7 +142,7 @@ pub fn prepare_scripts<S: Simulator>(scene: &Scene, setup: &Setup<S>, frame_dt_s
     // Frames to simulate, on the terminal (the bake's tuning, which has its own spinner,
     // shows none).
     let frames_in_all = scripts.iter().map(|s| s.frames as u64).sum::<u64>() * if with_late { 2 } else { 1 };
-    let progress = crate::bake::bar(how == Simulate::NoYardstick, frames_in_all, "truth frames");
+    let progress = crate::progress::bar(how == Simulate::NoYardstick, frames_in_all, "truth frames");
     let one = |script: &Script| -> Result<Simulated> {
         let t = Instant::now();
         let (truth, hits) = simulate(setup, &rest0, script, 0, scene, steps_per_frame, &progress)?;

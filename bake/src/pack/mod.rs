@@ -14,7 +14,7 @@ mod normal_basis;
 pub mod render;
 pub mod ring;
 mod strengths;
-mod transfer;
+pub mod transfer;
 mod transport;
 mod triangles;
 mod velocities;
@@ -110,7 +110,7 @@ pub struct PortraitData {
     /// Render triangles (vertex indices, counter-clockwise from outside); may be empty.
     pub triangles: Vec<[u32; 3]>,
     /// Radiance transfer at the render vertices, when the bake computed it.
-    pub transfer: Option<crate::transfer::TransferData>,
+    pub transfer: Option<transfer::TransferData>,
     /// Which way is up in the portrait's frame (`META`).
     pub up: quaver::sections::meta::UpAxis,
     /// The render asset's primitives, material names and rest attributes, when the
@@ -218,8 +218,8 @@ impl PortraitData {
             return fail(format!("triangles[{t}] = {:?} repeats a corner (a zero-area triangle); leave it out", self.triangles[t]));
         }
         if let Some(t) = &self.transfer {
-            let f = crate::transfer::feature_count(r, t.order);
-            let shape = matches!(t.channels, 1 | 4) && (1..=crate::transfer::MAX_RANK).contains(&t.rank) && matches!(t.order, 1 | 2);
+            let f = transfer::feature_count(r, t.order);
+            let shape = matches!(t.channels, 1 | 4) && (1..=transfer::MAX_RANK).contains(&t.rank) && matches!(t.order, 1 | 2);
             if !shape || t.q0.len() != r || t.rest.len() != v * t.channels || t.basis.len() != v * t.channels * t.rank || t.map.len() != t.rank * f {
                 return fail(format!(
                     "transfer: {} channels, rank {}, order {} do not match its arrays (q0 {}, rest {}, basis {}, map {})",

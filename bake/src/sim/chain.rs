@@ -8,8 +8,8 @@
 use glam::DVec3;
 
 use super::fem::Region;
+use super::oscillators::Oscillators;
 use super::{Integrator, LinearDynamics, SimError, Simulator, StepReport};
-use crate::synthetic::Oscillators;
 
 /// A uniform force field of the chain: an acceleration on the vertices of a region.
 #[derive(Clone, Debug, PartialEq)]

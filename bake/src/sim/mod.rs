@@ -11,6 +11,7 @@ pub mod material;
 pub mod mesh;
 pub mod meshio;
 pub mod obstacle;
+pub mod oscillators;
 pub mod sparse;
 pub mod subspace;
 pub mod svd3;

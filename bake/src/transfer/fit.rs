@@ -6,7 +6,8 @@ use faer::{Mat, Side};
 use nalgebra::{DMatrix, DVector};
 use rayon::prelude::*;
 
-use super::{TransferData, TransferReport, TransferSpec, MAX_RANK};
+use super::{TransferReport, TransferSpec};
+use crate::pack::transfer::{feature_count, TransferData, MAX_RANK};
 
 /// Monomials of d = q − q0 up to `order`: d_i, then (order 2) d_i d_j for i ≤ j, i
 /// outer. The player evaluates the same list in the same order.
@@ -21,14 +22,6 @@ pub fn features(q: &[f32], q0: &[f32], order: usize) -> Vec<f64> {
         }
     }
     phi
-}
-
-pub fn feature_count(r: usize, order: usize) -> usize {
-    if order == 2 {
-        r + r * (r + 1) / 2
-    } else {
-        r
-    }
 }
 
 /// `m` of `candidates` spread by farthest-point sampling (Euclidean in q), the first

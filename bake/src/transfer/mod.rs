@@ -12,7 +12,7 @@ use serde::Deserialize;
 
 use crate::pack::PortraitData;
 use crate::sim::obstacle::Obstacle;
-pub use fit::{feature_count, features};
+pub use fit::features;
 pub use raycast::{transfer_at, Rays};
 
 /// The scene's `[transfer]` table (docs/SCENE.md); `[output] transfer = true` turns it on.
@@ -42,26 +42,7 @@ impl Default for TransferSpec {
     }
 }
 
-/// Largest transfer rank a portrait may store (the player's stack holds its coordinates).
-pub const MAX_RANK: usize = quaver::sections::transfer::MAX_RANK as usize;
-
-/// What `XFER` stores: transfer(q) = rest + basis · c, c = map · φ(q − q0) with φ the
-/// monomials of `order` ≤ 2 (`features`).
-#[derive(Clone, Debug, PartialEq)]
-pub struct TransferData {
-    /// Values per vertex: 1 (AO) or 4 (AO, bent normal xyz).
-    pub channels: usize,
-    pub rank: usize,
-    pub order: usize,
-    /// The expansion point: force 0's rest state, where transfer is `rest` exactly.
-    pub q0: Vec<f32>,
-    /// [channel][vertex], ray-cast at q0.
-    pub rest: Vec<f32>,
-    /// [channel][mode][vertex].
-    pub basis: Vec<f32>,
-    /// [rank][feature_count(r, order)].
-    pub map: Vec<f32>,
-}
+pub use crate::pack::transfer::{feature_count, TransferData, MAX_RANK};
 
 /// How well the stored transfer matches ray casts at states it was not fitted to.
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -130,29 +111,6 @@ pub fn positions_at(data: &PortraitData, q: &[f32]) -> Vec<f32> {
         .zip(data.basis.chunks_exact(3 * r))
         .flat_map(|(p, u)| (0..3).map(move |a| p[a] + (0..r).map(|i| u[3 * i + a] * q[i]).sum::<f32>()))
         .collect()
-}
-
-/// The reduced states the player shows on `spec.played_scripts` scripts per regime
-/// (every other frame), played through `portrait_bytes` (a portrait of `data`).
-pub fn played_states(scene: &crate::scene::Scene, portrait_bytes: &[u8], spec: &TransferSpec) -> crate::error::Result<Vec<Vec<f32>>> {
-    use crate::error::Error;
-    let portrait = quaver::Portrait::open(portrait_bytes).map_err(|s| Error::player("portrait", s))?;
-    let dt = portrait.meta().sample_dt_s;
-    let seed = scene.sampling.seed ^ 0x0CC1_0000_0000_0000;
-    let mut scripts = crate::eval::scripts(scene, dt as f64, spec.played_scripts, seed);
-    if scene.has_strength_families() {
-        scripts.extend(crate::eval::strength_scripts(scene, dt as f64, spec.played_scripts, seed, crate::eval::StrengthDraw::Inside));
-    }
-    let mut states = Vec::new();
-    for script in &scripts {
-        crate::eval::play(portrait, script, dt, |f, player| {
-            if f % 2 == 0 {
-                states.push(player.reduced_state().to_vec());
-            }
-            Ok(())
-        })?;
-    }
-    Ok(states)
 }
 
 /// Ray-casts transfer at states spread over `data`'s library and `played` (states the

@@ -7,11 +7,11 @@
 use std::path::Path;
 use std::time::Instant;
 
-use super::score::score;
-use super::script::Regime;
 use crate::aligned::AlignedBytes;
 use crate::bake::{bake, variants, BakeOptions, Variant};
 use crate::error::{Error, Result};
+use crate::eval::score;
+use crate::eval::Regime;
 use crate::sample::checkpoint_dir;
 use crate::scene::Scene;
 
@@ -99,7 +99,7 @@ pub fn run(
     let bytes = AlignedBytes::new(&crate::error::read(&portrait)?);
     let frame_dt = quaver::Portrait::open(&bytes).map_err(|s| Error::player(portrait.display().to_string(), s))?.meta().sample_dt_s as f64;
     log(&format!("budget: simulating {scripts} held-out scripts per regime ..."));
-    let truth = super::truth::prepare(&big, &setup, frame_dt, scripts)?;
+    let truth = crate::eval::prepare(&big, &setup, frame_dt, scripts)?;
     let mut points = Vec::new();
     let mut sorted: Vec<usize> = budgets.iter().copied().filter(|&w| w > 0).collect();
     sorted.sort_unstable();

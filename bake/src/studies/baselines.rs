@@ -7,8 +7,8 @@ use std::time::Instant;
 use glam::DVec3;
 
 use super::sweep::SweepPoint;
-use super::truth::Truth;
 use crate::error::{Error, Result};
+use crate::eval::Truth;
 use crate::scene::{Scene, Setup};
 use crate::sim::{FemSimulator, Simulator};
 

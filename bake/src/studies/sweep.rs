@@ -5,10 +5,10 @@
 use std::path::Path;
 
 use super::baselines::{linear_modal_baseline, reduced_simulation_baseline};
-use super::score::{score, Evaluation};
-use super::truth::Truth;
 use crate::aligned::AlignedBytes;
 use crate::error::Result;
+use crate::eval::Truth;
+use crate::eval::{score, Evaluation};
 use crate::scene::Scene;
 
 /// Every variant of `bake::standard_variants` for the bake of `scene` whose checkpoints

@@ -1,0 +1,102 @@
+//! `quaver eval`, `quaver budget` and the sweep: the studies that need the pipeline as
+//! well as the evaluation. `run` evaluates one portrait with every study of
+//! `crate::eval`; `sweep` makes portraits again from a bake's checkpoints with one knob
+//! turned and scores them next to the `baselines` (other run-time models); `budget`
+//! bakes the scene at growing budgets. The pipeline (`crate::bake`) never imports this.
+
+pub mod baselines;
+pub mod budget;
+pub mod sweep;
+
+use std::path::Path;
+
+use quaver::Portrait;
+
+pub use sweep::SweepPoint;
+
+use crate::aligned::AlignedBytes;
+use crate::error::{Error, Result};
+use crate::eval::{first_dense, lookup, mixes, normals, prepare, score, script, split, strengths, stress, transfer, write_all};
+use crate::scene::Scene;
+
+/// What `run` does besides the basic evaluation.
+#[derive(Clone, Copy, Debug)]
+pub struct Options {
+    /// Scripts per regime.
+    pub scripts: usize,
+    /// Also sweep r, library size, quantisation and λ (needs the bake's checkpoints).
+    pub sweep: bool,
+    /// Random advances of the player stress (0: none).
+    pub stress: u64,
+}
+
+/// `quaver eval`: the evaluation of the portrait at `portrait_path` against `scene`,
+/// written into `out` (report.md, results.csv, error_over_time.svg, preview.svg,
+/// preview.gif, and with `sweep` sweep.md, sweep.csv, error_vs_runtime.svg). Progress
+/// and results go to `log`, a line at a time.
+pub fn run(scene: &Scene, base_dir: &Path, portrait_path: &Path, out: &Path, options: Options, log: &mut dyn FnMut(&str)) -> Result<()> {
+    let bytes = crate::error::read(portrait_path)?;
+    let bytes = AlignedBytes::new(&bytes);
+    let portrait = Portrait::open(&bytes).map_err(|s| Error::player(portrait_path.display().to_string(), s))?;
+    crate::error::create_dir_all(out)?;
+    log(&format!("simulating {} held-out scripts per regime (and each one frame late) ...", options.scripts));
+    let truth = prepare(scene, &scene.build(base_dir)?, portrait.meta().sample_dt_s as f64, options.scripts)?;
+    let mut evaluation = score(&truth, &bytes)?;
+    // How each way of shading holds up: ring frames, triangle normals, a linear basis.
+    evaluation.normals = normals::normals_study(&truth, &bytes)?;
+    log(&write_all(&evaluation, &truth, &bytes, out)?);
+    let table = split::markdown(&split::split(&truth, &bytes)?);
+    log(&format!("\nwhere the error comes from (the basis, then what the player was doing):\n{table}"));
+    crate::error::write(&out.join("split.md"), table)?;
+    if let Some(rows) = lookup::lookup_study(&truth.scripts, truth.frame_dt_s, &bytes)? {
+        let table = lookup::markdown(&rows);
+        log(&format!("\nlookup index (LKIX), same scripts, with and without it:\n{table}"));
+        crate::error::write(&out.join("lookup.md"), table)?;
+    }
+    if let Some(study) = strengths::strength_study(scene, &scene.build(base_dir)?, &bytes, options.scripts)? {
+        let table = study.markdown();
+        log(&format!("\nhits between and beyond the baked strengths (excite_scaled), simulated at their strengths:\n{table}"));
+        crate::error::write(&out.join("strengths.md"), table)?;
+        if let Some(curve) = strengths::strength_curve(scene, &scene.build(base_dir)?, &bytes, 15)? {
+            log(&format!("\none hit from rest across the range of {}:\n{}", curve.excitation, curve.markdown()));
+            crate::error::write(&out.join("strength_curve.svg"), curve.svg())?;
+        }
+    }
+    if let Some(study) = mixes::mix_study(scene, &scene.build(base_dir)?, &bytes, options.scripts)? {
+        let table = study.markdown();
+        log(&format!("\nhits between two excitations (excite_mix), simulated with the mixed impulse:\n{table}"));
+        crate::error::write(&out.join("mixes.md"), table)?;
+    }
+    let setup = scene.build(base_dir)?;
+    let triangles: Vec<[u32; 3]> = setup.triangles.iter().map(|t| t.map(|v| v as u32)).collect();
+    if let Some(study) = transfer::transfer_study(scene, &truth, &triangles, &bytes, 5)? {
+        let table = study.markdown();
+        log(&format!("\nambient occlusion and bent normals against ray-cast truth (every 5th frame):\n{table}"));
+        crate::error::write(&out.join("transfer.md"), table)?;
+        crate::error::write(&out.join("transfer.svg"), &study.svg)?;
+        if let Some(dense) = first_dense(&truth) {
+            crate::error::write(&out.join("transfer.gif"), transfer::transfer_gif(scene, &truth, &triangles, &bytes, dense)?)?;
+        }
+    }
+    if options.sweep {
+        let points = sweep::run(&truth, scene, base_dir, portrait_path, portrait.reduced_dim(), log)?;
+        log(&sweep::sweep_markdown(&points, truth.simulator_ms_per_frame));
+        sweep::write(&points, truth.simulator_ms_per_frame, out)?;
+    }
+    if options.stress > 0 {
+        let s = stress::stress(&bytes, options.stress, scene.sampling.seed)?;
+        log(&s.line());
+        if !s.all_finite {
+            return Err(Error::Mismatch("player stress produced a non-finite state".into()));
+        }
+    }
+    log(&format!(
+        "wrote {} (report.md, results.csv, split.md, error_over_time.svg, preview.svg, preview.gif{}{}{}{})",
+        out.display(),
+        if scene.has_strength_families() { ", strengths.md, strength_curve.svg" } else { "" },
+        if script::mixable_pairs(scene).is_empty() { "" } else { ", mixes.md" },
+        if portrait.transfer().is_some() { ", transfer.md, transfer.svg, transfer.gif" } else { "" },
+        if options.sweep { ", sweep.md, sweep.csv, error_vs_runtime.svg" } else { "" }
+    ));
+    Ok(())
+}
