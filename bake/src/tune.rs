@@ -108,6 +108,7 @@ impl Tuning {
 /// on enough scripts or by a decisive gain, else the rules of thumb). `options` are the
 /// scene's pack options (the renderer sections are left out of the trial packs: playback
 /// does not read them). Nothing (and `data` untouched) when `per_regime` is 0.
+#[allow(clippy::too_many_arguments)]
 pub fn tune_lookup<S: Simulator>(
     scene: &Scene,
     setup: &Setup<S>,
@@ -116,13 +117,15 @@ pub fn tune_lookup<S: Simulator>(
     per_regime: usize,
     basis: &Basis,
     mass: &[f64],
+    quiet: bool,
 ) -> Result<Tuning> {
     if per_regime == 0 {
         return Ok(Tuning::default());
     }
     let frame_dt = data.sample_dt_s as f64;
     let scripts = eval::scripts(scene, frame_dt, per_regime, scene.sampling.seed ^ 0x7E57_0000_0000_0000);
-    let truth = eval::prepare_scripts(scene, setup, frame_dt, scripts, eval::Simulate::NoYardstick)?;
+    let truth = eval::prepare_scripts(scene, setup, frame_dt, scripts, eval::Simulate::NoYardstick { quiet })?;
+    let scoring = crate::progress::bar(quiet, (TAU_SCALES.len() * LAMBDA_SCALES.len()) as u64, "tuning: candidates played");
     let trial = [quaver::sections::triangles::TAG, quaver::sections::bounds::TAG, quaver::sections::normal_basis::TAG]
         .into_iter()
         .fold(options.clone(), PackOptions::without);
@@ -138,6 +141,7 @@ pub fn tune_lookup<S: Simulator>(
             let regimes = Regime::ALL.map(|r| evaluation.regime_error(r));
             let errors: Vec<(Regime, f64)> = evaluation.results.iter().map(|r| (r.regime, r.relative_error)).collect();
             scored.push(((tau_scale, lambda_scale), d.tau_c_s, d.lambda_per_s, regimes, errors));
+            scoring.inc(1);
         }
     }
     let rule = scored.iter().position(|&(scales, ..)| scales == (1.0, 1.0)).unwrap_or(0);

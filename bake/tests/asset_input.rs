@@ -250,3 +250,20 @@ fn a_points_region_holds_the_vertices_near_its_points() {
         assert!(e.contains("fixed[0]"), "{bad}: {e}");
     }
 }
+
+#[test]
+fn an_obstacle_the_lattice_crosses_is_named_in_the_assets_terms() {
+    let dir = scratch("obstacle-clear");
+    textured::write(&dir);
+    let with_floor =
+        |y: f64| textured::scene("jelly.gltf") + &format!("\n[[obstacles]]\nshape = \"plane\"\npoint = [0.0, {y}, 0.0]\nnormal = [0.0, 1.0, 0.0]\n");
+    // 5 mm below the asset's base: the asset clears it, the lattice's cells do not.
+    let e = Scene::parse(&with_floor(-0.005), &dir.join("scene.toml")).unwrap().build(&dir).err().expect("the lattice crosses the floor").to_string();
+    assert!(e.contains("obstacles[0] (the plane through [0, -0.005, 0] facing [0, 1, 0]) clears the asset by 0.005 m"), "{e}");
+    assert!(e.contains("mesh.cell_m = 0.025") && e.contains("Move the obstacle at least"), "{e}");
+    // Through the asset: the asset itself is inside.
+    let e = Scene::parse(&with_floor(0.05), &dir.join("scene.toml")).unwrap().build(&dir).err().expect("the floor cuts the asset").to_string();
+    assert!(e.contains("cuts into the asset itself") && e.contains("by 0.050 m"), "{e}");
+    // A cell below the lattice: it builds.
+    assert!(Scene::parse(&with_floor(-0.05), &dir.join("scene.toml")).unwrap().build(&dir).is_ok());
+}

@@ -96,7 +96,7 @@ fn violations(root: &Path, layers: &[&[&str]]) -> Vec<String> {
         }
     }
     // Circles within a layer: a module that reaches itself through same-layer imports.
-    for (from, _) in &graph {
+    for from in graph.keys() {
         let mut seen = BTreeSet::new();
         let mut frontier = vec![from.clone()];
         while let Some(m) = frontier.pop() {

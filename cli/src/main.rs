@@ -30,6 +30,10 @@ enum Command {
         /// again without --shard once all shards' checkpoints are in OUT.qvp.bake/.
         #[arg(long, value_parser = parse_shard)]
         shard: Option<(usize, usize)>,
+        /// A quick playable portrait: the full bake's first walks, no tuning, a lighter
+        /// transfer; baking again without it resumes those walks.
+        #[arg(long)]
+        preview: bool,
         #[arg(long)]
         quiet: bool,
     },
@@ -135,7 +139,7 @@ enum Command {
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
-        Command::Bake { scene, out, shard, quiet } => bake(&scene, &out, shard, quiet),
+        Command::Bake { scene, out, shard, preview, quiet } => bake(&scene, &out, shard, preview, quiet),
         Command::Eval { scene, portrait, out, scripts, sweep, stress } => eval(&scene, &portrait, &out, scripts, sweep, stress),
         Command::Budget { scene, out, budgets, scripts, from } => budget(&scene, &out, &budgets, scripts, from.as_deref()),
         Command::Stability { out } => stability(&out),
@@ -175,8 +179,17 @@ fn parse_shard(text: &str) -> Result<(usize, usize), String> {
     Ok((i, n))
 }
 
-fn bake(scene_path: &Path, out: &Path, shard: Option<(usize, usize)>, quiet: bool) -> Result<(), Error> {
-    let scene = Scene::load(scene_path)?;
+fn bake(scene_path: &Path, out: &Path, shard: Option<(usize, usize)>, preview: bool, quiet: bool) -> Result<(), Error> {
+    let mut scene = Scene::load(scene_path)?;
+    if preview {
+        let changed = scene.preview();
+        println!(
+            "preview bake of {}: {}",
+            scene_path.display(),
+            if changed.is_empty() { "the scene is already as light as a preview".to_string() } else { changed.join("; ") }
+        );
+        println!("(`quaver eval` measures what it costs; the same command without --preview bakes in full and resumes these walks)");
+    }
     let base = scene_path.parent().unwrap_or(Path::new("."));
     let report = quaver_bake::bake::bake(&scene, base, out, BakeOptions { shard, quiet })?;
     print!("{}", report.to_text());

@@ -249,14 +249,21 @@ pub fn bake_setup<S: Simulator>(scene: &Scene, setup: Setup<S>, output: &Path, o
     let t3 = Instant::now();
     let spin = spinner(options.quiet, "tabulation: every IRF projected, each force linearised");
     let mut data = tabulate(scene, &stage.setup, &basis, mass, &checkpoints, &all, rest_u, &mut report);
+    spin.finish_and_clear();
     let options_for = |encoding| scene.output.pack_options(encoding);
-    spin.set_message("tuning tau_c and lambda on held-out scripts");
-    report.tuning =
-        crate::tune::tune_lookup(scene, &stage.setup, &mut data, &options_for(scene.output.encoding()), scene.sampling.tuning_scripts, &basis, mass)?;
+    report.tuning = crate::tune::tune_lookup(
+        scene,
+        &stage.setup,
+        &mut data,
+        &options_for(scene.output.encoding()),
+        scene.sampling.tuning_scripts,
+        &basis,
+        mass,
+        options.quiet,
+    )?;
     report.tau_c_s = data.tau_c_s;
     report.lambda_per_s = data.lambda_per_s;
     if options_for(scene.output.encoding()).choice(quaver::sections::transfer::TAG) != Choice::Off {
-        spin.finish_and_clear();
         let casting = bar(options.quiet, scene.transfer.states as u64, "transfer: ray casts at states across the library");
         let trial = [triangles::TAG, bounds::TAG, normal_basis::TAG].into_iter().fold(options_for(scene.output.encoding()), PackOptions::without);
         let played = played_states(scene, &AlignedBytes::new(&pack::write(&data, &trial)?), &scene.transfer)?;
@@ -266,17 +273,18 @@ pub fn bake_setup<S: Simulator>(scene: &Scene, setup: Setup<S>, output: &Path, o
         data.transfer = Some(transfer);
         report.transfer = Some(transfer_report);
     }
+    let spin = spinner(options.quiet, "packing: trial packs in each encoding");
     for encoding in [Encoding::F32, Encoding::F16, Encoding::Fixed16] {
         // The report reads only the trajectories: skip the renderer sections (bounds
         // reconstruct every vertex of every sample) in these three trial packs.
-        spin.set_message(format!("trial pack in {encoding:?}"));
+        spin.set_message(format!("packing: trial pack in {encoding:?}"));
         let trial =
             [triangles::TAG, bounds::TAG, normal_basis::TAG, quaver::sections::transfer::TAG].into_iter().fold(options_for(encoding), PackOptions::without);
         let bytes = pack::write(&data, &trial)?;
         report.quantisation.push((encoding, quantisation_error(&data, &bytes)));
     }
     report.basis_f16 = basis_f16_error(&data);
-    spin.set_message("the portrait");
+    spin.set_message("packing: the portrait");
     let bytes = pack::write(&data, &options_for(scene.output.encoding()))?;
     spin.finish_and_clear();
     report.sections = pack::section_table(&bytes).into_iter().map(|(tag, _, _, size)| (tag, size)).collect();

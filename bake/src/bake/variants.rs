@@ -100,7 +100,7 @@ pub fn variants<S: Simulator>(scene: &Scene, setup: Setup<S>, output: &Path, var
         );
         if v.as_baked {
             let options = scene.output.pack_options(v.encoding);
-            crate::tune::tune_lookup(scene, &stage.setup, &mut data, &options, scene.sampling.tuning_scripts, basis, &stage.mass)?;
+            crate::tune::tune_lookup(scene, &stage.setup, &mut data, &options, scene.sampling.tuning_scripts, basis, &stage.mass, true)?;
         }
         data.lambda_per_s *= v.lambda_scale;
         let bytes = pack::write(&data, &scene.output.pack_options(v.encoding)).map_err(Error::from);

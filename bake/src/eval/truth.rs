@@ -5,11 +5,11 @@
 use std::time::Instant;
 
 use glam::DVec3;
-use indicatif::ProgressBar;
 use rayon::prelude::*;
 
 use super::script::{scripts, Regime, Script};
 use crate::error::{Error, Result};
+use crate::progress::Progress;
 use crate::scene::{Scene, Setup};
 use crate::sim::Simulator;
 
@@ -70,7 +70,7 @@ fn simulate<S: Simulator>(
     delay: usize,
     scene: &Scene,
     steps_per_frame: usize,
-    progress: &ProgressBar,
+    progress: &Progress,
 ) -> Result<(Vec<Vec<DVec3>>, HitStates)> {
     let mut s = setup.simulator.clone();
     s.set_state(rest, &vec![DVec3::ZERO; rest.len()]).map_err(|e| Error::simulation("script start", e))?;
@@ -119,8 +119,9 @@ pub enum Simulate {
     Timed,
     /// Every script and its late twin, on every core (a study).
     Parallel,
-    /// The scripts only, on every core: the yardstick is NaN (the bake's tuning).
-    NoYardstick,
+    /// The scripts only, on every core: the yardstick is NaN (the bake's tuning, its
+    /// progress shown unless quiet).
+    NoYardstick { quiet: bool },
 }
 
 /// `prepare` for given scripts.
@@ -138,11 +139,14 @@ pub fn prepare_scripts<S: Simulator>(scene: &Scene, setup: &Setup<S>, frame_dt_s
     };
     let delay = ((1.0 / 60.0) / frame_dt_s - 1e-9).ceil().max(1.0) as usize;
     let (mut frames, mut yardstick, mut jump_sim, mut hit_states) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
-    let with_late = how != Simulate::NoYardstick;
+    let with_late = !matches!(how, Simulate::NoYardstick { .. });
     // Frames to simulate, on the terminal (the bake's tuning, which has its own spinner,
     // shows none).
     let frames_in_all = scripts.iter().map(|s| s.frames as u64).sum::<u64>() * if with_late { 2 } else { 1 };
-    let progress = crate::progress::bar(how == Simulate::NoYardstick, frames_in_all, "truth frames");
+    let progress = match how {
+        Simulate::NoYardstick { quiet } => crate::progress::bar(quiet, frames_in_all, "tuning: held-out scripts simulated, frames"),
+        _ => crate::progress::bar(false, frames_in_all, "truth frames"),
+    };
     let one = |script: &Script| -> Result<Simulated> {
         let t = Instant::now();
         let (truth, hits) = simulate(setup, &rest0, script, 0, scene, steps_per_frame, &progress)?;
@@ -152,7 +156,7 @@ pub fn prepare_scripts<S: Simulator>(scene: &Scene, setup: &Setup<S>, frame_dt_s
     };
     let simulated: Vec<_> = match how {
         Simulate::Timed => scripts.iter().map(one).collect::<Result<_>>()?,
-        Simulate::Parallel | Simulate::NoYardstick => scripts.par_iter().map(one).collect::<Result<_>>()?,
+        Simulate::Parallel | Simulate::NoYardstick { .. } => scripts.par_iter().map(one).collect::<Result<_>>()?,
     };
     progress.finish_and_clear();
     let mut sim_s = 0.0;

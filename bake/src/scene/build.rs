@@ -144,6 +144,7 @@ impl Scene {
                 let surface = loaded.surface();
                 let file = base_dir.join(path);
                 let (mesh, embedding) = meshio::embed_surface(&surface, *cell_m).map_err(|e| Error::Setup(format!("mesh.path {}: {e}", file.display())))?;
+                self.check_obstacles_clear(&surface.positions, &mesh.positions, *cell_m)?;
                 asset = Some(loaded);
                 (mesh, Some(embedding), Some(surface.triangles))
             }
@@ -177,5 +178,39 @@ impl Scene {
         let triangles = triangles.unwrap_or_else(|| mesh.boundary_faces());
         let simulator = FemSimulator::new(mesh, config).map_err(Error::Setup)?;
         Ok(Setup { simulator, embedding, excitation_force, triangles, asset })
+    }
+
+    /// Every obstacle outside the simulation lattice, said in the asset's terms when it is
+    /// not: whether the obstacle cuts the asset itself, or only the lattice's cells that
+    /// stick out past its surface, and how far to move it.
+    fn check_obstacles_clear(&self, asset: &[DVec3], lattice: &[DVec3], cell_m: f64) -> Result<(), Error> {
+        for (i, (spec, shape)) in self.obstacles.iter().zip(self.obstacle_shapes()).enumerate() {
+            let depth = lattice.iter().map(|p| -shape.distance(p).0).fold(f64::NEG_INFINITY, f64::max);
+            if depth < 0.0 {
+                continue;
+            }
+            let (nearest, clearance) = asset.iter().enumerate().map(|(v, p)| (v, shape.distance(p).0)).min_by(|a, b| a.1.total_cmp(&b.1)).unwrap_or((0, 0.0));
+            let what = format!("obstacles[{i}] ({})", spec.describe());
+            let message = if clearance <= 0.0 {
+                let inside = asset.iter().filter(|p| shape.distance(p).0 <= 0.0).count();
+                let p = asset[nearest];
+                format!(
+                    "{what} cuts into the asset itself: {inside} of its {} vertices are inside it, the deepest (vertex {nearest} at ({:.3}, {:.3}, {:.3})) by {:.3} m. Move the obstacle off the asset by at least {:.3} m; the body must start outside every obstacle",
+                    asset.len(),
+                    p.x,
+                    p.y,
+                    p.z,
+                    -clearance,
+                    -clearance + 0.5 * cell_m
+                )
+            } else {
+                format!(
+                    "{what} clears the asset by {clearance:.3} m, but the simulation lattice (mesh.cell_m = {cell_m}) reaches {depth:.3} m into it: the lattice's cells stick out past the asset's surface by up to a cell. Move the obstacle at least {:.3} m farther from the asset, clamp that part of the asset (a [[fixed]] region), or make mesh.cell_m smaller",
+                    depth + 0.1 * cell_m
+                )
+            };
+            return Err(Error::Setup(message));
+        }
+        Ok(())
     }
 }

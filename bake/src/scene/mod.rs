@@ -13,6 +13,7 @@ pub use schema::*;
 use std::path::Path;
 
 use crate::error::Error;
+use crate::pack::Choice;
 
 impl Scene {
     /// Force index (1-based into `forces`, 0 = none) that excitation `e` switches to.
@@ -128,4 +129,35 @@ impl Scene {
         }
         Ok(())
     }
+
+    /// The preview preset (`quaver bake --preview`): the first `PREVIEW_WALKS` walks of
+    /// this bake (with the hits from rest), the rules of thumb instead of tuning, and a
+    /// lighter transfer. The runs are the full bake's own (the same checkpoints), so
+    /// baking in full afterwards simulates only the walks the preview left out. Returns
+    /// what it changed, a line each.
+    pub fn preview(&mut self) -> Vec<String> {
+        let mut changed = Vec::new();
+        let s = &mut self.sampling;
+        if s.walks > PREVIEW_WALKS {
+            changed.push(format!("walks {} -> {PREVIEW_WALKS} (the full bake's first {PREVIEW_WALKS}; it resumes them)", s.walks));
+            s.walks = PREVIEW_WALKS;
+        }
+        if s.tuning_scripts > 0 {
+            changed.push(format!("tuning_scripts {} -> 0 (the rules of thumb for tau_c and lambda)", s.tuning_scripts));
+            s.tuning_scripts = 0;
+        }
+        let t = &mut self.transfer;
+        let (states, rays) = (t.states.min(PREVIEW_TRANSFER_STATES), t.rays.min(PREVIEW_TRANSFER_RAYS));
+        if self.output.pack_options(self.output.encoding()).choice(quaver::sections::transfer::TAG) != Choice::Off && (states, rays) != (t.states, t.rays) {
+            changed.push(format!("transfer: {} -> {states} states, {} -> {rays} rays", t.states, t.rays));
+        }
+        (t.states, t.rays, t.played_scripts) = (states, rays, t.played_scripts.min(1));
+        changed
+    }
 }
+
+/// Walks a preview bake keeps.
+pub const PREVIEW_WALKS: usize = 2;
+/// Transfer states and rays a preview bake casts.
+const PREVIEW_TRANSFER_STATES: usize = 64;
+const PREVIEW_TRANSFER_RAYS: usize = 64;

@@ -143,6 +143,18 @@ pub enum ObstacleSpec {
     Box { min: [f64; 3], max: [f64; 3] },
 }
 
+impl ObstacleSpec {
+    /// The obstacle as its scene table says it, for messages.
+    pub fn describe(&self) -> String {
+        let v = |a: &[f64; 3]| format!("[{}, {}, {}]", a[0], a[1], a[2]);
+        match self {
+            ObstacleSpec::Plane { point, normal } => format!("the plane through {} facing {}", v(point), v(normal)),
+            ObstacleSpec::Sphere { center, radius } => format!("the sphere at {} of radius {radius} m", v(center)),
+            ObstacleSpec::Box { min, max } => format!("the box from {} to {}", v(min), v(max)),
+        }
+    }
+}
+
 #[derive(Deserialize, Debug, Clone, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct ForceSpec {
