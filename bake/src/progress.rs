@@ -47,7 +47,12 @@ struct Shared {
     /// 0: no count (a spinner).
     length: u64,
     started: Instant,
+    forecast: Mutex<Option<Forecast>>,
 }
+
+/// What a stage adds to its lines from the seconds it has left: the whole bake's
+/// estimate, say.
+pub type Forecast = Box<dyn Fn(f64) -> Option<String> + Send + Sync>;
 
 impl Shared {
     fn line(&self, last: bool) -> String {
@@ -62,7 +67,9 @@ impl Shared {
             return format!("{clock} {message}: {} so far", duration(elapsed));
         }
         let left = if position > 0 {
-            format!(", about {} left", duration(elapsed * (self.length - position.min(self.length)) as f64 / position as f64))
+            let left_s = elapsed * (self.length - position.min(self.length)) as f64 / position as f64;
+            let forecast = self.forecast.lock().ok().and_then(|f| f.as_ref().and_then(|f| f(left_s)));
+            format!(", about {} left{}", duration(left_s), forecast.map(|f| format!("; {f}")).unwrap_or_default())
         } else {
             String::new()
         };
@@ -71,7 +78,7 @@ impl Shared {
 }
 
 /// Seconds as people read them: 42 s, 3 min 05 s, 1 h 02 min.
-fn duration(s: f64) -> String {
+pub(crate) fn duration(s: f64) -> String {
     let s = s.max(0.0).round() as u64;
     match s {
         0..60 => format!("{s} s"),
@@ -110,14 +117,21 @@ impl Progress {
             }
             Mode::Log => {
                 process_start();
-                let shared = Arc::new(Shared { message: Mutex::new(message.to_string()), position: AtomicU64::new(0), length, started: Instant::now() });
+                let shared = Arc::new(Shared {
+                    message: Mutex::new(message.to_string()),
+                    position: AtomicU64::new(0),
+                    length,
+                    started: Instant::now(),
+                    forecast: Mutex::new(None),
+                });
                 let (stop, stopped) = channel::<()>();
                 let ticker = Arc::clone(&shared);
+                let say = |line: String| {
+                    let _ = writeln!(std::io::stderr().lock(), "{line}");
+                };
+                // The first line before the stage starts, so it says 0 done.
+                say(shared.line(false));
                 let handle = std::thread::spawn(move || {
-                    let say = |line: String| {
-                        let _ = writeln!(std::io::stderr().lock(), "{line}");
-                    };
-                    say(ticker.line(false));
                     while let Err(RecvTimeoutError::Timeout) = stopped.recv_timeout(LOG_EVERY) {
                         say(ticker.line(false));
                     }
@@ -145,6 +159,15 @@ impl Progress {
             }
         }
         self.bar.set_message(message);
+    }
+
+    /// Adds `forecast`'s words to each line that says what is left (off a terminal).
+    pub fn set_forecast(&self, forecast: Forecast) {
+        if let Some(shared) = &self.shared {
+            if let Ok(mut f) = shared.forecast.lock() {
+                *f = Some(forecast);
+            }
+        }
     }
 
     /// Ends the stage: clears the bar, or logs its last line (once).
@@ -179,10 +202,18 @@ mod tests {
 
     #[test]
     fn log_lines_say_done_total_and_what_is_left() {
-        let shared =
-            Shared { message: Mutex::new("sampling".into()), position: AtomicU64::new(25), length: 100, started: Instant::now() - Duration::from_secs(30) };
+        let shared = Shared {
+            message: Mutex::new("sampling".into()),
+            position: AtomicU64::new(25),
+            length: 100,
+            started: Instant::now() - Duration::from_secs(30),
+            forecast: Mutex::new(None),
+        };
         let line = shared.line(false);
         assert!(line.ends_with("sampling: 25/100 (25%), 30 s, about 1 min 30 s left"), "{line}");
+        *shared.forecast.lock().unwrap() = Some(Box::new(|left_s| Some(format!("whole bake about {} left", duration(2.0 * left_s)))));
+        let line = shared.line(false);
+        assert!(line.ends_with("about 1 min 30 s left; whole bake about 3 min 00 s left"), "{line}");
         assert!(shared.line(true).ends_with("sampling: done in 30 s"));
         assert_eq!(duration(3725.0), "1 h 02 min");
     }

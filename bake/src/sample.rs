@@ -9,6 +9,7 @@
 
 use std::io::{Read, Write};
 use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicU64, Ordering};
 
 use glam::DVec3;
 
@@ -69,6 +70,8 @@ pub struct Sampler<'a, S> {
     pub excitation_force: &'a [usize],
     /// Rest positions of each force (index 0 = no force).
     pub rest_states: &'a [Vec<DVec3>],
+    /// Counts every step simulated, as it is taken (the bake's forecast reads it).
+    pub steps: &'a AtomicU64,
 }
 
 fn flatten(x: &[DVec3], reference: &[DVec3]) -> Vec<f32> {
@@ -102,6 +105,7 @@ impl<S: Simulator> Sampler<'_, S> {
             for _ in 0..every {
                 effort.step(sim.step()?);
             }
+            self.steps.fetch_add(every as u64, Ordering::Relaxed);
             contact_samples += sim.in_contact() as usize;
             u.extend(flatten(sim.positions(), &rest));
             v.extend(flatten_v(sim.velocities()));

@@ -103,6 +103,19 @@ impl Tuning {
     }
 }
 
+/// The held-out scripts the tuning simulates, `per_regime` a regime at frame step
+/// `frame_dt` (the portrait's sample step).
+pub fn tuning_scripts(scene: &Scene, frame_dt: f64, per_regime: usize) -> Vec<eval::Script> {
+    eval::scripts(scene, frame_dt, per_regime, scene.sampling.seed ^ 0x7E57_0000_0000_0000)
+}
+
+/// Simulator steps the tuning's scripts take at time step `dt_s`: what the bake's
+/// forecast adds to sampling.
+pub fn tuning_steps(scene: &Scene, dt_s: f64) -> u64 {
+    let every = scene.sampling.sample_every;
+    tuning_scripts(scene, dt_s * every as f64, scene.sampling.tuning_scripts).iter().map(|s| (s.frames * every) as u64).sum()
+}
+
 /// Scores every candidate on `per_regime` tuning scripts per regime and sets the chosen
 /// one into `data` (`choose`: the best of those `resolved` against the rules of thumb,
 /// on enough scripts or by a decisive gain, else the rules of thumb). `options` are the
@@ -123,7 +136,7 @@ pub fn tune_lookup<S: Simulator>(
         return Ok(Tuning::default());
     }
     let frame_dt = data.sample_dt_s as f64;
-    let scripts = eval::scripts(scene, frame_dt, per_regime, scene.sampling.seed ^ 0x7E57_0000_0000_0000);
+    let scripts = tuning_scripts(scene, frame_dt, per_regime);
     let truth = eval::prepare_scripts(scene, setup, frame_dt, scripts, eval::Simulate::NoYardstick { quiet })?;
     let scoring = crate::progress::bar(quiet, (TAU_SCALES.len() * LAMBDA_SCALES.len()) as u64, "tuning: candidates played");
     let trial = [quaver::sections::triangles::TAG, quaver::sections::bounds::TAG, quaver::sections::normal_basis::TAG]

@@ -102,6 +102,9 @@ fn replay(bytes: &[u8], events: &[Event]) -> Vec<f32> {
             Event::Excite { excitation, strength } => player.excite_scaled(excitation, strength).unwrap(),
             Event::Advance { dt_s, count } => (0..count).for_each(|_| player.advance(dt_s).unwrap()),
             Event::Reset => player.reset().unwrap(),
+            Event::Hit { point, impulse } => {
+                player.hit(point, impulse).unwrap();
+            }
         }
     }
     player.reduced_state().to_vec()
@@ -166,7 +169,7 @@ fn the_page_plays_the_portrait_through_the_real_player() {
     assert_eq!(shown.iter().map(|x| x.to_bits()).collect::<Vec<_>>(), expected.iter().map(|x| x.to_bits()).collect::<Vec<_>>());
     assert!(expected.iter().any(|&x| x != 0.0), "the hit left q at rest");
 
-    // A click on the body at rest fires the excitation whose hit region is there.
+    // A click on the body at rest plays a push there.
     browser.click_selector("#reset").unwrap();
     browser.wait_for("window.quaver.frame.at_rest", Duration::from_secs(10)).unwrap();
     let point = &meta["excitations"][0]["point"];
@@ -174,7 +177,17 @@ fn the_page_plays_the_portrait_through_the_real_player() {
     let at = browser.eval(&format!("window.quaver.screenOf({point})")).unwrap();
     browser.click(at[0].as_f64().unwrap(), at[1].as_f64().unwrap()).unwrap();
     let picked = browser.wait_for("window.quaver.frame.hits === 2 && !window.quaver.frame.at_rest", Duration::from_secs(10));
-    assert!(picked.is_ok(), "{picked:?} clicking at {at}: {}", browser.eval("JSON.stringify(window.quaver.lastPick)").unwrap());
+    assert!(
+        picked.is_ok(),
+        "{picked:?} clicking at {at}: {} {}",
+        browser.eval("JSON.stringify(window.quaver.lastPick)").unwrap(),
+        browser.eval("JSON.stringify(window.quaver.frame)").unwrap()
+    );
+    // ... as a game's contact through qv_player_hit, and the page shows the same q.
+    let page = server.reports().into_iter().find(|r| r.closed.is_none()).expect("the page's connection");
+    assert!(page.events.iter().any(|e| matches!(e, Event::Hit { .. })), "the click was not played as a contact: {:?}", page.events);
+    let expected = replay(&bytes, &page.events);
+    assert_eq!(page.q.iter().map(|x| x.to_bits()).collect::<Vec<_>>(), expected.iter().map(|x| x.to_bits()).collect::<Vec<_>>());
 
     // Bad messages close their own connection with a reason; the page plays on.
     let ws_url = format!("ws://{}/ws", server.addr);
@@ -183,6 +196,8 @@ fn the_page_plays_the_portrait_through_the_real_player() {
         (Message::text(r#"{"hit": 0, "fire": true}"#), "malformed message"),
         (Message::text(r#"{"hit": 0, "strength": -1}"#), "malformed message"),
         (Message::text(r#"{"hit": 4000000000}"#), "malformed message"),
+        (Message::text(r#"{"contact": [0, 0, 0]}"#), "malformed message"),
+        (Message::text(r#"{"contact": [0, 0, 0], "direction": [0, 0, 0]}"#), "malformed message"),
         (Message::binary(vec![0u8; 16]), "malformed message"),
         (Message::text("x".repeat(64 * 1024)), "oversized message"),
     ] {

@@ -9,6 +9,8 @@ pub use report::BakeReport;
 pub use variants::{budget_steps, standard_variants, variants, Sweep, Variant};
 
 use std::path::Path;
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::Arc;
 use std::time::Instant;
 
 use glam::DVec3;
@@ -142,6 +144,25 @@ pub fn bake(scene: &Scene, base_dir: &Path, output: &Path, options: BakeOptions)
     bake_setup(scene, setup, output, options, t0)
 }
 
+/// The whole bake's time left, from sampling's: the tuning's held-out scripts take their
+/// steps at the rate sampling's steps go so far (both run on every core); the stages
+/// that simulate nothing are named, not timed.
+fn whole_bake_forecast(scene: &Scene, dt_s: f64, transfer: bool, steps: Arc<AtomicU64>) -> crate::progress::Forecast {
+    let tuning_steps = crate::tune::tuning_steps(scene, dt_s);
+    let rest = if transfer { "reduction, tabulation and the transfer" } else { "reduction and tabulation" };
+    let started = Instant::now();
+    Box::new(move |sampling_left_s| {
+        let done = steps.load(Ordering::Relaxed);
+        (done > 0).then(|| {
+            let tuning_s = tuning_steps as f64 * started.elapsed().as_secs_f64() / done as f64;
+            format!(
+                "the whole bake about {} more ({tuning_steps} tuning steps at this rate) besides {rest}",
+                crate::progress::duration(sampling_left_s + tuning_s)
+            )
+        })
+    })
+}
+
 /// One sampling run's outcome: what it simulated (only its steps when resumed), samples
 /// in contact, its time, and whether a walk took its first hit from a run from rest.
 struct Ran {
@@ -166,7 +187,8 @@ pub fn bake_setup<S: Simulator>(scene: &Scene, setup: Setup<S>, output: &Path, o
     // Sampling, resumable walk by walk.
     let t1 = Instant::now();
     let checkpoints = Checkpoints::new(output, scene, sim);
-    let sampler = Sampler { scene, simulator: sim, excitation_force: &stage.setup.excitation_force, rest_states };
+    let steps = Arc::new(AtomicU64::new(0));
+    let sampler = Sampler { scene, simulator: sim, excitation_force: &stage.setup.excitation_force, rest_states, steps: &steps };
     let all = runs(scene, &stage.setup, scene.sampling.walks);
     let mine: Vec<Run> = all.iter().enumerate().filter(|(i, _)| options.shard.is_none_or(|(s, n)| i % n == s)).map(|(_, &run)| run).collect();
     let hits_of = |run: &Run| match run {
@@ -174,6 +196,10 @@ pub fn bake_setup<S: Simulator>(scene: &Scene, setup: Setup<S>, output: &Path, o
         Run::Walk(_) => scene.sampling.hits_per_walk as u64,
     };
     let progress = bar(options.quiet, mine.iter().map(hits_of).sum(), "sampling");
+    if options.shard.is_none() {
+        let transfer = scene.output.pack_options(scene.output.encoding()).choice(quaver::sections::transfer::TAG) != Choice::Off;
+        progress.set_forecast(whole_bake_forecast(scene, sim.dt_s(), transfer, Arc::clone(&steps)));
+    }
     // A walk's first hit lands on the body at rest under no force: where the library
     // has that hit from rest, the walk takes its IRF from that run's checkpoint.
     let opening_irf = |e: usize| checkpoints.load(Run::FromRest { excitation: e, force: 0 }).and_then(|(irfs, _)| irfs.into_iter().next());

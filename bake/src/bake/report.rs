@@ -175,8 +175,10 @@ impl BakeReport {
             let per_step = |n: usize| n as f64 / steps.max(1) as f64;
             let _ = writeln!(
                 s,
-                "solver, over those steps: {:.2} Newton iterations a step, {:.2} chord steps a step (the last factor reused near the solution); {} line-search halvings, {} factorisations regularised by a diagonal shift, {} gradient fallbacks",
+                "solver, over those steps: {:.2} Newton iterations a step, {:.2} factorisations a step, {:.2} conjugate-gradient iterations a step (preconditioned with the last factor), {:.2} chord steps a step (the last factor reused near the solution); {} line-search halvings, {} factorisations regularised by a diagonal shift, {} gradient fallbacks",
                 per_step(e.newton_iterations),
+                per_step(e.factorizations),
+                per_step(e.inner_iterations),
                 per_step(e.chord_steps),
                 e.line_search_halvings,
                 e.regularised_factorizations,
@@ -186,11 +188,12 @@ impl BakeReport {
             let part = |s: f64| format!("{s:.2} s ({:.0} %)", 100.0 * s / self.run_seconds.max(1e-9));
             let _ = writeln!(
                 s,
-                "solver time, over the runs' {:.2} s: assembly {}, factorisations {}, solves {}, line search {}, chord steps {}; the rest, {}, is recording and the runs' own work",
+                "solver time, over the runs' {:.2} s: assembly {}, factorisations {}, solves {}, conjugate gradients {}, line search {}, chord steps {}; the rest, {}, is recording and the runs' own work",
                 self.run_seconds,
                 part(t.assembly_s),
                 part(t.factorization_s),
                 part(t.solve_s),
+                part(t.inner_s),
                 part(t.line_search_s),
                 part(t.chord_s),
                 part(self.run_seconds - t.total_s())

@@ -6,6 +6,7 @@
 //! with Rayleigh damping D = αM + βK(xₙ) frozen over the step. Its minimiser satisfies
 //! M(vₙ₊₁ − vₙ)/h = f − ∇Ψ − ∇B − D vₙ₊₁, with vₙ₊₁ = (x − xₙ)/h.
 
+use std::sync::Arc;
 use std::time::Instant;
 
 use glam::DVec3;
@@ -76,6 +77,10 @@ pub struct SimConfig {
     /// 1e-5 of the step's own motion); 0 picks 1e-10 of the bounding-box diagonal.
     pub tolerance_m: f64,
     pub max_newton_iterations: usize,
+    /// Newton directions solved by conjugate gradients preconditioned with the last
+    /// factorisation while that converges in a few iterations, factorising again only
+    /// when it does not (see `FemSimulator::direction`); false factorises every iteration.
+    pub reuse_factor: bool,
 }
 
 impl SimConfig {
@@ -93,6 +98,7 @@ impl SimConfig {
             forces: Vec::new(),
             tolerance_m: 0.0,
             max_newton_iterations: 100,
+            reuse_factor: true,
         }
     }
 }
@@ -119,6 +125,10 @@ pub struct FemSimulator {
     /// that found the last step converged there: the next step's stiffness damping needs
     /// exactly this matrix.
     stiffness_at: Option<(Vec<DVec3>, Vec<f64>)>,
+    /// The last factorisation of a Newton matrix and the time step it was made at: the
+    /// preconditioner of the next directions while it serves. A new state drops it, so a
+    /// run's result depends on the run alone (shards and resumed bakes stay identical).
+    last_factor: Option<(f64, Arc<Factor>)>,
     terms: TermsBuffer,
     timings: Timings,
 }
@@ -189,6 +199,7 @@ impl FemSimulator {
             v,
             last_step: None,
             stiffness_at: None,
+            last_factor: None,
             terms: TermsBuffer::default(),
             timings: Timings::default(),
         })
@@ -513,10 +524,31 @@ impl FemSimulator {
         (gradient, values, elastic)
     }
 
-    /// Newton direction −H⁻¹g, with regularisation and a gradient fallback, and the
-    /// factor of the matrix it solved with (none for the fallback).
-    fn direction(&mut self, gradient: &[f64], values: &mut [f64], report: &mut StepReport) -> (Vec<f64>, Option<Factor>) {
-        let mut rhs: Vec<f64> = gradient.iter().map(|g| -g).collect();
+    /// Newton direction −H⁻¹g and the factor that gave it (none for the gradient
+    /// fallback). With `reuse_factor`, first by conjugate gradients preconditioned with the
+    /// last factorisation at this time step: between steps and iterations the matrix
+    /// moves little (the inertia M/h² dominates it), so a stale factor brings the residual
+    /// to `INNER_TOLERANCE` in a few solves, each far cheaper than a factorisation. When
+    /// it does not within `INNER_ITERATIONS` (contact switched on, a large rotation), the
+    /// matrix is factorised again, with regularisation and the gradient fallback.
+    fn direction(&mut self, gradient: &[f64], values: &mut [f64], report: &mut StepReport) -> (Vec<f64>, Option<Arc<Factor>>) {
+        let rhs: Vec<f64> = gradient.iter().map(|g| -g).collect();
+        let dt = self.config.dt_s;
+        if let Some(factor) = self.last_factor.as_ref().filter(|(at, _)| self.config.reuse_factor && *at == dt).map(|(_, f)| Arc::clone(f)) {
+            let start = Instant::now();
+            let solved = self.pattern.preconditioned_cg(values, &rhs, &factor, INNER_TOLERANCE, INNER_ITERATIONS);
+            self.timings.inner_s += start.elapsed().as_secs_f64();
+            match solved {
+                Ok((d, iterations)) => {
+                    report.inner_iterations += iterations;
+                    if iterations > REFRESH_AFTER {
+                        self.last_factor = None;
+                    }
+                    return (d, Some(factor));
+                }
+                Err(iterations) => report.inner_iterations += iterations,
+            }
+        }
         let scale = self.pattern.diagonal.iter().map(|&at| values[at].abs()).fold(0.0, f64::max).max(1e-300);
         let mut shift = 0.0;
         for attempt in 0..6 {
@@ -531,14 +563,17 @@ impl FemSimulator {
             let start = Instant::now();
             let factor = self.pattern.factorize(values);
             self.timings.factorization_s += start.elapsed().as_secs_f64();
+            report.factorizations += 1;
             if let Ok(factor) = factor {
                 let start = Instant::now();
-                factor.solve_in_place(&mut rhs);
+                let mut d = rhs.clone();
+                factor.solve_in_place(&mut d);
                 self.timings.solve_s += start.elapsed().as_secs_f64();
-                if rhs.iter().all(|x| x.is_finite()) {
-                    return (rhs, Some(factor));
+                if d.iter().all(|x| x.is_finite()) {
+                    let factor = Arc::new(factor);
+                    self.last_factor = Some((dt, Arc::clone(&factor)));
+                    return (d, Some(factor));
                 }
-                rhs = gradient.iter().map(|g| -g).collect();
             }
         }
         report.gradient_fallbacks += 1;
@@ -761,6 +796,21 @@ fn add_hessian(term: &ElementTerms, scatter: &[(u8, u32)], values: &mut [f64]) {
 const CHORD_FROM: f64 = 10.0;
 /// At most this many chord steps after a Newton iteration.
 const CHORD_STEPS: usize = 3;
+/// A Newton direction by conjugate gradients stops when the residual, measured with the
+/// preconditioner, is this fraction of the right-hand side's: the direction is exact to
+/// about this in the energy norm, far below what moves a converged step (the iteration
+/// stops on steps of 1e-5 of the motion, where the quadratic model is exact to more).
+const INNER_TOLERANCE: f64 = 1e-3;
+/// Conjugate-gradient iterations before the matrix is factorised again: a triangular
+/// solve and a product each, against a factorisation worth 12-21 solves at 2-22k tets
+/// (benches/sim_step.rs).
+const INNER_ITERATIONS: usize = 8;
+/// A direction that took more conjugate-gradient iterations than this is the last one
+/// from its factor: the next factorises. A stale factor costs about half an iteration
+/// more with every direction; refreshing after 4 kept a real bake (the teapot, 7,680
+/// tets, E = 50 kPa) at 0.08 factorisations and 5.9 iterations a step, against 2.04
+/// factorisations a step without reuse.
+const REFRESH_AFTER: usize = 4;
 
 impl Simulator for FemSimulator {
     fn vertex_count(&self) -> usize {
@@ -792,6 +842,7 @@ impl Simulator for FemSimulator {
         }
         self.x = positions.to_vec();
         self.v = velocities.to_vec();
+        self.last_factor = None;
         for (v, d) in self.dof_of.iter().enumerate() {
             if d.is_none() {
                 self.x[v] = self.mesh.positions[v];
@@ -1067,6 +1118,7 @@ mod tests {
             // The step's own objective, from the state it started in.
             let terms = before.step_terms();
             let mut check = before.clone();
+            check.last_factor = None;
             let (gradient, mut values, _) = check.assemble(&sim.x, &terms);
             let (d, _) = check.direction(&gradient, &mut values, &mut StepReport::default());
             let tolerance_m = check.tolerance_m(&sim.x, &terms, check.tolerance_m);
@@ -1093,5 +1145,31 @@ mod tests {
             assert!(apart_m <= 4.0 * 1e-5 * motion_m, "{apart_m:e} m apart after a step of {motion_m:e} m");
         }
         assert!(iterations[0] < iterations[1], "Newton iterations, extrapolated against inertial start: {iterations:?}");
+    }
+
+    /// Directions by conjugate gradients with the last factor end each step where
+    /// factorising every iteration does, within what the steps stop at (1e-5 of a step's
+    /// motion), for a fraction of the factorisations.
+    #[test]
+    fn reusing_the_factor_ends_steps_where_factorising_every_iteration_does_with_fewer_factorisations() {
+        let mut fresh = kicked_beam();
+        fresh.config.reuse_factor = false;
+        let mut reused = kicked_beam();
+        let (mut factorizations, mut inner) = ([0, 0], 0);
+        for step in 0..12 {
+            let start = fresh.x.clone();
+            let (a, b) = (reused.step().unwrap(), fresh.step().unwrap());
+            factorizations[0] += a.factorizations;
+            factorizations[1] += b.factorizations;
+            inner += a.inner_iterations;
+            assert_eq!(b.inner_iterations, 0);
+            let motion_m = fresh.x.iter().zip(&start).map(|(a, b)| (a - b).length()).fold(0.0, f64::max);
+            let apart_m = reused.x.iter().zip(&fresh.x).map(|(a, b)| (a - b).length()).fold(0.0, f64::max);
+            assert!(apart_m <= 4.0 * 1e-5 * motion_m, "step {step}: {apart_m:e} m apart after a step of {motion_m:e} m ({a:?})");
+            // The next step from the same state, the reused factor kept.
+            (reused.x, reused.v, reused.last_step) = (fresh.x.clone(), fresh.v.clone(), fresh.last_step.clone());
+        }
+        assert!(2 * factorizations[0] <= factorizations[1], "factorisations reused against fresh: {factorizations:?} ({inner} CG iterations)");
+        assert!(inner > 0);
     }
 }

@@ -41,6 +41,11 @@ pub struct StepReport {
     pub gradient_fallbacks: usize,
     /// Steps with the last iteration's factor near the solution (no new factorisation).
     pub chord_steps: usize,
+    /// Numeric factorisations of the full Newton matrix (regularised retries included).
+    pub factorizations: usize,
+    /// Conjugate-gradient iterations preconditioned with an earlier factor (each a
+    /// triangular solve and a matrix product), the ones that gave up included.
+    pub inner_iterations: usize,
 }
 
 /// The work of two solves, one after the other: every count added.
@@ -51,6 +56,8 @@ impl std::ops::AddAssign for StepReport {
         self.regularised_factorizations += o.regularised_factorizations;
         self.gradient_fallbacks += o.gradient_fallbacks;
         self.chord_steps += o.chord_steps;
+        self.factorizations += o.factorizations;
+        self.inner_iterations += o.inner_iterations;
     }
 }
 
@@ -71,12 +78,14 @@ pub struct Timings {
     pub line_search_s: f64,
     /// Chord steps near the solution (a gradient and a solve each).
     pub chord_s: f64,
+    /// Newton directions by conjugate gradients with an earlier factor.
+    pub inner_s: f64,
 }
 
 impl Timings {
     /// All the parts together.
     pub fn total_s(&self) -> f64 {
-        self.assembly_s + self.factorization_s + self.solve_s + self.line_search_s + self.chord_s
+        self.assembly_s + self.factorization_s + self.solve_s + self.line_search_s + self.chord_s + self.inner_s
     }
 }
 
@@ -87,6 +96,7 @@ impl std::ops::AddAssign for Timings {
         self.solve_s += o.solve_s;
         self.line_search_s += o.line_search_s;
         self.chord_s += o.chord_s;
+        self.inner_s += o.inner_s;
     }
 }
 

@@ -111,6 +111,45 @@ impl Pattern {
         y
     }
 
+    /// Solves A x = b (A symmetric positive definite, its lower triangle `values`) by
+    /// conjugate gradients preconditioned with `factor`, the Cholesky factor of a nearby
+    /// matrix: Ok((x, iterations)) once the residual r satisfies rᵀF⁻¹r ≤ tolerance²
+    /// bᵀF⁻¹b, Err(iterations) when `max_iterations` do not get there or A is not
+    /// positive definite along a search direction.
+    pub fn preconditioned_cg(&self, values: &[f64], b: &[f64], factor: &Factor, tolerance: f64, max_iterations: usize) -> Result<(Vec<f64>, usize), usize> {
+        let dot = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(a, b)| a * b).sum::<f64>();
+        let mut x = vec![0.0; self.dofs];
+        let mut r = b.to_vec();
+        let mut z = r.clone();
+        factor.solve_in_place(&mut z);
+        let mut rz = dot(&r, &z);
+        let target = tolerance * tolerance * rz;
+        if !(rz.is_finite() && rz > 0.0) {
+            return if rz == 0.0 { Ok((x, 0)) } else { Err(0) };
+        }
+        let mut p = z.clone();
+        for iteration in 1..=max_iterations {
+            let ap = self.symmetric_times(values, &p);
+            let pap = dot(&p, &ap);
+            if !(pap.is_finite() && pap > 0.0) {
+                return Err(iteration);
+            }
+            let alpha = rz / pap;
+            x.iter_mut().zip(&p).for_each(|(x, p)| *x += alpha * p);
+            r.iter_mut().zip(&ap).for_each(|(r, ap)| *r -= alpha * ap);
+            z.copy_from_slice(&r);
+            factor.solve_in_place(&mut z);
+            let next = dot(&r, &z);
+            if next <= target {
+                return Ok((x, iteration));
+            }
+            let beta = next / rz;
+            rz = next;
+            p.iter_mut().zip(&z).for_each(|(p, z)| *p = z + beta * *p);
+        }
+        Err(max_iterations)
+    }
+
     fn symbolic_ref(&self) -> SymbolicSparseColMatRef<'_, usize> {
         SymbolicSparseColMatRef::new_checked(self.dofs, self.dofs, &self.col_ptr, None, &self.row_idx)
     }

@@ -85,6 +85,7 @@ pub(crate) fn describe(p: &Portrait<'_>, scene: Option<&Scene>, options: &Option
         "normals": normals.is_some(),
         "transfer": transfer,
         "bounds": p.bounds().is_some(),
+        "landings": p.landing(0).is_some(),
         "extent": { "min": lo, "max": hi },
         "excitations": (0..m.excitation_count).map(|e| excitation(p, e)).collect::<Vec<_>>(),
         "obstacles": scene.map(obstacles).unwrap_or_default(),

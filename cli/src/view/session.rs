@@ -36,6 +36,11 @@ pub enum Event {
     },
     /// A fresh player at rest.
     Reset,
+    /// A click on the body: `Player::hit` with this contact point and impulse.
+    Hit {
+        point: [f32; 3],
+        impulse: [f32; 3],
+    },
 }
 
 /// What `/state` says of one connection.
@@ -78,6 +83,9 @@ impl SessionReport {
 struct Command {
     hit: Option<u32>,
     strength: Option<f32>,
+    /// A click on the body: where (the portrait's frame) and the view ray's direction.
+    contact: Option<[f32; 3]>,
+    direction: Option<[f32; 3]>,
     pause: Option<bool>,
     step: Option<u32>,
     scale: Option<f32>,
@@ -290,8 +298,15 @@ fn apply(command: &Command, player: &mut Player<'_, '_>, controls: &mut Controls
             return Err(format!("malformed message (excitation {e}; the portrait has {excitations})"));
         }
         hit(player, controls, shared, id, e, command.strength.unwrap_or(1.0))?;
-    } else if command.strength.is_some() {
-        return Err("malformed message (strength without hit)".into());
+    } else if let Some(point) = command.contact {
+        let direction = command.direction.ok_or("malformed message (contact without direction)")?;
+        let strength = command.strength.unwrap_or(1.0);
+        if !(point.iter().chain(&direction).all(|x| x.is_finite()) && direction.iter().any(|&d| d != 0.0) && strength.is_finite() && strength > 0.0) {
+            return Err(format!("malformed message (contact at {point:?} along {direction:?}, strength {strength})"));
+        }
+        contact(player, controls, shared, id, point, direction, strength);
+    } else if command.strength.is_some() || command.direction.is_some() {
+        return Err("malformed message (strength or direction without hit or contact)".into());
     }
     if let Some(steps) = command.step {
         if steps > MAX_STEPS {
@@ -319,6 +334,48 @@ fn hit(player: &mut Player<'_, '_>, controls: &mut Controls, shared: &Shared, id
         // A strength the player refuses is the page's mistake, not the server's.
         Err(s) => Err(format!("malformed message (excite {e} at strength {strength}: {s})")),
     }
+}
+
+/// A click on the body as a game's contact: a push at `point` along `direction` (the view
+/// ray) with the momentum of the excitation landing nearest the point, times `strength`,
+/// played by `Player::hit`; where no excitation pushes along the view there, along that
+/// excitation's own direction. The note says what was played, or that nothing reaches.
+fn contact(player: &mut Player<'_, '_>, controls: &mut Controls, shared: &Shared, id: usize, point: [f32; 3], direction: [f32; 3], strength: f32) {
+    let portrait = player.portrait();
+    let distance = |c: [f32; 3]| (0..3).map(|a| (c[a] - point[a]).powi(2)).sum::<f32>();
+    let nearest = (0..portrait.meta().excitation_count)
+        .filter_map(|e| portrait.landing(e).map(|l| (portrait.name(e).map(str::to_string).unwrap_or_else(|| format!("excitation {e}")), l)))
+        .min_by(|a, b| distance(a.1.center).total_cmp(&distance(b.1.center)));
+    let Some((name, landing)) = nearest else {
+        controls.note = "this portrait has no landings (HITS): use the buttons".into();
+        return;
+    };
+    let length = direction.iter().map(|d| d * d).sum::<f32>().sqrt();
+    let momentum = landing.momentum_n_s * strength;
+    let along_view = direction.map(|d| d / length * momentum);
+    let started = Instant::now();
+    let (impulse, played, how) = match player.hit(point, along_view) {
+        Err(quaver::Status::QV_ERROR_NOT_FOUND) => {
+            let own = landing.direction.map(|d| d * momentum);
+            (own, player.hit(point, own), format!(" (nothing pushes along the view there: along {name}'s own direction)"))
+        }
+        other => (along_view, other, String::new()),
+    };
+    controls.lookup_us = started.elapsed().as_secs_f64() * 1e6;
+    controls.note = match played {
+        Ok(chosen) => {
+            controls.hits += 1;
+            log(shared, id, Event::Hit { point, impulse });
+            let label = |e: u32| player.portrait().name(e).map(str::to_string).unwrap_or_else(|| format!("excitation {e}"));
+            let what = match chosen.choice {
+                quaver::hit::Choice::Excite { excitation, .. } => label(excitation),
+                quaver::hit::Choice::Scaled { excitation, strength } => format!("{} at strength {strength:.2}", label(excitation)),
+                quaver::hit::Choice::Mix { a, b, weight } => format!("{} and {} mixed {weight:.2}", label(a), label(b)),
+            };
+            format!("played {what}{how}")
+        }
+        Err(s) => format!("no excitation plays a push there ({s})"),
+    };
 }
 
 fn advance(player: &mut Player<'_, '_>, controls: &mut Controls, shared: &Shared, id: usize, dt: f32, count: u32) -> Result<(), String> {

@@ -264,7 +264,8 @@ window.addEventListener('keydown', (e) => {
   if (e.key === ' ') { setPaused(!paused); e.preventDefault(); }
 });
 
-// Click on the body: fire the excitation whose hit region is nearest the point clicked.
+// Click on the body: a push at the point clicked along the view (qv_player_hit), or,
+// without landings, the excitation whose hit region is nearest the point.
 // The picked triangle comes from the deformed positions, rebuilt on the CPU from q.
 const pickGeometry = new THREE.BufferGeometry();
 const picked = new Float32Array(rest.length);
@@ -295,6 +296,18 @@ renderer.domElement.addEventListener('pointerup', (e) => {
   hooks.lastPick.face = first ? first.face.a : null;
   if (!first) return;
   const at = first.point;
+  // A portrait with landings plays the click as a game's contact: a push along the view.
+  // The landings are on the rest shape, as an engine's contact is once it maps the hit
+  // triangle's barycentric coordinates there: the same point of the same triangle.
+  if (meta.landings) {
+    const corner = (data, i) => new THREE.Vector3(data[3 * i], data[3 * i + 1], data[3 * i + 2]);
+    const { a, b, c } = first.face;
+    const w = THREE.Triangle.getBarycoord(at, corner(picked, a), corner(picked, b), corner(picked, c), new THREE.Vector3());
+    const onRest = corner(rest, a).multiplyScalar(w.x).add(corner(rest, b).multiplyScalar(w.y)).add(corner(rest, c).multiplyScalar(w.z));
+    const d = ray.ray.direction;
+    send({ contact: [onRest.x, onRest.y, onRest.z], direction: [d.x, d.y, d.z], strength: strength() });
+    return;
+  }
   let best = null, bestD = Infinity;
   for (const ex of palette) {
     if (!ex.point) continue;
