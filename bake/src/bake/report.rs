@@ -188,12 +188,13 @@ impl BakeReport {
             let part = |s: f64| format!("{s:.2} s ({:.0} %)", 100.0 * s / self.run_seconds.max(1e-9));
             let _ = writeln!(
                 s,
-                "solver time, over the runs' {:.2} s: assembly {}, factorisations {}, solves {}, conjugate gradients {}, line search {}, chord steps {}; the rest, {}, is recording and the runs' own work",
+                "solver time, over the runs' {:.2} s: assembly {}, factorisations {}, solves {}, conjugate gradients {}, stiffness damping's matrix {}, line search {}, chord steps {}; the rest, {}, is recording and the runs' own work",
                 self.run_seconds,
                 part(t.assembly_s),
                 part(t.factorization_s),
                 part(t.solve_s),
                 part(t.inner_s),
+                part(t.damping_s),
                 part(t.line_search_s),
                 part(t.chord_s),
                 part(self.run_seconds - t.total_s())

@@ -358,10 +358,21 @@ impl FemSimulator {
     }
 
     /// w times the elastic Hessian at the current positions, on the pattern: the one the
-    /// last step's final Newton iteration assembled when it converged there, else anew.
+    /// last step's final Newton iteration assembled, where that iteration's positions are
+    /// within `DAMPING_NEAR` of the step's motion of the step's end (or are its end), else
+    /// anew. The last iteration is one Newton or a few chord steps from the end, each a
+    /// few tolerances (1e-5 of the motion); K moves with the strain, so at 1e-3 of one
+    /// step's motion the damping force changes by about 1e-3 of that step's strain change,
+    /// far under what the tolerance lets through, for an assembly of every element less a
+    /// step (on the teapot bake it was most of what the report called "the rest").
     fn elastic_hessian(&self, w: f64) -> Vec<f64> {
+        let motion_m = match &self.last_step {
+            Some((dt, _, after)) if *after == self.v => dt * after.iter().map(|v| v.length()).fold(0.0, f64::max),
+            _ => 0.0,
+        };
+        let near = |at: &[DVec3]| at.iter().zip(&self.x).all(|(a, x)| (a - x).length() <= DAMPING_NEAR * motion_m || a == x);
         let mut values = match &self.stiffness_at {
-            Some((at, values)) if *at == self.x => values.clone(),
+            Some((at, values)) if near(at) => values.clone(),
             _ => self.elastic_values(&self.x),
         };
         values.iter_mut().for_each(|v| *v *= w);
@@ -391,10 +402,12 @@ impl FemSimulator {
         }
     }
 
-    fn step_terms(&self) -> StepTerms {
+    fn step_terms(&mut self) -> StepTerms {
         let h = self.config.dt_s;
         let target = self.x.iter().zip(&self.v).map(|(x, v)| x + v * h).collect();
+        let start = Instant::now();
         let damping_stiffness = if self.config.stiffness_damping_s > 0.0 { self.elastic_hessian(self.config.stiffness_damping_s / h) } else { Vec::new() };
+        self.timings.damping_s += start.elapsed().as_secs_f64();
         StepTerms {
             inertia_weight: 1.0 / (h * h),
             target,
@@ -714,10 +727,10 @@ impl FemSimulator {
             let step_m = self.largest_vertex_step(&d);
             let slope: f64 = gradient.iter().zip(&d).map(|(g, d)| g * d).sum();
             let tolerance_m = self.tolerance_m(&x, t, absolute_tolerance_m);
+            if !elastic.is_empty() {
+                self.stiffness_at = Some((x.clone(), elastic));
+            }
             if step_m <= tolerance_m {
-                if !elastic.is_empty() {
-                    self.stiffness_at = Some((x.clone(), elastic));
-                }
                 return Ok((x, report));
             }
             let mut alpha = self.feasible_fraction(&x, &dx);
@@ -796,6 +809,10 @@ fn add_hessian(term: &ElementTerms, scatter: &[(u8, u32)], values: &mut [f64]) {
 const CHORD_FROM: f64 = 10.0;
 /// At most this many chord steps after a Newton iteration.
 const CHORD_STEPS: usize = 3;
+/// Stiffness damping takes the Hessian of the last Newton iteration when no vertex is
+/// farther than this fraction of the step's motion from where it ends (see
+/// `elastic_hessian`).
+const DAMPING_NEAR: f64 = 1e-3;
 /// A Newton direction by conjugate gradients stops when the residual, measured with the
 /// preconditioner, is this fraction of the right-hand side's: the direction is exact to
 /// about this in the energy norm, far below what moves a converged step (the iteration
@@ -843,6 +860,7 @@ impl Simulator for FemSimulator {
         self.x = positions.to_vec();
         self.v = velocities.to_vec();
         self.last_factor = None;
+        self.stiffness_at = None;
         for (v, d) in self.dof_of.iter().enumerate() {
             if d.is_none() {
                 self.x[v] = self.mesh.positions[v];
@@ -1112,7 +1130,7 @@ mod tests {
         let mut sim = kicked_beam();
         let mut chord_steps = 0;
         for _ in 0..12 {
-            let before = sim.clone();
+            let mut before = sim.clone();
             let report = sim.step().unwrap();
             chord_steps += report.chord_steps;
             // The step's own objective, from the state it started in.

@@ -80,12 +80,15 @@ pub struct Timings {
     pub chord_s: f64,
     /// Newton directions by conjugate gradients with an earlier factor.
     pub inner_s: f64,
+    /// Stiffness damping's elastic Hessian at the start of each step (taken from the
+    /// last iteration, or assembled anew).
+    pub damping_s: f64,
 }
 
 impl Timings {
     /// All the parts together.
     pub fn total_s(&self) -> f64 {
-        self.assembly_s + self.factorization_s + self.solve_s + self.line_search_s + self.chord_s + self.inner_s
+        self.assembly_s + self.factorization_s + self.solve_s + self.line_search_s + self.chord_s + self.inner_s + self.damping_s
     }
 }
 
@@ -97,6 +100,7 @@ impl std::ops::AddAssign for Timings {
         self.line_search_s += o.line_search_s;
         self.chord_s += o.chord_s;
         self.inner_s += o.inner_s;
+        self.damping_s += o.damping_s;
     }
 }
 
