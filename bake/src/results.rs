@@ -44,7 +44,7 @@ pub fn run(out: &Path, work: &Path, log: &mut dyn FnMut(&str)) -> Result<()> {
     let scene_path = work.join("demo.toml");
     let scene = crate::scene::Scene::load(&scene_path)?;
     let mut eval = Vec::new();
-    let options = crate::studies::Options { scripts: 4, sweep: false, stress: 1_000_000 };
+    let options = crate::studies::Options { scripts: 4, sweep: false, stress: 1_000_000, against: None };
     crate::studies::run(&scene, work, &work.join("demo.qvp"), &work.join("eval"), options, &mut |line| {
         log(line);
         eval.push(line.to_string());

@@ -53,6 +53,10 @@ enum Command {
         /// Player stress: this many random advances (dt in [0, 0.1] s) and excitations.
         #[arg(long, default_value_t = 10_000_000)]
         stress: u64,
+        /// A second portrait of the same scene (a preview bake, say) played through the
+        /// same scripts; its error next to PORTRAIT's goes to against.md.
+        #[arg(long)]
+        against: Option<PathBuf>,
     },
     /// Error against bake budget: bakes SCENE once at the most walks of --budgets
     /// (resumable) and scores the portrait each budget makes on the same held-out
@@ -140,7 +144,9 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Bake { scene, out, shard, preview, quiet } => bake(&scene, &out, shard, preview, quiet),
-        Command::Eval { scene, portrait, out, scripts, sweep, stress } => eval(&scene, &portrait, &out, scripts, sweep, stress),
+        Command::Eval { scene, portrait, out, scripts, sweep, stress, against } => {
+            eval(&scene, &portrait, &out, studies::Options { scripts, sweep, stress, against: against.as_deref() })
+        }
         Command::Budget { scene, out, budgets, scripts, from } => budget(&scene, &out, &budgets, scripts, from.as_deref()),
         Command::Stability { out } => stability(&out),
         Command::Inspect { portrait } => inspect(&portrait),
@@ -188,7 +194,10 @@ fn bake(scene_path: &Path, out: &Path, shard: Option<(usize, usize)>, preview: b
             scene_path.display(),
             if changed.is_empty() { "the scene is already as light as a preview".to_string() } else { changed.join("; ") }
         );
-        println!("(`quaver eval` measures what it costs; the same command without --preview bakes in full and resumes these walks)");
+        println!(
+            "(the same command without --preview bakes in full and resumes these walks; keep a copy of this portrait and `quaver eval {} FULL.qvp --against PREVIEW.qvp` prints what the preview costs, regime by regime)",
+            scene_path.display()
+        );
     }
     let base = scene_path.parent().unwrap_or(Path::new("."));
     let report = quaver_bake::bake::bake(&scene, base, out, BakeOptions { shard, quiet })?;
@@ -199,10 +208,10 @@ fn bake(scene_path: &Path, out: &Path, shard: Option<(usize, usize)>, preview: b
     Ok(())
 }
 
-fn eval(scene_path: &Path, portrait_path: &Path, out: &Path, scripts: usize, sweep: bool, stress: u64) -> Result<(), Error> {
+fn eval(scene_path: &Path, portrait_path: &Path, out: &Path, options: studies::Options<'_>) -> Result<(), Error> {
     let scene = Scene::load(scene_path)?;
     let base = scene_path.parent().unwrap_or(Path::new("."));
-    studies::run(&scene, base, portrait_path, out, studies::Options { scripts, sweep, stress }, &mut |line| println!("{line}"))
+    studies::run(&scene, base, portrait_path, out, options, &mut |line| println!("{line}"))
 }
 
 fn budget(scene_path: &Path, out: &Path, budgets: &[usize], scripts: usize, from: Option<&Path>) -> Result<(), Error> {

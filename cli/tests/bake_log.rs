@@ -1,5 +1,6 @@
 //! `quaver bake` as a farm or CI runs it, stderr to a file: a line at least every few
-//! seconds per stage, and a preview bake whose walks the full bake resumes.
+//! seconds per stage, and a preview bake whose walks the full bake resumes, and what the
+//! preview costs printed by `quaver eval --against`.
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -68,6 +69,8 @@ fn a_bake_logged_to_a_file_says_where_it_is_and_a_full_bake_resumes_its_preview(
     // One hit from rest and two walks.
     assert_eq!(runs(&report), (3, 0), "{report}");
     assert!(!log.contains("tuning:"), "a preview does not tune:\n{log}");
+    let preview = dir.join("preview.qvp");
+    std::fs::copy(&out, &preview).unwrap();
 
     let (report, log) = bake(&scene, &out, &[]);
     // The full bake simulates only the four walks the preview left out.
@@ -84,4 +87,38 @@ fn a_bake_logged_to_a_file_says_where_it_is_and_a_full_bake_resumes_its_preview(
     for pair in lines.windows(2) {
         assert!(pair[1].0 >= pair[0].0 && pair[1].0 - pair[0].0 <= 2.0 * period, "a gap of {:.1} s:\n{log}", pair[1].0 - pair[0].0);
     }
+
+    // What the preview costs, on the full bake's scripts: the same errors as the
+    // preview's own evaluation (the scripts depend only on the scene and its seed).
+    let against = eval(&scene, &out, &dir.join("eval_full"), Some(&preview));
+    let own = eval(&scene, &preview, &dir.join("eval_preview"), None);
+    let table = std::fs::read_to_string(dir.join("eval_full/against.md")).unwrap();
+    assert!(against.contains(&table), "against.md is what eval printed:\n{against}");
+    let rows: Vec<Vec<&str>> = table.lines().skip(2).map(|l| l.split('|').map(str::trim).collect()).collect();
+    assert_eq!(rows.len(), 3, "one row per regime:\n{table}");
+    for row in rows {
+        let (regime, full, preview) = (row[1], percent(row[3]), percent(row[4]));
+        assert!(full.is_finite() && preview.is_finite(), "{table}");
+        for (text, value) in [(&against, full), (&own, preview)] {
+            // report.md's row of the regime rounds the mean to 0.1 %.
+            let reported = text.lines().find(|l| l.starts_with(&format!("| {regime} |"))).map(|l| percent(l.split('|').nth(3).unwrap().trim())).unwrap();
+            assert!((reported - value).abs() <= 0.051, "{regime}: {value}% in against.md, {reported}% in its own report:\n{table}\n{text}");
+        }
+    }
+}
+
+/// Runs `quaver eval` with one script per regime and no stress; returns stdout.
+fn eval(scene: &Path, portrait: &Path, out: &Path, against: Option<&Path>) -> String {
+    let mut command = Command::new(env!("CARGO_BIN_EXE_quaver"));
+    command.arg("eval").arg(scene).arg(portrait).arg("--out").arg(out).args(["--scripts", "1", "--stress", "0"]);
+    if let Some(other) = against {
+        command.arg("--against").arg(other);
+    }
+    let run = command.env("QUAVER_PROGRESS", "off").output().unwrap();
+    assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
+    String::from_utf8(run.stdout).unwrap()
+}
+
+fn percent(cell: &str) -> f64 {
+    cell.trim_end_matches('%').parse().unwrap_or_else(|_| panic!("not a percentage: {cell:?}"))
 }

@@ -2,8 +2,10 @@
 //! well as the evaluation. `run` evaluates one portrait with every study of
 //! `crate::eval`; `sweep` makes portraits again from a bake's checkpoints with one knob
 //! turned and scores them next to the `baselines` (other run-time models); `budget`
-//! bakes the scene at growing budgets. The pipeline (`crate::bake`) never imports this.
+//! bakes the scene at growing budgets; `against` scores a second portrait on the same
+//! scripts. The pipeline (`crate::bake`) never imports this.
 
+pub mod against;
 pub mod baselines;
 pub mod budget;
 pub mod sweep;
@@ -21,20 +23,23 @@ use crate::scene::Scene;
 
 /// What `run` does besides the basic evaluation.
 #[derive(Clone, Copy, Debug)]
-pub struct Options {
+pub struct Options<'a> {
     /// Scripts per regime.
     pub scripts: usize,
     /// Also sweep r, library size, quantisation and λ (needs the bake's checkpoints).
     pub sweep: bool,
     /// Random advances of the player stress (0: none).
     pub stress: u64,
+    /// A second portrait of the scene (a preview bake, say) scored on the same scripts.
+    pub against: Option<&'a Path>,
 }
 
 /// `quaver eval`: the evaluation of the portrait at `portrait_path` against `scene`,
 /// written into `out` (report.md, results.csv, error_over_time.svg, preview.svg,
-/// preview.gif, and with `sweep` sweep.md, sweep.csv, error_vs_runtime.svg). Progress
+/// preview.gif, with `sweep` sweep.md, sweep.csv, error_vs_runtime.svg, with `against`
+/// against.md). Progress
 /// and results go to `log`, a line at a time.
-pub fn run(scene: &Scene, base_dir: &Path, portrait_path: &Path, out: &Path, options: Options, log: &mut dyn FnMut(&str)) -> Result<()> {
+pub fn run(scene: &Scene, base_dir: &Path, portrait_path: &Path, out: &Path, options: Options<'_>, log: &mut dyn FnMut(&str)) -> Result<()> {
     let bytes = crate::error::read(portrait_path)?;
     let bytes = AlignedBytes::new(&bytes);
     let portrait = Portrait::open(&bytes).map_err(|s| Error::player(portrait_path.display().to_string(), s))?;
@@ -45,6 +50,14 @@ pub fn run(scene: &Scene, base_dir: &Path, portrait_path: &Path, out: &Path, opt
     // How each way of shading holds up: ring frames, triangle normals, a linear basis.
     evaluation.normals = normals::normals_study(&truth, &bytes)?;
     log(&write_all(&evaluation, &truth, &bytes, out)?);
+    if let Some(other) = options.against {
+        let other_bytes = AlignedBytes::new(&crate::error::read(other)?);
+        let rows = against::compare(&truth, &evaluation, &other_bytes)?;
+        let names = [portrait_path, other].map(|p| p.file_name().map_or_else(|| p.display().to_string(), |n| n.to_string_lossy().into_owned()));
+        let table = against::markdown(&rows, [&names[0], &names[1]]);
+        log(&format!("\nthe same scripts through {} (--against), mean relative error:\n{table}", other.display()));
+        crate::error::write(&out.join("against.md"), table)?;
+    }
     let table = split::markdown(&split::split(&truth, &bytes)?);
     log(&format!("\nwhere the error comes from (the basis, then what the player was doing):\n{table}"));
     crate::error::write(&out.join("split.md"), table)?;
@@ -91,12 +104,13 @@ pub fn run(scene: &Scene, base_dir: &Path, portrait_path: &Path, out: &Path, opt
         }
     }
     log(&format!(
-        "wrote {} (report.md, results.csv, split.md, error_over_time.svg, preview.svg, preview.gif{}{}{}{})",
+        "wrote {} (report.md, results.csv, split.md, error_over_time.svg, preview.svg, preview.gif{}{}{}{}{})",
         out.display(),
         if scene.has_strength_families() { ", strengths.md, strength_curve.svg" } else { "" },
         if script::mixable_pairs(scene).is_empty() { "" } else { ", mixes.md" },
         if portrait.transfer().is_some() { ", transfer.md, transfer.svg, transfer.gif" } else { "" },
-        if options.sweep { ", sweep.md, sweep.csv, error_vs_runtime.svg" } else { "" }
+        if options.sweep { ", sweep.md, sweep.csv, error_vs_runtime.svg" } else { "" },
+        if options.against.is_some() { ", against.md" } else { "" }
     ));
     Ok(())
 }
