@@ -53,7 +53,11 @@ pub fn run(scene: &Scene, base_dir: &Path, portrait_path: &Path, out: &Path, opt
     if let Some(other) = options.against {
         let other_bytes = AlignedBytes::new(&crate::error::read(other)?);
         let rows = against::compare(&truth, &evaluation, &other_bytes)?;
-        let names = [portrait_path, other].map(|p| p.file_name().map_or_else(|| p.display().to_string(), |n| n.to_string_lossy().into_owned()));
+        // The file names, or the paths as given where the names are the same.
+        let mut names = [portrait_path, other].map(|p| p.file_name().map_or_else(|| p.display().to_string(), |n| n.to_string_lossy().into_owned()));
+        if names[0] == names[1] {
+            names = [portrait_path, other].map(|p| p.display().to_string());
+        }
         let table = against::markdown(&rows, [&names[0], &names[1]]);
         log(&format!("\nthe same scripts through {} (--against), mean relative error:\n{table}", other.display()));
         crate::error::write(&out.join("against.md"), table)?;
