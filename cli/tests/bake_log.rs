@@ -90,6 +90,20 @@ fn a_bake_logged_to_a_file_says_where_it_is_and_a_full_bake_resumes_its_preview(
 
     // What the preview costs, on the full bake's scripts: the same errors as the
     // preview's own evaluation (the scripts depend only on the scene and its seed).
+    // A file that is not a portrait is refused by name before anything is simulated.
+    let refused = Command::new(env!("CARGO_BIN_EXE_quaver"))
+        .arg("eval")
+        .arg(&scene)
+        .arg(&out)
+        .arg("--out")
+        .arg(dir.join("eval_refused"))
+        .arg("--against")
+        .arg(&scene)
+        .output()
+        .unwrap();
+    let message = String::from_utf8_lossy(&refused.stderr);
+    assert!(!refused.status.success() && message.contains("beam.toml"), "{message}");
+    assert!(!dir.join("eval_refused").exists(), "nothing is written for a refused --against");
     let against = eval(&scene, &out, &dir.join("eval_full"), Some(&preview));
     let own = eval(&scene, &preview, &dir.join("eval_preview"), None);
     let table = std::fs::read_to_string(dir.join("eval_full/against.md")).unwrap();

@@ -14,17 +14,24 @@ pub struct Row {
     pub against: f64,
 }
 
+/// Checks that `against_bytes` (named `name` in errors) is a portrait sampled every
+/// `frame_dt_s`, as the one the truth is prepared for, so the two play the same frames;
+/// `quaver eval` checks before it simulates the truth, so a wrong file costs nothing.
+pub fn check(name: &str, against_bytes: &[u8], frame_dt_s: f64) -> Result<()> {
+    let portrait = quaver::Portrait::open(against_bytes).map_err(|s| Error::player(name, s))?;
+    let dt = portrait.meta().sample_dt_s as f64;
+    if (dt - frame_dt_s).abs() > 1e-9 * frame_dt_s {
+        return Err(Error::Mismatch(format!(
+            "{name} samples every {dt} s, the evaluated portrait every {frame_dt_s} s: they must share the scene's sample step to play the same frames"
+        )));
+    }
+    Ok(())
+}
+
 /// Scores `against_bytes` on `truth` and pairs it with `evaluation` (the portrait the
 /// truth was prepared for) regime by regime.
 pub fn compare(truth: &Truth, evaluation: &Evaluation, against_bytes: &[u8]) -> Result<Vec<Row>> {
-    let portrait = quaver::Portrait::open(against_bytes).map_err(|s| Error::player("--against portrait", s))?;
-    let dt = portrait.meta().sample_dt_s as f64;
-    if (dt - truth.frame_dt_s).abs() > 1e-9 * truth.frame_dt_s {
-        return Err(Error::Mismatch(format!(
-            "--against portrait samples every {dt} s, the evaluated one every {} s: they must share the scene's sample step to play the same frames",
-            truth.frame_dt_s
-        )));
-    }
+    check("--against portrait", against_bytes, truth.frame_dt_s)?;
     let other = score(truth, against_bytes)?;
     Ok(Regime::ALL
         .iter()

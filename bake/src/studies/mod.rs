@@ -37,12 +37,19 @@ pub struct Options<'a> {
 /// `quaver eval`: the evaluation of the portrait at `portrait_path` against `scene`,
 /// written into `out` (report.md, results.csv, error_over_time.svg, preview.svg,
 /// preview.gif, with `sweep` sweep.md, sweep.csv, error_vs_runtime.svg, with `against`
-/// against.md). Progress
-/// and results go to `log`, a line at a time.
+/// against.md). Progress and results go to `log`, a line at a time.
 pub fn run(scene: &Scene, base_dir: &Path, portrait_path: &Path, out: &Path, options: Options<'_>, log: &mut dyn FnMut(&str)) -> Result<()> {
     let bytes = crate::error::read(portrait_path)?;
     let bytes = AlignedBytes::new(&bytes);
     let portrait = Portrait::open(&bytes).map_err(|s| Error::player(portrait_path.display().to_string(), s))?;
+    let against = match options.against {
+        Some(path) => {
+            let other = AlignedBytes::new(&crate::error::read(path)?);
+            against::check(&path.display().to_string(), &other, portrait.meta().sample_dt_s as f64)?;
+            Some((path, other))
+        }
+        None => None,
+    };
     crate::error::create_dir_all(out)?;
     log(&format!("simulating {} held-out scripts per regime (and each one frame late) ...", options.scripts));
     let truth = prepare(scene, &scene.build(base_dir)?, portrait.meta().sample_dt_s as f64, options.scripts)?;
@@ -50,9 +57,9 @@ pub fn run(scene: &Scene, base_dir: &Path, portrait_path: &Path, out: &Path, opt
     // How each way of shading holds up: ring frames, triangle normals, a linear basis.
     evaluation.normals = normals::normals_study(&truth, &bytes)?;
     log(&write_all(&evaluation, &truth, &bytes, out)?);
-    if let Some(other) = options.against {
-        let other_bytes = AlignedBytes::new(&crate::error::read(other)?);
-        let rows = against::compare(&truth, &evaluation, &other_bytes)?;
+    if let Some((other, other_bytes)) = &against {
+        let other = *other;
+        let rows = against::compare(&truth, &evaluation, other_bytes)?;
         // The file names, or the paths as given where the names are the same.
         let mut names = [portrait_path, other].map(|p| p.file_name().map_or_else(|| p.display().to_string(), |n| n.to_string_lossy().into_owned()));
         if names[0] == names[1] {
