@@ -196,9 +196,9 @@ pub fn bake_setup<S: Simulator>(scene: &Scene, setup: Setup<S>, output: &Path, o
         Run::Walk(_) => scene.sampling.hits_per_walk as u64,
     };
     let progress = bar(options.quiet, mine.iter().map(hits_of).sum(), "sampling");
+    let with_transfer = scene.output.pack_options(scene.output.encoding()).choice(quaver::sections::transfer::TAG) != Choice::Off;
     if options.shard.is_none() {
-        let transfer = scene.output.pack_options(scene.output.encoding()).choice(quaver::sections::transfer::TAG) != Choice::Off;
-        progress.set_forecast(whole_bake_forecast(scene, sim.dt_s(), transfer, Arc::clone(&steps)));
+        progress.set_forecast(whole_bake_forecast(scene, sim.dt_s(), with_transfer, Arc::clone(&steps)));
     }
     // A walk's first hit lands on the body at rest under no force: where the library
     // has that hit from rest, the walk takes its IRF from that run's checkpoint.
@@ -289,7 +289,7 @@ pub fn bake_setup<S: Simulator>(scene: &Scene, setup: Setup<S>, output: &Path, o
     )?;
     report.tau_c_s = data.tau_c_s;
     report.lambda_per_s = data.lambda_per_s;
-    if options_for(scene.output.encoding()).choice(quaver::sections::transfer::TAG) != Choice::Off {
+    if with_transfer {
         let casting = bar(options.quiet, scene.transfer.states as u64, "transfer: ray casts at states across the library");
         let trial = [triangles::TAG, bounds::TAG, normal_basis::TAG].into_iter().fold(options_for(scene.output.encoding()), PackOptions::without);
         let played = played_states(scene, &AlignedBytes::new(&pack::write(&data, &trial)?), &scene.transfer)?;

@@ -140,8 +140,8 @@ pub fn prepare_scripts<S: Simulator>(scene: &Scene, setup: &Setup<S>, frame_dt_s
     let delay = ((1.0 / 60.0) / frame_dt_s - 1e-9).ceil().max(1.0) as usize;
     let (mut frames, mut yardstick, mut jump_sim, mut hit_states) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
     let with_late = !matches!(how, Simulate::NoYardstick { .. });
-    // Frames to simulate, on the terminal (the bake's tuning, which has its own spinner,
-    // shows none).
+    // Frames to simulate, shown as the stage's progress (the bake's tuning names itself
+    // and is silent when the bake is quiet).
     let frames_in_all = scripts.iter().map(|s| s.frames as u64).sum::<u64>() * if with_late { 2 } else { 1 };
     let progress = match how {
         Simulate::NoYardstick { quiet } => crate::progress::bar(quiet, frames_in_all, "tuning: held-out scripts simulated, frames"),

@@ -824,9 +824,9 @@ const INNER_TOLERANCE: f64 = 1e-3;
 const INNER_ITERATIONS: usize = 8;
 /// A direction that took more conjugate-gradient iterations than this is the last one
 /// from its factor: the next factorises. A stale factor costs about half an iteration
-/// more with every direction; refreshing after 4 kept a real bake (the teapot, 7,680
-/// tets, E = 50 kPa) at 0.08 factorisations and 5.9 iterations a step, against 2.04
-/// factorisations a step without reuse.
+/// more with every direction; refreshing after 4 kept a real bake (bake/scenes/teapot,
+/// 7,668 tets, E = 50 kPa) at 0.05 factorisations and 5.9 iterations a step, against
+/// 2.12 factorisations a step without reuse.
 const REFRESH_AFTER: usize = 4;
 
 impl Simulator for FemSimulator {
