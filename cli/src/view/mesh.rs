@@ -106,12 +106,17 @@ fn extent(rest: &[f32]) -> ([f32; 3], [f32; 3]) {
     (lo, hi)
 }
 
+/// The excitation's name, or "excitation E" where the portrait names none.
+pub(super) fn label(p: &Portrait<'_>, e: u32) -> String {
+    p.name(e).map(str::to_string).unwrap_or_else(|| format!("excitation {e}"))
+}
+
 /// Name, force, strength range and where on the body it strikes: the positions in the
 /// start state of the excitation's first IRF weighted by the fourth power of how far each
 /// vertex moves over its first samples (the hit region moves first and most).
 fn excitation(p: &Portrait<'_>, e: u32) -> Value {
     let ex = p.excitation(e);
-    let name = p.name(e).map(str::to_string).unwrap_or_else(|| format!("excitation {e}"));
+    let name = label(p, e);
     let range = p.strength_range(e);
     let point = ex.and_then(|ex| hit_point(p, ex.irf_first));
     // Members of a strength family play through their head's excite_scaled.

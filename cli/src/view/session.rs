@@ -10,6 +10,7 @@ use serde::{Deserialize, Serialize};
 use tungstenite::protocol::WebSocketConfig;
 use tungstenite::{Message, WebSocket};
 
+use super::mesh::label;
 use super::Shared;
 
 /// Entries of a connection's log before it stops recording (it keeps playing).
@@ -344,7 +345,7 @@ fn contact(player: &mut Player<'_, '_>, controls: &mut Controls, shared: &Shared
     let portrait = player.portrait();
     let distance = |c: [f32; 3]| (0..3).map(|a| (c[a] - point[a]).powi(2)).sum::<f32>();
     let nearest = (0..portrait.meta().excitation_count)
-        .filter_map(|e| portrait.landing(e).map(|l| (portrait.name(e).map(str::to_string).unwrap_or_else(|| format!("excitation {e}")), l)))
+        .filter_map(|e| portrait.landing(e).map(|l| (label(portrait, e), l)))
         .min_by(|a, b| distance(a.1.center).total_cmp(&distance(b.1.center)));
     let Some((name, landing)) = nearest else {
         controls.note = "this portrait has no landings (HITS): use the buttons".into();
@@ -366,11 +367,10 @@ fn contact(player: &mut Player<'_, '_>, controls: &mut Controls, shared: &Shared
         Ok(chosen) => {
             controls.hits += 1;
             log(shared, id, Event::Hit { point, impulse });
-            let label = |e: u32| player.portrait().name(e).map(str::to_string).unwrap_or_else(|| format!("excitation {e}"));
             let what = match chosen.choice {
-                quaver::hit::Choice::Excite { excitation, .. } => label(excitation),
-                quaver::hit::Choice::Scaled { excitation, strength } => format!("{} at strength {strength:.2}", label(excitation)),
-                quaver::hit::Choice::Mix { a, b, weight } => format!("{} and {} mixed {weight:.2}", label(a), label(b)),
+                quaver::hit::Choice::Excite { excitation, .. } => label(player.portrait(), excitation),
+                quaver::hit::Choice::Scaled { excitation, strength } => format!("{} at strength {strength:.2}", label(player.portrait(), excitation)),
+                quaver::hit::Choice::Mix { a, b, weight } => format!("{} and {} mixed {weight:.2}", label(player.portrait(), a), label(player.portrait(), b)),
             };
             format!("played {what}{how}")
         }
