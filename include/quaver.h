@@ -703,7 +703,11 @@ qv_status qv_player_reset(qv_player *player);
 
 /**
  * Applies excitation `excitation` (an index below excitation_count): plays its IRF
- * whose start state is nearest the current state. QV_ERROR_OUT_OF_RANGE for a bad index.
+ * whose start state is nearest the current state. An entry baked with neighbours (other
+ * strengths of its family, or other weights of a mix it ends or lies on) also weighs
+ * theirs, as `qv_player_excite_scaled` at its own strength or `qv_player_excite_mix` at
+ * its own weight choose: from rest it plays its own IRF. QV_ERROR_OUT_OF_RANGE for a
+ * bad index.
  *
  * # Safety
  * `player` is NULL or an initialised player, used by no other thread meanwhile.

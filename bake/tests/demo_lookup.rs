@@ -1,8 +1,11 @@
 //! The demo scene baked with a lookup tree for every entry: on every hit of the held-out
 //! eval scripts (and every continuation hand-over between them) the tree picks the
-//! scan's IRF; `quaver eval`'s lookup study reports it.
+//! scan's IRF; `quaver eval`'s lookup study reports it. On the same portrait, palette
+//! hits that weigh the IRFs of the strengths baked beside them follow the simulation
+//! closer in bursts than the entry's own IRFs alone.
 
 use std::path::{Path, PathBuf};
+use std::sync::OnceLock;
 
 use quaver::lookup::{self, Route};
 use quaver::{Player, Portrait};
@@ -27,21 +30,31 @@ fn agree(p: &Portrait<'_>, player: &Player<'_, '_>, entry: u32) -> bool {
     route == Route::Tree
 }
 
+/// The demo with a tree for every entry, untuned (τ_c and λ at their rules of thumb), baked
+/// once for the tests of this file.
+fn demo() -> &'static (Scene, AlignedBytes) {
+    static DEMO: OnceLock<(Scene, AlignedBytes)> = OnceLock::new();
+    DEMO.get_or_init(|| {
+        let text = quaver_bake::demo::SCENE.replace("[output]", "[output]\nlookup_index = true").replace("tuning_scripts = 16", "tuning_scripts = 0");
+        let scene = Scene::parse(&text, Path::new("demo.toml")).unwrap();
+        assert_eq!(scene.sampling.tuning_scripts, 0, "the demo's tuning line changed: this test would tune");
+        let out = scratch("demo.qvp");
+        bake(&scene, Path::new("."), &out, BakeOptions { shard: None, quiet: true }).unwrap();
+        let bytes = AlignedBytes::new(&std::fs::read(&out).unwrap());
+        (scene, bytes)
+    })
+}
+
 #[test]
 fn on_the_demo_every_lookup_of_the_eval_scripts_is_the_scans() {
     // Tuning τ_c and λ changes nothing this test checks: the tree answers as the scan.
-    let text = quaver_bake::demo::SCENE.replace("[output]", "[output]\nlookup_index = true").replace("tuning_scripts = 16", "tuning_scripts = 0");
-    let scene = Scene::parse(&text, Path::new("demo.toml")).unwrap();
-    assert_eq!(scene.sampling.tuning_scripts, 0, "the demo's tuning line changed: this test would tune");
-    let out = scratch("demo.qvp");
-    bake(&scene, Path::new("."), &out, BakeOptions { shard: None, quiet: true }).unwrap();
-    let bytes = AlignedBytes::new(&std::fs::read(&out).unwrap());
-    let p = Portrait::open(&bytes).unwrap();
+    let (scene, bytes) = demo();
+    let p = Portrait::open(bytes).unwrap();
     let e_count = p.meta().excitation_count;
     assert!((0..e_count).all(|e| p.lookup_index().unwrap().tree(e).is_some()), "every excitation has a tree");
     // The held-out scripts `quaver eval` plays (4 per regime), without simulating them.
     let frame_dt_s = p.meta().sample_dt_s as f64;
-    let scripts = eval::scripts(&scene, frame_dt_s, 4, scene.sampling.seed);
+    let scripts = eval::scripts(scene, frame_dt_s, 4, scene.sampling.seed);
     let (mut hits, mut hand_overs) = (0, 0);
     for script in &scripts {
         let mut buffer = vec![0.0; Player::buffer_len(&p)];
@@ -63,8 +76,33 @@ fn on_the_demo_every_lookup_of_the_eval_scripts_is_the_scans() {
     }
     assert!(hits >= 12 * 3, "{hits} hits");
     println!("{hits} hits and {hand_overs} continuation states checked");
-    let rows = eval::lookup::lookup_study(&scripts, frame_dt_s, &bytes).unwrap().expect("the portrait has an index");
+    let rows = eval::lookup::lookup_study(&scripts, frame_dt_s, bytes).unwrap().expect("the portrait has an index");
     println!("{}", eval::lookup::markdown(&rows));
     assert_eq!(rows.iter().map(|r| r.hits).sum::<usize>(), hits);
     assert!(rows.iter().all(|r| r.tree_hits == r.hits));
+}
+
+#[test]
+fn palette_hits_in_bursts_follow_the_simulation_closer_with_the_neighbouring_strengths() {
+    // push is baked at 7 strengths: its entries' IRFs, shifted by the difference of the
+    // impulses, cover states of a burst that the entry's own do not.
+    let (scene, bytes) = demo();
+    let p = Portrait::open(bytes).unwrap();
+    let frame_dt_s = p.meta().sample_dt_s as f64;
+    let scripts = eval::scripts(scene, frame_dt_s, 4, scene.sampling.seed);
+    let truth = eval::prepare_scripts(scene, &scene.build(Path::new(".")).unwrap(), frame_dt_s, scripts, eval::Simulate::Parallel).unwrap();
+    let evaluation = eval::score(&truth, bytes).unwrap();
+    let rows = eval::neighbours::neighbours_study(scene, &truth, &evaluation, bytes).unwrap().expect("push has a strength family");
+    println!("{}", eval::neighbours::markdown(&rows));
+    let row = |regime: eval::Regime| rows.iter().find(|r| r.regime == regime).unwrap();
+    // From rest an entry plays its own IRF from rest, neighbours or not.
+    let single = row(eval::Regime::Single);
+    assert!((single.with_neighbours - single.own_alone).abs() < 1e-4, "single hits from rest: {} vs {}", single.with_neighbours, single.own_alone);
+    let dense = row(eval::Regime::Dense);
+    assert!(
+        dense.with_neighbours < dense.own_alone,
+        "dense bursts: {:.1}% with the neighbours, {:.1}% alone",
+        100.0 * dense.with_neighbours,
+        100.0 * dense.own_alone
+    );
 }

@@ -213,6 +213,40 @@ impl Player<'_, '_> {
     }
 }
 
+/// What `excite` of an entry weighs besides the entry's own IRFs.
+pub(super) enum Neighbours {
+    /// Nothing baked beside it: its own IRFs alone.
+    Alone,
+    /// Other strengths of its family; the entry's own strength.
+    Strengths(f32),
+    /// Other weights of a mix (a, b): the entry is a, b or the level at weight w of b.
+    Mix(u32, u32, f32),
+}
+
+/// The neighbours of entry `index` (a valid index): its family's other strengths where it
+/// has some, else the mix it lies on or ends (the first such pair in palette order).
+pub(super) fn neighbours(portrait: &Portrait<'_>, index: u32) -> QvResult<Neighbours> {
+    let malformed = Status::QV_ERROR_MALFORMED;
+    let count = portrait.meta().excitation_count;
+    let (family, strength) = portrait.strength_of(index).ok_or(malformed)?;
+    for x in (0..count).filter(|&x| x != index) {
+        if portrait.strength_of(x).ok_or(malformed)?.0 == family {
+            return Ok(Neighbours::Strengths(strength));
+        }
+    }
+    if let Some((a, b, w)) = portrait.mix_of(index) {
+        return Ok(Neighbours::Mix(a, b, w));
+    }
+    for x in 0..count {
+        match portrait.mix_of(x) {
+            Some((a, b, _)) if a == index => return Ok(Neighbours::Mix(a, b, 0.0)),
+            Some((a, b, _)) if b == index => return Ok(Neighbours::Mix(a, b, 1.0)),
+            _ => {}
+        }
+    }
+    Ok(Neighbours::Alone)
+}
+
 /// The baked strengths of `index`'s family nearest `strength` in ratio (at most
 /// `MATCHED_LEVELS`), as (ln-ratio distance, entry, strength), nearest first.
 fn family_levels(portrait: &Portrait<'_>, index: u32, strength: f32) -> QvResult<Levels> {

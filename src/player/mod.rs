@@ -173,8 +173,24 @@ impl<'p, 'b> Player<'p, 'b> {
 
     /// Applies excitation `index`: plays its IRF whose start state is nearest the current
     /// state, plus the mismatch to that start (carried by the linear dynamics of `LTRN`
-    /// when stored, faded at rate λ).
+    /// when stored, faded at rate λ). An entry baked beside neighbours (the other
+    /// strengths of its family, `STRN`, or the other weights of the mix it ends or lies
+    /// on, `MIXW`) weighs their IRFs too, as `excite_scaled` at its own strength or
+    /// `excite_mix` at its own weight do (`Blend::Matched`): from rest that is its own
+    /// IRF; on a moving body a neighbour's start, shifted by the difference of the two
+    /// impulses, is often nearer than any of its own.
     pub fn excite(&mut self, index: u32) -> QvResult<()> {
+        self.portrait.excitation(index).ok_or(Status::QV_ERROR_OUT_OF_RANGE)?;
+        match matched::neighbours(&self.portrait, index)? {
+            matched::Neighbours::Strengths(level) => self.excite_at(index, level, Blend::Matched),
+            matched::Neighbours::Mix(a, b, weight) => self.excite_mix_at(a, b, weight, Blend::Matched),
+            matched::Neighbours::Alone => self.excite_own(index),
+        }
+    }
+
+    /// Applies excitation `index` from its own IRFs alone, whatever is baked beside it:
+    /// `excite` of an entry without neighbours (the baker's evaluation compares the two).
+    pub fn excite_own(&mut self, index: u32) -> QvResult<()> {
         let ex = self.portrait.excitation(index).ok_or(Status::QV_ERROR_OUT_OF_RANGE)?;
         self.enter_nearest(index, ex.force)?;
         self.refresh()

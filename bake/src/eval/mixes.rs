@@ -3,8 +3,9 @@
 //! in between two baked directions, or places), simulated with the mixed impulse and
 //! played two ways — the blend of the responses at the two neighbouring baked weights
 //! (`excite_mix`; the two excitations themselves are weights 0 and 1, `MIXW` levels lie
-//! between) and the nearest baked weight alone (without levels the heavier side: what an
-//! engine without mixes plays) — next to the one-frame-late yardstick.
+//! between) and the nearest baked weight through `excite` (without levels the heavier
+//! side: what an engine that never calls `excite_mix` plays) — next to the one-frame-late
+//! yardstick.
 
 use quaver::{Blend, Portrait};
 

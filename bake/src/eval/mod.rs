@@ -11,6 +11,7 @@
 
 pub mod lookup;
 pub mod mixes;
+pub mod neighbours;
 pub mod normals;
 pub mod playback;
 pub mod preview;

@@ -18,7 +18,8 @@ pub fn play(portrait: Portrait<'_>, script: &Script, frame_dt_s: f32, each: impl
 /// `play`, playing hits with a strength by `blend` (`None`: ignore the strength, as an
 /// engine without `excite_scaled` would, and play strength 1) and mixes with
 /// `excite_mix_at` under `Blend::Matched` or `Blend::Linear` (the nearest baked weight
-/// alone under any other blend, the first excitation alone under `None`), and pushing the seconds
+/// alone under any other blend, the first excitation alone under `None`), a hit with
+/// neither by `excite` (by `excite_own` under `Blend::Nearest`), and pushing the seconds
 /// of every excite call (its lookup) onto `hits`.
 pub fn play_timing_hits(
     portrait: Portrait<'_>,
@@ -44,6 +45,7 @@ pub fn play_timing_hits(
                     player.excite(if b.weight > 0.5 { b.above } else { b.below })
                 }
                 (None, Some(s), Some(blend)) => player.excite_at(e, s, blend),
+                (None, None, Some(Blend::Nearest)) => player.excite_own(e),
                 _ => player.excite(e),
             }
             .map_err(|s| Error::player(format!("frame {f}: excite {e}"), s))?;

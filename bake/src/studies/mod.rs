@@ -18,7 +18,7 @@ pub use sweep::SweepPoint;
 
 use crate::aligned::AlignedBytes;
 use crate::error::{Error, Result};
-use crate::eval::{first_dense, lookup, mixes, normals, prepare, score, script, split, strengths, stress, transfer, write_all};
+use crate::eval::{first_dense, lookup, mixes, neighbours, normals, prepare, score, script, split, strengths, stress, transfer, write_all};
 use crate::scene::Scene;
 
 /// What `run` does besides the basic evaluation.
@@ -72,6 +72,11 @@ pub fn run(scene: &Scene, base_dir: &Path, portrait_path: &Path, out: &Path, opt
     let table = split::markdown(&split::split(&truth, &bytes)?);
     log(&format!("\nwhere the error comes from (the basis, then what the player was doing):\n{table}"));
     crate::error::write(&out.join("split.md"), table)?;
+    if let Some(rows) = neighbours::neighbours_study(scene, &truth, &evaluation, &bytes)? {
+        let table = neighbours::markdown(&rows);
+        log(&format!("\npalette hits with the IRFs of the entries baked beside them, and from their own alone, same scripts:\n{table}"));
+        crate::error::write(&out.join("neighbours.md"), table)?;
+    }
     if let Some(rows) = lookup::lookup_study(&truth.scripts, truth.frame_dt_s, &bytes)? {
         let table = lookup::markdown(&rows);
         log(&format!("\nlookup index (LKIX), same scripts, with and without it:\n{table}"));
@@ -115,8 +120,9 @@ pub fn run(scene: &Scene, base_dir: &Path, portrait_path: &Path, out: &Path, opt
         }
     }
     log(&format!(
-        "wrote {} (report.md, results.csv, split.md, error_over_time.svg, preview.svg, preview.gif{}{}{}{}{})",
+        "wrote {} (report.md, results.csv, split.md, error_over_time.svg, preview.svg, preview.gif{}{}{}{}{}{})",
         out.display(),
+        if scene.has_strength_families() || scene.excitations.iter().any(|e| e.mix.is_some()) { ", neighbours.md" } else { "" },
         if scene.has_strength_families() { ", strengths.md, strength_curve.svg" } else { "" },
         if script::mixable_pairs(scene).is_empty() { "" } else { ", mixes.md" },
         if portrait.transfer().is_some() { ", transfer.md, transfer.svg, transfer.gif" } else { "" },
