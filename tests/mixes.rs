@@ -115,6 +115,29 @@ fn with_levels() -> (AlignedBytes, SyntheticSystem, SyntheticSpec) {
 }
 
 #[test]
+fn excite_of_a_mix_end_or_level_plays_its_own_irf_from_rest_and_the_linear_response_on_a_moving_body() {
+    let spec = SyntheticSpec { mixes: &[0.25, 0.5, 0.75], ..Default::default() };
+    let (mut data, system) = synthetic(&spec);
+    data.lambda_per_s = 0.0;
+    let options = PackOptions::default().with(quaver::sections::mixes::TAG).with(quaver::sections::transport::TAG);
+    let bytes = AlignedBytes::new(&pack::write(&data, &options).unwrap());
+    let n = spec.samples + 20; // into the continuations
+                               // Entries 3, 4, 5 are the levels at 0.25, 0.5, 0.75 of B.
+    let weight = |e: u32| [(A, 0.0), (3, 0.25), (4, 0.5), (5, 0.75), (B, 1.0)].iter().find(|l| l.0 == e).unwrap().1;
+    for e in [A, 3, 4, 5, B] {
+        assert_eq!(play(&bytes, n, spec.sample_dt_s, |p| p.excite(e)), play(&bytes, n, spec.sample_dt_s, |p| p.excite_own(e)), "entry {e} from rest");
+    }
+    // While moving the pair's other weights are candidates too; with the mismatch carried
+    // exactly (LTRN, λ = 0) whichever it picks plays the linear response.
+    let kick = |w: f64| system.kicks[A as usize].iter().zip(&system.kicks[B as usize]).map(|(a, b)| (1.0 - w) * a + w * b).collect::<Vec<f64>>();
+    for (first, second) in [(A, 4), (B, A), (3, 5), (5, B)] {
+        let kicks = (&kick(weight(first))[..], &kick(weight(second))[..]);
+        let (error, amplitude) = two_hits_against_truth(&bytes, &system, &spec, kicks, 9, |p, k| p.excite([first, second][k]));
+        assert!(error < 1e-4 * amplitude.max(1.0), "entry {first} then {second}: error {error} of {amplitude}");
+    }
+}
+
+#[test]
 fn baked_weights_play_their_level_and_between_them_the_blend_is_linear() {
     let (bytes, system, spec) = with_levels();
     let portrait = Portrait::open(&bytes).unwrap();

@@ -86,6 +86,24 @@ fn a_hit_on_a_moving_body_carries_what_its_irfs_miss_and_is_exact_with_transport
 }
 
 #[test]
+fn excite_of_a_family_entry_plays_its_own_irf_from_rest_and_the_linear_response_on_a_moving_body() {
+    let (bytes, system, spec) = portrait_fading_at(&with_families().with(quaver::sections::transport::TAG), Some(0.0));
+    let n = spec.samples + 20; // into the continuations
+    for e in [0, HALF, DOUBLE] {
+        assert_eq!(play(&bytes, n, spec.sample_dt_s, |p| p.excite(e)), play(&bytes, n, spec.sample_dt_s, |p| p.excite_own(e)), "entry {e} from rest");
+    }
+    // A second hit while moving weighs the other strengths' IRFs; with the mismatch
+    // carried exactly (LTRN, λ = 0) whichever it picks plays the linear response.
+    let kick = |s: f64| system.kicks[0].iter().map(|k| k * s).collect::<Vec<f64>>();
+    for (first, second) in [(0, HALF), (DOUBLE, 0), (HALF, DOUBLE)] {
+        let strength = |e: u32| [(0, 1.0), (HALF, 0.5), (DOUBLE, 2.0)].iter().find(|l| l.0 == e).unwrap().1;
+        let kicks = (&kick(strength(first))[..], &kick(strength(second))[..]);
+        let (error, amplitude) = two_hits_against_truth(&bytes, &system, &spec, kicks, 7, |p, k| p.excite([first, second][k]));
+        assert!(error < 1e-4 * amplitude.max(1.0), "entry {first} then {second}: error {error} of {amplitude}");
+    }
+}
+
+#[test]
 fn at_a_baked_strength_it_plays_that_entry_and_outside_the_range_it_clamps() {
     let (bytes, _, spec) = portrait(&with_families());
     let n = spec.samples + 20; // into the continuations
