@@ -59,7 +59,7 @@ pub fn mix_study<S: Simulator>(scene: &Scene, setup: &Setup<S>, portrait_bytes: 
     }
     let mut rows = Vec::new();
     for regime in Regime::ALL {
-        let of_regime: Vec<usize> = (0..truth.scripts.len()).filter(|&i| truth.scripts[i].regime == regime).collect();
+        let of_regime = truth.scripts_of(regime);
         if of_regime.is_empty() {
             continue;
         }

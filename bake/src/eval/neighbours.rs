@@ -33,7 +33,7 @@ pub fn neighbours_study(scene: &Scene, truth: &Truth, evaluation: &Evaluation, p
     let own = score_with(truth, portrait_bytes, Some(Blend::Nearest))?;
     let mut rows = Vec::new();
     for regime in Regime::ALL {
-        let of_regime: Vec<usize> = (0..truth.scripts.len()).filter(|&i| truth.scripts[i].regime == regime).collect();
+        let of_regime = truth.scripts_of(regime);
         if of_regime.is_empty() {
             continue;
         }

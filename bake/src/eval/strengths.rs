@@ -68,7 +68,7 @@ pub fn strength_study<S: Simulator>(scene: &Scene, setup: &Setup<S>, portrait_by
             excite_s[m].extend(hits.iter().map(|h| h.1));
         }
         for regime in Regime::ALL {
-            let of_regime: Vec<usize> = (0..truth.scripts.len()).filter(|&i| truth.scripts[i].regime == regime).collect();
+            let of_regime = truth.scripts_of(regime);
             if of_regime.is_empty() {
                 continue;
             }

@@ -32,9 +32,14 @@ pub struct Truth {
 }
 
 impl Truth {
+    /// The indices of the scripts of one regime, in order.
+    pub fn scripts_of(&self, regime: Regime) -> Vec<usize> {
+        (0..self.scripts.len()).filter(|&i| self.scripts[i].regime == regime).collect()
+    }
+
     /// The scripts of one regime only.
     pub fn regime_only(&self, regime: Regime) -> Truth {
-        let keep: Vec<usize> = (0..self.scripts.len()).filter(|&i| self.scripts[i].regime == regime).collect();
+        let keep = self.scripts_of(regime);
         Truth {
             scripts: keep.iter().map(|&i| self.scripts[i].clone()).collect(),
             frames: keep.iter().map(|&i| self.frames[i].clone()).collect(),
