@@ -26,7 +26,7 @@ pub struct NeighboursRow {
 /// The study over `truth`, whose `evaluation` (played with `excite`) the caller has;
 /// `None` when no entry of `scene` has neighbours (no strength families, no mix levels).
 pub fn neighbours_study(scene: &Scene, truth: &Truth, evaluation: &Evaluation, portrait_bytes: &[u8]) -> Result<Option<Vec<NeighboursRow>>> {
-    if !(scene.has_strength_families() || scene.excitations.iter().any(|e| e.mix.is_some())) {
+    if !scene.has_neighbours() {
         return Ok(None);
     }
     let portrait = Portrait::open(portrait_bytes).map_err(|s| Error::player("portrait", s))?;

@@ -158,4 +158,10 @@ impl Scene {
     pub fn has_strength_families(&self) -> bool {
         self.excitations.iter().enumerate().any(|(i, e)| e.family != i)
     }
+
+    /// True when some palette entry is baked beside neighbours: other strengths of its
+    /// family, or other weights of a mix (what `qv_player_excite` weighs besides its own).
+    pub fn has_neighbours(&self) -> bool {
+        self.has_strength_families() || self.excitations.iter().any(|e| e.mix.is_some())
+    }
 }

@@ -122,7 +122,7 @@ pub fn run(scene: &Scene, base_dir: &Path, portrait_path: &Path, out: &Path, opt
     log(&format!(
         "wrote {} (report.md, results.csv, split.md, error_over_time.svg, preview.svg, preview.gif{}{}{}{}{}{})",
         out.display(),
-        if scene.has_strength_families() || scene.excitations.iter().any(|e| e.mix.is_some()) { ", neighbours.md" } else { "" },
+        if scene.has_neighbours() { ", neighbours.md" } else { "" },
         if scene.has_strength_families() { ", strengths.md, strength_curve.svg" } else { "" },
         if script::mixable_pairs(scene).is_empty() { "" } else { ", mixes.md" },
         if portrait.transfer().is_some() { ", transfer.md, transfer.svg, transfer.gif" } else { "" },
