@@ -57,6 +57,7 @@ pub fn run(out: &Path, work: &Path, log: &mut dyn FnMut(&str)) -> Result<()> {
         ("preview.svg", "the first dense script: the simulation (top) and the playback (bottom) at eight moments"),
         ("preview.gif", "the same script in real time, simulation left, playback right"),
         ("error_over_time.svg", "the error of every script over time"),
+        ("methods.svg", "the error each run-time method buys against its time per frame, regime by regime"),
         ("transfer.svg", "ambient occlusion, ray-cast against played, where they differ most"),
     ] {
         let from = work.join("eval").join(name);

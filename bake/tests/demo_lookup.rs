@@ -2,7 +2,8 @@
 //! eval scripts (and every continuation hand-over between them) the tree picks the
 //! scan's IRF; `quaver eval`'s lookup study reports it. On the same portrait, palette
 //! hits that weigh the IRFs of the strengths baked beside them follow the simulation
-//! closer in bursts than the entry's own IRFs alone.
+//! closer in bursts than the entry's own IRFs alone, and `quaver eval`'s table of run-time
+//! methods puts the shipped playback where the transport and the neighbours take it.
 
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
@@ -42,6 +43,18 @@ fn demo() -> &'static (Scene, AlignedBytes) {
         bake(&scene, Path::new("."), &out, BakeOptions { shard: None, quiet: true }).unwrap();
         let bytes = AlignedBytes::new(&std::fs::read(&out).unwrap());
         (scene, bytes)
+    })
+}
+
+/// The held-out scripts `quaver eval` plays (4 per regime), simulated once for the tests
+/// of this file.
+fn truth() -> &'static eval::Truth {
+    static TRUTH: OnceLock<eval::Truth> = OnceLock::new();
+    TRUTH.get_or_init(|| {
+        let (scene, bytes) = demo();
+        let frame_dt_s = Portrait::open(bytes).unwrap().meta().sample_dt_s as f64;
+        let scripts = eval::scripts(scene, frame_dt_s, 4, scene.sampling.seed);
+        eval::prepare_scripts(scene, &scene.build(Path::new(".")).unwrap(), frame_dt_s, scripts, eval::Simulate::Parallel).unwrap()
     })
 }
 
@@ -87,12 +100,9 @@ fn palette_hits_in_bursts_follow_the_simulation_closer_with_the_neighbouring_str
     // push is baked at 7 strengths: its entries' IRFs, shifted by the difference of the
     // impulses, cover states of a burst that the entry's own do not.
     let (scene, bytes) = demo();
-    let p = Portrait::open(bytes).unwrap();
-    let frame_dt_s = p.meta().sample_dt_s as f64;
-    let scripts = eval::scripts(scene, frame_dt_s, 4, scene.sampling.seed);
-    let truth = eval::prepare_scripts(scene, &scene.build(Path::new(".")).unwrap(), frame_dt_s, scripts, eval::Simulate::Parallel).unwrap();
-    let evaluation = eval::score(&truth, bytes).unwrap();
-    let rows = eval::neighbours::neighbours_study(scene, &truth, &evaluation, bytes).unwrap().expect("push has a strength family");
+    let truth = truth();
+    let evaluation = eval::score(truth, bytes).unwrap();
+    let rows = eval::neighbours::neighbours_study(scene, truth, &evaluation, bytes).unwrap().expect("push has a strength family");
     println!("{}", eval::neighbours::markdown(&rows));
     let row = |regime: eval::Regime| rows.iter().find(|r| r.regime == regime).unwrap();
     // From rest an entry plays its own IRF from rest, neighbours or not.
@@ -105,4 +115,36 @@ fn palette_hits_in_bursts_follow_the_simulation_closer_with_the_neighbouring_str
         100.0 * dense.with_neighbours,
         100.0 * dense.own_alone
     );
+}
+
+#[test]
+fn the_table_of_run_time_methods_ranks_the_playbacks_by_what_each_carries_of_the_mismatch() {
+    let (scene, bytes) = demo();
+    let truth = truth();
+    let evaluation = eval::score(truth, bytes).unwrap();
+    let mut log = |line: &str| println!("{line}");
+    let methods = quaver_bake::studies::methods::methods_study(scene, Path::new("."), &scratch("demo.qvp"), truth, &evaluation, bytes, &mut log).unwrap();
+    println!("{}", quaver_bake::studies::methods::markdown(&methods));
+    let method = |start: &str| methods.iter().find(|m| m.label.starts_with(start)).unwrap_or_else(|| panic!("no method {start}"));
+    let (faded, own, shipped) = (method("playback, mismatch faded"), method("playback, own IRFs"), method("playback as shipped"));
+    // The shipped row is the evaluation itself, regime by regime.
+    for (k, regime) in eval::Regime::ALL.into_iter().enumerate() {
+        assert!((shipped.errors[k] - evaluation.regime_error(regime)).abs() < 1e-12, "{}", regime.name());
+    }
+    // From rest nothing is mismatched: transport and neighbours change nothing.
+    assert!((faded.errors[0] - shipped.errors[0]).abs() < 1e-4 && (own.errors[0] - shipped.errors[0]).abs() < 1e-4);
+    // In bursts, carrying the mismatch by the dynamics beats fading it, and the
+    // neighbours' IRFs add to that.
+    let dense = 2;
+    assert!(own.errors[dense] < faded.errors[dense], "dense: transported {:.1}% vs faded {:.1}%", 100.0 * own.errors[dense], 100.0 * faded.errors[dense]);
+    assert!(shipped.errors[dense] < own.errors[dense]);
+    // The bake's checkpoints are beside the portrait: the reduced FEM is scored too. Its
+    // basis holds 99.99% of the motion's energy, so it follows a single hit closely.
+    let reduced = method("FEM in the portrait's basis");
+    assert!(reduced.errors.iter().all(|e| e.is_finite()) && reduced.errors[0] < 0.1, "{:?}", reduced.errors);
+    let late = method("full simulator one frame late");
+    let yardstick: Vec<f64> = eval::Regime::ALL.iter().map(|&r| truth.scripts_of(r).iter().map(|&i| truth.yardstick[i]).sum::<f64>() / 4.0).collect();
+    assert!(late.errors.iter().zip(&yardstick).all(|(a, b)| (a - b).abs() < 1e-12));
+    let on_time = methods.iter().find(|m| m.label == "full simulator").expect("the simulator's row");
+    assert_eq!(on_time.errors, [0.0; 3]);
 }

@@ -98,7 +98,7 @@ pub fn linear_modal_baseline(truth: &Truth, scene: &Scene, setup: &Setup<FemSimu
 /// frame's hits and advances the model one frame (`first`: start the script from rest),
 /// returning render positions; its time is the baseline's run time per frame.
 fn score_baseline(truth: &Truth, label: &str, r: usize, mut frame: impl FnMut(bool, &[u32]) -> Result<Vec<DVec3>>) -> Result<SweepPoint> {
-    let (mut error_sum, mut seconds, mut frames_total) = (0.0, 0.0, 0usize);
+    let (mut script_errors, mut seconds, mut frames_total) = (Vec::new(), 0.0, 0usize);
     for (script, frames) in truth.scripts.iter().zip(&truth.frames) {
         let (mut err2, mut disp2) = (0.0, 0.0);
         for (f, sim_frame) in frames.iter().enumerate() {
@@ -112,11 +112,12 @@ fn score_baseline(truth: &Truth, label: &str, r: usize, mut frame: impl FnMut(bo
             }
         }
         frames_total += frames.len();
-        error_sum += (err2 / disp2.max(1e-300)).sqrt();
+        script_errors.push((err2 / disp2.max(1e-300)).sqrt());
     }
     Ok(SweepPoint {
         label: label.to_string(),
-        mean_error: error_sum / truth.scripts.len().max(1) as f64,
+        mean_error: script_errors.iter().sum::<f64>() / script_errors.len().max(1) as f64,
+        script_errors,
         player_ns_per_frame: 1e9 * seconds / frames_total.max(1) as f64,
         reconstruction_ns_per_frame: 0.0,
         portrait_bytes: 0,

@@ -8,6 +8,7 @@
 pub mod against;
 pub mod baselines;
 pub mod budget;
+pub mod methods;
 pub mod sweep;
 
 use std::path::Path;
@@ -72,6 +73,11 @@ pub fn run(scene: &Scene, base_dir: &Path, portrait_path: &Path, out: &Path, opt
     let table = split::markdown(&split::split(&truth, &bytes)?);
     log(&format!("\nwhere the error comes from (the basis, then what the player was doing):\n{table}"));
     crate::error::write(&out.join("split.md"), table)?;
+    let study = methods::methods_study(scene, base_dir, portrait_path, &truth, &evaluation, &bytes, log)?;
+    let table = methods::markdown(&study);
+    log(&format!("\nthe error each run-time method buys per µs, same scripts (mean relative error per regime):\n{table}"));
+    crate::error::write(&out.join("methods.md"), table)?;
+    crate::error::write(&out.join("methods.svg"), methods::svg(&study))?;
     if let Some(rows) = neighbours::neighbours_study(scene, &truth, &evaluation, &bytes)? {
         let table = neighbours::markdown(&rows);
         log(&format!("\npalette hits with the IRFs of the entries baked beside them, and from their own alone, same scripts:\n{table}"));
@@ -120,7 +126,7 @@ pub fn run(scene: &Scene, base_dir: &Path, portrait_path: &Path, out: &Path, opt
         }
     }
     log(&format!(
-        "wrote {} (report.md, results.csv, split.md, error_over_time.svg, preview.svg, preview.gif{}{}{}{}{}{})",
+        "wrote {} (report.md, results.csv, split.md, methods.md, methods.svg, error_over_time.svg, preview.svg, preview.gif{}{}{}{}{}{})",
         out.display(),
         if scene.has_neighbours() { ", neighbours.md" } else { "" },
         if scene.has_strength_families() { ", strengths.md, strength_curve.svg" } else { "" },

@@ -49,6 +49,8 @@ pub fn write(points: &[SweepPoint], simulator_ms_per_frame: f64, dir: &Path) -> 
 pub struct SweepPoint {
     pub label: String,
     pub mean_error: f64,
+    /// Each script's relative error, in the order of the truth's scripts.
+    pub script_errors: Vec<f64>,
     pub player_ns_per_frame: f64,
     pub reconstruction_ns_per_frame: f64,
     pub portrait_bytes: usize,
@@ -60,6 +62,7 @@ impl SweepPoint {
         Self {
             label: label.to_string(),
             mean_error: evaluation.mean_error(),
+            script_errors: evaluation.results.iter().map(|r| r.relative_error).collect(),
             player_ns_per_frame: evaluation.timings.player_ns_per_frame,
             reconstruction_ns_per_frame: evaluation.timings.reconstruction_ns_per_frame,
             portrait_bytes: bytes,
