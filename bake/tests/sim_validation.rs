@@ -221,9 +221,9 @@ fn tap_truth() -> (quaver_bake::scene::Scene, quaver_bake::eval::Truth) {
 
 #[test]
 fn small_vibrations_follow_the_linearised_modes() {
-    // With dt = 1e-4 s backward Euler's own damping is ≈ 2 % of amplitude over the 0.11 s
-    // script, so the exact modal solution (6 modes) must stay within 10 % relative RMS of
-    // the simulation.
+    // A linear body's motion is its modes': 6 of them, stepped as the simulator steps,
+    // must stay within 10 % relative RMS of the simulation (what the modes left out and
+    // the linearisation of a tap of 1 mm/s miss).
     let (scene, single) = tap_truth();
     let modal = quaver_bake::studies::baselines::linear_modal_baseline(&single, &scene, &scene.build(std::path::Path::new(".")).unwrap(), 6).unwrap();
     println!("linear modal baseline on a linear tap: {:.2}%", 100.0 * modal.mean_error);

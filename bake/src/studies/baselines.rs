@@ -1,5 +1,5 @@
 //! Run-time baselines on the same scripts as playback: the system linearised at rest in
-//! r modes, integrated exactly, and the FEM itself restricted to the portrait's basis.
+//! r modes, stepped as the simulator steps, and the FEM itself restricted to the portrait's basis.
 //! Both need the FEM (its modes and its reduced step).
 
 use std::time::Instant;
@@ -12,35 +12,30 @@ use crate::eval::Truth;
 use crate::scene::{Scene, Setup};
 use crate::sim::{FemSimulator, Simulator};
 
-/// exp(A h) for the modal oscillator A = [[0, 1], [−ω², −c]] (c = 2ζω), by scaling and
-/// squaring of its Taylor series; row-major [a, b; c, d].
-fn oscillator_propagator(omega: f64, c: f64, h: f64) -> [f64; 4] {
-    let a = [0.0, 1.0, -omega * omega, -c];
-    let mul = |x: [f64; 4], y: [f64; 4]| [x[0] * y[0] + x[1] * y[2], x[0] * y[1] + x[1] * y[3], x[2] * y[0] + x[3] * y[2], x[2] * y[1] + x[3] * y[3]];
-    let squarings = 12;
-    let s = h / f64::from(1u32 << squarings);
-    let mut term = [1.0, 0.0, 0.0, 1.0];
-    let mut e = term;
-    for k in 1..14 {
-        term = mul(term, a.map(|v| v * s / k as f64));
-        e = [e[0] + term[0], e[1] + term[1], e[2] + term[2], e[3] + term[3]];
-    }
-    for _ in 0..squarings {
-        e = mul(e, e);
-    }
-    e
+/// One backward Euler step of h for the modal oscillator ẍ + c ẋ + ω² x = 0, the
+/// simulator's own integrator (its damping implicit, as the simulator's Rayleigh terms
+/// are): v' = (v − h ω² x) / D, x' = x + h v', D = 1 + h c + h² ω²; row-major [a, b; c, d]
+/// acting on (x, v).
+fn backward_euler_step(omega: f64, c: f64, h: f64) -> [f64; 4] {
+    let w2 = omega * omega;
+    let d = 1.0 + h * c + h * h * w2;
+    [(1.0 + h * c) / d, h / d, -h * w2 / d, 1.0 / d]
 }
 
-/// Run-time baseline: r modes of the system linearised at rest R₀, integrated exactly
-/// (modal Rayleigh damping; an impulse is a modal velocity jump Φᵀ I; a force field a
-/// modal static offset), on the scripts of `truth`.
+/// Run-time baseline: r modes of the system linearised at rest R₀, each stepped as the
+/// simulator steps (backward Euler at the scene's dt, modal Rayleigh damping; an impulse
+/// is a modal velocity jump Φᵀ I; a force field a modal static offset), on the scripts of
+/// `truth`. Integrated exactly instead, the modes a soft body's truth loses to backward
+/// Euler's own damping at dt = 1/60 s ring on, and the baseline measures that instead of
+/// what linearising costs (on the teapot 231% off a single hit from rest).
 pub fn linear_modal_baseline(truth: &Truth, scene: &Scene, setup: &Setup<FemSimulator>, r: usize) -> Result<SweepPoint> {
     let mut sim = setup.simulator.clone();
     sim.solve_static().map_err(|e| Error::simulation("rest state", e))?;
     let rest0 = sim.positions().to_vec();
     let (omegas, modes) = sim.linear_modes(r, 40).map_err(|e| Error::simulation("linear modes", e))?;
     let (alpha, beta) = (scene.material.mass_damping_per_s, scene.material.stiffness_damping_s);
-    let propagators: Vec<[f64; 4]> = omegas.iter().map(|&w| oscillator_propagator(w, alpha + beta * w * w, truth.frame_dt_s)).collect();
+    let steps_per_frame = ((truth.frame_dt_s / sim.dt_s()).round() as usize).max(1);
+    let propagators: Vec<[f64; 4]> = omegas.iter().map(|&w| backward_euler_step(w, alpha + beta * w * w, sim.dt_s())).collect();
     let masses = sim.masses().to_vec();
     let rest_shape = sim.rest_positions().to_vec();
     let n = rest0.len();
@@ -78,10 +73,13 @@ pub fn linear_modal_baseline(truth: &Truth, scene: &Scene, setup: &Setup<FemSimu
         }
         for i in 0..modes.len() {
             let c = offsets[force][i];
-            let (x, v) = (eta[i] - c, eta_dot[i]);
+            let (mut x, mut v) = (eta[i] - c, eta_dot[i]);
             let p = propagators[i];
-            eta[i] = c + p[0] * x + p[1] * v;
-            eta_dot[i] = p[2] * x + p[3] * v;
+            for _ in 0..steps_per_frame {
+                (x, v) = (p[0] * x + p[1] * v, p[2] * x + p[3] * v);
+            }
+            eta[i] = c + x;
+            eta_dot[i] = v;
         }
         for v in 0..n {
             let mut u = DVec3::ZERO;

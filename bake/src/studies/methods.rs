@@ -2,10 +2,10 @@
 //! microsecond, regime by regime, on the same held-out scripts. Playback with the
 //! mismatch only faded (the portrait without `LTRN`), with it transported and the
 //! entry's own IRFs (`excite_own`), as shipped (the neighbours' IRFs too); the system
-//! linearised at rest in r modes and integrated exactly; the FEM itself restricted to the
-//! portrait's basis, every element every Newton iteration (the most a reduced nonlinear
-//! model in this basis can give, whatever cubature later makes it cost); and the full
-//! simulator, on time (error 0) and one frame late (the yardstick).
+//! linearised at rest in r modes, stepped as the simulator steps; the FEM itself
+//! restricted to the portrait's basis, every element every Newton iteration (the most a
+//! reduced nonlinear model in this basis can give, whatever cubature later makes it
+//! cost); and the full simulator, on time (error 0) and one frame late (the yardstick).
 
 use std::path::Path;
 
