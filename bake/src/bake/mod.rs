@@ -25,7 +25,7 @@ use crate::aligned::AlignedBytes;
 use crate::error::{Error, Result};
 use crate::pack::{self, Choice, Entry, PackOptions};
 use crate::progress::{bar, spinner};
-use crate::reduce::{mass_pca, with_rest, Basis, Snapshots};
+use crate::reduce::{mass_pca, with_rest, Basis, Snapshots, Visit};
 use crate::sample::{library_runs, Checkpoints, Effort, Opening, Run, Sampler};
 use crate::scene::{Scene, Setup};
 use crate::sim::Simulator;
@@ -54,18 +54,20 @@ impl Snapshots for WalkSnapshots<'_> {
     fn dimension(&self) -> usize {
         self.dimension
     }
-    fn for_each(&self, visit: &mut dyn FnMut(usize, &[f32])) {
+    /// A hit from rest's own IRF is the group of its run's place in `runs`.
+    fn for_each(&self, visit: Visit<'_>) {
         let mut s = 0;
         let mut motion = vec![0.0f32; self.dimension];
-        for &run in self.runs {
+        for (place, &run) in self.runs.iter().enumerate() {
             for irf in self.checkpoints.load(run).map(|(irfs, _)| irfs).unwrap_or_default() {
                 let force = match irf.entry {
                     Entry::Excitation(e) => self.excitation_force[e as usize],
                     Entry::Continuation(k) => k as usize,
                 };
+                let group = (matches!(run, Run::FromRest { .. }) && matches!(irf.entry, Entry::Excitation(_))).then_some(place);
                 for u in irf.u.chunks_exact(self.dimension) {
                     motion.iter_mut().zip(u).zip(&self.rest_u[force]).for_each(|((m, x), r)| *m = x - r);
-                    visit(s, &motion);
+                    visit(s, group, &motion);
                     s += 1;
                 }
             }
@@ -268,6 +270,7 @@ pub fn bake_setup<S: Simulator>(scene: &Scene, setup: Setup<S>, output: &Path, o
     let (rest_u, mass) = (&stage.rest_u, &stage.mass);
     report.r = basis.rank();
     report.captured = basis.captured.clone();
+    report.rank_choice = basis.choice;
     report.rest_modes = basis.rest_modes;
     report.seconds_reduction = t2.elapsed().as_secs_f64();
 

@@ -47,6 +47,9 @@ pub struct BakeReport {
     pub rest_modes: usize,
     /// Captured fraction of the motion's energy for 1, 2, … PCA modes.
     pub captured: Vec<f64>,
+    /// How r was chosen: for all the motion, or raised for a hit from rest (its group an
+    /// index into `from_rest`).
+    pub rank_choice: crate::reduce::RankChoice,
     pub tau_c_s: f32,
     pub lambda_per_s: f32,
     /// Largest decoding error of each encoding, relative to the RMS of q.
@@ -211,9 +214,13 @@ impl BakeReport {
         );
         let motion = self.r - self.rest_modes;
         let captured: Vec<String> = self.captured.iter().take(motion + 3).enumerate().map(|(i, c)| format!("{}: {:.5}", i + 1, c)).collect();
+        let raised = match self.rank_choice.raised_by.and_then(|(hit, _)| self.from_rest.get(hit)) {
+            Some((e, k)) => format!(": {} for all the motion, {motion} for {e} at rest under {k} to keep as much of its own", self.rank_choice.overall),
+            None => String::new(),
+        };
         let _ = writeln!(
             s,
-            "reduction: r = {} ({} spanning the rest states, {} of the motion); motion energy captured by 1, 2, ... modes {}",
+            "reduction: r = {} ({} spanning the rest states, {} of the motion{raised}); motion energy captured by 1, 2, ... modes {}",
             self.r,
             self.rest_modes,
             motion,

@@ -86,6 +86,7 @@ pub fn variants<S: Simulator>(scene: &Scene, setup: Setup<S>, output: &Path, var
             rest_modes: basis.rest_modes.min(r),
             captured: basis.captured.clone(),
             singular_values: basis.singular_values.clone(),
+            choice: basis.choice,
         };
         let mut report = BakeReport::default();
         let mut data = tabulate(
