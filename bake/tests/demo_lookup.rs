@@ -131,8 +131,11 @@ fn the_table_of_run_time_methods_ranks_the_playbacks_by_what_each_carries_of_the
     for (k, regime) in eval::Regime::ALL.into_iter().enumerate() {
         assert!((shipped.errors[k] - evaluation.regime_error(regime)).abs() < 1e-12, "{}", regime.name());
     }
-    // From rest nothing is mismatched: transport and neighbours change nothing.
-    assert!((faded.errors[0] - shipped.errors[0]).abs() < 1e-4 && (own.errors[0] - shipped.errors[0]).abs() < 1e-4);
+    // From rest an entry plays its own IRF, neighbours or not. Its stored start and the
+    // player's rest state are not bit-equal, and that residual, faded or carried, moves
+    // the error by about 1e-4 of the motion (0.245% against 0.235% at r = 14).
+    let single = [faded.errors[0], own.errors[0], shipped.errors[0]];
+    assert!(own.errors[0] == shipped.errors[0] && (faded.errors[0] - shipped.errors[0]).abs() < 1e-3, "single hits from rest: faded, own, shipped {single:?}");
     // In bursts, carrying the mismatch by the dynamics beats fading it, and the
     // neighbours' IRFs add to that.
     let dense = 2;
