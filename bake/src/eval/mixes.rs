@@ -63,13 +63,12 @@ pub fn mix_study<S: Simulator>(scene: &Scene, setup: &Setup<S>, portrait_bytes: 
         if of_regime.is_empty() {
             continue;
         }
-        let mean = |value: &dyn Fn(usize) -> f64| of_regime.iter().map(|&i| value(i)).sum::<f64>() / of_regime.len() as f64;
         rows.push(MixRow {
             regime,
             scripts: of_regime.len(),
             hits: of_regime.iter().map(|&i| truth.scripts[i].hits.len()).sum(),
-            errors: [0, 1, 2].map(|m| mean(&|i| evaluations[m].results[i].relative_error)),
-            yardstick: mean(&|i| truth.yardstick[i]),
+            errors: [0, 1, 2].map(|m| truth.regime_mean(regime, |i| evaluations[m].results[i].relative_error)),
+            yardstick: truth.regime_mean(regime, |i| truth.yardstick[i]),
         });
     }
     let name = |e: u32| scene.excitations[e as usize].name.clone();

@@ -37,7 +37,6 @@ pub fn neighbours_study(scene: &Scene, truth: &Truth, evaluation: &Evaluation, p
         if of_regime.is_empty() {
             continue;
         }
-        let mean = |value: &dyn Fn(usize) -> f64| of_regime.iter().map(|&i| value(i)).sum::<f64>() / of_regime.len() as f64;
         let (mut with, mut alone) = (Vec::new(), Vec::new());
         for &i in &of_regime {
             play_timing_hits(portrait, &truth.scripts[i], truth.frame_dt_s as f32, None, &mut with, |_, _| Ok(()))?;
@@ -47,9 +46,9 @@ pub fn neighbours_study(scene: &Scene, truth: &Truth, evaluation: &Evaluation, p
         rows.push(NeighboursRow {
             regime,
             scripts: of_regime.len(),
-            with_neighbours: mean(&|i| evaluation.results[i].relative_error),
-            own_alone: mean(&|i| own.results[i].relative_error),
-            yardstick: mean(&|i| truth.yardstick[i]),
+            with_neighbours: truth.regime_mean(regime, |i| evaluation.results[i].relative_error),
+            own_alone: truth.regime_mean(regime, |i| own.results[i].relative_error),
+            yardstick: truth.regime_mean(regime, |i| truth.yardstick[i]),
             excite_ns: (p50(&with), p50(&alone)),
         });
     }

@@ -37,6 +37,13 @@ impl Truth {
         (0..self.scripts.len()).filter(|&i| self.scripts[i].regime == regime).collect()
     }
 
+    /// The mean of `value(i)` over the scripts i of one regime, in order (NaN when the
+    /// regime has none).
+    pub fn regime_mean(&self, regime: Regime, value: impl Fn(usize) -> f64) -> f64 {
+        let of_regime = self.scripts_of(regime);
+        of_regime.iter().map(|&i| value(i)).sum::<f64>() / of_regime.len() as f64
+    }
+
     /// The scripts of one regime only.
     pub fn regime_only(&self, regime: Regime) -> Truth {
         let keep = self.scripts_of(regime);

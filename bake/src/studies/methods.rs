@@ -28,10 +28,7 @@ pub struct Method {
 
 impl Method {
     fn new(label: impl Into<String>, truth: &Truth, script_errors: &[f64], us_per_frame: f64) -> Self {
-        let errors = Regime::ALL.map(|regime| {
-            let of_regime = truth.scripts_of(regime);
-            of_regime.iter().map(|&i| script_errors[i]).sum::<f64>() / of_regime.len() as f64
-        });
+        let errors = Regime::ALL.map(|regime| truth.regime_mean(regime, |i| script_errors[i]));
         Self { label: label.into(), errors, us_per_frame }
     }
 
