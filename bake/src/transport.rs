@@ -32,13 +32,15 @@ pub fn modal_generators(d: &LinearDynamics) -> Vec<f32> {
 pub fn generator(omega2: f64, damping: f64, integrator: Integrator) -> Matrix2<f64> {
     match integrator {
         Integrator::Exact => Matrix2::new(0.0, 1.0, -omega2, -damping),
-        Integrator::BackwardEuler { dt_s: h } => {
-            // v' (1 + h c + h² ω²) = v − h ω² z,  z' = z + h v'.
-            let den = 1.0 + h * damping + h * h * omega2;
-            let step = Matrix2::new(1.0 - h * h * omega2 / den, h / den, -h * omega2 / den, 1.0 / den);
-            log2(step) / h
-        }
+        Integrator::BackwardEuler { dt_s: h } => log2(backward_euler_step(omega2, damping, h)) / h,
     }
+}
+
+/// One backward Euler step of h for z̈ = −ω² z − c ż, acting on (z, ż), damping implicit
+/// as the simulator's Rayleigh terms are: ż' (1 + h c + h² ω²) = ż − h ω² z, z' = z + h ż'.
+pub fn backward_euler_step(omega2: f64, damping: f64, h: f64) -> Matrix2<f64> {
+    let den = 1.0 + h * damping + h * h * omega2;
+    Matrix2::new(1.0 - h * h * omega2 / den, h / den, -h * omega2 / den, 1.0 / den)
 }
 
 /// The real logarithm of a 2 × 2 matrix whose eigenvalues are positive reals or a complex

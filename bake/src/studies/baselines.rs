@@ -11,16 +11,7 @@ use crate::error::{Error, Result};
 use crate::eval::Truth;
 use crate::scene::{Scene, Setup};
 use crate::sim::{FemSimulator, Simulator};
-
-/// One backward Euler step of h for the modal oscillator ẍ + c ẋ + ω² x = 0, the
-/// simulator's own integrator (its damping implicit, as the simulator's Rayleigh terms
-/// are): v' = (v − h ω² x) / D, x' = x + h v', D = 1 + h c + h² ω²; row-major [a, b; c, d]
-/// acting on (x, v).
-fn backward_euler_step(omega: f64, c: f64, h: f64) -> [f64; 4] {
-    let w2 = omega * omega;
-    let d = 1.0 + h * c + h * h * w2;
-    [(1.0 + h * c) / d, h / d, -h * w2 / d, 1.0 / d]
-}
+use crate::transport::backward_euler_step;
 
 /// Run-time baseline: r modes of the system linearised at rest R₀, each stepped as the
 /// simulator steps (backward Euler at the scene's dt, modal Rayleigh damping; an impulse
@@ -35,7 +26,7 @@ pub fn linear_modal_baseline(truth: &Truth, scene: &Scene, setup: &Setup<FemSimu
     let (omegas, modes) = sim.linear_modes(r, 40).map_err(|e| Error::simulation("linear modes", e))?;
     let (alpha, beta) = (scene.material.mass_damping_per_s, scene.material.stiffness_damping_s);
     let steps_per_frame = ((truth.frame_dt_s / sim.dt_s()).round() as usize).max(1);
-    let propagators: Vec<[f64; 4]> = omegas.iter().map(|&w| backward_euler_step(w, alpha + beta * w * w, sim.dt_s())).collect();
+    let propagators: Vec<_> = omegas.iter().map(|&w| backward_euler_step(w * w, alpha + beta * w * w, sim.dt_s())).collect();
     let masses = sim.masses().to_vec();
     let rest_shape = sim.rest_positions().to_vec();
     let n = rest0.len();
@@ -76,7 +67,7 @@ pub fn linear_modal_baseline(truth: &Truth, scene: &Scene, setup: &Setup<FemSimu
             let (mut x, mut v) = (eta[i] - c, eta_dot[i]);
             let p = propagators[i];
             for _ in 0..steps_per_frame {
-                (x, v) = (p[0] * x + p[1] * v, p[2] * x + p[3] * v);
+                (x, v) = (p[(0, 0)] * x + p[(0, 1)] * v, p[(1, 0)] * x + p[(1, 1)] * v);
             }
             eta[i] = c + x;
             eta_dot[i] = v;
