@@ -3,7 +3,8 @@
 //! scan's IRF; `quaver eval`'s lookup study reports it. On the same portrait, palette
 //! hits that weigh the IRFs of the strengths baked beside them follow the simulation
 //! closer in bursts than the entry's own IRFs alone, and `quaver eval`'s table of run-time
-//! methods puts the shipped playback where the transport and the neighbours take it.
+//! methods puts the shipped playback where the transport and the neighbours take it, and
+//! the reduced model with cubature ahead of it in bursts.
 
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
@@ -145,6 +146,25 @@ fn the_table_of_run_time_methods_ranks_the_playbacks_by_what_each_carries_of_the
     // basis holds 99.99% of the motion's energy, so it follows a single hit closely.
     let reduced = method("FEM in the portrait's basis");
     assert!(reduced.errors.iter().all(|e| e.is_finite()) && reduced.errors[0] < 0.1, "{:?}", reduced.errors);
+    // The same model with its forces and stiffness from a few cubature tets, trained on
+    // the library's samples: in bursts it follows the simulation closer than playback.
+    // Switched on only by a hit on a moving body, it leaves every single hit from rest to
+    // playback, which plays it exactly as shipped.
+    let cubature: Vec<_> = methods.iter().filter(|m| m.label.contains("cubature tets")).collect();
+    let switched: Vec<_> = methods.iter().filter(|m| m.label.starts_with("playback, that model")).collect();
+    assert_eq!((cubature.len(), switched.len()), (2, 2));
+    let (finest, finest_switched) = (cubature[1], switched[1]);
+    assert!(finest.errors[dense] < shipped.errors[dense], "{}: {:?} against playback's {:?}", finest.label, finest.errors, shipped.errors);
+    for m in &switched {
+        assert!((m.errors[0] - shipped.errors[0]).abs() < 1e-9, "{}: single hits {:?} against playback's {:?}", m.label, m.errors, shipped.errors);
+    }
+    assert!(
+        finest_switched.errors[dense] < shipped.errors[dense],
+        "{}: {:?} against playback's {:?}",
+        finest_switched.label,
+        finest_switched.errors,
+        shipped.errors
+    );
     let late = method("full simulator one frame late");
     let yardstick: Vec<f64> = eval::Regime::ALL.iter().map(|&r| truth.scripts_of(r).iter().map(|&i| truth.yardstick[i]).sum::<f64>() / 4.0).collect();
     assert!(late.errors.iter().zip(&yardstick).all(|(a, b)| (a - b).abs() < 1e-12));

@@ -4,6 +4,7 @@
 //! and keeps the pipeline's tests independent of the FEM.
 
 pub mod chain;
+pub mod cubature;
 pub mod elements;
 pub mod fem;
 pub mod generate;

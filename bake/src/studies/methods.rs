@@ -4,14 +4,18 @@
 //! entry's own IRFs (`excite_own`), as shipped (the neighbours' IRFs too); the system
 //! linearised at rest in r modes, stepped as the simulator steps; the FEM itself
 //! restricted to the portrait's basis, every element every Newton iteration (the most a
-//! reduced nonlinear model in this basis can give, whatever cubature later makes it
-//! cost); and the full simulator, on time (error 0) and one frame late (the yardstick).
+//! reduced nonlinear model in this basis can give); the same model with its forces from
+//! a few cubature tets (`sim::cubature`, trained on the library's samples), alone and
+//! switched on by a hit on a moving body until the body is back at rest (what a player
+//! section would run: playback at rest and for hits from rest, the model in bursts); and
+//! the full simulator, on time (error 0) and one frame late (the yardstick). The models'
+//! µs per frame add the portrait's reconstruction to their own step.
 
 use std::path::Path;
 
 use quaver::Blend;
 
-use super::baselines::{linear_modal_baseline, reduced_simulation_baseline};
+use super::baselines::{cubature_baseline, linear_modal_baseline, reduced_simulation_baseline, switched_baseline};
 use crate::aligned::AlignedBytes;
 use crate::error::{Error, Result};
 use crate::eval::{score_with, Evaluation, Regime, Truth};
@@ -64,14 +68,39 @@ pub fn methods_study(
     methods.push(Method::played("playback as shipped (excite)", truth, evaluation));
     let setup = scene.build(base_dir)?;
     let r = portrait.reduced_dim();
+    // The baselines' models advance, the portrait's reconstruction shows them: p = p_rest +
+    // U q costs the same whatever made q.
+    let reconstruction_us = 1e-3 * evaluation.timings.reconstruction_ns_per_frame;
     let point = linear_modal_baseline(truth, scene, &setup, r)?;
-    methods.push(Method::new(format!("linear modes at rest, r = {r}"), truth, &point.script_errors, 1e-3 * point.player_ns_per_frame));
+    methods.push(Method::new(format!("linear modes at rest, r = {r}"), truth, &point.script_errors, 1e-3 * point.player_ns_per_frame + reconstruction_us));
     match crate::bake::variants(scene, setup.clone(), portrait_path, &[]) {
         Ok(sweep) => {
-            log(&format!("running the reduced nonlinear simulation (r = {}, every element) on the same scripts ...", sweep.basis.modes.len()));
-            let point = reduced_simulation_baseline(truth, scene, &setup, &sweep.basis.modes)?;
-            let label = format!("FEM in the portrait's basis, r = {}, every element", sweep.basis.modes.len());
-            methods.push(Method::new(label, truth, &point.script_errors, 1e-3 * point.player_ns_per_frame));
+            let modes = &sweep.basis.modes;
+            log(&format!("running the reduced nonlinear simulation (r = {}, every element) on the same scripts ...", modes.len()));
+            let point = reduced_simulation_baseline(truth, scene, &setup, modes)?;
+            let label = format!("FEM in the portrait's basis, r = {}, every element", modes.len());
+            methods.push(Method::new(label, truth, &point.script_errors, 1e-3 * point.player_ns_per_frame + reconstruction_us));
+            let poses = library_poses(&portrait, CUBATURE_POSES);
+            let rest_states = rest_states(&portrait);
+            for tets in CUBATURE_TETS_PER_MODE {
+                let max_tets = tets * modes.len();
+                let (point, fit) = cubature_baseline(truth, scene, &setup, modes, &poses, &rest_states, max_tets)?;
+                log(&format!(
+                    "cubature: {} tets (at most {max_tets}) miss {:.2}% of the reduced forces on {} library poses ({:.1} s to choose), {} contact vertices, {:.1} iterations a step",
+                    fit.tets,
+                    100.0 * fit.training_error,
+                    poses.len(),
+                    fit.training_s,
+                    fit.contacts,
+                    fit.iterations_per_step
+                ));
+                let label = format!("FEM in the basis, {} cubature tets", fit.tets);
+                methods.push(Method::new(label, truth, &point.script_errors, 1e-3 * point.player_ns_per_frame + reconstruction_us));
+                let (point, while_on_us, share) = switched_baseline(truth, scene, &setup, portrait_bytes, modes, &poses, &rest_states, max_tets)?;
+                let label =
+                    format!("playback, that model from a hit on a moving body to rest ({while_on_us:.0} µs a frame while on, {:.0}% of frames)", 100.0 * share);
+                methods.push(Method::new(label, truth, &point.script_errors, 1e-3 * point.player_ns_per_frame + reconstruction_us));
+            }
         }
         Err(e @ Error::MissingWalks { .. }) => log(&format!("methods: the reduced simulation left out ({e})")),
         Err(e) => return Err(e),
@@ -80,6 +109,34 @@ pub fn methods_study(
     methods.push(Method::new("full simulator one frame late (yardstick)", truth, &truth.yardstick, simulator_us));
     methods.push(Method::new("full simulator", truth, &vec![0.0; truth.scripts.len()], simulator_us));
     Ok(methods)
+}
+
+/// Training poses of the cubature: the library's own samples (every IRF's, evenly strided
+/// over the whole library), never the held-out scripts.
+const CUBATURE_POSES: usize = 240;
+
+/// The cubature models measured: at most this many tets per reduced coordinate.
+const CUBATURE_TETS_PER_MODE: [usize; 2] = [4, 16];
+
+/// About `count` states of the portrait's library in q, evenly strided over its samples.
+fn library_poses(portrait: &quaver::Portrait<'_>, count: usize) -> Vec<Vec<f64>> {
+    let r = portrait.reduced_dim();
+    let irfs = portrait.meta().irf_count;
+    let samples: Vec<(u32, u32)> = (0..irfs).flat_map(|j| (0..portrait.irf(j).map_or(0, |irf| irf.sample_count)).map(move |s| (j, s))).collect();
+    let stride = samples.len().div_ceil(count.max(1)).max(1);
+    let mut q = vec![0.0f32; r];
+    let mut poses = Vec::new();
+    for &(j, s) in samples.iter().step_by(stride) {
+        if portrait.sample(j, s, false, &mut q) {
+            poses.push(q.iter().map(|&x| f64::from(x)).collect());
+        }
+    }
+    poses
+}
+
+/// Each force's rest state in q.
+fn rest_states(portrait: &quaver::Portrait<'_>) -> Vec<Vec<f64>> {
+    (0..portrait.meta().force_count).filter_map(|k| portrait.force_rest(k)).map(|q| q.iter().map(|&x| f64::from(x)).collect()).collect()
 }
 
 /// The study as Markdown: a row per method, a column per regime, then µs per frame and
