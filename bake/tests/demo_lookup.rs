@@ -124,7 +124,10 @@ fn the_table_of_run_time_methods_ranks_the_playbacks_by_what_each_carries_of_the
     let truth = truth();
     let evaluation = eval::score(truth, bytes).unwrap();
     let mut log = |line: &str| println!("{line}");
-    let methods = quaver_bake::studies::methods::methods_study(scene, Path::new("."), &scratch("demo.qvp"), truth, &evaluation, bytes, &mut log).unwrap();
+    let setup = scene.build(Path::new(".")).unwrap();
+    let models = quaver_bake::studies::methods::train_models(scene, &setup, &scratch("demo.qvp"), bytes, &mut log).unwrap();
+    assert!(models.is_some(), "the bake's checkpoints are beside the portrait");
+    let methods = quaver_bake::studies::methods::methods_study(scene, &setup, truth, &evaluation, bytes, models.as_ref(), &mut log).unwrap();
     println!("{}", quaver_bake::studies::methods::markdown(&methods));
     let method = |start: &str| methods.iter().find(|m| m.label.starts_with(start)).unwrap_or_else(|| panic!("no method {start}"));
     let (faded, own, shipped) = (method("playback, mismatch faded"), method("playback, own IRFs"), method("playback as shipped"));
@@ -152,6 +155,7 @@ fn the_table_of_run_time_methods_ranks_the_playbacks_by_what_each_carries_of_the
     // playback, which plays it exactly as shipped.
     let cubature: Vec<_> = methods.iter().filter(|m| m.label.contains("cubature tets")).collect();
     let switched: Vec<_> = methods.iter().filter(|m| m.label.starts_with("playback, that model")).collect();
+    // (At most 4 and 16 tets per reduced coordinate.)
     assert_eq!((cubature.len(), switched.len()), (2, 2));
     let (finest, finest_switched) = (cubature[1], switched[1]);
     assert!(finest.errors[dense] < shipped.errors[dense], "{}: {:?} against playback's {:?}", finest.label, finest.errors, shipped.errors);

@@ -10,9 +10,9 @@
 use quaver::{Blend, Portrait};
 
 use super::playback::play_timing_hits;
-use super::score::{percentile, score_with};
+use super::score::{percentile, score_with, Evaluation};
 use super::script::{mix_scripts, mixable_pairs, Regime};
-use super::truth::{prepare_scripts, Simulate};
+use super::truth::{prepare_scripts, Simulate, Truth};
 use crate::error::{Error, Result};
 use crate::scene::{Scene, Setup};
 use crate::sim::Simulator;
@@ -36,6 +36,9 @@ pub struct MixStudy {
     pub rows: Vec<MixRow>,
     pub pairs: Vec<(String, String)>,
     pub excite_ns: [f64; MODES.len()],
+    /// The scripts, simulated, with the blend's playback (`excite_mix`) and the nearest
+    /// baked weight's: what other run-time methods are measured against on the same hits.
+    pub played: (Truth, Evaluation, Evaluation),
 }
 
 /// Runs the study with `per_regime` scripts per regime; `None` when no two declared
@@ -73,7 +76,9 @@ pub fn mix_study<S: Simulator>(scene: &Scene, setup: &Setup<S>, portrait_bytes: 
     }
     let name = |e: u32| scene.excitations[e as usize].name.clone();
     let pairs = mixable_pairs(scene).into_iter().map(|(a, b)| (name(a), name(b))).collect();
-    Ok(Some(MixStudy { rows, pairs, excite_ns }))
+    let mut evaluations = evaluations.into_iter();
+    let (Some(blend), Some(nearest)) = (evaluations.next(), evaluations.next()) else { return Ok(None) };
+    Ok(Some(MixStudy { rows, pairs, excite_ns, played: (truth, blend, nearest) }))
 }
 
 impl MixStudy {

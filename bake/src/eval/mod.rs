@@ -30,8 +30,8 @@ use quaver::Portrait;
 
 pub use playback::{play, played_frames, Played};
 pub use score::{score, score_with, Evaluation, ScriptResult, Timings};
-pub use script::{scripts, strength_scripts, Regime, Script, StrengthDraw};
-pub use truth::{prepare, prepare_scripts, Simulate, Truth};
+pub use script::{scripts, strength_scripts, Hit, Regime, Script, StrengthDraw};
+pub use truth::{hit_impulse, prepare, prepare_scripts, Simulate, Truth};
 
 use crate::error::{Error, Result};
 use crate::scene::Scene;

@@ -10,9 +10,9 @@
 use quaver::{Blend, Portrait};
 
 use super::playback::play_timing_hits;
-use super::score::{percentile, score_with};
+use super::score::{percentile, score_with, Evaluation};
 use super::script::{strength_scripts, Regime, Script, StrengthDraw};
-use super::truth::{prepare_scripts, Simulate};
+use super::truth::{prepare_scripts, Simulate, Truth};
 use crate::error::{Error, Result};
 use crate::scene::{Scene, Setup};
 use crate::sim::Simulator;
@@ -44,6 +44,10 @@ pub struct StrengthRow {
 pub struct StrengthStudy {
     pub rows: Vec<StrengthRow>,
     pub excite_ns: [f64; MODES.len()],
+    /// The scripts inside the range, simulated, with their blended playback
+    /// (`excite_scaled`) and the nearest strength's: what other run-time methods are
+    /// measured against on the same hits.
+    pub inside: (Truth, Evaluation, Evaluation),
 }
 
 /// Runs the study with `per_regime` scripts per regime inside the range (half as many
@@ -53,6 +57,7 @@ pub fn strength_study<S: Simulator>(scene: &Scene, setup: &Setup<S>, portrait_by
     let frame_dt_s = portrait.meta().sample_dt_s as f64;
     let mut rows = Vec::new();
     let mut excite_s: [Vec<f64>; MODES.len()] = Default::default();
+    let mut inside = None;
     for (draw, count) in [(StrengthDraw::Inside, per_regime), (StrengthDraw::Outside, per_regime.div_ceil(2))] {
         let scripts = strength_scripts(scene, frame_dt_s, count, scene.sampling.seed, draw);
         if scripts.is_empty() {
@@ -85,9 +90,16 @@ pub fn strength_study<S: Simulator>(scene: &Scene, setup: &Setup<S>, portrait_by
                 yardstick: mean(&mut of_regime.iter().map(|&i| truth.yardstick[i])),
             });
         }
+        if draw == StrengthDraw::Inside {
+            let mut evaluations = evaluations.into_iter();
+            if let (Some(blend), Some(nearest)) = (evaluations.next(), evaluations.next()) {
+                inside = Some((truth, blend, nearest));
+            }
+        }
     }
     let excite_ns = excite_s.map(|mut t| 1e9 * percentile(&mut t, 0.5));
-    Ok(Some(StrengthStudy { rows, excite_ns }))
+    let Some(inside) = inside else { return Ok(None) };
+    Ok(Some(StrengthStudy { rows, excite_ns, inside }))
 }
 
 impl StrengthStudy {

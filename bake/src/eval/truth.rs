@@ -7,7 +7,7 @@ use std::time::Instant;
 use glam::DVec3;
 use rayon::prelude::*;
 
-use super::script::{scripts, Regime, Script};
+use super::script::{scripts, Hit, Regime, Script};
 use crate::error::{Error, Result};
 use crate::progress::Progress;
 use crate::scene::{Scene, Setup};
@@ -95,16 +95,7 @@ fn simulate<S: Simulator>(
             let e = hit.excitation;
             let u = flat(&mut s.positions().iter().zip(s.rest_positions()).map(|(x, r)| x - r));
             hit_states.push((e, u, flat(&mut s.velocities().iter().copied())));
-            let excitation = &scene.excitations[e as usize];
-            let impulse = match (hit.mix, hit.strength) {
-                (Some((other, w)), _) => {
-                    let (a, b) =
-                        (excitation.impulse(s.rest_positions(), s.masses()), scene.excitations[other as usize].impulse(s.rest_positions(), s.masses()));
-                    a.iter().zip(&b).map(|(a, b)| *a * (1.0 - w as f64) + *b * w as f64).collect()
-                }
-                (None, None) => excitation.impulse(s.rest_positions(), s.masses()),
-                (None, Some(strength)) => excitation.impulse_at(strength as f64, s.rest_positions(), s.masses()),
-            };
+            let impulse = hit_impulse(scene, &hit, s.rest_positions(), s.masses());
             s.apply_impulse(&impulse).map_err(|e| Error::simulation(format!("hit {e_index}", e_index = e), e))?;
             s.set_force(setup.excitation_force[e as usize]).map_err(|e| Error::simulation("force", e))?;
         }
@@ -115,6 +106,20 @@ fn simulate<S: Simulator>(
         progress.inc(1);
     }
     Ok((frames, hit_states))
+}
+
+/// The impulse of one hit on the mesh at `rest_positions`: its excitation's, at the hit's
+/// strength, or mixed (1 − w) I_a + w I_b with the other excitation of its mix.
+pub fn hit_impulse(scene: &Scene, hit: &Hit, rest_positions: &[DVec3], masses: &[f64]) -> Vec<DVec3> {
+    let excitation = &scene.excitations[hit.excitation as usize];
+    match (hit.mix, hit.strength) {
+        (Some((other, w)), _) => {
+            let (a, b) = (excitation.impulse(rest_positions, masses), scene.excitations[other as usize].impulse(rest_positions, masses));
+            a.iter().zip(&b).map(|(a, b)| *a * (1.0 - w as f64) + *b * w as f64).collect()
+        }
+        (None, None) => excitation.impulse(rest_positions, masses),
+        (None, Some(strength)) => excitation.impulse_at(strength as f64, rest_positions, masses),
+    }
 }
 
 /// Simulates `per_regime` held-out scripts of each regime at frame step `frame_dt_s`

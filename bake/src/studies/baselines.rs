@@ -1,6 +1,9 @@
 //! Run-time baselines on the same scripts as playback: the system linearised at rest in
-//! r modes, stepped as the simulator steps, and the FEM itself restricted to the portrait's basis.
-//! Both need the FEM (its modes and its reduced step).
+//! r modes, stepped as the simulator steps; the FEM itself restricted to the portrait's
+//! basis, every element; and the same with cubature (`sim::cubature`), alone or switched
+//! on beside playback. All need the FEM (its modes and its reduced step). A hit strikes
+//! with its own impulse (`eval::hit_impulse`: strengths and mixes included), projected
+//! before the frame's clock starts, as a player would store it.
 
 use std::time::Instant;
 
@@ -8,9 +11,9 @@ use glam::DVec3;
 
 use super::sweep::SweepPoint;
 use crate::error::{Error, Result};
-use crate::eval::Truth;
+use crate::eval::{hit_impulse, Hit, Truth};
 use crate::scene::{Scene, Setup};
-use crate::sim::cubature::{self, CubatureModel};
+use crate::sim::cubature::{self, CubatureModel, ReducedState};
 use crate::sim::{FemSimulator, Simulator};
 use crate::transport::backward_euler_step;
 
@@ -35,15 +38,8 @@ pub fn linear_modal_baseline(truth: &Truth, scene: &Scene, setup: &Setup<FemSimu
     let project = |field: &dyn Fn(usize) -> DVec3| -> Vec<f64> {
         modes.iter().map(|phi| (0..n).map(|v| masses[v] * (0..3).map(|a| phi[3 * v + a] * field(v)[a]).sum::<f64>()).sum()).collect()
     };
-    let impulses: Vec<Vec<f64>> = scene
-        .excitations
-        .iter()
-        .map(|e| {
-            let region = e.region.region();
-            let dv = DVec3::new(e.delta_velocity_m_s[0], e.delta_velocity_m_s[1], e.delta_velocity_m_s[2]);
-            project(&|v| if region.contains(&rest_shape[v]) { dv } else { DVec3::ZERO })
-        })
-        .collect();
+    // Φᵀ I of a hit's impulse I (a momentum per vertex).
+    let modal_impulse = |hit: &Hit| -> Vec<f64> { CubatureModel::impulse(&modes, &hit_impulse(scene, hit, &rest_shape, &masses)) };
     let mut offsets: Vec<Vec<f64>> = vec![vec![0.0; modes.len()]];
     for f in &scene.forces {
         let region = f.region.region();
@@ -54,15 +50,16 @@ pub fn linear_modal_baseline(truth: &Truth, scene: &Scene, setup: &Setup<FemSimu
     let (mut eta, mut eta_dot, mut force) = (vec![0.0f64; modes.len()], vec![0.0f64; modes.len()], 0usize);
     let mut tet = rest0.clone();
     score_baseline(truth, &format!("linear modal r={}", modes.len()), modes.len(), |first, hits| {
+        let jumps: Vec<Vec<f64>> = hits.iter().map(modal_impulse).collect();
         let t = Instant::now();
         if first {
             eta.fill(0.0);
             eta_dot.fill(0.0);
             force = 0;
         }
-        for &e in hits {
-            eta_dot.iter_mut().zip(&impulses[e as usize]).for_each(|(v, j)| *v += j);
-            force = setup.excitation_force[e as usize];
+        for (hit, jump) in hits.iter().zip(&jumps) {
+            eta_dot.iter_mut().zip(jump).for_each(|(v, j)| *v += j);
+            force = setup.excitation_force[hit.excitation as usize];
         }
         for i in 0..modes.len() {
             let c = offsets[force][i];
@@ -90,12 +87,12 @@ pub fn linear_modal_baseline(truth: &Truth, scene: &Scene, setup: &Setup<FemSimu
 /// frame's hits and advances the model one frame (`first`: start the script from rest),
 /// returning render positions and the seconds its model took without making them: the
 /// baseline's run time per frame, the rest its reconstruction.
-fn score_baseline(truth: &Truth, label: &str, r: usize, mut frame: impl FnMut(bool, &[u32]) -> Result<(Vec<DVec3>, f64)>) -> Result<SweepPoint> {
+fn score_baseline(truth: &Truth, label: &str, r: usize, mut frame: impl FnMut(bool, &[Hit]) -> Result<(Vec<DVec3>, f64)>) -> Result<SweepPoint> {
     let (mut script_errors, mut seconds, mut model_seconds, mut frames_total) = (Vec::new(), 0.0, 0.0, 0usize);
     for (script, frames) in truth.scripts.iter().zip(&truth.frames) {
         let (mut err2, mut disp2) = (0.0, 0.0);
         for (f, sim_frame) in frames.iter().enumerate() {
-            let hits: Vec<u32> = script.hits_at(f).collect();
+            let hits: Vec<Hit> = script.struck_at(f).collect();
             let t = Instant::now();
             let (positions, model_s) = frame(f == 0, &hits)?;
             seconds += t.elapsed().as_secs_f64();
@@ -132,15 +129,16 @@ pub fn reduced_simulation_baseline(truth: &Truth, scene: &Scene, setup: &Setup<F
     let steps_per_frame = ((truth.frame_dt_s / rest.dt_s()).round() as usize).max(1);
     let mut s = rest.clone();
     score_baseline(truth, &format!("reduced simulation r={}", subspace.rank()), subspace.rank(), |first, hits| {
+        let impulses: Vec<Vec<DVec3>> = hits.iter().map(|hit| hit_impulse(scene, hit, rest.rest_positions(), rest.masses())).collect();
         let t = Instant::now();
         if first {
             s = rest.clone();
         }
-        for &e in hits {
-            let impulse = scene.excitations[e as usize].impulse(s.rest_positions(), s.masses());
-            s.apply_impulse(&impulse).map_err(|e| Error::simulation(format!("hit {e_index}", e_index = e), e))?;
+        for (hit, impulse) in hits.iter().zip(&impulses) {
+            let e = hit.excitation;
+            s.apply_impulse(impulse).map_err(|err| Error::simulation(format!("hit {e}"), err))?;
             s.restrict_state(&subspace);
-            s.set_force(setup.excitation_force[e as usize]).map_err(|e| Error::simulation("force", e))?;
+            s.set_force(setup.excitation_force[e as usize]).map_err(|err| Error::simulation("force", err))?;
         }
         for _ in 0..steps_per_frame {
             s.step_reduced(&subspace).map_err(|e| Error::simulation("reduced simulation", e))?;
@@ -150,109 +148,107 @@ pub fn reduced_simulation_baseline(truth: &Truth, scene: &Scene, setup: &Setup<F
     })
 }
 
-/// What the cubature baseline was built from: its tets, their fit on the training poses,
-/// the contact vertices, and the seconds training took.
-#[derive(Clone, Debug)]
-pub struct CubatureFit {
-    pub tets: usize,
+/// A cubature model trained for a portrait, and what it was made from.
+pub struct Cubature {
+    pub model: CubatureModel,
+    /// The tets' miss of the reduced forces on the training poses.
     pub training_error: f64,
-    pub contacts: usize,
     pub training_s: f64,
+    /// The most tets it was allowed.
+    pub max_tets: usize,
+}
+
+/// The models `quaver eval` measures, trained once for all its studies: the portrait's
+/// basis over the simulation mesh, its training poses (states of the bake's own
+/// library, never the held-out scripts) and one cubature per allowance of tets.
+pub struct Models {
+    pub modes: Vec<Vec<f64>>,
+    pub poses: usize,
+    pub cubatures: Vec<Cubature>,
+}
+
+impl Models {
+    /// At most `tets_per_mode × r` tets each (or until they miss 0.1% of the reduced
+    /// forces); contact vertices within 2% of the body's size of an obstacle in some pose
+    /// or rest state. `rest_states` in q per force.
+    pub fn train(sim: &FemSimulator, modes: Vec<Vec<f64>>, poses: &[Vec<f64>], rest_states: &[Vec<f64>], tets_per_mode: &[usize]) -> Self {
+        let margin_m = 0.02 * sim.mesh().bounding_box_diagonal();
+        let cubatures = tets_per_mode
+            .iter()
+            .map(|&per_mode| {
+                let (t, max_tets) = (Instant::now(), per_mode * modes.len());
+                let cubature = cubature::train(sim, &modes, poses, max_tets, 1e-3);
+                let model = CubatureModel::new(sim, &modes, &cubature, rest_states, poses, margin_m);
+                Cubature { model, training_error: cubature.relative_error, training_s: t.elapsed().as_secs_f64(), max_tets }
+            })
+            .collect();
+        Self { modes, poses: poses.len(), cubatures }
+    }
+}
+
+/// When a switched player hands a hit to the model.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Switch {
+    /// Never: the model plays every frame from rest.
+    Always,
+    /// When the hit lands on a moving body, or has no IRF of its own (a strength or a
+    /// mix between the baked ones); until the body is back at force 0's rest as the
+    /// player comes to rest: the last hit's IRF over and the state within the rest
+    /// tolerance.
+    Switched,
+}
+
+/// What one run of a cubature model gave: its point, its mean µs per frame while it ran,
+/// the fraction of frames it ran, and its iterations a step.
+pub struct ModelRun {
+    pub point: SweepPoint,
+    pub while_on_us: f64,
+    pub share_on: f64,
     pub iterations_per_step: f64,
 }
 
-/// The cubature model of `sim` in `modes`, trained on `poses` with at most `max_tets`
-/// tets (or until they miss 0.1% of the reduced forces); contact vertices within 2% of
-/// the body's size of an obstacle in some pose.
-fn cubature_model(sim: &FemSimulator, modes: &[Vec<f64>], poses: &[Vec<f64>], rest_states: &[Vec<f64>], max_tets: usize) -> CubatureModel {
-    let cubature = cubature::train(sim, modes, poses, max_tets, 1e-3);
-    CubatureModel::new(sim, modes, &cubature, rest_states, poses, 0.02 * sim.mesh().bounding_box_diagonal())
-}
-
-/// Run-time baseline: the reduced model with cubature (`sim::cubature`), trained on
-/// `poses` (states of the bake's own library, in the portrait's coordinates, never the
-/// held-out scripts), with at most `max_tets` tets; `rest_states` in q per force.
+/// Run-time method: `cubature`'s model, alone (`Switch::Always`) or beside the portrait's
+/// playback (`Switch::Switched`: the model from a hit that lands on a moving body or
+/// has no IRF of its own until the body is back at force 0's rest: the last hit's IRF
+/// duration past and the state within the portrait's rest tolerance in the lookup's
+/// metric, where the player too would stop; playback plays every other frame, so a body
+/// at rest and a palette hit from rest cost what playback costs). `cubature` is one of
+/// `models`'.
 pub fn cubature_baseline(
     truth: &Truth,
     scene: &Scene,
     setup: &Setup<FemSimulator>,
-    modes: &[Vec<f64>],
-    poses: &[Vec<f64>],
-    rest_states: &[Vec<f64>],
-    max_tets: usize,
-) -> Result<(SweepPoint, CubatureFit)> {
-    let sim = &setup.simulator;
-    let t = Instant::now();
-    let model = cubature_model(sim, modes, poses, rest_states, max_tets);
-    let mut fit = CubatureFit {
-        tets: model.tet_count(),
-        training_error: model.training_error,
-        contacts: model.contact_count(),
-        training_s: t.elapsed().as_secs_f64(),
-        iterations_per_step: 0.0,
-    };
-    let steps_per_frame = ((truth.frame_dt_s / sim.dt_s()).round() as usize).max(1);
-    let impulses: Vec<Vec<f64>> = scene.excitations.iter().map(|e| CubatureModel::impulse(modes, &e.impulse(sim.rest_positions(), sim.masses()))).collect();
-    let mut state = model.rest(0);
-    let label = format!("cubature r={} tets={}", modes.len(), fit.tets);
-    let point = score_baseline(truth, &label, modes.len(), |first, hits| {
-        let t = Instant::now();
-        if first {
-            state = model.rest(0);
-        }
-        for &e in hits {
-            state.v.iter_mut().zip(&impulses[e as usize]).for_each(|(v, j)| *v += j);
-            state.force = setup.excitation_force[e as usize];
-        }
-        for _ in 0..steps_per_frame {
-            model.step(&mut state).map_err(|e| Error::simulation("cubature model", e))?;
-        }
-        let model_s = t.elapsed().as_secs_f64();
-        Ok((setup.render_positions(&CubatureModel::positions(sim.rest_positions(), modes, &state.q)), model_s))
-    })?;
-    let (iterations, steps) = model.iterations_taken.get();
-    fit.iterations_per_step = iterations as f64 / steps.max(1) as f64;
-    Ok((point, fit))
-}
-
-/// Run-time method: the portrait's playback, and the cubature model from the first hit
-/// that lands on a moving body until the body is back at force 0's rest (within the
-/// portrait's rest tolerance, in the lookup's metric): a body at rest and a single hit
-/// from rest cost what playback costs, a burst what the model costs. Returns the point
-/// and the model's mean µs per frame while it runs, with the fraction of frames it ran.
-#[allow(clippy::too_many_arguments)]
-pub fn switched_baseline(
-    truth: &Truth,
-    scene: &Scene,
-    setup: &Setup<FemSimulator>,
     portrait_bytes: &[u8],
-    modes: &[Vec<f64>],
-    poses: &[Vec<f64>],
-    rest_states: &[Vec<f64>],
-    max_tets: usize,
-) -> Result<(SweepPoint, f64, f64)> {
+    models: &Models,
+    cubature: &Cubature,
+    switch: Switch,
+) -> Result<ModelRun> {
+    let modes = &models.modes;
     let portrait = quaver::Portrait::open(portrait_bytes).map_err(|s| Error::player("portrait", s))?;
-    let sim = &setup.simulator;
-    let model = cubature_model(sim, modes, poses, rest_states, max_tets);
+    let (sim, model) = (&setup.simulator, &cubature.model);
+    let taken_before = model.iterations_taken.get();
     let meta = portrait.meta();
     let (tau_c, tolerance, frame_dt) = (f64::from(meta.tau_c_s), f64::from(meta.rest_tolerance), truth.frame_dt_s as f32);
     let steps_per_frame = ((truth.frame_dt_s / sim.dt_s()).round() as usize).max(1);
-    let impulses: Vec<Vec<f64>> = scene.excitations.iter().map(|e| CubatureModel::impulse(modes, &e.impulse(sim.rest_positions(), sim.masses()))).collect();
     let n = meta.vertex_count;
     let mut buffer = vec![0.0; quaver::Player::buffer_len(&portrait)];
     let mut player = quaver::Player::new(portrait, &mut buffer).map_err(|s| Error::player("player", s))?;
-    let mut modelled: Option<cubature::ReducedState> = None;
+    let mut modelled: Option<ReducedState> = None;
+    // Seconds the model has still to run before it may hand back: the last hit's IRF.
+    let mut playing_s = 0.0f64;
     let (mut model_seconds, mut model_frames, mut frames) = (0.0, 0usize, 0usize);
     let mut xyz = vec![0.0f32; 3 * n as usize];
-    let label = format!("switched r={} tets={}", modes.len(), model.tet_count());
+    let label = format!("cubature r={} tets={} {switch:?}", modes.len(), model.tet_count());
     let point = score_baseline(truth, &label, modes.len(), |first, hits| {
+        let jumps: Vec<Vec<f64>> = hits.iter().map(|hit| CubatureModel::impulse(modes, &hit_impulse(scene, hit, sim.rest_positions(), sim.masses()))).collect();
         let t = Instant::now();
         if first {
             player.reset().map_err(|s| Error::player("reset", s))?;
-            modelled = None;
+            modelled = (switch == Switch::Always).then(|| model.rest(0));
         }
-        for &e in hits {
-            if modelled.is_none() && !player.is_at_rest() {
+        for (hit, jump) in hits.iter().zip(&jumps) {
+            let own_irf = hit.strength.is_none() && hit.mix.is_none();
+            if modelled.is_none() && !(player.is_at_rest() && own_irf) {
                 let to_f64 = |x: &[f32]| x.iter().map(|&x| f64::from(x)).collect::<Vec<f64>>();
                 let mut state = model.rest(player.state().force() as usize);
                 state.q = to_f64(player.reduced_state());
@@ -261,39 +257,41 @@ pub fn switched_baseline(
             }
             match modelled.as_mut() {
                 Some(state) => {
-                    state.v.iter_mut().zip(&impulses[e as usize]).for_each(|(v, j)| *v += j);
-                    state.force = setup.excitation_force[e as usize];
+                    state.v.iter_mut().zip(jump).for_each(|(v, j)| *v += j);
+                    state.force = setup.excitation_force[hit.excitation as usize];
+                    playing_s = f64::from(portrait.excitation_duration_s(hit.excitation).unwrap_or(0.0));
                 }
-                None => player.excite(e).map_err(|s| Error::player(format!("excite {e}"), s))?,
+                None => player.excite(hit.excitation).map_err(|s| Error::player(format!("excite {}", hit.excitation), s))?,
             }
         }
         frames += 1;
-        let positions = match modelled.as_mut() {
-            Some(state) => {
-                for _ in 0..steps_per_frame {
-                    model.step(state).map_err(|e| Error::simulation("cubature model", e))?;
-                }
-                let rest = model.rest(state.force);
-                let d2: f64 =
-                    state.q.iter().zip(&rest.q).map(|(a, b)| (a - b) * (a - b)).sum::<f64>() + tau_c * tau_c * state.v.iter().map(|v| v * v).sum::<f64>();
-                let positions = CubatureModel::positions(sim.rest_positions(), modes, &state.q);
-                if state.force == 0 && d2.sqrt() <= tolerance {
-                    modelled = None;
-                    player.reset().map_err(|s| Error::player("reset", s))?;
-                }
-                let seconds = t.elapsed().as_secs_f64();
-                model_seconds += seconds;
-                model_frames += 1;
-                return Ok((setup.render_positions(&positions), seconds));
+        if let Some(state) = modelled.as_mut() {
+            for _ in 0..steps_per_frame {
+                model.step(state).map_err(|e| Error::simulation("cubature model", e))?;
             }
-            None => {
-                player.advance(frame_dt).map_err(|s| Error::player("advance", s))?;
-                let seconds = t.elapsed().as_secs_f64();
-                player.positions(0, n, &mut xyz).map_err(|s| Error::player("positions", s))?;
-                (xyz.chunks_exact(3).map(|p| DVec3::new(f64::from(p[0]), f64::from(p[1]), f64::from(p[2]))).collect(), seconds)
+            let rest = model.rest(state.force);
+            let d2 = state.q.iter().zip(&rest.q).map(|(a, b)| (a - b) * (a - b)).sum::<f64>() + tau_c * tau_c * state.v.iter().map(|v| v * v).sum::<f64>();
+            let positions = CubatureModel::positions(sim.rest_positions(), modes, &state.q);
+            playing_s -= truth.frame_dt_s;
+            if switch == Switch::Switched && playing_s <= 0.0 && state.force == 0 && d2.sqrt() <= tolerance {
+                modelled = None;
+                player.reset().map_err(|s| Error::player("reset", s))?;
             }
-        };
-        Ok(positions)
+            let seconds = t.elapsed().as_secs_f64();
+            model_seconds += seconds;
+            model_frames += 1;
+            return Ok((setup.render_positions(&positions), seconds));
+        }
+        player.advance(frame_dt).map_err(|s| Error::player("advance", s))?;
+        let seconds = t.elapsed().as_secs_f64();
+        player.positions(0, n, &mut xyz).map_err(|s| Error::player("positions", s))?;
+        Ok((xyz.chunks_exact(3).map(|p| DVec3::new(f64::from(p[0]), f64::from(p[1]), f64::from(p[2]))).collect(), seconds))
     })?;
-    Ok((point, 1e6 * model_seconds / model_frames.max(1) as f64, model_frames as f64 / frames.max(1) as f64))
+    let taken = model.iterations_taken.get();
+    Ok(ModelRun {
+        point,
+        while_on_us: 1e6 * model_seconds / model_frames.max(1) as f64,
+        share_on: model_frames as f64 / frames.max(1) as f64,
+        iterations_per_step: (taken.0 - taken_before.0) as f64 / (taken.1 - taken_before.1).max(1) as f64,
+    })
 }

@@ -15,11 +15,12 @@ use std::path::Path;
 
 use quaver::Blend;
 
-use super::baselines::{cubature_baseline, linear_modal_baseline, reduced_simulation_baseline, switched_baseline};
+use super::baselines::{cubature_baseline, linear_modal_baseline, reduced_simulation_baseline, Models, Switch};
 use crate::aligned::AlignedBytes;
 use crate::error::{Error, Result};
 use crate::eval::{score_with, Evaluation, Regime, Truth};
-use crate::scene::Scene;
+use crate::scene::{Scene, Setup};
+use crate::sim::FemSimulator;
 
 /// One run-time method: its mean relative error per regime (in `Regime::ALL` order, NaN
 /// where the truth has no script of it) and its time per frame, hits included.
@@ -43,17 +44,50 @@ impl Method {
     }
 }
 
+/// The reduced models of the portrait at `portrait_path`, trained once for the studies of
+/// one `quaver eval`: they need the basis over the simulation mesh, made again from the
+/// bake's checkpoints beside the portrait; without them `None`, and `log` says why.
+pub fn train_models(
+    scene: &Scene,
+    setup: &Setup<FemSimulator>,
+    portrait_path: &Path,
+    portrait_bytes: &[u8],
+    log: &mut dyn FnMut(&str),
+) -> Result<Option<Models>> {
+    let portrait = quaver::Portrait::open(portrait_bytes).map_err(|s| Error::player("portrait", s))?;
+    let sweep = match crate::bake::variants(scene, setup.clone(), portrait_path, &[]) {
+        Ok(sweep) => sweep,
+        Err(e @ Error::MissingWalks { .. }) => {
+            log(&format!("methods: the reduced models left out ({e})"));
+            return Ok(None);
+        }
+        Err(e) => return Err(e),
+    };
+    let poses = library_poses(&portrait, CUBATURE_POSES);
+    let models = Models::train(&setup.simulator, sweep.basis.modes, &poses, &rest_states(&portrait), &CUBATURE_TETS_PER_MODE);
+    for c in &models.cubatures {
+        log(&format!(
+            "cubature: {} tets (at most {}) miss {:.2}% of the reduced forces on {} library poses ({:.1} s to choose), {} contact vertices",
+            c.model.tet_count(),
+            c.max_tets,
+            100.0 * c.training_error,
+            models.poses,
+            c.training_s,
+            c.model.contact_count()
+        ));
+    }
+    Ok(Some(models))
+}
+
 /// Every method on the scripts of `truth`; `evaluation` is the portrait's own (as
-/// shipped). The reduced simulation needs the basis over the simulation mesh, made again
-/// from the bake's checkpoints beside `portrait_path`; without them it is left out and
-/// `log` says why.
+/// shipped). Without `models` the reduced models are left out.
 pub fn methods_study(
     scene: &Scene,
-    base_dir: &Path,
-    portrait_path: &Path,
+    setup: &Setup<FemSimulator>,
     truth: &Truth,
     evaluation: &Evaluation,
     portrait_bytes: &[u8],
+    models: Option<&Models>,
     log: &mut dyn FnMut(&str),
 ) -> Result<Vec<Method>> {
     let portrait = quaver::Portrait::open(portrait_bytes).map_err(|s| Error::player("portrait", s))?;
@@ -66,48 +100,69 @@ pub fn methods_study(
         methods.push(Method::played("playback, own IRFs, transported (excite_own)", truth, &score_with(truth, portrait_bytes, Some(Blend::Nearest))?));
     }
     methods.push(Method::played("playback as shipped (excite)", truth, evaluation));
-    let setup = scene.build(base_dir)?;
     let r = portrait.reduced_dim();
-    // The baselines' models advance, the portrait's reconstruction shows them: p = p_rest +
-    // U q costs the same whatever made q.
     let reconstruction_us = 1e-3 * evaluation.timings.reconstruction_ns_per_frame;
-    let point = linear_modal_baseline(truth, scene, &setup, r)?;
+    let point = linear_modal_baseline(truth, scene, setup, r)?;
     methods.push(Method::new(format!("linear modes at rest, r = {r}"), truth, &point.script_errors, 1e-3 * point.player_ns_per_frame + reconstruction_us));
-    match crate::bake::variants(scene, setup.clone(), portrait_path, &[]) {
-        Ok(sweep) => {
-            let modes = &sweep.basis.modes;
-            log(&format!("running the reduced nonlinear simulation (r = {}, every element) on the same scripts ...", modes.len()));
-            let point = reduced_simulation_baseline(truth, scene, &setup, modes)?;
-            let label = format!("FEM in the portrait's basis, r = {}, every element", modes.len());
-            methods.push(Method::new(label, truth, &point.script_errors, 1e-3 * point.player_ns_per_frame + reconstruction_us));
-            let poses = library_poses(&portrait, CUBATURE_POSES);
-            let rest_states = rest_states(&portrait);
-            for tets in CUBATURE_TETS_PER_MODE {
-                let max_tets = tets * modes.len();
-                let (point, fit) = cubature_baseline(truth, scene, &setup, modes, &poses, &rest_states, max_tets)?;
-                log(&format!(
-                    "cubature: {} tets (at most {max_tets}) miss {:.2}% of the reduced forces on {} library poses ({:.1} s to choose), {} contact vertices, {:.1} iterations a step",
-                    fit.tets,
-                    100.0 * fit.training_error,
-                    poses.len(),
-                    fit.training_s,
-                    fit.contacts,
-                    fit.iterations_per_step
-                ));
-                let label = format!("FEM in the basis, {} cubature tets", fit.tets);
-                methods.push(Method::new(label, truth, &point.script_errors, 1e-3 * point.player_ns_per_frame + reconstruction_us));
-                let (point, while_on_us, share) = switched_baseline(truth, scene, &setup, portrait_bytes, modes, &poses, &rest_states, max_tets)?;
-                let label =
-                    format!("playback, that model from a hit on a moving body to rest ({while_on_us:.0} µs a frame while on, {:.0}% of frames)", 100.0 * share);
-                methods.push(Method::new(label, truth, &point.script_errors, 1e-3 * point.player_ns_per_frame + reconstruction_us));
-            }
-        }
-        Err(e @ Error::MissingWalks { .. }) => log(&format!("methods: the reduced simulation left out ({e})")),
-        Err(e) => return Err(e),
+    if let Some(models) = models {
+        log(&format!("running the reduced nonlinear simulation (r = {}, every element) on the same scripts ...", models.modes.len()));
+        let point = reduced_simulation_baseline(truth, scene, setup, &models.modes)?;
+        let label = format!("FEM in the portrait's basis, r = {}, every element", models.modes.len());
+        methods.push(Method::new(label, truth, &point.script_errors, 1e-3 * point.player_ns_per_frame + reconstruction_us));
+        methods.extend(model_methods(scene, setup, truth, portrait_bytes, models, reconstruction_us, log)?);
     }
     let simulator_us = 1e3 * truth.simulator_ms_per_frame;
     methods.push(Method::new("full simulator one frame late (yardstick)", truth, &truth.yardstick, simulator_us));
     methods.push(Method::new("full simulator", truth, &vec![0.0; truth.scripts.len()], simulator_us));
+    Ok(methods)
+}
+
+/// The same table for hits with no IRF of their own (strengths or mixes between the baked
+/// ones, `truth` simulated with their impulses): `playbacks` (the blends, each labelled),
+/// then the cubature models alone and switched, then the yardstick.
+pub fn between_study(
+    scene: &Scene,
+    setup: &Setup<FemSimulator>,
+    truth: &Truth,
+    playbacks: &[(&str, &Evaluation)],
+    portrait_bytes: &[u8],
+    models: &Models,
+    log: &mut dyn FnMut(&str),
+) -> Result<Vec<Method>> {
+    let mut methods: Vec<Method> = playbacks.iter().map(|(label, evaluation)| Method::played(label, truth, evaluation)).collect();
+    let reconstruction_us = playbacks.first().map_or(0.0, |(_, e)| 1e-3 * e.timings.reconstruction_ns_per_frame);
+    methods.extend(model_methods(scene, setup, truth, portrait_bytes, models, reconstruction_us, log)?);
+    methods.push(Method::new("full simulator one frame late (yardstick)", truth, &truth.yardstick, 1e3 * truth.simulator_ms_per_frame));
+    Ok(methods)
+}
+
+/// Each cubature model of `models` on `truth`, alone and switched beside playback.
+fn model_methods(
+    scene: &Scene,
+    setup: &Setup<FemSimulator>,
+    truth: &Truth,
+    portrait_bytes: &[u8],
+    models: &Models,
+    reconstruction_us: f64,
+    log: &mut dyn FnMut(&str),
+) -> Result<Vec<Method>> {
+    let mut methods = Vec::new();
+    for cubature in &models.cubatures {
+        let tets = cubature.model.tet_count();
+        for switch in [Switch::Always, Switch::Switched] {
+            let run = cubature_baseline(truth, scene, setup, portrait_bytes, models, cubature, switch)?;
+            log(&format!("cubature, {tets} tets, {switch:?}: {:.1} iterations a step", run.iterations_per_step));
+            let label = match switch {
+                Switch::Always => format!("FEM in the basis, {tets} cubature tets"),
+                Switch::Switched => format!(
+                    "playback, that model from a hit it has no IRF for or on a moving body until rest ({:.0} µs a frame while on, {:.0}% of frames)",
+                    run.while_on_us,
+                    100.0 * run.share_on
+                ),
+            };
+            methods.push(Method::new(label, truth, &run.point.script_errors, 1e-3 * run.point.player_ns_per_frame + reconstruction_us));
+        }
+    }
     Ok(methods)
 }
 

@@ -73,7 +73,9 @@ pub fn run(scene: &Scene, base_dir: &Path, portrait_path: &Path, out: &Path, opt
     let table = split::markdown(&split::split(&truth, &bytes)?);
     log(&format!("\nwhere the error comes from (the basis, then what the player was doing):\n{table}"));
     crate::error::write(&out.join("split.md"), table)?;
-    let study = methods::methods_study(scene, base_dir, portrait_path, &truth, &evaluation, &bytes, log)?;
+    let setup = scene.build(base_dir)?;
+    let models = methods::train_models(scene, &setup, portrait_path, &bytes, log)?;
+    let study = methods::methods_study(scene, &setup, &truth, &evaluation, &bytes, models.as_ref(), log)?;
     let table = methods::markdown(&study);
     log(&format!("\nthe error each run-time method buys per µs, same scripts (mean relative error per regime):\n{table}"));
     crate::error::write(&out.join("methods.md"), table)?;
@@ -92,6 +94,13 @@ pub fn run(scene: &Scene, base_dir: &Path, portrait_path: &Path, out: &Path, opt
         let table = study.markdown();
         log(&format!("\nhits between and beyond the baked strengths (excite_scaled), simulated at their strengths:\n{table}"));
         crate::error::write(&out.join("strengths.md"), table)?;
+        if let Some(models) = &models {
+            let (truth, blend, nearest) = &study.inside;
+            let playbacks = [("playback, blend (excite_scaled)", blend), ("playback, nearest strength", nearest)];
+            let table = methods::markdown(&methods::between_study(scene, &setup, truth, &playbacks, &bytes, models, log)?);
+            log(&format!("\nthe same strengths inside the range through the reduced models:\n{table}"));
+            crate::error::write(&out.join("methods_strengths.md"), table)?;
+        }
         if let Some(curve) = strengths::strength_curve(scene, &scene.build(base_dir)?, &bytes, 15)? {
             log(&format!("\none hit from rest across the range of {}:\n{}", curve.excitation, curve.markdown()));
             crate::error::write(&out.join("strength_curve.svg"), curve.svg())?;
@@ -101,8 +110,14 @@ pub fn run(scene: &Scene, base_dir: &Path, portrait_path: &Path, out: &Path, opt
         let table = study.markdown();
         log(&format!("\nhits between two excitations (excite_mix), simulated with the mixed impulse:\n{table}"));
         crate::error::write(&out.join("mixes.md"), table)?;
+        if let Some(models) = &models {
+            let (truth, blend, nearest) = &study.played;
+            let playbacks = [("playback, blend (excite_mix)", blend), ("playback, nearest baked weight", nearest)];
+            let table = methods::markdown(&methods::between_study(scene, &setup, truth, &playbacks, &bytes, models, log)?);
+            log(&format!("\nthe same mixes through the reduced models:\n{table}"));
+            crate::error::write(&out.join("methods_mixes.md"), table)?;
+        }
     }
-    let setup = scene.build(base_dir)?;
     let triangles: Vec<[u32; 3]> = setup.triangles.iter().map(|t| t.map(|v| v as u32)).collect();
     if let Some(study) = transfer::transfer_study(scene, &truth, &triangles, &bytes, 5)? {
         let table = study.markdown();
@@ -129,8 +144,16 @@ pub fn run(scene: &Scene, base_dir: &Path, portrait_path: &Path, out: &Path, opt
         "wrote {} (report.md, results.csv, split.md, methods.md, methods.svg, error_over_time.svg, preview.svg, preview.gif{}{}{}{}{}{})",
         out.display(),
         if scene.has_neighbours() { ", neighbours.md" } else { "" },
-        if scene.has_strength_families() { ", strengths.md, strength_curve.svg" } else { "" },
-        if script::mixable_pairs(scene).is_empty() { "" } else { ", mixes.md" },
+        match (scene.has_strength_families(), models.is_some()) {
+            (true, true) => ", strengths.md, strength_curve.svg, methods_strengths.md",
+            (true, false) => ", strengths.md, strength_curve.svg",
+            _ => "",
+        },
+        match (script::mixable_pairs(scene).is_empty(), models.is_some()) {
+            (false, true) => ", mixes.md, methods_mixes.md",
+            (false, false) => ", mixes.md",
+            _ => "",
+        },
         if portrait.transfer().is_some() { ", transfer.md, transfer.svg, transfer.gif" } else { "" },
         if options.sweep { ", sweep.md, sweep.csv, error_vs_runtime.svg" } else { "" },
         if options.against.is_some() { ", against.md" } else { "" }
