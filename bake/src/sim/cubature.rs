@@ -393,10 +393,12 @@ impl CubatureModel {
         let stiffness = self.elastic(&start, false, true).ok_or(SimError::NotFinite("the reduced state"))?.matrix;
         let damping = &stiffness * (self.stiffness_damping_s / h);
         let chord = &stiffness + &damping + DMatrix::identity(r, r) * (inertia + mass_damping);
-        // With `with_matrix`, the gradient and the iteration's matrix too.
-        let objective = |q: &[f64], with_matrix: bool| -> Option<Terms> {
-            let mut t = self.elastic(q, with_matrix, false)?;
-            let (e, g, contact) = self.contact(q, with_matrix)?;
+        // The objective's energy, gradient and iteration matrix at q (a tet's energy and
+        // stress share their work: a line search's trial that is taken is the next
+        // iteration's start, evaluated once).
+        let objective = |q: &[f64]| -> Option<Terms> {
+            let mut t = self.elastic(q, true, false)?;
+            let (e, g, contact) = self.contact(q, true)?;
             t.energy += e;
             let dq = DVector::from_iterator(r, q.iter().zip(&start).map(|(a, b)| a - b));
             let damping_force = &damping * &dq;
@@ -404,34 +406,30 @@ impl CubatureModel {
                 let to_target = q[i] - target[i];
                 t.energy +=
                     0.5 * inertia * to_target * to_target + 0.5 * mass_damping * dq[i] * dq[i] - self.external[k][i] * q[i] + 0.5 * dq[i] * damping_force[i];
+                t.gradient[i] += g[i] + inertia * to_target + mass_damping * dq[i] - self.external[k][i] + damping_force[i];
             }
-            if with_matrix {
-                for i in 0..r {
-                    t.gradient[i] += g[i] + inertia * (q[i] - target[i]) + mass_damping * dq[i] - self.external[k][i] + damping_force[i];
-                }
-            }
-            if with_matrix {
-                t.matrix = contact.map_or_else(|| chord.clone(), |m| &chord + m);
-            }
+            t.matrix = contact.map_or_else(|| chord.clone(), |m| &chord + m);
             Some(t)
         };
         let predicted: Vec<f64> = match &state.last {
             Some((before, after)) if *after == state.v => start.iter().zip(&state.v).zip(before).map(|((q, v), b)| q + h * (2.0 * v - b)).collect(),
             _ => target.clone(),
         };
-        let mut q = if objective(&predicted, false).is_some() { predicted } else { start.clone() };
+        let (mut q, mut at) = match objective(&predicted) {
+            Some(t) => (predicted, t),
+            None => (start.clone(), objective(&start).ok_or(SimError::NotFinite("the reduced state"))?),
+        };
         let mut iterations = 0;
         while iterations < self.iterations {
             iterations += 1;
-            let t = objective(&q, true).ok_or(SimError::NotFinite("the reduced state"))?;
-            let rhs = -DVector::from_column_slice(&t.gradient);
-            let dq = t.matrix.cholesky().ok_or(SimError::Solver("the reduced step's matrix is not positive definite".into()))?.solve(&rhs);
+            let rhs = -DVector::from_column_slice(&at.gradient);
+            let dq = at.matrix.clone().cholesky().ok_or(SimError::Solver("the reduced step's matrix is not positive definite".into()))?.solve(&rhs);
             let slope = -rhs.dot(&dq);
             let mut alpha = 1.0;
-            let trial = loop {
+            let taken = loop {
                 let trial: Vec<f64> = q.iter().zip(dq.iter()).map(|(q, d)| q + alpha * d).collect();
-                if objective(&trial, false).is_some_and(|e| e.energy <= t.energy + 1e-4 * alpha * slope) {
-                    break Some(trial);
+                if let Some(t) = objective(&trial).filter(|t| t.energy <= at.energy + 1e-4 * alpha * slope) {
+                    break Some((trial, t));
                 }
                 alpha *= 0.5;
                 if alpha < 1.0 / 256.0 {
@@ -439,9 +437,9 @@ impl CubatureModel {
                 }
             };
             // No decrease along the direction: q is as near the minimum as this matrix finds.
-            let Some(trial) = trial else { break };
+            let Some((trial, t)) = taken else { break };
             let moved = trial.iter().zip(&start).map(|(a, b)| (a - b) * (a - b)).sum::<f64>().sqrt();
-            q = trial;
+            (q, at) = (trial, t);
             if alpha * dq.norm() <= self.tolerance * moved.max(1e-300) {
                 break;
             }
