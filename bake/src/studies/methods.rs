@@ -225,7 +225,7 @@ fn us(value: f64) -> String {
 pub fn svg(methods: &[Method]) -> String {
     let (panel_w, h, left, bottom, top_margin) = (330.0, 380.0, 55.0, 45.0, 30.0);
     let w = 3.0 * panel_w;
-    let legend_h = 20.0 + 14.0 * methods.len().div_ceil(2) as f64;
+    let legend_h = 20.0 + 14.0 * methods.len() as f64;
     let lo = methods.iter().map(|m| m.us_per_frame.max(1e-3)).fold(f64::INFINITY, f64::min).log10().floor();
     let hi = methods.iter().map(|m| m.us_per_frame.max(1e-3)).fold(0.0, f64::max).log10().ceil().max(lo + 1.0);
     let mut svg = format!("<svg xmlns='http://www.w3.org/2000/svg' width='{w}' height='{}' font-family='sans-serif' font-size='10'>\n<rect width='100%' height='100%' fill='white'/>\n", h + legend_h);
@@ -269,8 +269,8 @@ pub fn svg(methods: &[Method]) -> String {
         }
     }
     for (i, m) in methods.iter().enumerate() {
-        let (col, row) = (i % 2, i / 2);
-        let (lx, ly) = (left + col as f64 * 1.5 * panel_w, h + 16.0 + 14.0 * row as f64);
+        // One a line: the labels of the switched models run long.
+        let (lx, ly) = (left, h + 16.0 + 14.0 * i as f64);
         svg += &format!(
             "<circle cx='{lx}' cy='{}' r='4' fill='{}'/><text x='{}' y='{ly}'>{}: {}</text>\n",
             ly - 3.5,
