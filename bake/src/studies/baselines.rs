@@ -192,9 +192,8 @@ pub enum Switch {
     /// Never: the model plays every frame from rest.
     Always,
     /// When the hit lands on a moving body, or has no IRF of its own (a strength or a
-    /// mix between the baked ones); until the body is back at force 0's rest as the
-    /// player comes to rest: the last hit's IRF over and the state within the rest
-    /// tolerance.
+    /// mix between the baked ones); until the body is back at force 0's rest: the last
+    /// hit's IRF over and the state within a tenth of the rest tolerance.
     Switched,
 }
 
@@ -210,9 +209,10 @@ pub struct ModelRun {
 /// Run-time method: `cubature`'s model, alone (`Switch::Always`) or beside the portrait's
 /// playback (`Switch::Switched`: the model from a hit that lands on a moving body or
 /// has no IRF of its own until the body is back at force 0's rest: the last hit's IRF
-/// duration past and the state within the portrait's rest tolerance in the lookup's
-/// metric, where the player too would stop; playback plays every other frame, so a body
-/// at rest and a palette hit from rest cost what playback costs). `cubature` is one of
+/// duration past and the state within a tenth of the portrait's rest tolerance in the
+/// lookup's metric (the player drops up to a whole tolerance at an IRF's end; on the
+/// teapot's mixes that undid a third of what the model bought); playback plays every
+/// other frame, so a body at rest and a palette hit from rest cost what playback costs). `cubature` is one of
 /// `models`'.
 pub fn cubature_baseline(
     truth: &Truth,
@@ -273,7 +273,7 @@ pub fn cubature_baseline(
             let d2 = state.q.iter().zip(&rest.q).map(|(a, b)| (a - b) * (a - b)).sum::<f64>() + tau_c * tau_c * state.v.iter().map(|v| v * v).sum::<f64>();
             let positions = CubatureModel::positions(sim.rest_positions(), modes, &state.q);
             playing_s -= truth.frame_dt_s;
-            if switch == Switch::Switched && playing_s <= 0.0 && state.force == 0 && d2.sqrt() <= tolerance {
+            if switch == Switch::Switched && playing_s <= 0.0 && state.force == 0 && d2.sqrt() <= 0.1 * tolerance {
                 modelled = None;
                 player.reset().map_err(|s| Error::player("reset", s))?;
             }
