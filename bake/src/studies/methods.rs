@@ -150,7 +150,16 @@ fn model_methods(
     for cubature in &models.cubatures {
         let tets = cubature.model.tet_count();
         for switch in [Switch::Always, Switch::Switched] {
-            let run = cubature_baseline(truth, scene, setup, portrait_bytes, models, cubature, switch)?;
+            // A model that fails a step (its matrix indefinite, its state not finite) is a
+            // measured result, not the end of the evaluation.
+            let run = match cubature_baseline(truth, scene, setup, portrait_bytes, models, cubature, switch) {
+                Ok(run) => run,
+                Err(e @ Error::Simulation { .. }) => {
+                    log(&format!("cubature, {tets} tets, {switch:?}: left out, it failed: {e}"));
+                    continue;
+                }
+                Err(e) => return Err(e),
+            };
             log(&format!("cubature, {tets} tets, {switch:?}: {:.1} iterations a step", run.iterations_per_step));
             let label = match switch {
                 Switch::Always => format!("FEM in the basis, {tets} cubature tets"),
