@@ -255,23 +255,25 @@ pub struct CubatureModel {
 
 impl CubatureModel {
     /// The model of `sim`'s physics in `modes` with the tets of `cubature`. `rest_states`:
-    /// each force's rest state in q (index 0: gravity only). Contact vertices: those closer
-    /// to an obstacle than the barrier's reach plus `contact_margin_m` in some pose of
-    /// `poses` or a rest state.
-    pub fn new(sim: &FemSimulator, modes: &[Vec<f64>], cubature: &Cubature, rest_states: &[Vec<f64>], poses: &[Vec<f64>], contact_margin_m: f64) -> Self {
+    /// each force's rest state in q (index 0: gravity only). Contact vertices: those that
+    /// come within the barrier's reach of an obstacle when moved `reach` times the
+    /// farthest they move from force 0's rest in `poses` and the rest states (a hit
+    /// between the baked ones, or a burst, carries a vertex in a direction of its own).
+    pub fn new(sim: &FemSimulator, modes: &[Vec<f64>], cubature: &Cubature, rest_states: &[Vec<f64>], poses: &[Vec<f64>], reach: f64) -> Self {
         let r = modes.len();
         let rest = sim.rest_positions();
         let tets =
             cubature.elements.iter().zip(&cubature.weights).map(|(&e, &weight)| Tet { tet: ReducedTet::new(modes, &sim.elements()[e]), weight }).collect();
         let obstacles = sim.config.obstacles.clone();
         let barrier = sim.barrier();
-        let reach = barrier.d_hat_m + contact_margin_m;
-        let mut near = vec![false; rest.len()];
+        let at_rest = rest_states.first().map_or_else(|| rest.to_vec(), |q| positions(rest, modes, q));
+        let mut farthest = vec![0.0f64; rest.len()];
         for q in poses.iter().chain(rest_states) {
             for (v, x) in positions(rest, modes, q).iter().enumerate() {
-                near[v] |= obstacles.iter().any(|o| o.distance(x).0 < reach);
+                farthest[v] = farthest[v].max((*x - at_rest[v]).length());
             }
         }
+        let near: Vec<bool> = at_rest.iter().zip(&farthest).map(|(x, far)| obstacles.iter().any(|o| o.distance(x).0 < barrier.d_hat_m + reach * far)).collect();
         let contacts = (0..rest.len())
             .filter(|&v| near[v] && sim.masses()[v] > 0.0 && modes.iter().any(|phi| phi[3 * v..3 * v + 3].iter().any(|&p| p != 0.0)))
             .map(|v| ContactVertex { rest: rest[v], rows: (0..3).flat_map(|a| modes.iter().map(move |phi| phi[3 * v + a])).collect(), mass: sim.masses()[v] })
@@ -551,7 +553,7 @@ mod tests {
     fn with_every_element_the_model_steps_as_the_fem_restricted_to_the_basis() {
         let sim = cantilever();
         let (modes, q0) = basis(&sim, 6);
-        let mut model = CubatureModel::new(&sim, &modes, &every_element(&sim), std::slice::from_ref(&q0), &[], 0.0);
+        let mut model = CubatureModel::new(&sim, &modes, &every_element(&sim), std::slice::from_ref(&q0), &[], 1.5);
         model.tolerance = 1e-8;
         model.iterations = 200;
         let kick = DVec3::new(0.0, 0.0, 1.5);
@@ -581,11 +583,11 @@ mod tests {
     fn a_trained_model_keeps_the_rest_state_and_follows_a_kick_it_was_not_trained_on() {
         let sim = cantilever();
         let (modes, q0) = basis(&sim, 6);
-        let full = CubatureModel::new(&sim, &modes, &every_element(&sim), std::slice::from_ref(&q0), &[], 0.0);
+        let full = CubatureModel::new(&sim, &modes, &every_element(&sim), std::slice::from_ref(&q0), &[], 1.5);
         let poses: Vec<Vec<f64>> = kicked(&full, &modes, &sim, DVec3::new(0.0, 1.0, 2.0), 60).into_iter().step_by(2).collect();
         let cubature = train(&sim, &modes, &poses, 4 * modes.len(), 1e-3);
         assert!(cubature.elements.len() < sim.elements().len() / 4, "{} of {} tets", cubature.elements.len(), sim.elements().len());
-        let model = CubatureModel::new(&sim, &modes, &cubature, std::slice::from_ref(&q0), &poses, 0.0);
+        let model = CubatureModel::new(&sim, &modes, &cubature, std::slice::from_ref(&q0), &poses, 1.5);
         let mut still = model.rest(0);
         for _ in 0..30 {
             model.step(&mut still).unwrap();

@@ -169,22 +169,24 @@ pub struct Models {
 
 impl Models {
     /// At most `tets_per_mode × r` tets each (or until they miss 0.1% of the reduced
-    /// forces); contact vertices within 2% of the body's size of an obstacle in some pose
-    /// or rest state. `rest_states` in q per force.
+    /// forces); contact vertices as `CONTACT_REACH` says. `rest_states` in q per force.
     pub fn train(sim: &FemSimulator, modes: Vec<Vec<f64>>, poses: &[Vec<f64>], rest_states: &[Vec<f64>], tets_per_mode: &[usize]) -> Self {
-        let margin_m = 0.02 * sim.mesh().bounding_box_diagonal();
         let cubatures = tets_per_mode
             .iter()
             .map(|&per_mode| {
                 let (t, max_tets) = (Instant::now(), per_mode * modes.len());
                 let cubature = cubature::train(sim, &modes, poses, max_tets, 1e-3);
-                let model = CubatureModel::new(sim, &modes, &cubature, rest_states, poses, margin_m);
+                let model = CubatureModel::new(sim, &modes, &cubature, rest_states, poses, CONTACT_REACH);
                 Cubature { model, training_error: cubature.relative_error, training_s: t.elapsed().as_secs_f64(), max_tets }
             })
             .collect();
         Self { modes, poses: poses.len(), cubatures }
     }
 }
+
+/// Contact vertices: those an obstacle is within this many times the farthest they move in
+/// the training poses.
+const CONTACT_REACH: f64 = 1.5;
 
 /// When a switched player hands a hit to the model.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -210,9 +212,10 @@ pub struct ModelRun {
 /// playback (`Switch::Switched`: the model from a hit that lands on a moving body or
 /// has no IRF of its own until the body is back at force 0's rest: the last hit's IRF
 /// duration past and the state within a tenth of the portrait's rest tolerance in the
-/// lookup's metric (the player drops up to a whole tolerance at an IRF's end; on the
-/// teapot's mixes that undid a third of what the model bought); playback plays every
-/// other frame, so a body at rest and a palette hit from rest cost what playback costs). `cubature` is one of
+/// lookup's metric (the player drops up to a whole tolerance at an IRF's end: handed
+/// back there, the teapot's mixes from rest played 4.3% off against the model's 1.5%
+/// alone; at a tenth, 2.2%); playback plays every other frame, so a body at rest and a
+/// palette hit from rest cost what playback costs). `cubature` is one of
 /// `models`'.
 pub fn cubature_baseline(
     truth: &Truth,
